@@ -1,0 +1,5 @@
+"""``python -m stiffchain``: the command line."""
+
+from .cli import main
+
+raise SystemExit(main())

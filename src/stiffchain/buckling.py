@@ -1,0 +1,325 @@
+"""Linearised buckling of a straight chain: every eigen-force, its mode, shape and stability.
+
+One front door, :func:`buckling`, with two methods:
+
+``"structured"`` (default)
+    the flexibility operator of :mod:`stiffchain.flexibility` and a Lanczos iteration:
+    O(n) time and memory per requested mode, relative accuracy near machine precision
+    even at millions of links.  All modes of a small chain come from the same operator
+    formed densely.
+``"dense"``
+    the paper's Algorithm 1 as written: the eigenvalues ``lambda`` of ``B^{-1} A``
+    (eq. 33-34), ``P = -1/lambda``; O(n^3) time and O(n^2) memory, kept as the
+    reference.  For a free tip the same recipe is applied with ``B = K`` (no border).
+
+Sign convention: a mode's ``force`` is the magnitude ``P > 0`` of the compressive tip
+load; the tip force applied to the chain is ``(-P, tip_reaction)`` in the base frame,
+so the linearised equilibrium reads ``K q = P C^T M C q + f_y S_0``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import InputError
+from .flexibility import flexibility_operator, suffix_sums
+from .lanczos import largest_eigenpairs
+from .model import Chain
+from .shapes import half_wave_runs, shape_label
+
+__all__ = ["BucklingMode", "BucklingResult", "Method", "buckling", "critical_force", "mode_count"]
+
+FloatArray = NDArray[np.float64]
+Method = Literal["structured", "dense"]
+RESIDUAL_LIMIT = 1e-8  # relative eigen-residual above which a result is flagged (status 1)
+DENSE_LIMIT = 200  # below this many reduced coordinates "structured" forms H densely
+
+
+@dataclass(frozen=True)
+class BucklingMode:
+    """One eigen-force of a straight chain and the equilibrium that branches off there.
+
+    Attributes
+    ----------
+    force : float
+        Magnitude of the compressive tip load at which the mode appears.
+    joint_angles : (n,)
+        Mode shape in relative joint angles, unit Euclidean norm, sign fixed so that the
+        first clearly non-zero entry is positive.
+    tip_reaction : float
+        Lateral tip force ``f_y`` of the mode at that scaling (0 for a free tip).
+    energy_factor : float
+        Rayleigh quotient ``sum k q^2 / sum L theta^2`` (eq. 39), computed from
+        ``joint_angles``; it equals ``force`` up to the residual.
+    shape : str
+        Shape label (:mod:`stiffchain.shapes`); ``half_waves`` counts the half-waves.
+    stability_index : int
+        Unstable directions of the post-buckling equilibrium near the bifurcation
+        under a dead tip load (0 = stable): the modes below it plus its own direction
+        when the bifurcation is subcritical.
+    postbuckling_slope : float
+        Initial slope ``dP/d(delta_x)`` of the post-buckling branch (shortening
+        ``delta_x``); positive = stable-symmetric (supercritical) bifurcation.
+    residual : float
+        Relative residual of the eigen-equation for this mode.
+    """
+
+    force: float
+    joint_angles: FloatArray
+    tip_reaction: float
+    energy_factor: float
+    shape: str
+    half_waves: int
+    stability_index: int
+    postbuckling_slope: float
+    residual: float
+
+    @property
+    def stable(self) -> bool:
+        """Whether the equilibrium just after buckling into this mode is stable."""
+        return self.stability_index == 0
+
+    @property
+    def link_angles(self) -> FloatArray:
+        """Mode shape in absolute link angles ``theta = cumsum(q)``."""
+        return np.cumsum(self.joint_angles)
+
+    def to_dict(self) -> dict[str, object]:
+        """Plain-data form used by the CLI's JSON output."""
+        return {
+            "force": self.force,
+            "energy_factor": self.energy_factor,
+            "shape": self.shape,
+            "half_waves": self.half_waves,
+            "stable": self.stable,
+            "stability_index": self.stability_index,
+            "postbuckling_slope": self.postbuckling_slope,
+            "tip_reaction": self.tip_reaction,
+            "residual": self.residual,
+            "joint_angles": self.joint_angles.tolist(),
+        }
+
+
+@dataclass(frozen=True)
+class BucklingResult:
+    """Modes of a straight chain, ordered by force, with the work it took."""
+
+    chain: Chain
+    method: str
+    modes: tuple[BucklingMode, ...]
+    total_modes: int
+    status: int = 0
+    message: str = "converged"
+    operator_products: int = 0
+    solver: str = field(default="")
+
+    @property
+    def critical_force(self) -> float:
+        """The smallest eigen-force: the buckling load."""
+        return self.modes[0].force
+
+    @property
+    def forces(self) -> FloatArray:
+        """Eigen-forces ``(modes,)`` in ascending order."""
+        return np.array([m.force for m in self.modes])
+
+    @property
+    def max_residual(self) -> float:
+        """Largest relative residual over the modes returned."""
+        return max(m.residual for m in self.modes)
+
+    def to_dict(self, *, include_chain: bool = True) -> dict[str, object]:
+        """Plain-data form used by the CLI's JSON output."""
+        out: dict[str, object] = {
+            "critical_force": self.critical_force,
+            "method": self.method,
+            "solver": self.solver,
+            "total_modes": self.total_modes,
+            "max_residual": self.max_residual,
+            "modes": [m.to_dict() for m in self.modes],
+        }
+        if include_chain:
+            out = {"chain": self.chain.to_dict(), **out}
+        return out
+
+
+def mode_count(chain: Chain) -> int:
+    """Number of buckling modes of a straight chain: ``n - 1`` under a roller, ``n`` free."""
+    return chain.n - 1 if chain.tip == "roller" else chain.n
+
+
+def buckling(chain: Chain, *, modes: int | None = None, method: Method = "structured") -> BucklingResult:
+    """Eigen-forces and modes of the straight ``chain`` under an axial tip load.
+
+    Parameters
+    ----------
+    chain
+        A straight chain (all ``initial_angles`` zero).
+    modes
+        How many of the lowest modes to return; default all of them.
+    method
+        ``"structured"`` (O(n) per mode) or ``"dense"`` (the paper's Algorithm 1).
+
+    Examples
+    --------
+    The paper's four-link chain (section 4.2, Table 3):
+
+    >>> result = buckling(Chain.uniform(4, length=1.0, stiffness=1.0))
+    >>> [round(m.force, 4) for m in result.modes]
+    [0.924, 2.3057, 3.5203]
+    >>> [m.shape for m in result.modes]
+    ['U', 'ZU', 'Z']
+    """
+    if not isinstance(chain, Chain):
+        raise InputError("chain", chain, "must be a stiffchain.Chain")
+    if not chain.is_straight:
+        raise InputError(
+            "initial_angles", chain.initial_angles.tolist(),
+            "linearised buckling needs a straight chain; follow the path of a non-straight one instead",
+        )
+    total = mode_count(chain)
+    if modes is None:
+        modes = total
+    if isinstance(modes, bool) or not isinstance(modes, (int, np.integer)) or not 1 <= modes <= total:
+        raise InputError("modes", modes, f"must be a whole number from 1 to {total} for this chain")
+    solvers = _METHODS.get(method)
+    if solvers is None:
+        raise InputError("method", method, f"must be one of {', '.join(_METHODS)}")
+    forces, angles, residuals, products, solver = solvers(chain, int(modes))
+    described = _describe_modes(chain, forces, angles, residuals)
+    worst = max(m.residual for m in described)
+    status, message = (0, "converged") if worst <= RESIDUAL_LIMIT else (
+        1, f"largest relative residual {worst:.3g} exceeds {RESIDUAL_LIMIT:g}")
+    return BucklingResult(
+        chain=chain,
+        method=method,
+        modes=described,
+        total_modes=total,
+        status=status,
+        message=message,
+        operator_products=products,
+        solver=solver,
+    )
+
+
+def critical_force(chain: Chain, *, method: Method = "structured") -> float:
+    """The buckling load of the straight ``chain`` (smallest eigen-force).
+
+    >>> round(critical_force(Chain.uniform(3, stiffness=1.0, base_stiffness=0.0)), 12)
+    1.0
+    """
+    return buckling(chain, modes=1, method=method).critical_force
+
+
+# --- the two methods -------------------------------------------------------------------
+
+_Solved = tuple[FloatArray, FloatArray, FloatArray, int, str]
+
+
+def _structured(chain: Chain, modes: int) -> _Solved:
+    op = flexibility_operator(chain)
+    dim = op.dim
+    if dim <= DENSE_LIMIT or modes > dim // 2:
+        h = op.dense()
+        values, vectors = np.linalg.eigh(h)
+        order = np.argsort(values)[::-1][:modes]
+        values, vectors = values[order], vectors[:, order]
+        scale = max(abs(float(values[0])), np.finfo(float).tiny)
+        residuals = np.linalg.norm(h @ vectors - vectors * values, axis=0) / scale
+        products, solver = dim, "dense symmetric flexibility"
+    else:
+        found = largest_eigenpairs(op.matvec, dim, modes)
+        values, vectors, residuals = found.values, found.vectors, found.residuals
+        products, solver = found.matvecs, f"{found.method} on the flexibility operator"
+    angles = op.to_joint_angles(vectors)
+    return 1.0 / values, angles, residuals, products, solver
+
+
+def paper_matrices(chain: Chain) -> tuple[FloatArray, FloatArray]:
+    """The paper's ``A`` and ``B`` (eq. 28 and 33) for a roller tip; ``(S_1, K)`` for a free tip."""
+    lengths = chain.link_lengths
+    s0 = suffix_sums(lengths)
+    idx = np.arange(chain.n)
+    s1 = -s0[np.maximum.outer(idx, idx)]
+    k = np.diag(chain.joint_stiffness)
+    if chain.tip == "free":
+        return s1, k
+    n = chain.n
+    a = np.zeros((n + 1, n + 1))
+    a[:n, :n] = s1
+    b = np.zeros((n + 1, n + 1))
+    b[:n, :n] = k
+    b[:n, n] = s0
+    b[n, :n] = s0
+    return a, b
+
+
+def _dense(chain: Chain, modes: int) -> _Solved:
+    a, b = paper_matrices(chain)
+    lam, vec = np.linalg.eig(np.linalg.solve(b, a))
+    lam_real = lam.real
+    keep = np.abs(lam_real) > 1e-12 * np.max(np.abs(lam_real))
+    order = np.flatnonzero(keep)[np.argsort(lam_real[keep])][:modes]  # most negative first
+    lam_sel = lam_real[order]
+    v = vec[:, order].real
+    forces = -1.0 / lam_sel
+    residuals = np.linalg.norm(a @ v * forces + b @ v, axis=0) / (
+        (np.linalg.norm(a, 2) * forces + np.linalg.norm(b, 2)) * np.linalg.norm(v, axis=0)
+    )
+    return forces, v[: chain.n], residuals, a.shape[0], "numpy eig of B^-1 A"
+
+
+_METHODS: dict[str, Callable[[Chain, int], _Solved]] = {"structured": _structured, "dense": _dense}
+
+
+# --- describing a mode -----------------------------------------------------------------
+
+
+def _describe_modes(
+    chain: Chain, forces: FloatArray, angles: FloatArray, residuals: FloatArray
+) -> tuple[BucklingMode, ...]:
+    lengths, k = chain.link_lengths, chain.joint_stiffness
+    s0 = suffix_sums(lengths)
+    out = []
+    for i, force in enumerate(forces):
+        q = _normalised(angles[:, i])
+        theta = np.cumsum(q)
+        weighted = lengths * theta
+        mtheta = float(weighted @ theta)
+        energy_factor = float(k @ q**2) / mtheta
+        if chain.tip == "roller":
+            # least-squares reaction from K q = P C^T M C q + f_y S0
+            tip_reaction = float(s0 @ (k * q - force * suffix_sums(weighted)) / (s0 @ s0))
+            lateral = np.cumsum(weighted)[:-1]
+        else:
+            tip_reaction = 0.0
+            lateral = np.cumsum(weighted)
+        # fourth-order coefficient of the energy along the mode (symmetric bifurcation)
+        quartic = tip_reaction * float(weighted @ theta**2) / 6.0 + force * float(weighted @ theta**3) / 24.0
+        slope = 8.0 * quartic / mtheta**2
+        lower = int(np.sum(forces[:i] < force * (1.0 - 1e-9)))
+        out.append(
+            BucklingMode(
+                force=float(force),
+                joint_angles=q,
+                tip_reaction=tip_reaction,
+                energy_factor=energy_factor,
+                shape=shape_label(lateral),
+                half_waves=len(half_wave_runs(lateral)),
+                stability_index=lower + (1 if quartic < 0 else 0),
+                postbuckling_slope=slope,
+                residual=float(residuals[i]),
+            )
+        )
+    return tuple(out)
+
+
+def _normalised(q: FloatArray) -> FloatArray:
+    q = q / np.linalg.norm(q)
+    first = int(np.argmax(np.abs(q) > 1e-8 * np.max(np.abs(q))))
+    return q if q[first] > 0 else -q

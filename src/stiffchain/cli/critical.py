@@ -1,0 +1,84 @@
+"""``stiffchain critical``: buckling forces and modes of a straight chain."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+from ..buckling import buckling
+from ..sensitivity import force_sensitivities
+from .options import add_chain_options, chain_from_args
+
+__all__ = ["register", "run"]
+
+
+def register(sub: Any) -> None:
+    """Add the ``critical`` parser to the subcommand set ``sub``."""
+    parser = sub.add_parser(
+        "critical",
+        help="critical (buckling) forces and modes of a straight chain",
+        description="Linearised buckling of a straight chain: every eigen-force with its "
+        "mode shape, energy factor and post-buckling stability.",
+    )
+    add_chain_options(parser)
+    parser.add_argument("--modes", type=int, metavar="K",
+                        help="how many of the lowest modes (default: all, at most 10 in the table)")
+    parser.add_argument("--method", choices=("structured", "dense"), default="structured",
+                        help="structured: O(n) per mode (default); dense: the paper's Algorithm 1")
+    parser.add_argument("--sensitivity", action="store_true",
+                        help="also report dP/dk and dP/dL of each mode")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Solve and print; return the exit code (1 if a residual check failed)."""
+    name, chain = chain_from_args(args)
+    modes = args.modes
+    if modes is None and not args.json:
+        modes = min(10, chain.n - 1 if chain.tip == "roller" else chain.n)
+    result = buckling(chain, modes=modes, method=args.method)
+    sens = force_sensitivities(chain, result=result) if args.sensitivity else ()
+    if args.json:
+        data = {"model": name, **result.to_dict(), "status": result.status, "message": result.message}
+        if sens:
+            modes_out = data["modes"]
+            assert isinstance(modes_out, list)
+            for entry, s in zip(modes_out, sens, strict=True):
+                entry["sensitivity"] = s.to_dict()
+        print(json.dumps(data, indent=2))
+    else:
+        print(_table(name, result, sens))
+    return 0 if result.status == 0 else 1
+
+
+def _table(name: str, result: Any, sens: Any) -> str:
+    chain = result.chain
+    lines = [
+        f"{name}: {chain.n} links, total length {chain.total_length:g}, tip {chain.tip}",
+        f"method {result.method} ({result.solver}), {len(result.modes)} of {result.total_modes} modes, "
+        f"max residual {result.max_residual:.1e}",
+        "",
+        f"{'mode':>4}  {'force P':>16}  {'energy factor':>16}  {'shape':<10} {'stable':<6} "
+        f"{'index':>5}  {'dP/d(dx)':>10}",
+    ]
+    for i, m in enumerate(result.modes, 1):
+        shape = m.shape if len(m.shape) <= 10 else f"{m.half_waves} half-waves"
+        lines.append(
+            f"{i:>4}  {m.force:>16.10g}  {m.energy_factor:>16.10g}  {shape:<10} "
+            f"{'yes' if m.stable else 'no':<6} {m.stability_index:>5}  {m.postbuckling_slope:>10.4g}"
+        )
+    lines.append("")
+    lines.append(f"critical force: {result.critical_force:.12g} (compressive tip load)")
+    if result.status:
+        lines.append(f"warning: {result.message}")
+    for i, s in enumerate(sens, 1):
+        joint = int(abs(s.d_stiffness).argmax()) + 1
+        link = int(abs(s.d_length).argmax()) + 1
+        lines.append(
+            f"mode {i}: dP/dk largest at joint {joint} ({s.d_stiffness[joint - 1]:.4g}), "
+            f"dP/dL largest at link {link} ({s.d_length[link - 1]:.4g})"
+            + ("  [repeated force]" if s.repeated else "")
+        )
+    return "\n".join(lines)

@@ -1,0 +1,77 @@
+"""Command-line options shared by the subcommands that take a chain."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..errors import InputError
+from ..io import build_chain, load_model
+from ..model import TIP_CONDITIONS, Chain
+
+__all__ = ["add_chain_options", "chain_from_args"]
+
+FLAG_NAMES = {
+    "lengths": "--lengths", "links": "--links", "length": "--length",
+    "stiffness": "--stiffness", "base_stiffness": "--base-stiffness",
+    "initial_angles": "--initial-angles", "tip": "--tip",
+}
+
+
+def add_chain_options(parser: argparse.ArgumentParser, *, initial_angles: bool = False) -> None:
+    """Add the model-file argument and the flags that describe a chain by hand."""
+    parser.add_argument(
+        "model", nargs="?",
+        help="model file (.toml or .json) or the name of a bundled model, e.g. paper-four-link",
+    )
+    group = parser.add_argument_group("chain given by flags (instead of a model file)")
+    group.add_argument("--lengths", nargs="+", type=float, metavar="L",
+                       help="link lengths; one value stands for every link (needs --links)")
+    group.add_argument("--links", type=int, metavar="N", help="number of links of a uniform chain")
+    group.add_argument("--length", type=float, metavar="L", help="length of every link (default 1)")
+    group.add_argument("--stiffness", nargs="+", type=float, metavar="K",
+                       help="joint stiffnesses, base joint first; one value stands for every joint")
+    group.add_argument("--base-stiffness", type=float, metavar="K1",
+                       help="stiffness of the base joint, set apart (0 = pinned base)")
+    if initial_angles:
+        group.add_argument("--initial-angles", nargs="+", type=float, metavar="Q0",
+                           help="unloaded relative joint angles in radians (default straight)")
+    group.add_argument("--tip", choices=TIP_CONDITIONS, default=None,
+                       help="tip condition (default roller; overrides the model file)")
+
+
+def chain_from_args(args: argparse.Namespace) -> tuple[str, Chain]:
+    """The chain the user asked for and a name for it; errors name the flag."""
+    flags = [f for f in ("lengths", "links", "length", "stiffness", "base_stiffness", "initial_angles")
+             if getattr(args, f, None) is not None]
+    if args.model is not None:
+        if flags:
+            raise InputError(FLAG_NAMES[flags[0]], getattr(args, flags[0]),
+                             "give a model file or chain flags, not both")
+        model = load_model(args.model)
+        chain = model.chain
+        if args.tip is not None and args.tip != chain.tip:
+            from dataclasses import replace
+
+            chain = replace(chain, tip=args.tip)
+        return model.name, chain
+    if not flags:
+        raise InputError("model", None, "give a model file, or --links/--lengths and --stiffness")
+    lengths: list[float] | None = args.lengths
+    links: int | None = args.links
+    length: float | None = args.length
+    if lengths is not None and len(lengths) == 1 and links is not None:
+        length = lengths[0]
+        lengths = None
+    if lengths is None and links is None:
+        raise InputError("--links", None, "give the number of links, or --lengths for each link")
+    stiffness: list[float] | None = args.stiffness
+    if stiffness is None:
+        raise InputError("--stiffness", None, "give the joint stiffness (one value or one per joint)")
+    chain = build_chain(
+        lengths=lengths, links=links, length=length,
+        stiffness=stiffness[0] if len(stiffness) == 1 else stiffness,
+        base_stiffness=args.base_stiffness,
+        initial_angles=getattr(args, "initial_angles", None),
+        tip=args.tip or "roller", names=FLAG_NAMES,
+    )
+    return f"chain of {chain.n} links", chain

@@ -1,0 +1,194 @@
+"""The chain model: a planar Hencky bar-chain of rigid links and elastic revolute joints.
+
+Link ``j`` has length ``L_j``; joint ``i`` sits at the proximal end of link ``i`` and
+carries a rotational spring ``k_i >= 0`` (joint 1 is the base joint; ``k_i = 0`` is a
+passive joint).  The unloaded relative joint angles are ``q0`` (default: straight).
+The tip is a pin; its condition is
+
+``roller``
+    the tip slides on the chain's axis (``y`` held, ``F_y`` is a reaction): the
+    paper's buckling case (section 4);
+``free``
+    the tip is free and carries a dead compressive load: a cantilever column, which
+    needs an elastic base.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Literal, get_args
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InputError
+
+__all__ = ["TIP_CONDITIONS", "Chain", "TipCondition", "as_vector"]
+
+TipCondition = Literal["roller", "free"]
+TIP_CONDITIONS: tuple[str, ...] = get_args(TipCondition)
+
+FloatArray = NDArray[np.float64]
+
+
+def as_vector(
+    name: str,
+    value: ArrayLike,
+    size: int | None = None,
+    *,
+    positive: bool = False,
+    nonnegative: bool = False,
+) -> FloatArray:
+    """Validate ``value`` as a finite 1-D float vector; raise :class:`InputError` naming ``name``."""
+    try:
+        array: FloatArray = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(name, value, "must be a list of numbers") from exc
+    if array.ndim == 0:
+        array = array.reshape(1)
+    if array.ndim != 1:
+        raise InputError(name, value, "must be a one-dimensional list of numbers")
+    if size is not None and array.size != size:
+        raise InputError(name, value, f"must have {size} entries, one per link, not {array.size}")
+    bad = ~np.isfinite(array)
+    if bad.any():
+        raise InputError(name, value, f"entry {int(np.argmax(bad)) + 1} is not finite")
+    if positive and (array <= 0).any():
+        i = int(np.argmax(array <= 0))
+        raise InputError(name, value, f"entry {i + 1} is {array[i]:g}; it must be positive")
+    if nonnegative and (array < 0).any():
+        i = int(np.argmax(array < 0))
+        raise InputError(name, value, f"entry {i + 1} is {array[i]:g}; it must be zero or positive")
+    array = array.copy()
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class Chain:
+    """A serial chain of ``n`` rigid links and ``n`` elastic joints, validated on construction.
+
+    Parameters
+    ----------
+    link_lengths : (n,)
+        Link lengths ``L_j > 0``.
+    joint_stiffness : (n,)
+        Rotational spring rates ``k_i >= 0``; entry 1 is the base joint, 0 a passive joint.
+    initial_angles : (n,), optional
+        Unloaded relative joint angles ``q0`` in radians; default straight (all zero).
+    tip : {"roller", "free"}
+        Tip condition, see the module docstring.
+
+    Examples
+    --------
+    >>> chain = Chain.uniform(4, length=1.0, stiffness=1.0)
+    >>> chain.n, chain.tip
+    (4, 'roller')
+    """
+
+    link_lengths: FloatArray
+    joint_stiffness: FloatArray
+    initial_angles: FloatArray = field(default=None)  # type: ignore[arg-type]
+    tip: TipCondition = "roller"
+
+    def __post_init__(self) -> None:
+        lengths = as_vector("link_lengths", self.link_lengths, positive=True)
+        n = lengths.size
+        if n == 0:
+            raise InputError("link_lengths", self.link_lengths, "a chain needs at least one link")
+        stiffness = as_vector("joint_stiffness", self.joint_stiffness, n, nonnegative=True)
+        if self.initial_angles is None:
+            angles = np.zeros(n)  # type: ignore[unreachable]
+            angles.setflags(write=False)
+        else:
+            angles = as_vector("initial_angles", self.initial_angles, n)
+        if self.tip not in TIP_CONDITIONS:
+            raise InputError("tip", self.tip, f"must be one of {', '.join(TIP_CONDITIONS)}")
+        object.__setattr__(self, "link_lengths", lengths)
+        object.__setattr__(self, "joint_stiffness", stiffness)
+        object.__setattr__(self, "initial_angles", angles)
+        self._check_not_a_mechanism()
+
+    def _check_not_a_mechanism(self) -> None:
+        passive = np.flatnonzero(self.joint_stiffness == 0) + 1
+        if self.tip == "roller":
+            if self.n < 2:
+                raise InputError(
+                    "link_lengths", self.link_lengths.tolist(),
+                    "a chain with its tip on a roller needs at least two links",
+                )
+            if passive.size >= 2:
+                raise InputError(
+                    "joint_stiffness", self.joint_stiffness.tolist(),
+                    f"joints {', '.join(map(str, passive))} are passive: with the tip on a "
+                    "roller the chain is a mechanism (at most one joint may have zero stiffness)",
+                )
+        elif passive.size:
+            why = (
+                "the base joint is passive: a free-tip chain is a mechanism without an elastic base"
+                if passive[0] == 1
+                else f"joint {passive[0]} is passive: with a free tip the chain is a mechanism"
+            )
+            raise InputError("joint_stiffness", self.joint_stiffness.tolist(), why)
+
+    @classmethod
+    def uniform(
+        cls,
+        links: int,
+        *,
+        length: float = 1.0,
+        stiffness: float = 1.0,
+        base_stiffness: float | None = None,
+        tip: TipCondition = "roller",
+        initial_angles: ArrayLike | None = None,
+    ) -> Chain:
+        """A chain of ``links`` equal links and equal joints; ``base_stiffness`` sets joint 1 apart."""
+        if isinstance(links, bool) or not isinstance(links, (int, np.integer)) or links < 1:
+            raise InputError("links", links, "must be a positive whole number")
+        k = np.full(int(links), float(stiffness))
+        if base_stiffness is not None:
+            k[0] = float(base_stiffness)
+        return cls(np.full(int(links), float(length)), k, initial_angles, tip)  # type: ignore[arg-type]
+
+    @classmethod
+    def from_lists(
+        cls,
+        link_lengths: Sequence[float] | ArrayLike,
+        joint_stiffness: Sequence[float] | ArrayLike,
+        initial_angles: ArrayLike | None = None,
+        tip: TipCondition = "roller",
+    ) -> Chain:
+        """Build a chain from plain sequences (the arrays are validated and copied)."""
+        return cls(link_lengths, joint_stiffness, initial_angles, tip)  # type: ignore[arg-type]
+
+    @property
+    def n(self) -> int:
+        """Number of links (and joints)."""
+        return int(self.link_lengths.size)
+
+    @property
+    def total_length(self) -> float:
+        """Sum of the link lengths."""
+        return float(self.link_lengths.sum())
+
+    @property
+    def is_straight(self) -> bool:
+        """True when the unloaded chain is straight (all initial angles zero)."""
+        return not bool(np.any(self.initial_angles))
+
+    def to_dict(self) -> dict[str, object]:
+        """Plain-data form, the same keys a model file uses."""
+        return {
+            "link_lengths": self.link_lengths.tolist(),
+            "joint_stiffness": self.joint_stiffness.tolist(),
+            "initial_angles": self.initial_angles.tolist(),
+            "tip": self.tip,
+        }
+
+    def __repr__(self) -> str:
+        return (
+            f"Chain(n={self.n}, link_lengths={self.link_lengths.tolist()!r}, "
+            f"joint_stiffness={self.joint_stiffness.tolist()!r}, "
+            f"initial_angles={self.initial_angles.tolist()!r}, tip={self.tip!r})"
+        )

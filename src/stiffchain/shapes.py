@@ -1,0 +1,70 @@
+"""Names of buckled shapes: the paper's U, Z and ZU (Table 3), generalised to any n.
+
+The label is read off the lateral deflection of the joints, ``y_i``, of a mode (for the
+roller the tip node is on the axis and is left out).  The deflection splits into
+half-waves, maximal runs of nodes of one sign.  A half-wave that spans two or more
+nodes is an arc, written ``U``; half-waves of a single node are zigzags, and all of
+them together are written as one ``Z`` in front.  So, for the paper's chains:
+
+* ``U``: one arc, the half-sine of Euler's column (the lowest mode);
+* ``Z``: every node alternates, the zigzag of the highest mode (n = 3 and n = 4);
+* ``ZU``: the mixed mode of the four-link chain (zigzag plus one arc);
+
+and for a long chain the m-th mode is ``U`` repeated m times: one letter per
+half-wave.  ``half_waves`` gives that count in every case.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+__all__ = ["half_wave_runs", "shape_label"]
+
+
+def half_wave_runs(lateral: ArrayLike, rel_tol: float = 1e-9) -> list[int]:
+    """Lengths of the runs of equal sign in ``lateral`` (entries below the tolerance are skipped).
+
+    Examples
+    --------
+    >>> half_wave_runs([0.4, 0.2, -0.2])
+    [2, 1]
+    """
+    y = np.asarray(lateral, dtype=float)
+    if y.size == 0:
+        return []
+    scale = float(np.max(np.abs(y)))
+    if scale == 0.0:
+        return []
+    signs = np.sign(y[np.abs(y) > rel_tol * scale])
+    runs: list[int] = []
+    previous = 0.0
+    for s in signs:
+        if s == previous:
+            runs[-1] += 1
+        else:
+            runs.append(1)
+            previous = s
+    return runs
+
+
+def shape_label(lateral: ArrayLike) -> str:
+    """Shape label of a deflected chain from its joint lateral deflections ``(m,)``.
+
+    Examples
+    --------
+    >>> shape_label([0.52, 0.95, 0.76])
+    'U'
+    >>> shape_label([0.39, 0.17, -0.25])
+    'ZU'
+    >>> shape_label([0.21, -0.16, 0.14])
+    'Z'
+    """
+    runs = half_wave_runs(lateral)
+    if not runs:
+        return "straight"
+    arcs = sum(1 for r in runs if r >= 2)
+    zigzag = "Z" if any(r == 1 for r in runs) and len(runs) > 1 else ""
+    if not zigzag and arcs == 0:  # a single node out of line: one arc
+        return "U"
+    return zigzag + "U" * arcs

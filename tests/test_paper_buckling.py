@@ -1,0 +1,70 @@
+"""The paper's buckling results: eq. 2, eq. 16 and 20, Tables 2 and 3."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from stiffchain import Chain, buckling, load_model
+from stiffchain.buckling import paper_matrices
+
+METHODS = ["structured", "dense"]
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize(("k", "length"), [(1.0, 1.0), (3.0, 0.5), (0.2, 2.0)])
+def test_two_link_critical_force_eq2(method: str, k: float, length: float) -> None:
+    chain = Chain([length, length], [0.0, k])
+    result = buckling(chain, method=method)
+    assert_allclose(result.critical_force, 2 * k / length, rtol=1e-13)
+    assert result.modes[0].stable
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize(("k", "length"), [(1.0, 1.0), (2.5, 0.7)])
+def test_three_link_u_and_z_forces_eq16_eq20(method: str, k: float, length: float) -> None:
+    result = buckling(Chain([length] * 3, [0.0, k, k]), method=method)
+    u, z = result.modes
+    assert_allclose([u.force, z.force], [k / length, 3 * k / length], rtol=1e-13)
+    assert (u.shape, z.shape) == ("U", "Z")
+    # the paper's configurations (phi, -phi, -phi) and (phi, -3 phi, 3 phi)
+    assert_allclose(u.joint_angles / u.joint_angles[0], [1, -1, -1], atol=1e-12)
+    assert_allclose(z.joint_angles / z.joint_angles[0], [1, -3, 3], atol=1e-12)
+    assert u.stable and not z.stable
+
+
+TABLE_3 = [  # force, shape, energy factor as printed; the Z force is printed as 3.5199
+    (0.9240, "U", 0.9240),
+    (2.3057, "ZU", 2.3057),
+    (3.5203, "Z", 3.5203),
+]
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_four_link_table_3(method: str) -> None:
+    result = buckling(load_model("paper-four-link").chain, method=method)
+    for mode, (force, shape, factor) in zip(result.modes, TABLE_3, strict=True):
+        assert_allclose(mode.force, force, atol=5e-5)
+        assert_allclose(mode.energy_factor, factor, atol=5e-5)
+        assert mode.shape == shape
+    # the printed 3.5199 is off by 4e-4: a misprint, the energy factor is right
+    assert abs(result.modes[2].force - 3.5199) > 3e-4
+    assert [m.stability_index for m in result.modes] == [0, 1, 2]
+
+
+def test_four_link_table_2_eigenvectors() -> None:
+    """Table 2 lists eigenvectors of B^-1 A as (q1..q4, Fy); compare up to scale."""
+    table = {
+        -1.0822: [0.5185, -0.0902, -0.6156, -0.5721, -0.1296],
+        -0.4337: [0.3863, -0.6009, -0.2026, 0.6628, -0.0966],
+        -0.2841: [0.2062, -0.5713, 0.6623, -0.4356, -0.0516],
+    }
+    a, b = paper_matrices(load_model("paper-four-link").chain)
+    values, vectors = np.linalg.eig(np.linalg.solve(b, a))
+    for lam, expected in table.items():
+        i = int(np.argmin(np.abs(values.real - lam)))
+        assert_allclose(values[i].real, lam, atol=5e-5)
+        v = vectors[:, i].real
+        v = v / np.linalg.norm(v) * np.sign(v @ expected)
+        assert_allclose(v, expected, atol=2e-4)
