@@ -146,10 +146,12 @@ class Chain:
         """A chain of ``links`` equal links and equal joints; ``base_stiffness`` sets joint 1 apart."""
         if isinstance(links, bool) or not isinstance(links, (int, np.integer)) or links < 1:
             raise InputError("links", links, "must be a positive whole number")
-        k = np.full(int(links), float(stiffness))
+        size = int(links)
+        k = np.full(size, as_vector("stiffness", stiffness, 1, nonnegative=True)[0])
         if base_stiffness is not None:
-            k[0] = float(base_stiffness)
-        return cls(np.full(int(links), float(length)), k, initial_angles, tip)  # type: ignore[arg-type]
+            k[0] = as_vector("base_stiffness", base_stiffness, 1, nonnegative=True)[0]
+        lengths = np.full(size, as_vector("length", length, 1, positive=True)[0])
+        return cls(lengths, k, initial_angles, tip)  # type: ignore[arg-type]
 
     @classmethod
     def from_lists(
@@ -187,8 +189,14 @@ class Chain:
         }
 
     def __repr__(self) -> str:
+        def short(values: FloatArray) -> str:
+            if values.size <= 8:
+                return repr(values.tolist())
+            head = ", ".join(f"{v!r}" for v in values[:3].tolist())
+            return f"[{head}, ... ({values.size} values)]"
+
         return (
-            f"Chain(n={self.n}, link_lengths={self.link_lengths.tolist()!r}, "
-            f"joint_stiffness={self.joint_stiffness.tolist()!r}, "
-            f"initial_angles={self.initial_angles.tolist()!r}, tip={self.tip!r})"
+            f"Chain(n={self.n}, link_lengths={short(self.link_lengths)}, "
+            f"joint_stiffness={short(self.joint_stiffness)}, "
+            f"initial_angles={short(self.initial_angles)}, tip={self.tip!r})"
         )
