@@ -52,7 +52,7 @@ def test_bundled_models_are_the_papers_examples() -> None:
     assert {"paper-two-link", "paper-three-link", "paper-four-link", "paper-four-link-z"} <= set(names)
     for name in names:
         model = load_model(name)
-        x, y = tip_position(model.chain.link_lengths, model.chain.initial_angles)
+        _x, y = tip_position(model.chain.link_lengths, model.chain.initial_angles)
         assert abs(y) < 2e-4  # every example starts with its tip on the axis (Table 1: 4 digits)
     assert_allclose(tip_position([1.0] * 4, load_model("paper-four-link-u").chain.initial_angles)[0],
                     3.8, atol=1e-4)
