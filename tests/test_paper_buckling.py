@@ -68,3 +68,29 @@ def test_four_link_table_2_eigenvectors() -> None:
         v = vectors[:, i].real
         v = v / np.linalg.norm(v) * np.sign(v @ expected)
         assert_allclose(v, expected, atol=2e-4)
+
+
+@pytest.mark.parametrize(
+    ("chain", "slope"),
+    [
+        # 2 links: F = 2kq / (L sin q), shortening 2L(1 - cos q)  ->  dF/d(dx) = k / (3 L^2)
+        (Chain([1.5, 1.5], [0.0, 2.0]), 2.0 / (3 * 1.5**2)),
+        # 3 links, U branch: F = k phi / (L sin phi), shortening 2L(1 - cos phi) -> k / (6 L^2)
+        (Chain([0.5] * 3, [0.0, 3.0, 3.0]), 3.0 / (6 * 0.5**2)),
+    ],
+)
+def test_postbuckling_slope_of_exact_branches(chain: Chain, slope: float) -> None:
+    mode = buckling(chain).modes[0]
+    assert_allclose(mode.postbuckling_slope, slope, rtol=1e-12)
+    assert mode.stable
+
+
+def test_postbuckling_slope_tends_to_elastica() -> None:
+    """Euler's elastica, pinned-pinned: P / P_E = 1 + delta / (2 l) + ..., so dP/d(delta) -> pi^2 / 2."""
+    errors = []
+    for n in (50, 100, 200):
+        a = 1.0 / n
+        mode = buckling(Chain.uniform(n, length=a, stiffness=1 / a, base_stiffness=0.0), modes=1).modes[0]
+        errors.append(abs(mode.postbuckling_slope - np.pi**2 / 2))
+    assert errors[-1] < 1e-3
+    assert_allclose(np.log2(errors[0] / errors[1]), 2.0, atol=0.1)
