@@ -101,3 +101,24 @@ def test_console_entry_point_runs() -> None:
                           capture_output=True, text=True, check=False)
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["critical_force"] == pytest.approx(1.0, rel=1e-13)
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["critical", "--links", "100000", "--stiffness", "1", "--modes", "60000"], "GB of memory"),
+        (["critical", "--links", "30000", "--stiffness", "1", "--method", "dense"], "method='dense'"),
+    ],
+)
+def test_requests_too_large_are_refused_before_allocating(
+    capsys: pytest.CaptureFixture[str], argv: list[str], words: str
+) -> None:
+    code, _, err = run(capsys, *argv)
+    assert code == 2 and words in err
+
+
+def test_json_lists_all_modes_of_small_chains_only(capsys: pytest.CaptureFixture[str]) -> None:
+    _, out, _ = run(capsys, "critical", "--links", "50", "--stiffness", "1", "--json")
+    assert len(json.loads(out)["modes"]) == 49
+    _, out, _ = run(capsys, "critical", "--links", "1000", "--stiffness", "1", "--json")
+    assert len(json.loads(out)["modes"]) == 10

@@ -37,6 +37,7 @@ __all__ = ["BucklingMode", "BucklingResult", "Method", "buckling", "critical_for
 FloatArray = NDArray[np.float64]
 Method = Literal["structured", "dense"]
 RESIDUAL_LIMIT = 1e-8  # relative eigen-residual above which a result is flagged (status 1)
+MEMORY_LIMIT = 4e9  # bytes of working arrays a request may need before it is refused
 DENSE_LIMIT = 200  # below this many reduced coordinates "structured" forms H densely
 
 
@@ -190,6 +191,7 @@ def buckling(chain: Chain, *, modes: int | None = None, method: Method = "struct
     solvers = _METHODS.get(method)
     if solvers is None:
         raise InputError("method", method, f"must be one of {', '.join(_METHODS)}")
+    _check_memory(chain, int(modes), method)
     forces, angles, residuals, products, solver = solvers(chain, int(modes))
     described = _describe_modes(chain, forces, angles, residuals)
     worst = max(m.residual for m in described)
@@ -221,10 +223,34 @@ def critical_force(chain: Chain, *, method: Method = "structured") -> float:
 _Solved = tuple[FloatArray, FloatArray, FloatArray, int, str]
 
 
+def _uses_dense_flexibility(dim: int, modes: int) -> bool:
+    return dim <= DENSE_LIMIT or modes > dim // 2
+
+
+def _check_memory(chain: Chain, modes: int, method: str) -> None:
+    """Refuse, before allocating, a request whose working arrays would not fit."""
+    dim = mode_count(chain)
+    if method == "dense":
+        need = 4.0 * 8 * (chain.n + 1) ** 2
+        hint = "use method='structured'"
+    elif _uses_dense_flexibility(dim, modes):
+        need = 3.0 * 8 * dim**2
+        hint = "ask for fewer modes"
+    else:
+        need = 8.0 * dim * min(dim, max(4 * modes + 20, 40))
+        hint = "ask for fewer modes"
+    if need > MEMORY_LIMIT:
+        raise InputError(
+            "modes" if method == "structured" else "method", modes if method == "structured" else method,
+            f"{modes} modes of a {chain.n}-link chain by the {method} method need about "
+            f"{need / 1e9:.0f} GB of memory; {hint}",
+        )
+
+
 def _structured(chain: Chain, modes: int) -> _Solved:
     op = flexibility_operator(chain)
     dim = op.dim
-    if dim <= DENSE_LIMIT or modes > dim // 2:
+    if _uses_dense_flexibility(dim, modes):
         h = op.dense()
         values, vectors = np.linalg.eigh(h)
         order = np.argsort(values)[::-1][:modes]

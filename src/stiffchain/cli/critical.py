@@ -6,11 +6,13 @@ import argparse
 import json
 from typing import Any
 
-from ..buckling import buckling
+from ..buckling import buckling, mode_count
 from ..sensitivity import force_sensitivities
 from .options import add_chain_options, chain_from_args
 
 __all__ = ["register", "run"]
+
+JSON_ALL_MODES = 200  # --json lists every mode of chains with at most this many
 
 
 def register(sub: Any) -> None:
@@ -23,7 +25,8 @@ def register(sub: Any) -> None:
     )
     add_chain_options(parser)
     parser.add_argument("--modes", type=int, metavar="K",
-                        help="how many of the lowest modes (default: all, at most 10 in the table)")
+                        help="how many of the lowest modes (default: 10 in the table; all in --json "
+                        f"up to {JSON_ALL_MODES} modes, else 10)")
     parser.add_argument("--method", choices=("structured", "dense"), default="structured",
                         help="structured: O(n) per mode (default); dense: the paper's Algorithm 1")
     parser.add_argument("--sensitivity", action="store_true",
@@ -36,8 +39,9 @@ def run(args: argparse.Namespace) -> int:
     """Solve and print; return the exit code (1 if a residual check failed)."""
     name, chain = chain_from_args(args)
     modes = args.modes
-    if modes is None and not args.json:
-        modes = min(10, chain.n - 1 if chain.tip == "roller" else chain.n)
+    if modes is None:
+        total = mode_count(chain)
+        modes = min(total, 10) if not args.json or total > JSON_ALL_MODES else total
     result = buckling(chain, modes=modes, method=args.method)
     sens = force_sensitivities(chain, result=result) if args.sensitivity else ()
     if args.json:
