@@ -67,6 +67,11 @@ class Equilibrium:
         Smallest eigenvalue of the reduced Hessian (``nan`` if not computed).
     tangent_stiffness : float
         ``d fx / d x`` at fixed ``y`` (``nan`` if not computed).
+    status : int
+        0 = converged near the starting guess; 1 = converged, but far from the guess
+        (possibly on another branch: ``message`` says how far).
+    message : str
+        What the solver has to say about this point.
     """
 
     chain: Chain
@@ -78,6 +83,8 @@ class Equilibrium:
     index: int
     min_eigenvalue: float = float("nan")
     tangent_stiffness: float = float("nan")
+    status: int = 0
+    message: str = "converged"
 
     @property
     def stable(self) -> bool:

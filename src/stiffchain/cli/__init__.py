@@ -16,7 +16,7 @@ from ..errors import StiffchainError
 
 __all__ = ["main"]
 
-SUBCOMMANDS = ("critical",)
+SUBCOMMANDS = ("critical", "reproduce", "plot", "curve")
 EXIT_BAD_INPUT = 2
 EXIT_FAILED = 1
 

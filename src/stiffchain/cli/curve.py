@@ -1,0 +1,234 @@
+"""``stiffchain curve``: the force-deflection curve of a chain whose tip slides on its roller.
+
+Sign convention: ``fx``, ``fy`` are the force applied to the tip in the base frame
+(compression has ``fx < 0``); ``dx = x0 - x`` is the shortening and ``dy = y - y0``,
+``(x0, y0)`` the unloaded tip.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import io
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..model import Chain
+from ..path import Branch
+from .options import add_chain_options, chain_from_args
+
+__all__ = ["register", "run"]
+
+CSV_FIELDS = ("dx", "dy", "fx", "fy", "index", "stable", "tangent_stiffness", "min_eigenvalue", "shape",
+              "residual")
+
+
+def register(sub: Any) -> None:
+    """Add the ``curve`` parser to the subcommand set ``sub``."""
+    parser = sub.add_parser(
+        "curve",
+        help="force-deflection curve under tip shortening (tip on its roller), with events",
+        description="Follow the equilibria of a chain whose tip is pushed along its roller line: "
+        "force, stability index, tangent stiffness and shape at each shortening dx = x0 - x, and the "
+        "events on the way (bifurcation, fold, stability_change, shape_change, quasi_buckling, jump). "
+        "Forces are applied to the tip in the base frame: compression has fx < 0.",
+    )
+    add_chain_options(parser, initial_angles=True)
+    parser.add_argument("--dx-max", type=float, metavar="D",
+                        help="largest shortening (negative = tension; default 0.5 of the total length)")
+    parser.add_argument("--points", type=int, default=21, metavar="N",
+                        help="number of evenly spaced points from 0 to --dx-max (default 21)")
+    parser.add_argument("--at", type=float, nargs="+", metavar="D",
+                        help="solve exactly at these shortenings instead of a range")
+    parser.add_argument("--path", choices=("followed", "global"), default="followed",
+                        help="followed: continuation from the unloaded chain (history); "
+                        "global: the global energy minimum at every dx (the paper's choice)")
+    parser.add_argument("--branches", action="store_true",
+                        help="list every branch from every bifurcation with its mode, sign and stability")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--csv", metavar="FILE", help="also write the points to FILE (CSV)")
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Compute, print, and write the CSV if asked; return the exit code."""
+    name, chain = chain_from_args(args)
+    if chain.tip != "roller":
+        raise InputError("--tip", chain.tip, "curve pushes the tip along its roller: use --tip roller")
+    if args.at is not None and args.dx_max is not None:
+        raise InputError("--at", args.at, "give --at or --dx-max/--points, not both")
+    if args.points is not None and args.points < 1:
+        raise InputError("--points", args.points, "must be at least 1")
+    if args.at is not None:
+        values = np.asarray(args.at, dtype=float)
+    else:
+        dx_max = 0.5 * chain.total_length if args.dx_max is None else float(args.dx_max)
+        if not math.isfinite(dx_max):
+            raise InputError("--dx-max", dx_max, "must be finite")
+        values = np.linspace(0.0, dx_max, args.points) if args.points > 1 else np.array([dx_max])
+    flag = "--at" if args.at is not None else "--dx-max"
+    if not np.all(np.isfinite(values)):
+        raise InputError(flag, values.tolist(), "must be finite")
+    from ..continuation import _check_reach
+
+    for value in values:
+        _check_reach(chain, float(value), flag)
+    if args.branches:
+        return _run_branches(args, name, chain, values)
+    branch = _followed(chain, values) if args.path == "followed" else _global(chain, values)
+    if args.csv:
+        _write_csv(Path(args.csv), branch)
+    if args.json:
+        data = {"model": name, "chain": chain.to_dict(), "path": args.path, **_branch_json(branch)}
+        print(json.dumps(_clean(data), indent=2, allow_nan=False))
+    else:
+        print(_table(name, chain, branch, args.path))
+    return 0 if branch.status == 0 else 1
+
+
+def _followed(chain: Chain, values: np.ndarray) -> Branch:
+    from ..continuation import curve
+
+    return curve(chain, values)
+
+
+def _global(chain: Chain, values: np.ndarray) -> Branch:
+    try:
+        from ..equilibria import global_path
+    except ImportError as exc:  # pragma: no cover - depends on the installed modules
+        raise InputError("--path", "global",
+                         "the global-minimum path is not available in this build") from exc
+    result: Branch = global_path(chain, values)
+    return result
+
+
+def _run_branches(args: argparse.Namespace, name: str, chain: Chain, values: np.ndarray) -> int:
+    from ..continuation import bifurcation_branches, buckled_branches
+
+    dx_max = float(np.max(values))
+    if dx_max <= 0:
+        raise InputError("--dx-max", dx_max, "branches are traced towards positive shortening")
+    if chain.is_straight:
+        branches = buckled_branches(chain, dx_max=dx_max, steps=max(50, 2 * values.size))
+    else:
+        branches = bifurcation_branches(chain, dx_max=dx_max, steps=max(50, 2 * values.size))
+    if args.json:
+        data = {"model": name, "chain": chain.to_dict(),
+                "branches": [dict(_branch_json(b), label=b.label, mode=b.mode, sign=b.sign,
+                                  start=_start(b)) for b in branches]}
+        print(json.dumps(_clean(data), indent=2, allow_nan=False))
+    else:
+        lines = [f"{name}: {chain.n} links, {len(branches)} branches traced to dx = {dx_max:g}", "",
+                 f"{'branch':<10} {'mode':>4} {'sign':>4} {'start dx':>10} {'start fx':>12} "
+                 f"{'stable':<8} {'index':>5} {'end dx':>10} {'end fx':>12}  status"]
+        for b in branches:
+            first, last = b.points[0], b.points[-1]
+            after = b.points[1] if len(b.points) > 1 else first
+            lines.append(
+                f"{b.label:<10} {b.mode if b.mode is not None else '-':>4} {b.sign:>+4d} {first.dx:>10.5g} "
+                f"{first.fx:>12.8g} {'yes' if after.stable else 'no':<8} {after.index:>5} {last.dx:>10.5g} "
+                f"{last.fx:>12.8g}  {b.message}")
+        print("\n".join(lines))
+    if args.csv:
+        _write_csv(Path(args.csv), *branches)
+    return 0 if all(b.status == 0 for b in branches) else 1
+
+
+def _start(b: Branch) -> dict[str, object]:
+    first = b.points[0]
+    after = b.points[1] if len(b.points) > 1 else first
+    return {"dx": first.dx, "fx": first.fx, "stable": after.stable, "index": after.index}
+
+
+def _branch_json(branch: Branch) -> dict[str, object]:
+    return {
+        "status": branch.status,
+        "message": branch.message,
+        "points": [p.to_dict() for p in branch.points],
+        "events": [dict(e.to_dict(), dy=e.point.dy if e.point is not None else None) for e in branch.events],
+    }
+
+
+def _clean(value: Any) -> Any:
+    """JSON-safe: non-finite floats (an infinite stiffness of a straight chain) become null."""
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+def _write_csv(path: Path, *branches: Branch) -> None:
+    """Write the points atomically: a temporary file in the same folder, then a rename."""
+    buffer = io.StringIO()
+    n = branches[0].points[0].chain.n if branches and branches[0].points else 0
+    writer = csv.writer(buffer, lineterminator="\n")
+    many = len(branches) > 1
+    writer.writerow((["branch"] if many else []) + list(CSV_FIELDS) + [f"q{i}" for i in range(1, n + 1)])
+    for b in branches:
+        for p in b.points:
+            row = p.to_dict()
+            writer.writerow(([b.label] if many else []) + [_csv_value(row[f]) for f in CSV_FIELDS]
+                            + [repr(float(a)) for a in p.joint_angles])
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError("--csv", str(path), f"folder {str(folder)!r} does not exist")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
+            handle.write(buffer.getvalue())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def _csv_value(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        if math.isfinite(value):
+            return repr(value)
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    return str(value)
+
+
+def _table(name: str, chain: Chain, branch: Branch, path: str) -> str:
+    lines = [
+        f"{name}: {chain.n} links, total length {chain.total_length:g}, tip on its roller; path {path}",
+        "forces applied to the tip (compression: fx < 0); dx = x0 - x shortening",
+        "",
+        f"{'dx':>10} {'fx':>13} {'fy':>11} {'index':>5} {'stable':<6} {'dfx/dx':>11} {'shape':<8}",
+    ]
+    for p in branch.points:
+        kt = "inf" if math.isinf(p.tangent_stiffness) else f"{p.tangent_stiffness:.5g}"
+        lines.append(f"{p.dx:>10.5g} {p.fx:>13.8g} {p.fy:>11.4g} {p.index:>5} "
+                     f"{'yes' if p.stable else 'no':<6} {kt:>11} {p.shape:<8}")
+    lines.append("")
+    if branch.events:
+        lines.append("events:")
+        for e in branch.events:
+            lines.append(f"  {e.kind:<17} dx = {e.dx:<12.6g} fx = {e.fx:<14.8g} {e.detail}")
+    else:
+        lines.append("events: none")
+    if branch.status:
+        lines.append(f"warning: {branch.message}")
+    elif branch.message not in ("", "completed"):
+        lines.append(f"note: {branch.message}")
+    return "\n".join(lines)
+

@@ -1,0 +1,440 @@
+"""Plots of paths, shapes, buckling modes and energy landscapes (matplotlib).
+
+Every function takes an optional ``ax`` (a new figure is made when it is ``None``) and
+returns what it drew, so that callers can compose panels and tests can inspect lines.
+Nothing here picks a backend: under ``MPLBACKEND=Agg`` (tests, the ``reproduce``
+command) no window opens.
+
+One visual scheme, set in :data:`STABLE` / :data:`UNSTABLE` and :data:`EVENT_MARKERS`,
+is used everywhere: stable equilibria are drawn solid in blue, unstable ones dashed in
+red, and every event kind has its own marker.  Forces are shown in units of ``k/L`` and
+lengths in units of ``L`` (``L`` the mean link length, ``k`` the largest joint
+stiffness of the chain, see :func:`scales`).  The axial force is drawn as the
+compression ``-f_x`` (positive for a pushed tip), the way the paper draws it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .buckling import BucklingResult
+from .errors import InputError
+from .kinematics import joint_positions
+from .model import Chain
+from .path import Branch, Equilibrium
+
+__all__ = [
+    "EVENT_MARKERS",
+    "STABLE",
+    "UNSTABLE",
+    "EnergyCurve",
+    "plot_energy_curves",
+    "plot_energy_map",
+    "plot_force_deflection",
+    "plot_mode_shapes",
+    "plot_shapes",
+    "scales",
+    "stability_style",
+]
+
+FloatArray = NDArray[np.float64]
+Component = Literal["fx", "fy"]
+
+STABLE: dict[str, Any] = {"color": "#1f4e9c", "linestyle": "-", "linewidth": 1.8}
+UNSTABLE: dict[str, Any] = {"color": "#c8102e", "linestyle": "--", "linewidth": 1.4}
+EVENT_MARKERS: dict[str, dict[str, Any]] = {
+    "bifurcation": {"marker": "o", "color": "black", "label": "bifurcation"},
+    "fold": {"marker": "^", "color": "#7b3294", "label": "fold"},
+    "stability_change": {"marker": "s", "color": "#e66101", "label": "stability change"},
+    "shape_change": {"marker": "D", "color": "#008837", "label": "shape change"},
+    "quasi_buckling": {"marker": "*", "color": "#d4a000", "label": "quasi-buckling"},
+    "jump": {"marker": "X", "color": "#444444", "label": "jump"},
+}
+CRITICAL_MARKERS: dict[str, dict[str, Any]] = {
+    "minimum": {"marker": "o", "color": STABLE["color"], "label": "minimum (stable)"},
+    "maximum": {"marker": "^", "color": UNSTABLE["color"], "label": "maximum (unstable)"},
+    "saddle": {"marker": "X", "color": "#e66101", "label": "saddle (unstable)"},
+}
+
+
+def stability_style(stable: bool) -> dict[str, Any]:
+    """Line properties for a stable or an unstable piece of path (a copy, safe to modify)."""
+    return dict(STABLE if stable else UNSTABLE)
+
+
+def scales(chain: Chain) -> tuple[float, float]:
+    """Length and stiffness units ``(L, k)`` of ``chain``: mean link length, largest joint stiffness.
+
+    >>> scales(Chain([1.0, 1.0, 1.0], [0.0, 2.0, 2.0]))
+    (1.0, 2.0)
+    """
+    k = float(np.max(chain.joint_stiffness))
+    return float(np.mean(chain.link_lengths)), k if k > 0 else 1.0
+
+
+def _axes(ax: Any) -> Any:
+    if ax is not None:
+        return ax
+    import matplotlib.pyplot as plt
+
+    _, ax = plt.subplots(figsize=(6.0, 4.2), layout="constrained")
+    return ax
+
+
+def _runs(flags: Sequence[bool]) -> list[tuple[int, int, bool]]:
+    """Maximal runs ``(start, stop, flag)`` of equal ``flags``, neighbouring runs sharing a point."""
+    runs: list[tuple[int, int, bool]] = []
+    start = 0
+    for i in range(1, len(flags) + 1):
+        if i == len(flags) or flags[i] != flags[start]:
+            runs.append((start, i, flags[start]))
+            start = i
+    return runs
+
+
+def _branch_values(branch: Branch, component: Component, length: float, stiffness: float) -> tuple[
+    FloatArray, FloatArray
+]:
+    """``(dx / L, F L / k)`` of a branch, ``F`` the compression ``-fx`` or the lateral ``fy``."""
+    x = branch.array("dx") / length
+    y = -branch.array("fx") if component == "fx" else branch.array("fy")
+    return x, y * length / stiffness
+
+
+def plot_force_deflection(
+    branches: Branch | Iterable[Branch],
+    ax: Any = None,
+    *,
+    component: Component = "fx",
+    events: bool = True,
+    labels: bool = True,
+    color_by: Literal["stability", "branch"] = "stability",
+) -> Any:
+    """Force against tip shortening for one or more paths.
+
+    Each branch is split where its ``stable`` flag changes: stable pieces solid, unstable
+    pieces dashed (:func:`stability_style`).  Events are drawn with the markers of
+    :data:`EVENT_MARKERS`, one legend entry per kind.
+
+    Parameters
+    ----------
+    branches
+        A :class:`~stiffchain.path.Branch` or several (all of the same chain scale).
+    ax
+        Axes to draw on; default a new figure.
+    component
+        ``"fx"``: the axial compression ``-f_x L/k``; ``"fy"``: the lateral force ``f_y L/k``.
+    events
+        Mark the branches' events.
+    labels
+        Write each branch's ``label`` next to its last point.
+    color_by
+        ``"stability"`` (default): blue/red by stability; ``"branch"``: one colour per
+        branch, line style still by stability.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        The axes drawn on.
+    """
+    if component not in ("fx", "fy"):
+        raise InputError("component", component, "must be 'fx' or 'fy'")
+    items = [branches] if isinstance(branches, Branch) else list(branches)
+    ax = _axes(ax)
+    drawn = [b for b in items if b.points]
+    if not drawn:
+        ax.text(0.5, 0.5, "no equilibria", ha="center", va="center", transform=ax.transAxes)
+        return ax
+    length, stiffness = scales(drawn[0].points[0].chain)
+    cycle = [c["color"] for c in _color_cycle()]
+    seen_stability: set[bool] = set()
+    seen_events: set[str] = set()
+    for b_index, branch in enumerate(drawn):
+        x, y = _branch_values(branch, component, length, stiffness)
+        flags = [p.stable for p in branch.points]
+        for start, stop, stable in _runs(flags):
+            stop_incl = min(stop + 1, len(flags))
+            style = stability_style(stable)
+            if color_by == "branch":
+                style["color"] = cycle[b_index % len(cycle)]
+            label = None
+            if color_by == "stability" and stable not in seen_stability:
+                label = "stable" if stable else "unstable"
+                seen_stability.add(stable)
+            ax.plot(x[start:stop_incl], y[start:stop_incl], label=label, **style)
+        if color_by == "branch" and branch.label:
+            ax.plot([], [], color=cycle[b_index % len(cycle)], label=branch.label)
+        elif labels and branch.label:
+            ax.annotate(branch.label, (x[-1], y[-1]), xytext=(3, 2), textcoords="offset points",
+                        fontsize=8, color=stability_style(flags[-1])["color"])
+        if events:
+            for event in branch.events:
+                spec = EVENT_MARKERS.get(event.kind, {"marker": "x", "color": "gray", "label": event.kind})
+                if event.point is not None:
+                    ex = event.point.dx / length
+                    ey = (-event.point.fx if component == "fx" else event.point.fy) * length / stiffness
+                else:
+                    if component != "fx":
+                        continue
+                    ex, ey = event.dx / length, -event.fx * length / stiffness
+                label = spec["label"] if event.kind not in seen_events else None
+                seen_events.add(event.kind)
+                ax.plot([ex], [ey], linestyle="none", marker=spec["marker"], color=spec["color"],
+                        markersize=8, markeredgecolor="black", markeredgewidth=0.6, label=label, zorder=5)
+    ax.set_xlabel(r"tip shortening $\delta_x / L$")
+    ax.set_ylabel(r"compression $-f_x L / k$" if component == "fx" else r"lateral force $f_y L / k$")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    return ax
+
+
+def _color_cycle() -> list[dict[str, str]]:
+    import matplotlib as mpl
+
+    return list(mpl.rcParams["axes.prop_cycle"])
+
+
+def plot_shapes(
+    points: Iterable[Equilibrium],
+    ax: Any = None,
+    *,
+    colorbar: bool = True,
+    cmap: str = "viridis",
+) -> Any:
+    """Chain shapes along a path: one polyline per equilibrium, coloured by the shortening.
+
+    Parameters
+    ----------
+    points
+        Equilibria of one chain, e.g. a thinned ``branch.points``.
+    ax
+        Axes to draw on; default a new figure.
+    colorbar
+        Add a colour bar of ``delta_x / L``.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    import matplotlib as mpl
+
+    items = list(points)
+    ax = _axes(ax)
+    if not items:
+        ax.text(0.5, 0.5, "no equilibria", ha="center", va="center", transform=ax.transAxes)
+        return ax
+    length, _ = scales(items[0].chain)
+    dxs = np.array([p.dx for p in items]) / length
+    low, high = float(dxs.min()), float(dxs.max())
+    norm = mpl.colors.Normalize(vmin=low, vmax=high if high > low else low + 1.0)
+    colormap = mpl.colormaps[cmap]
+    for p, dx in zip(items, dxs, strict=True):
+        xy = joint_positions(p.chain.link_lengths, p.joint_angles) / length
+        ax.plot(xy[:, 0], xy[:, 1], marker="o", markersize=3.5, color=colormap(norm(dx)),
+                linestyle="-" if p.stable else "--", linewidth=1.4)
+    ax.plot([0], [0], marker="^", markersize=10, color="black", linestyle="none", label="base")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel(r"$x / L$")
+    ax.set_ylabel(r"$y / L$")
+    ax.grid(True, alpha=0.3)
+    if colorbar:
+        mappable = mpl.cm.ScalarMappable(norm=norm, cmap=colormap)
+        ax.figure.colorbar(mappable, ax=ax, label=r"$\delta_x / L$", shrink=0.8)
+    return ax
+
+
+def plot_mode_shapes(
+    result: BucklingResult,
+    ax: Any = None,
+    *,
+    amplitude: float = 0.15,
+) -> Any:
+    """The buckling modes of a straight chain, stacked, each labelled with force, shape and stability.
+
+    Each mode ``q`` is drawn linearised, as the buckling analysis sees it: joint ``i`` at
+    ``(sum_{j<=i} L_j, mu sum_{j<=i} L_j theta_j)``, ``mu`` chosen so that the largest
+    lateral deflection is ``amplitude`` times the chain length (the mode's sign is the
+    one :mod:`stiffchain.buckling` fixes).
+
+    Parameters
+    ----------
+    result
+        Output of :func:`stiffchain.buckling`.
+    ax
+        Axes to draw on; default a new figure.
+    amplitude
+        Drawn deflection as a fraction of the total length.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    if not amplitude > 0:
+        raise InputError("amplitude", amplitude, "must be positive")
+    ax = _axes(ax)
+    chain = result.chain
+    length, force = scales(chain)
+    total = chain.total_length / length
+    gap = 4.0 * amplitude * total
+    for i, mode in enumerate(result.modes):
+        theta = np.cumsum(mode.joint_angles)
+        lateral = np.cumsum(chain.link_lengths * theta)
+        mu = amplitude * chain.total_length / max(float(np.max(np.abs(lateral))), 1e-300)
+        xy = np.zeros((chain.n + 1, 2))
+        xy[1:, 0] = np.cumsum(chain.link_lengths) / length
+        xy[1:, 1] = mu * lateral / length
+        offset = -i * gap
+        style = stability_style(mode.stable)
+        ax.plot([0, total], [offset, offset], color="0.75", linewidth=0.8)
+        ax.plot(xy[:, 0], xy[:, 1] + offset, marker="o", markersize=4, **style)
+        ax.text(total * 1.03, offset,
+                f"mode {i + 1}: {mode.shape}\nP = {mode.force * length / force:.4f} k/L\n"
+                f"{'stable' if mode.stable else 'unstable'}",
+                va="center", fontsize=8, color=style["color"])
+    ax.set_xlim(-0.05 * total, total * 1.45)
+    ax.set_ylim(-(len(result.modes) - 1) * gap - 2 * amplitude * total, 2 * amplitude * total)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_yticks([])
+    ax.set_xlabel(r"$x / L$")
+    ax.set_title(f"buckling modes, {chain.n} links ({chain.tip} tip)", fontsize=10)
+    return ax
+
+
+@dataclass(frozen=True)
+class EnergyCurve:
+    """One curve of an energy plot: ``energy : (m,)`` against ``deflection : (m,)``.
+
+    ``label`` names the curve (e.g. the force).  Local minima of the curve are the
+    stable equilibria at that load, local maxima the unstable ones.
+    """
+
+    label: str
+    deflection: FloatArray
+    energy: FloatArray
+
+
+def _interior_extrema(values: FloatArray) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    d = np.diff(values)
+    minima = np.flatnonzero((d[:-1] < 0) & (d[1:] >= 0)) + 1
+    maxima = np.flatnonzero((d[:-1] > 0) & (d[1:] <= 0)) + 1
+    return minima, maxima
+
+
+def plot_energy_curves(
+    curves: Iterable[EnergyCurve],
+    ax: Any = None,
+    *,
+    xlabel: str = r"deflection $\Delta / L$",
+    ylabel: str = r"potential energy $V / k$",
+    mark_extrema: bool = True,
+) -> Any:
+    """Energy curves (Fig. 2b, 3b, 9 of the paper), local minima and maxima marked.
+
+    Minima (stable equilibria) get the stable colour and a filled circle, maxima
+    (unstable) the unstable colour and an open triangle; extrema at the ends of a curve
+    are not marked (they are not equilibria of the plotted range).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    ax = _axes(ax)
+    cycle = [c["color"] for c in _color_cycle()]
+    marked = {"min": False, "max": False}
+    for i, curve in enumerate(curves):
+        x = np.asarray(curve.deflection, dtype=float)
+        v = np.asarray(curve.energy, dtype=float)
+        if x.shape != v.shape or x.ndim != 1:
+            raise InputError("curves", curve.label, "deflection and energy must be 1-D arrays of one size")
+        ax.plot(x, v, color=cycle[i % len(cycle)], linewidth=1.4, label=curve.label)
+        if not mark_extrema or x.size < 3:
+            continue
+        minima, maxima = _interior_extrema(v)
+        if minima.size:
+            ax.plot(x[minima], v[minima], linestyle="none", marker="o", color=STABLE["color"],
+                    markersize=6, label=None if marked["min"] else "minimum (stable)", zorder=5)
+            marked["min"] = True
+        if maxima.size:
+            ax.plot(x[maxima], v[maxima], linestyle="none", marker="^", markerfacecolor="none",
+                    markeredgecolor=UNSTABLE["color"], markersize=7,
+                    label=None if marked["max"] else "maximum (unstable)", zorder=5)
+            marked["max"] = True
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    return ax
+
+
+def plot_energy_map(
+    energy_map: Any,
+    ax: Any = None,
+    *,
+    levels: int = 30,
+    colorbar: bool = True,
+) -> Any:
+    """Contour map of an energy landscape with its critical points marked.
+
+    ``energy_map`` is a :class:`stiffchain.energy_map.EnergyMap` or any object with
+    grid axes ``x : (nx,)`` and ``y : (ny,)``, values ``energy : (ny, nx)`` (``nan``
+    where the coordinates are unreachable), optional ``x_label``/``y_label``, and
+    ``critical_points``: items with ``kind`` in {"minimum", "maximum", "saddle"} and
+    coordinates ``x``, ``y`` (or ``coordinates``).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    x, y, energy = _map_arrays(energy_map)
+    ax = _axes(ax)
+    finite = np.isfinite(energy)
+    if not finite.any():
+        ax.text(0.5, 0.5, "no reachable configuration", ha="center", va="center", transform=ax.transAxes)
+        return ax
+    filled = ax.contourf(x, y, np.ma.masked_invalid(energy), levels=levels, cmap="cividis")
+    ax.contour(x, y, np.ma.masked_invalid(energy), levels=levels, colors="white", linewidths=0.3, alpha=0.5)
+    if colorbar:
+        ax.figure.colorbar(filled, ax=ax, label=getattr(energy_map, "energy_label", r"strain energy $E / k$"))
+    seen: set[str] = set()
+    points = list(getattr(energy_map, "critical_points", ()) or ())
+    size, edge = (10.0, 1.0) if len(points) <= 12 else (4.0, 0.3)  # a dx-phi map has one per row
+    for point in points:
+        kind = str(getattr(point, "kind", ""))
+        spec = CRITICAL_MARKERS.get(kind, {"marker": "x", "color": "gray", "label": kind})
+        px, py = _point_xy(point)
+        ax.plot([px], [py], linestyle="none", marker=spec["marker"], color=spec["color"], markersize=size,
+                markeredgecolor="white", markeredgewidth=edge,
+                label=spec["label"] if kind not in seen else None, zorder=5)
+        seen.add(kind)
+    ax.set_xlabel(getattr(energy_map, "x_label", "x"))
+    ax.set_ylabel(getattr(energy_map, "y_label", "y"))
+    if seen:
+        ax.legend(fontsize=8, loc="best", framealpha=0.85)
+    return ax
+
+
+def _map_arrays(energy_map: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
+    try:
+        x = np.asarray(energy_map.x, dtype=float)
+        y = np.asarray(energy_map.y, dtype=float)
+        energy = np.asarray(energy_map.energy, dtype=float)
+    except AttributeError as exc:
+        raise InputError("energy_map", type(energy_map).__name__,
+                         "needs grid axes x, y and an energy array") from exc
+    if energy.shape != (y.size, x.size):
+        raise InputError("energy_map", energy.shape,
+                         f"energy must have shape (ny, nx) = ({y.size}, {x.size})")
+    return x, y, energy
+
+
+def _point_xy(point: Any) -> tuple[float, float]:
+    if hasattr(point, "x") and hasattr(point, "y"):
+        return float(point.x), float(point.y)
+    coords: ArrayLike = point.coordinates
+    c = np.asarray(coords, dtype=float)
+    return float(c[0]), float(c[1])

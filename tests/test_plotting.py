@@ -1,0 +1,209 @@
+"""Plots: they draw what they are given, in the one style, and the images are not blank."""
+
+from __future__ import annotations
+
+import io
+import math
+from dataclasses import dataclass
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.image as mpimg
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+from numpy.testing import assert_allclose
+
+from stiffchain import Chain, InputError, buckling
+from stiffchain.path import Branch, Event
+from stiffchain.plotting import (
+    EVENT_MARKERS,
+    STABLE,
+    UNSTABLE,
+    EnergyCurve,
+    plot_energy_curves,
+    plot_energy_map,
+    plot_force_deflection,
+    plot_mode_shapes,
+    plot_shapes,
+    scales,
+    stability_style,
+)
+from stiffchain.report import three_link_u_branch, two_link_branch, two_link_energy
+
+
+def _axes() -> object:
+    return Figure(figsize=(5, 4)).add_subplot()
+
+
+def _colours(fig: Figure) -> int:
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=60)
+    buffer.seek(0)
+    image = mpimg.imread(buffer)
+    return len(np.unique(image.reshape(-1, image.shape[-1]), axis=0))
+
+
+def _straight_then_buckled() -> Branch:
+    """The straight two-link chain loaded past F_c (stable, then unstable) joined to eq. 1."""
+    from stiffchain.reproduce import _straight_branch
+
+    straight = _straight_branch(Chain([1.0, 1.0], [0.0, 1.0]), np.linspace(0.0, 3.0, 31))
+    return straight
+
+
+def test_force_deflection_splits_at_stability_change() -> None:
+    ax = _axes()
+    branch = _straight_then_buckled()
+    plot_force_deflection(branch, ax=ax, events=False)
+    lines = [line for line in ax.get_lines() if line.get_xdata().size > 1]
+    styles = sorted(line.get_linestyle() for line in lines)
+    assert styles == ["-", "--"]
+    solid = next(line for line in lines if line.get_linestyle() == "-")
+    dashed = next(line for line in lines if line.get_linestyle() == "--")
+    # the straight chain is stable up to F_c = 2 k/L (eq. 2) and unstable beyond
+    assert max(solid.get_ydata()) == pytest.approx(2.0, abs=0.11)
+    assert min(dashed.get_ydata()) == pytest.approx(2.0, abs=0.11)
+    assert solid.get_color() == STABLE["color"] and dashed.get_color() == UNSTABLE["color"]
+    assert {t.get_text() for t in ax.get_legend().get_texts()} == {"stable", "unstable"}
+
+
+def test_force_deflection_plots_compression_in_units() -> None:
+    ax = _axes()
+    branch = two_link_branch(0.0, np.linspace(0.1, 1.0, 10), length=2.0, stiffness=3.0)
+    plot_force_deflection(branch, ax=ax)
+    line = ax.get_lines()[0]
+    p = branch.points[3]
+    # x in units of L = 2, force as compression in units of k/L = 1.5
+    assert_allclose(line.get_xdata()[3], p.dx / 2.0, rtol=1e-12)
+    assert_allclose(line.get_ydata()[3], -p.fx / 1.5, rtol=1e-12)
+    assert "L" in ax.get_xlabel() and "k" in ax.get_ylabel()
+
+
+def test_events_get_their_markers_and_legend() -> None:
+    base = three_link_u_branch(np.linspace(0.05, 1.0, 12))
+    events = (Event("bifurcation", dx=0.0, fx=-1.0), Event("fold", dx=base.points[5].dx, fx=base.points[5].fx,
+                                                            point=base.points[5]))
+    branch = Branch(points=base.points, events=events, label="U")
+    ax = _axes()
+    plot_force_deflection(branch, ax=ax)
+    markers = {line.get_marker() for line in ax.get_lines() if line.get_linestyle() in ("None", "none", "")}
+    assert {EVENT_MARKERS["bifurcation"]["marker"], EVENT_MARKERS["fold"]["marker"]} <= markers
+    labels = {t.get_text() for t in ax.get_legend().get_texts()}
+    assert {"bifurcation", "fold"} <= labels
+
+
+def test_lateral_component_and_bad_component() -> None:
+    ax = _axes()
+    plot_force_deflection(three_link_u_branch([0.2, 0.4]), ax=ax, component="fy")
+    assert_allclose(ax.get_lines()[0].get_ydata(), 0.0, atol=1e-12)
+    with pytest.raises(InputError, match="component"):
+        plot_force_deflection(three_link_u_branch([0.2]), ax=_axes(), component="fz")  # type: ignore[arg-type]
+
+
+def test_figure_is_not_blank() -> None:
+    fig = Figure(figsize=(4, 3))
+    plot_force_deflection(two_link_branch(0.0, np.linspace(0.01, 2.0, 50)), ax=fig.add_subplot())
+    assert _colours(fig) > 10
+    assert _colours(Figure(figsize=(4, 3))) == 1  # the check can fail: an empty figure has one colour
+
+
+def test_shapes_draws_each_configuration() -> None:
+    branch = three_link_u_branch(np.linspace(0.1, 1.0, 5))
+    fig = Figure()
+    ax = fig.add_subplot()
+    plot_shapes(branch.points, ax=ax)
+    chains = [line for line in ax.get_lines() if line.get_xdata().size == 4]
+    assert len(chains) == 5
+    # the last drawn chain is the configuration (phi, -phi, -phi) at phi = 1
+    assert_allclose(chains[-1].get_ydata(), [0.0, math.sin(1.0), math.sin(1.0), 0.0], atol=1e-12)
+    assert _colours(fig) > 10
+
+
+def test_mode_shapes_label_every_mode() -> None:
+    result = buckling(Chain.uniform(4))
+    ax = _axes()
+    plot_mode_shapes(result, ax=ax)
+    texts = " ".join(t.get_text() for t in ax.texts)
+    for mode in result.modes:
+        assert f"{mode.force:.4f}" in texts and mode.shape in texts
+    drawn = [line for line in ax.get_lines() if line.get_xdata().size == 5]
+    assert len(drawn) == 3
+    # linearised modes: every tip sits on its axis (the roller)
+    for i, line in enumerate(drawn):
+        assert_allclose(line.get_ydata()[-1], drawn[i].get_ydata()[0], atol=1e-12)
+    assert drawn[0].get_linestyle() == "-" and drawn[1].get_linestyle() == "--"
+    with pytest.raises(InputError, match="amplitude"):
+        plot_mode_shapes(result, ax=_axes(), amplitude=0.0)
+
+
+def test_energy_curves_mark_the_equilibrium_of_eq1() -> None:
+    """The minimum of V(q) at F = 3 k/L lies where eq. 1 gives F = 3 k/L."""
+    q = np.linspace(0.0, 2.6, 2601)
+    delta, v = two_link_energy(0.0, 3.0, q)
+    ax = _axes()
+    plot_energy_curves([EnergyCurve("F = 3", delta, v)], ax=ax)
+    minimum = next(line for line in ax.get_lines() if line.get_label() == "minimum (stable)")
+    maximum = [line for line in ax.get_lines() if line.get_label() == "maximum (unstable)"]
+    assert not maximum  # q = 0 is the end of the plotted range, not an interior extremum
+    from scipy.optimize import brentq
+
+    q_star = brentq(lambda a: 2 * a / math.sin(a) - 3.0, 0.1, 2.5)
+    assert_allclose(minimum.get_xdata()[0], 2 * (1 - math.cos(q_star)), atol=5e-3)
+    with pytest.raises(InputError):
+        plot_energy_curves([EnergyCurve("bad", np.zeros(3), np.zeros(4))], ax=_axes())
+
+
+@dataclass(frozen=True)
+class _Point:
+    coordinates: tuple[float, float]
+    kind: str
+
+
+@dataclass(frozen=True)
+class _Map:
+    x: np.ndarray
+    y: np.ndarray
+    energy: np.ndarray
+    critical_points: tuple[_Point, ...]
+    x_label: str = "q1"
+    y_label: str = "q2"
+
+
+def test_energy_map_marks_critical_points() -> None:
+    x = np.linspace(-2, 2, 41)
+    y = np.linspace(-2, 2, 31)
+    xx, yy = np.meshgrid(x, y)
+    energy = xx**2 - yy**2
+    energy[0, 0] = np.nan  # unreachable corner
+    emap = _Map(x, y, energy, (_Point((0.0, 0.0), "saddle"), _Point((1.0, 1.0), "minimum")))
+    fig = Figure()
+    ax = fig.add_subplot()
+    plot_energy_map(emap, ax=ax)
+    marks = {line.get_label(): (line.get_xdata()[0], line.get_ydata()[0]) for line in ax.get_lines()}
+    assert marks["saddle (unstable)"] == (0.0, 0.0)
+    assert marks["minimum (stable)"] == (1.0, 1.0)
+    assert ax.get_xlabel() == "q1"
+    assert _colours(fig) > 10
+    with pytest.raises(InputError, match="energy_map"):
+        plot_energy_map(_Map(x, y, energy.T, ()), ax=_axes())
+
+
+def test_real_energy_map_if_available() -> None:
+    energy_map = pytest.importorskip("stiffchain.energy_map")
+    from stiffchain import load_model
+
+    emap = energy_map.energy_map(load_model("paper-four-link-u").chain, dx=0.4, grid=61)
+    ax = _axes()
+    plot_energy_map(emap, ax=ax)
+    assert len(ax.collections) > 0
+
+
+def test_style_helpers() -> None:
+    assert stability_style(True)["linestyle"] == "-" and stability_style(False)["linestyle"] == "--"
+    style = stability_style(True)
+    style["color"] = "x"
+    assert STABLE["color"] != "x"  # a copy
+    assert scales(Chain([2.0, 2.0], [0.0, 5.0])) == (2.0, 5.0)
