@@ -51,6 +51,8 @@ def test_four_link_table_3(method: str) -> None:
     # the printed 3.5199 is off by 4e-4: a misprint, the energy factor is right
     assert abs(result.modes[2].force - 3.5199) > 3e-4
     assert [m.stability_index for m in result.modes] == [0, 1, 2]
+    # Table 3 names the shapes by joint-angle signs (case 2, q1 > 0): U +---, ZU +--+, Z +-+-
+    assert [m.sign_pattern for m in result.modes] == ["+---", "+--+", "+-+-"]
 
 
 def test_four_link_table_2_eigenvectors() -> None:

@@ -30,7 +30,7 @@ from .errors import InputError
 from .flexibility import flexibility_operator, suffix_sums
 from .lanczos import largest_eigenpairs
 from .model import Chain
-from .shapes import half_wave_runs, shape_label
+from .shapes import half_wave_runs, shape_label, sign_pattern
 
 __all__ = ["BucklingMode", "BucklingResult", "Method", "buckling", "critical_force", "mode_count"]
 
@@ -90,12 +90,18 @@ class BucklingMode:
         """Mode shape in absolute link angles ``theta = cumsum(q)``."""
         return np.cumsum(self.joint_angles)
 
+    @property
+    def sign_pattern(self) -> str:
+        """Signs of the joint angles, e.g. ``"+--+"`` (the paper's Table 3 naming, up to sign)."""
+        return sign_pattern(self.joint_angles)
+
     def to_dict(self) -> dict[str, object]:
         """Plain-data form used by the CLI's JSON output."""
         return {
             "force": self.force,
             "energy_factor": self.energy_factor,
             "shape": self.shape,
+            "sign_pattern": self.sign_pattern,
             "half_waves": self.half_waves,
             "stable": self.stable,
             "stability_index": self.stability_index,

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from .kinematics import tip_position
 from .model import Chain
-from .shapes import shape_label
+from .shapes import shape_label, sign_pattern
 
 __all__ = ["EVENT_KINDS", "Branch", "Equilibrium", "Event", "Loading", "unloaded_tip"]
 
@@ -125,6 +125,11 @@ class Equilibrium:
         interior = points[1:-1] if self.chain.tip == "roller" or self.loading != "free" else points[1:]
         return shape_label(_lateral(points, interior))
 
+    @property
+    def sign_pattern(self) -> str:
+        """Signs of the joint angles, e.g. ``"-+-+"``: the paper's way of naming a shape."""
+        return sign_pattern(self.joint_angles)
+
     def to_dict(self) -> dict[str, object]:
         """Plain data for JSON and CSV output."""
         return {
@@ -132,6 +137,7 @@ class Equilibrium:
             "joint_angles": self.joint_angles.tolist(), "index": self.index,
             "stable": self.stable, "tangent_stiffness": self.tangent_stiffness,
             "min_eigenvalue": self.min_eigenvalue, "shape": self.shape,
+            "sign_pattern": self.sign_pattern,
             "residual": self.residual, "loading": self.loading,
         }
 

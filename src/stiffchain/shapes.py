@@ -12,6 +12,13 @@ them together are written as one ``Z`` in front.  So, for the paper's chains:
 
 and for a long chain the m-th mode is ``U`` repeated m times: one letter per
 half-wave.  ``half_waves`` gives that count in every case.
+
+The paper itself names shapes by the signs of the joint angles (Table 3: U is
+``-+++``, ZU ``-++-``, Z ``-+-+``; Fig. 9: ``-+-``); :func:`sign_pattern` gives that
+string.  For the modes of a straight chain the two namings agree; for an initially
+bent chain they can differ, because the joint angles carry the built-in bend: the
+paper's four-link Z chain keeps the angle signs ``-+-+`` while, loaded past its
+quasi-buckling, its joints all move to one side of the axis (geometric label ``U``).
 """
 
 from __future__ import annotations
@@ -19,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["half_wave_runs", "shape_label"]
+__all__ = ["half_wave_runs", "shape_label", "sign_pattern"]
 
 
 def half_wave_runs(lateral: ArrayLike, rel_tol: float = 1e-9) -> list[int]:
@@ -37,15 +44,9 @@ def half_wave_runs(lateral: ArrayLike, rel_tol: float = 1e-9) -> list[int]:
     if scale == 0.0:
         return []
     signs = np.sign(y[np.abs(y) > rel_tol * scale])
-    runs: list[int] = []
-    previous = 0.0
-    for s in signs:
-        if s == previous:
-            runs[-1] += 1
-        else:
-            runs.append(1)
-            previous = s
-    return runs
+    starts = np.flatnonzero(np.diff(signs)) + 1
+    edges = np.concatenate([[0], starts, [signs.size]])
+    return [int(r) for r in np.diff(edges)]
 
 
 def shape_label(lateral: ArrayLike) -> str:
@@ -68,3 +69,21 @@ def shape_label(lateral: ArrayLike) -> str:
     if not zigzag and arcs == 0:  # a single node out of line: one arc
         return "U"
     return zigzag + "U" * arcs
+
+
+def sign_pattern(joint_angles: ArrayLike, rel_tol: float = 1e-9) -> str:
+    """Signs of the joint angles as a string of ``+``, ``-`` and ``0`` (the paper's naming).
+
+    Entries below ``rel_tol`` times the largest magnitude count as ``0``.
+
+    Examples
+    --------
+    >>> sign_pattern([-0.32, 0.06, 0.38, 0.35])
+    '-+++'
+    >>> sign_pattern([0.1, -1e-14, -0.2])
+    '+0-'
+    """
+    q = np.asarray(joint_angles, dtype=float)
+    scale = float(np.max(np.abs(q))) if q.size else 0.0
+    signs = np.where(np.abs(q) <= rel_tol * scale, 0, np.sign(q)).astype(int)
+    return "".join(np.array(["-", "0", "+"])[signs + 1])

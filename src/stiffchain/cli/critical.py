@@ -64,13 +64,14 @@ def _table(name: str, result: Any, sens: Any) -> str:
         f"method {result.method} ({result.solver}), {len(result.modes)} of {result.total_modes} modes, "
         f"max residual {result.max_residual:.1e}",
         "",
-        f"{'mode':>4}  {'force P':>16}  {'energy factor':>16}  {'shape':<10} {'stable':<6} "
-        f"{'index':>5}  {'dP/d(dx)':>10}",
+        f"{'mode':>4}  {'force P':>16}  {'energy factor':>16}  {'shape':<10} {'signs':<10} "
+        f"{'stable':<6} {'index':>5}  {'dP/d(dx)':>10}",
     ]
     for i, m in enumerate(result.modes, 1):
-        shape = m.shape if len(m.shape) <= 10 else f"{m.half_waves} half-waves"
+        shape = m.shape if len(m.shape) <= 10 else f"{m.half_waves} waves"
+        signs = m.sign_pattern if chain.n <= 10 else "..."
         lines.append(
-            f"{i:>4}  {m.force:>16.10g}  {m.energy_factor:>16.10g}  {shape:<10} "
+            f"{i:>4}  {m.force:>16.10g}  {m.energy_factor:>16.10g}  {shape:<10} {signs:<10} "
             f"{'yes' if m.stable else 'no':<6} {m.stability_index:>5}  {m.postbuckling_slope:>10.4g}"
         )
     lines.append("")
