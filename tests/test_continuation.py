@@ -17,7 +17,7 @@ from stiffchain.continuation import (
     trace_path,
 )
 from stiffchain.equilibrium import energy, solve_equilibrium
-from stiffchain.path import Branch, Event
+from stiffchain.path import Branch, Event, unloaded_tip
 
 
 def _kinds(branch: Branch, kind: str) -> list[Event]:
@@ -310,3 +310,73 @@ def test_followed_curve_agrees_with_the_global_minimum_after_switching() -> None
     mine = curve(chain, [0.1, 0.3])
     other = equilibria.global_path(chain, [0.1, 0.3])
     assert_allclose([p.fx for p in mine.points], [p.fx for p in other.points], rtol=1e-8)
+
+
+# --- hardening (issue 3): snaps under displacement control, the pinned-base point ----------
+
+SNAPPING = Chain(link_lengths=np.ones(3), joint_stiffness=np.array([3.794, 0.258, 0.301]),
+                 initial_angles=np.array([0.637, -0.504, -0.161]))
+
+
+def test_followed_curve_snaps_at_folds_like_the_reduced_search() -> None:
+    from stiffchain.equilibria import followed_path
+
+    grid = np.linspace(0.0, 3.6, 11)
+    branch = curve(SNAPPING, grid)
+    assert branch.status == 0, branch.message
+    assert len(branch.points) == grid.size
+    assert all(p.stable for p in branch.points)  # never continues on the unstable side of a fold
+    folds, jumps = _kinds(branch, "fold"), _kinds(branch, "jump")
+    assert len(folds) == 2 and len(jumps) == 2
+    assert_allclose([j.dx for j in jumps], [f.dx for f in folds], rtol=0, atol=1e-12)
+    reference = followed_path(SNAPPING, grid)
+    assert_allclose(branch.array("fx"), reference.array("fx"), rtol=0, atol=1e-9)
+    assert_allclose([j.dx for j in jumps], [e.dx for e in reference.events if e.kind == "jump"],
+                    rtol=0, atol=1e-5)
+
+
+def test_damped_descent_lands_where_the_reduced_search_does() -> None:
+    from stiffchain.continuation import SNAP_STEP, _descent
+
+    for jump in _kinds(curve(SNAPPING, [3.0]), "jump"):
+        assert jump.point is not None and jump.target is not None
+        landed = _descent(SNAPPING, jump.point, jump.point.dx + SNAP_STEP * SNAPPING.total_length)
+        assert landed is not None and landed.stable
+        assert_allclose(landed.joint_angles, jump.target.joint_angles, rtol=0, atol=1e-9)
+        assert landed.residual < 1e-12
+
+
+@pytest.mark.parametrize("model", ["paper-three-link-u", "paper-three-link"])
+def test_tip_passing_the_pinned_base_turns_the_chain_over(model: str) -> None:
+    chain = load_model(model).chain
+    x0 = float(unloaded_tip(chain)[0])
+    d = 0.2
+    branch = curve(chain, [x0 - d, x0 + d])
+    assert branch.status == 0, branch.message
+    before, after = branch.points[-2:]
+    assert before.stable and after.stable
+    # pinned base, roller line through it: E(x) = E(-x), the far side is the mirror image
+    assert_allclose(after.fx, -before.fx, rtol=1e-9)
+    jumps = _kinds(branch, "jump")
+    assert len(jumps) == 1 and abs(jumps[0].dx - x0) < 1e-9 and "pinned base" in jumps[0].detail
+    with pytest.raises(InputError, match="pinned base"):
+        curve(chain, [x0])
+
+
+def test_branches_at_the_pinned_base_do_not_stall() -> None:
+    chain = load_model("paper-three-link-u").chain
+    branches = bifurcation_branches(chain, dx_max=2.5, steps=50)
+    assert [b.status for b in branches] == [0]
+    assert "pinned base" in branches[0].message
+
+
+def test_near_full_extension_matches_eq1_and_the_edge_is_refused() -> None:
+    chain = load_model("paper-two-link-bent").chain  # alpha = pi/6, k = 1, L = 1
+    alpha = np.pi / 6
+    dx = -0.267949  # 2 - 2 cos(alpha) = 0.2679491924: the tip 1.6e-7 from full extension
+    phi = np.arccos(np.cos(alpha) - dx / 2)  # alpha + q of eq. 1
+    branch = curve(chain, [dx])
+    assert branch.status == 0, branch.message
+    assert_allclose(branch.points[0].fx, -2 * (phi - alpha) / np.sin(phi), rtol=1e-8)
+    with pytest.raises(InputError, match="fully stretched"):
+        curve(chain, [2 * np.cos(alpha) - 2])

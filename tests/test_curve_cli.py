@@ -130,3 +130,50 @@ def test_global_path_agrees_where_there_is_no_jump(capsys: pytest.CaptureFixture
     assert found["path"] == "global"
     assert_allclose([p["fx"] for p in found["points"]], [p["fx"] for p in followed["points"]],  # type: ignore[attr-defined]
                     rtol=1e-8)
+
+
+# --- hardening (issue 3) ---------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("at, why", [
+    ("-0.3", "beyond the reach"),                      # past full extension
+    ("-0.2679491924311228", "fully stretched"),        # exactly full extension: infinite force
+    ("-0.5", "beyond the reach"),
+])
+def test_tension_past_or_at_full_extension_is_one_clear_line(
+        capsys: pytest.CaptureFixture[str], at: str, why: str) -> None:
+    assert main(["curve", "paper-two-link-bent", "--at", at]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--at" in err and at in err and why in err
+
+
+def test_at_the_pinned_base_is_refused_and_a_grid_point_there_is_left_out(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["curve", "paper-three-link", "--at", "3"]) == 2
+    assert "pinned base" in capsys.readouterr().err
+    data = _json(capsys, "paper-three-link", "--dx-max", "3.9", "--points", "14")
+    assert data["status"] == 0 and data["skipped"] == [3.0]
+    points = data["points"]
+    assert isinstance(points, list) and all(p["stable"] for p in points)
+    kinds = [e["kind"] for e in data["events"]]  # type: ignore[union-attr]
+    assert "jump" in kinds
+
+
+def test_followed_json_records_the_fold_and_the_jump(capsys: pytest.CaptureFixture[str]) -> None:
+    data = _json(capsys, "--lengths", "1", "1", "1", "--stiffness", "3.794", "0.258", "0.301",
+                 "--initial-angles", "0.637", "-0.504", "-0.161", "--dx-max", "2.5", "--points", "6")
+    kinds = [e["kind"] for e in data["events"]]  # type: ignore[union-attr]
+    assert "fold" in kinds and "jump" in kinds
+    points = data["points"]
+    assert isinstance(points, list) and len(points) == 6 and all(p["stable"] for p in points)
+
+
+def test_global_path_for_larger_chains(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["curve", "--links", "30", "--stiffness", "1", "--path", "global"]) == 2
+    err = capsys.readouterr().err
+    assert "--path" in err and "at most 20" in err
+    data = _json(capsys, "--links", "6", "--stiffness", "1", "--base-stiffness", "0", "--path", "global",
+                 "--at", "0.5")
+    assert "incomplete" in str(data["message"])
+    points = data["points"]
+    assert isinstance(points, list) and points[0]["stable"]

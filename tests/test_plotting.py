@@ -30,6 +30,7 @@ from stiffchain.plotting import (
     plot_shapes,
     scales,
     stability_style,
+    thin,
 )
 from stiffchain.report import three_link_u_branch, two_link_branch, two_link_energy
 
@@ -207,3 +208,45 @@ def test_style_helpers() -> None:
     style["color"] = "x"
     assert STABLE["color"] != "x"  # a copy
     assert scales(Chain([2.0, 2.0], [0.0, 5.0])) == (2.0, 5.0)
+
+
+def test_branch_colours_one_legend_entry_per_name_and_no_text_on_the_curves() -> None:
+    from dataclasses import replace
+
+    u = three_link_u_branch(np.linspace(0.05, 1.0, 12), label="U±")
+    mirror = replace(u, label="U±")
+    straight = _straight_then_buckled()
+    ax = _axes()
+    plot_force_deflection([straight, u, mirror], ax=ax)  # two names: coloured by branch
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert legend.count("U±") == 1 and legend.count("straight") == 1
+    assert {"stable (solid)", "unstable (dashed)"} <= set(legend)
+    u_lines = [line for line in ax.get_lines() if line.get_xdata().size == 12]
+    assert len(u_lines) == 2 and u_lines[0].get_color() == u_lines[1].get_color()
+    straight_lines = [line for line in ax.get_lines() if line.get_xdata().size > 1 and line not in u_lines]
+    assert {line.get_color() for line in straight_lines} != {u_lines[0].get_color()}
+    assert not ax.texts  # names go into the legend, never over the curves
+    one = _axes()
+    plot_force_deflection(u, ax=one)  # a single name: coloured by stability
+    assert {t.get_text() for t in one.get_legend().get_texts()} == {"stable"} and not one.texts
+    with pytest.raises(InputError, match="color_by"):
+        plot_force_deflection(u, ax=_axes(), color_by="rainbow")  # type: ignore[arg-type]
+
+
+def test_shapes_legend_says_which_style_is_which() -> None:
+    ax = _axes()
+    plot_shapes(_straight_then_buckled().points, ax=ax)
+    assert {t.get_text() for t in ax.get_legend().get_texts()} == {
+        "base (pinned)", "stable (solid)", "unstable (dashed)"}
+
+
+@pytest.mark.parametrize(("size", "count", "expected"), [
+    (10, 4, [0, 3, 6, 9]), (3, 5, [0, 1, 2]), (5, 2, [0, 4]), (7, 7, list(range(7))),
+])
+def test_thin_keeps_the_ends(size: int, count: int, expected: list[int]) -> None:
+    assert thin(list(range(size)), count) == expected
+
+
+def test_thin_bad_count() -> None:
+    with pytest.raises(InputError, match="count"):
+        thin([1, 2, 3], 1)

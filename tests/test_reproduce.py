@@ -19,14 +19,16 @@ from stiffchain.cli import main
 from stiffchain.kinematics import tip_jacobian
 from stiffchain.report import (
     PAPER,
+    TABLE3_SIGNS,
     compare,
     constrained_index,
+    paper_shape_name,
     reduced_energy,
     three_link_u_branch,
     two_link_branch,
     two_link_energy,
 )
-from stiffchain.reproduce import MARKER, STEPS, Step, reproduce
+from stiffchain.reproduce import MARKER, STEPS, Step, continued_branches, merge_mirror_pairs, reproduce
 
 # --- closed forms -----------------------------------------------------------------------
 
@@ -281,14 +283,14 @@ def test_missing_solver_degrades_gracefully(tmp_path: Path, monkeypatch: pytest.
     """Without the path follower: closed-form figures are partial, solver-only ones not available."""
     import stiffchain.reproduce as module
 
-    real = module._api
+    real = module.solver_function
 
     def no_continuation(name: str, function: str) -> object:
         if name == "continuation":
             raise module.NotAvailable("stiffchain.continuation is not installed")
         return real(name, function)
 
-    monkeypatch.setattr(module, "_api", no_continuation)
+    monkeypatch.setattr(module, "solver_function", no_continuation)
     steps = [s for s in STEPS if s.key in ("fig02", "fig12")]
     result = reproduce(tmp_path / "rep", steps=steps)
     fig2, fig12 = result.figures
@@ -297,3 +299,122 @@ def test_missing_solver_degrades_gracefully(tmp_path: Path, monkeypatch: pytest.
     assert not (tmp_path / "rep" / "fig12.png").exists()
     html = (tmp_path / "rep" / "report.html").read_text(encoding="utf-8")
     assert "not available:</b> stiffchain.continuation is not installed" in html
+
+
+# --- shape names, Fig. 7 by continuation, the paper's names in the report --------------
+
+
+@pytest.mark.parametrize(("pattern", "name"), [
+    ("+--", "U+"), ("-++", "U-"), ("+-+", "Z+"), ("-+-", "Z-"),  # Fig. 7-9 (three links)
+    ("-+++", "U-"), ("+-+-", "Z+"), ("-++-", "ZU-"), ("+--+", "ZU+"),  # Table 3 (four links)
+    ("+-", "U+"),  # the two-link chain
+    ("++-", "++-"), ("-+--", "-+--"), ("0+-", "0+-"), ("", ""),  # no name: returned as given
+])
+def test_paper_shape_name(pattern: str, name: str) -> None:
+    assert paper_shape_name(pattern) == name
+
+
+def test_table3_signs_are_the_buckling_modes() -> None:
+    for mode in buckling(load_model("paper-four-link").chain).modes:
+        signs = "".join("+" if q > 0 else "-" for q in mode.joint_angles)
+        turned = signs if signs[0] == "-" else signs.translate(str.maketrans("+-", "-+"))
+        assert TABLE3_SIGNS[mode.shape] == turned
+        assert paper_shape_name(turned) == mode.shape + "-"
+
+
+@pytest.fixture(scope="module")
+def fig7_branches() -> list[object]:
+    return list(continued_branches(load_model("paper-three-link-u").chain, 0.0, 1.2))
+
+
+def test_fig7_has_the_four_branches_of_the_paper(fig7_branches: list[object]) -> None:
+    from stiffchain.equilibria import strain_energy
+    from stiffchain.path import Branch
+
+    branches = [b for b in fig7_branches if isinstance(b, Branch)]
+    assert [b.label for b in branches] == ["U+", "U-", "Z+", "Z-"]
+    for b in branches:
+        assert b.status == 0 and b.max_residual < 1e-8
+        dx = b.array("dx")
+        assert dx[0] == pytest.approx(0.0, abs=1e-9) and dx[-1] == pytest.approx(1.2, abs=1e-9)
+        assert np.all(np.diff(dx) > 0)  # one point per shortening: a curve, not a spliced set
+        steps = np.max(np.abs(np.diff([p.joint_angles for p in b.points], axis=0)), axis=1)
+        assert steps.max() < 0.2  # continuous in the joint angles
+        patterns = {"".join("+" if q > 0 else "-" for q in p.joint_angles) for p in b.points[1:]}
+        assert {paper_shape_name(p) for p in patterns} == {b.label}  # the name holds all along
+        # U+ and U- are minima of E with the tip held (stable), Z+ and Z- saddles
+        assert all(p.stable for p in b.points) == b.label.startswith("U")
+        assert not any(p.stable for p in b.points) == b.label.startswith("Z")
+    # U+ is the one observed: the least energy and the least force at every shortening
+    grid = np.linspace(0.05, 1.15, 12)
+    energy = {b.label: np.interp(grid, b.array("dx"),
+                                 [strain_energy(p.chain, p.joint_angles) for p in b.points])
+              for b in branches}
+    force = {b.label: np.interp(grid, b.array("dx"), -b.array("fx")) for b in branches}
+    for other in ("U-", "Z+", "Z-"):
+        assert np.all(energy["U+"] < energy[other]) and np.all(force["U+"] < force[other])
+    # the unloaded chain sits on U+ (our q0 = the paper's negative (alpha1, alpha2))
+    assert_allclose(branches[0].points[0].joint_angles, load_model("paper-three-link-u").chain.initial_angles,
+                    atol=1e-9)
+
+
+def test_fig7_figure_draws_four_named_curves(tmp_path: Path) -> None:
+    from matplotlib.figure import Figure
+
+    from stiffchain.plotting import plot_force_deflection
+
+    branches = continued_branches(load_model("paper-three-link-u").chain, 0.0, 0.6)
+    ax = Figure().add_subplot()
+    plot_force_deflection(branches, ax=ax)
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert [t for t in legend if t[0] in "UZ"] == ["U+", "U-", "Z+", "Z-"]
+    assert {"stable (solid)", "unstable (dashed)"} <= set(legend)
+    assert not ax.texts  # names in the legend, none written over the curves
+
+
+def test_report_gives_the_paper_shape_names(full_report: tuple[Path, object, list[str]]) -> None:
+    out, _, _ = full_report
+    rows = {(r["figure"], r["quantity"]): r for r in _rows(out / "comparisons.csv")}
+    row = rows[("fig07", "equilibrium branches (continuation from each equilibrium at δx = 0)")]
+    assert row["computed"] == "U+, U-, Z+, Z-" and row["agree"] == "True"
+    least = rows[("fig07", "branch of least energy at every shortening (the one observed)")]
+    assert least["computed"] == "U+" and least["agree"] == "True"
+    # the bent four-link Z chain keeps the Z signs while its geometric label turns to U
+    row = rows[("fig14", "signs of q along the path (the paper's shape)")]
+    assert row["computed"] == "-+-+ (Z-)" and row["agree"] == "True" and "Z -> U" in row["note"]
+    row = rows[("fig13", "shape of the stable point on the loading path, by the signs of q")]
+    assert row["computed"] == "Z- (-+-+)" and row["agree"] == "True"
+    for shape, signs in TABLE3_SIGNS.items():
+        assert rows[("table3", f"{shape}: signs of q (case q1 < 0)")]["computed"] == signs
+    html = (out / "report.html").read_text(encoding="utf-8")
+    assert "why the paper calls the stable state" in html.lower()
+    fig7 = _rows(out / "fig07.csv")
+    assert sorted({r["branch"] for r in fig7}) == ["U+", "U-", "Z+", "Z-"]
+
+
+def test_no_private_imports_across_modules() -> None:
+    """reproduce, report, plotting and the plot/reproduce commands use only public names of each other."""
+    import ast
+
+    import stiffchain
+
+    root = Path(stiffchain.__file__).parent
+    for name in ("reproduce.py", "report.py", "plotting.py", "cli/plot.py", "cli/reproduce.py"):
+        tree = ast.parse((root / name).read_text(encoding="utf-8"))
+        private = [(node.module, alias.name) for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
+                   and node.level > 0 for alias in node.names
+                   if alias.name.startswith("_") and not alias.name.endswith("__")]
+        assert private == [], (name, private)
+
+
+def test_mirror_pairs_share_one_name() -> None:
+    from dataclasses import replace
+
+    from stiffchain.continuation import buckled_branches
+
+    branches = buckled_branches(load_model("paper-three-link").chain, dx_max=0.5, steps=20)
+    assert [b.label for b in branches] == ["U+", "U-", "Z+", "Z-"]
+    assert [b.label for b in merge_mirror_pairs(branches)] == ["U±", "U±", "Z±", "Z±"]
+    # same names, different curves: left alone
+    mixed = [branches[0], replace(branches[3], label="U-")]
+    assert [b.label for b in merge_mirror_pairs(mixed)] == ["U+", "U-"]

@@ -76,6 +76,7 @@ from .stability import (
     bordered_solve,
     constraint_rows,
     lagrangian_hessian,
+    reduced_count,
     reduced_eigenvalue,
     stability,
     tangent_stiffness,
@@ -88,6 +89,7 @@ __all__ = [
     "bifurcation_branches",
     "buckled_branches",
     "curve",
+    "snap_target",
     "trace_path",
 ]
 
@@ -365,7 +367,8 @@ def _run(tr: _Tracer, first: _Node, end: float, targets: Sequence[float], steps:
         slope = float(np.dot(gu, node.tangent[:-1]) + gl * node.tangent[-1])  # dc/ds
         if abs(slope) > 1e-12:
             ds = min(ds, 1.5 * dc_max / abs(slope))
-        ds = min(max(ds, ds_min), ds_max)
+        # relative step control where the force is large (near full extension or lock-up)
+        ds = min(max(ds, ds_min), ds_max * max(1.0, float(np.hypot(node.lam, node.u[-1])) / tr.force_scale))
         target = pending[0]
         # would this step (stretched by at most 30 %) pass the next target? then aim at it
         hit = direction * slope > 0 and direction * (c_now + 1.3 * ds * slope - target) >= -1e-15
@@ -608,14 +611,36 @@ def _targets(targets: ArrayLike | None) -> list[float]:
     return [_finite("targets", t) for t in values.ravel()]
 
 
+def _pinned_base_dx(chain: Chain) -> float | None:
+    """The shortening that puts the tip on a pinned base (``x0``), or None.
+
+    With a pinned base (``k_1 = 0``) and the roller line through the base (``y0 = 0``),
+    the tip at the base closes the chain into a loop that turns freely about the base:
+    the equilibria at that ``dx`` form a continuum (a rigid rotation), not a point.
+    """
+    x0, y0 = unloaded_tip(chain)
+    if chain.joint_stiffness[0] == 0.0 and abs(float(y0)) <= 1e-12 * chain.total_length:
+        return float(x0)
+    return None
+
+
 def _check_reach(chain: Chain, dx: float, name: str) -> None:
     x0, y0 = unloaded_tip(chain)
     x = x0 - dx
-    if np.hypot(x, y0) > chain.total_length * (1 + 1e-12):
+    reach = float(np.hypot(x, y0))
+    if reach > chain.total_length * (1 + 1e-12):
         raise InputError(name, dx, f"puts the tip at x={x:.6g}, beyond the reach {chain.total_length:g} "
                          "of the chain (links are rigid)")
     if chain.is_straight and dx < 0:
         raise InputError(name, dx, "a straight chain of rigid links cannot lengthen")
+    if reach >= chain.total_length * (1 - 1e-9) and not (chain.is_straight and dx == 0):
+        raise InputError(name, dx, f"puts the tip at x={x:.6g}, the edge of the reach "
+                         f"{chain.total_length:g}: the chain would be fully stretched, which takes an "
+                         "infinite force")
+    x_base = _pinned_base_dx(chain)
+    if x_base is not None and abs(dx - x_base) <= 1e-9 * chain.total_length:
+        raise InputError(name, dx, "puts the tip on the pinned base (x = 0): the closed chain turns freely "
+                         "about the base there, so the equilibrium is not unique")
 
 
 def _start_node(tr: _Tracer, u: FloatArray, lam: float, guess: FloatArray) -> _Node:
@@ -918,24 +943,26 @@ def curve(
     positive = values[values > 0]
     negative = values[values < 0]
     traces: list[Branch] = []
+    finals: list[Branch] = []
     chosen: dict[float, list[Equilibrium]] = {}
     if chain.is_straight:
         tr = _tracer(chain, "dx")
         unloaded = tr.equilibrium(np.zeros(chain.n + 1), 0.0)
+        notes: list[str] = []
         if positive.size:
-            branch = buckled_branches(chain, modes=1, dx_max=float(positive.max()), steps=steps,
-                                      targets=positive)[0]
+            end = float(positive.max())
+            branch = buckled_branches(chain, modes=1, dx_max=end, steps=steps, targets=positive)[0]
             bif = branch.points[0]
-            traces.append(branch)
+            traces, landed, events, note = _follow(chain, positive, end, steps, first=branch)
+            notes.extend([note] if note else [])
+            finals.append(traces[-1])
         else:
             from .buckling import buckling
 
             bif = tr.equilibrium(np.zeros(chain.n + 1), -buckling(chain, modes=1).critical_force)
+            events = [Event("bifurcation", 0.0, bif.fx, bif, "mode 1 (straight chain buckles)")]
+            landed = []
         chosen[0.0] = [unloaded, bif]
-        events = list(traces[0].events) if traces else [
-            Event("bifurcation", 0.0, bif.fx, bif, "mode 1 (straight chain buckles)")]
-        landed = [branch.points[i] for branch in traces for i in branch.extra.get("targets", [])]  # type: ignore[attr-defined]
-        notes: list[str] = []
     else:
         chosen[0.0] = [_tracer(chain, "dx").equilibrium(
             np.append(absolute_angles(chain.initial_angles), 0.0), 0.0)]
@@ -945,6 +972,7 @@ def curve(
                 end = float(part.max() if part is positive else part.min())
                 found_traces, found_points, found_events, note = _follow(chain, part, end, steps)
                 traces.extend(found_traces)
+                finals.append(found_traces[-1])
                 landed.extend(found_points)
                 events.extend(found_events)
                 notes.extend([note] if note else [])
@@ -958,7 +986,7 @@ def curve(
             status, message = 1, f"the path did not reach dx={v:g}"
             continue
         out.extend(p for p in found if p is not None)
-    for branch in traces:
+    for branch in finals:  # the earlier traces were left at a switch or a jump
         if branch.status:
             status, message = branch.status, branch.message
     return Branch(points=tuple(out), events=tuple(events), label="followed", status=status, message=message,
@@ -967,58 +995,206 @@ def curve(
 
 
 
-def _follow(chain: Chain, targets: FloatArray, end: float, steps: int
+def _follow(chain: Chain, targets: FloatArray, end: float, steps: int, first: Branch | None = None
             ) -> tuple[list[Branch], list[Equilibrium], list[Event], str]:
-    """Trace from the unloaded state; where stability is lost at a bifurcation, go on along
-    a stable branch leaving it (the chain's history).  Returns the traces, the points on
-    the targets, the events, and a note when stability is lost at a fold (a snap)."""
+    """Trace from the unloaded state (or take ``first``, already traced) and follow the
+    chain's history: where stability is lost at a bifurcation, go on along a stable branch
+    leaving it; where no stable branch leaves (a fold, or an unstable pitchfork), the chain
+    snaps: a ``jump`` event to the stable state the energy descends to just past that
+    point (:func:`snap_target`), and the trace goes on from there.  Returns the traces,
+    the points on the targets, the events, and a note when the path had to stop."""
     direction = 1.0 if end > 0 else -1.0
     max_steps = 20 * steps + 200
-    branch = trace_path(chain, control="dx", dx_max=end, steps=steps, targets=targets)
+    branch = first if first is not None else trace_path(chain, control="dx", dx_max=end, steps=steps,
+                                                        targets=targets)
     traces: list[Branch] = []
     landed: list[Equilibrium] = []
     events: list[Event] = []
     note = ""
     for _ in range(MAX_SWITCHES + 1):
         traces.append(branch)
-        marked = [branch.points[i] for i in branch.extra.get("targets", [])]  # type: ignore[attr-defined]
+        marked_idx: list[int] = list(branch.extra.get("targets", []))  # type: ignore[call-overload]
+        marked = [branch.points[i] for i in marked_idx]
         loss = next((e for e in branch.events
                      if e.kind == "stability_change" and e.detail.startswith("stable")), None)
-        bif = None if loss is None else next(
-            (e for e in branch.events if e.kind == "bifurcation" and e.point is not None
-             and abs(e.dx - loss.dx) <= 1e-9 * max(1.0, abs(loss.dx))), None)
-        if loss is not None and bif is None:
-            note = f"stability is lost at a fold at dx={loss.dx:.6g}: the chain would snap there"
-        if bif is None:
+        if loss is None:
             landed.extend(marked)
             events.extend(branch.events)
             break
-        remaining = [t for t in targets if direction * (t - bif.dx) > 0]
+        bif = next((e for e in branch.events if e.kind == "bifurcation" and e.point is not None
+                    and abs(e.dx - loss.dx) <= 1e-9 * max(1.0, abs(loss.dx))), None)
         switched = None
-        for sign in (1, -1):
-            candidate = _switch_at(_tracer(chain, "dx"), bif, sign, end, steps, max_steps, remaining)
-            if candidate.status == 0 and len(candidate.points) > 1 and candidate.points[1].stable:
-                switched = candidate
-                break
-        if switched is None:
-            landed.extend(marked)
-            events.extend(branch.events)
-            note = (f"stability is lost at the bifurcation at dx={bif.dx:.6g} and no stable branch leaves "
-                    "there: the chain would snap")
+        if bif is not None and not _at_pinned_base(chain, bif.dx):
+            remaining = [t for t in targets if direction * (t - bif.dx) > 0]
+            for sign in (1, -1):
+                candidate = _switch_at(_tracer(chain, "dx"), bif, sign, end, steps, max_steps, remaining)
+                if candidate.status == 0 and len(candidate.points) > 1 and candidate.points[1].stable:
+                    switched = candidate
+                    break
+        if switched is not None and bif is not None:
+            landed.extend(p for p in marked if direction * (p.dx - bif.dx) < 0)
+            events.extend(e for e in branch.events
+                          if direction * (e.dx - bif.dx) <= 1e-12 and e is not bif and e is not loss)
+            detail = f"{bif.detail}; the path goes on along the stable branch {switched.label}"
+            events.append(Event(kind="bifurcation", dx=bif.dx, fx=bif.fx, point=bif.point, detail=detail))
+            events.append(loss)
+            branch = Branch(points=switched.points, events=switched.events[1:], label=switched.label,
+                            sign=switched.sign, status=switched.status, message=switched.message,
+                            steps=switched.steps, newton_iterations=switched.newton_iterations,
+                            extra=switched.extra)
+            continue
+        # no stable branch goes on: the chain snaps.  Keep what lies before the loss of
+        # stability along the trace (a fold turns back: later points may have smaller dx)
+        assert loss.point is not None
+        cut = _order_in(branch.points, loss.point)
+        landed.extend(p for i, p in zip(marked_idx, marked, strict=True) if i <= cut
+                      and direction * (p.dx - loss.dx) <= 1e-12 * max(1.0, abs(loss.dx)))
+        kept = [e for e in branch.events if _order_in(branch.points, e.point) <= cut
+                and direction * (e.dx - loss.dx) <= 1e-9 * max(1.0, abs(loss.dx))]
+        events.extend(kept)
+        if direction * (end - loss.dx) <= 0:
             break
-        landed.extend(p for p in marked if direction * (p.dx - bif.dx) < 0)
-        assert loss is not None
-        events.extend(e for e in branch.events
-                      if direction * (e.dx - bif.dx) <= 1e-12 and e is not bif and e is not loss)
-        detail = f"{bif.detail}; the path goes on along the stable branch {switched.label}"
-        events.append(Event(kind="bifurcation", dx=bif.dx, fx=bif.fx, point=bif.point, detail=detail))
-        events.append(loss)
-        branch = Branch(points=switched.points, events=switched.events[1:], label=switched.label,
-                        sign=switched.sign, status=switched.status, message=switched.message,
-                        steps=switched.steps, newton_iterations=switched.newton_iterations,
-                        extra=switched.extra)
+        target = snap_target(chain, loss.point, direction=int(direction))
+        at_fold = any(e.kind == "fold" and abs(e.dx - loss.dx) <= 1e-9 * max(1.0, abs(loss.dx)) for e in kept)
+        why = "a fold" if at_fold else "a bifurcation with no stable branch"
+        if _at_pinned_base(chain, loss.dx):
+            why = "the tip passing the pinned base (the chain turns over about it)"
+        if target is None:
+            note = (f"stability is lost at {why} at dx={loss.dx:.6g} and no stable state was found to "
+                    "snap to: the followed path stops there")
+            break
+        events.append(Event(kind="jump", dx=loss.dx, fx=loss.fx, point=loss.point, target=target,
+                            detail=f"{loss.point.shape} -> {target.shape}: the chain snaps at {why} to the "
+                            f"stable state at dx={target.dx:.6g}, fx={target.fx:.6g}"))
+        remaining = [t for t in targets if direction * (t - target.dx) > 0]
+        if direction * (end - target.dx) <= 0:
+            break
+        branch = trace_path(chain, control="dx", dx_max=end, steps=steps, targets=remaining, start=target,
+                            max_steps=max_steps)
+    else:
+        note = f"more than {MAX_SWITCHES} branch switches or jumps: the followed path stops there"
     events.sort(key=lambda e: direction * e.dx)
     return traces, landed, events, note
+
+
+def _order_in(points: Sequence[Equilibrium], point: Equilibrium | None) -> int:
+    """Index of the point of ``points`` nearest ``point`` in joint-angle space."""
+    if point is None:
+        return 0
+    q = point.joint_angles
+    return int(np.argmin([float(np.max(np.abs(p.joint_angles - q))) for p in points]))
+
+
+def _at_pinned_base(chain: Chain, dx: float) -> bool:
+    x_base = _pinned_base_dx(chain)
+    return x_base is not None and abs(dx - x_base) <= 1e-6 * chain.total_length
+
+
+SNAP_STEP = 1e-5  # how far past the point of lost stability (in units of the total length) a snap lands
+
+
+def snap_target(chain: Chain, point: Equilibrium, *, direction: int = 1) -> Equilibrium | None:
+    """The stable state a chain under displacement control snaps to from ``point``.
+
+    ``point`` is where the followed path loses stability (a fold, or a bifurcation with no
+    stable branch leaving it).  The tip is moved ``SNAP_STEP`` times the total length
+    further in ``direction`` (+1: more shortening) and the energy is lowered from
+    ``point`` pushed along its critical direction (both signs).  For ``n <= 5`` this is
+    the constrained descent of :func:`stiffchain.equilibria.followed_path` identified
+    among all equilibria; for larger chains a damped descent (:func:`_descent`: implicit
+    steps of the constrained gradient flow, the Hessian shifted until it is positive on
+    the constraint set, O(n) each) ends in Newton.  Returns the stable equilibrium
+    reached (index 0, residual checked), or None if none was found.
+    """
+    if direction not in (1, -1):
+        raise InputError("direction", direction, "must be 1 or -1")
+    dx_past = point.dx + direction * SNAP_STEP * chain.total_length
+    try:
+        _check_reach(chain, dx_past, "dx")
+    except InputError:
+        return None
+    if chain.n <= 5:
+        from .equilibria import _jump_target
+
+        try:
+            found = _jump_target(chain, point, dx_past, 0.0, "reduced")
+        except ConvergenceError:
+            found = None
+        if found is not None and found.stable:
+            return found
+    return _descent(chain, point, dx_past)
+
+
+def _descent(chain: Chain, point: Equilibrium, dx: float, max_iter: int = 400) -> Equilibrium | None:
+    """Lowest stable equilibrium reached at ``dx`` by damped descent from ``point``.
+
+    Each iteration solves ``[[H + sigma I, B^T], [B, 0]] (dtheta, dnu) = -(g, c)``, ``g``
+    the gradient of the total potential, ``c`` the tip-constraint violation; ``sigma``
+    starts at the torque scale, shrinks by 3 per step, and is doubled until the shifted
+    Hessian has no negative direction on the constraint set (Sturm count), so each step
+    descends; angle steps are limited to 0.2 rad.  The end is polished by Newton
+    (:func:`stiffchain.equilibrium.solve_equilibrium`) and kept if stable.
+    """
+    from .equilibrium import solve_equilibrium
+
+    n = chain.n
+    x0, y0 = unloaded_tip(chain)
+    target = np.array([x0 - dx, y0])
+    theta_p = absolute_angles(point.joint_angles)
+    tr = _tracer(chain, "dx")
+    u_p = np.append(theta_p, -point.fy)
+    try:
+        v = _critical_direction(tr, u_p, point.fx)[:n]
+    except (ConvergenceError, np.linalg.LinAlgError):
+        return None
+    v = v / float(np.max(np.abs(v)))
+    l_max = float(chain.link_lengths.max())
+    scale = max(float(chain.joint_stiffness.max()), float(np.hypot(*point.force)) * l_max)
+    best: Equilibrium | None = None
+    best_energy = np.inf
+    for sign in (1.0, -1.0):
+        theta = theta_p + sign * 0.05 * v
+        force = point.force.copy()
+        sigma = scale
+        ok = False
+        for _ in range(max_iter):
+            g = equilibrium_residual(chain, theta, force)
+            tip = np.array([float(np.dot(chain.link_lengths, np.cos(theta))),
+                            float(np.dot(chain.link_lengths, np.sin(theta)))])
+            c = tip - target
+            torque = max(scale, float(np.hypot(*force)) * float(chain.link_lengths.max()))
+            if (float(np.abs(g).max()) <= 1e-10 * torque
+                    and float(np.abs(c).max()) <= 1e-12 * chain.total_length):
+                ok = True
+                break
+            d, e = lagrangian_hessian(chain, theta, force)
+            b = constraint_rows(chain, theta, "position")
+            for _ in range(60):
+                if reduced_count(d + sigma, e, b, 0.0) == 0:
+                    break
+                sigma = 2.0 * sigma + 1e-12 * scale
+            try:
+                dtheta, dnu = bordered_solve(d + sigma, e, b.T, b, np.zeros((2, 2)), -g, -c)
+            except ConvergenceError:
+                break
+            big = float(np.abs(dtheta).max())
+            t = min(1.0, 0.2 / big) if big > 0 else 1.0
+            theta = theta + t * dtheta
+            force = force - t * dnu
+            sigma /= 3.0
+        if not ok:
+            continue
+        try:
+            eq = solve_equilibrium(chain, tip=target, initial_guess=relative_angles(theta))
+        except (ConvergenceError, InputError):
+            continue
+        if eq.stable:
+            from .equilibrium import energy
+
+            en = energy(chain, eq.joint_angles)
+            if en < best_energy:
+                best, best_energy = eq, en
+    return best
 
 
 def bifurcation_branches(
@@ -1052,9 +1228,18 @@ def bifurcation_branches(
     followed = Branch(points=main.points, events=main.events, label="followed", status=main.status,
                       message=main.message, steps=main.steps, newton_iterations=main.newton_iterations,
                       extra=main.extra)
+    base = [e for e in main.events if e.kind == "bifurcation" and _at_pinned_base(chain, e.dx)]
+    if base:  # not a buckling: the loop closed at a pinned base turns freely (a continuum at one dx)
+        note = (f"; at dx={base[0].dx:.6g} the tip passes the pinned base: the closed chain turns "
+                "freely about it there (a continuum of equilibria at that dx), so no branch is switched to")
+        events = tuple(Event(e.kind, e.dx, e.fx, e.point, e.detail + "; the tip is on the pinned base",
+                             e.target) if e in base else e for e in main.events)
+        followed = Branch(points=main.points, events=events, label="followed", status=main.status,
+                          message=main.message + note, steps=main.steps,
+                          newton_iterations=main.newton_iterations, extra=main.extra)
     out: list[Branch] = [followed]
     for event in main.events:
-        if event.kind != "bifurcation" or event.point is None:
+        if event.kind != "bifurcation" or event.point is None or event in base:
             continue
         for sign in (1, -1):
             tr = _tracer(chain, "dx")

@@ -779,7 +779,16 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
             ties.sort(key=lambda e: _distance(chain, e.joint_angles, prev.joint_angles))
         points.append(ties[0])
     events: list[Event] = []
+    from .continuation import _pinned_base_dx
+
+    x_base = _pinned_base_dx(chain)
     for a, b in itertools.pairwise(points):
+        if x_base is not None and (a.dx - x_base) * (b.dx - x_base) <= 0:
+            # the tip passes (or sits on) the pinned base: the loop turns freely about the
+            # base there and the minimum on the far side is the mirror image (turned by pi)
+            if a.dx != x_base and b.dx != x_base:
+                events.append(_base_event(chain, a, b, x_base, dy))
+            continue
         current = a
         reached, last = _track(chain, current, b.dx, dy, require_stable=True)
         if reached is None:  # the minimum loses stability on the way: branching or a fold?
@@ -808,6 +817,17 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
                             detail=f"global minimum {left.shape} -> {right.shape}"))
     return Branch(points=tuple(points), events=tuple(events), label="global minimum",
                   steps=len(points), message=f"global minimum at {len(points)} shortenings")
+
+
+def _base_event(chain: Chain, a: Equilibrium, b: Equilibrium, x_base: float, dy: float) -> Event:
+    """The ``jump`` of the global minimum where the tip passes a pinned base."""
+    gap = 1e-7 * chain.total_length
+    before, _ = _track(chain, a, x_base - math.copysign(gap, b.dx - a.dx), dy, require_stable=False)
+    after, _ = _track(chain, b, x_base + math.copysign(gap, b.dx - a.dx), dy, require_stable=False)
+    left, right = before or a, after or b
+    return Event("jump", dx=x_base, fx=left.fx, point=left, target=right,
+                 detail=f"the tip passes the pinned base: the chain turns over about it "
+                 f"({left.shape} -> {right.shape}, fx {left.fx:.6g} -> {right.fx:.6g})")
 
 
 def _stable_end(chain: Chain, last: Equilibrium, dx_to: float, dy: float) -> tuple[Equilibrium, float]:

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -33,6 +33,7 @@ __all__ = [
     "STABLE",
     "UNSTABLE",
     "EnergyCurve",
+    "critical_point_xy",
     "plot_energy_curves",
     "plot_energy_map",
     "plot_force_deflection",
@@ -40,9 +41,11 @@ __all__ = [
     "plot_shapes",
     "scales",
     "stability_style",
+    "thin",
 ]
 
 FloatArray = NDArray[np.float64]
+T = TypeVar("T")
 Component = Literal["fx", "fy"]
 
 STABLE: dict[str, Any] = {"color": "#1f4e9c", "linestyle": "-", "linewidth": 1.8}
@@ -51,7 +54,7 @@ EVENT_MARKERS: dict[str, dict[str, Any]] = {
     "bifurcation": {"marker": "o", "color": "black", "label": "bifurcation"},
     "fold": {"marker": "^", "color": "#7b3294", "label": "fold"},
     "stability_change": {"marker": "s", "color": "#e66101", "label": "stability change"},
-    "shape_change": {"marker": "D", "color": "#008837", "label": "shape change"},
+    "shape_change": {"marker": "D", "color": "#008837", "label": "shape change (geometric label)"},
     "quasi_buckling": {"marker": "*", "color": "#d4a000", "label": "quasi-buckling"},
     "jump": {"marker": "X", "color": "#444444", "label": "jump"},
 }
@@ -113,13 +116,14 @@ def plot_force_deflection(
     component: Component = "fx",
     events: bool = True,
     labels: bool = True,
-    color_by: Literal["stability", "branch"] = "stability",
+    color_by: Literal["auto", "stability", "branch"] = "auto",
 ) -> Any:
     """Force against tip shortening for one or more paths.
 
     Each branch is split where its ``stable`` flag changes: stable pieces solid, unstable
     pieces dashed (:func:`stability_style`).  Events are drawn with the markers of
-    :data:`EVENT_MARKERS`, one legend entry per kind.
+    :data:`EVENT_MARKERS`, one legend entry per kind.  Every name goes into the legend;
+    nothing is written on the plot area, so no label covers a curve.
 
     Parameters
     ----------
@@ -132,10 +136,13 @@ def plot_force_deflection(
     events
         Mark the branches' events.
     labels
-        Write each branch's ``label`` next to its last point.
+        Give each distinct branch ``label`` a legend entry (``color_by="branch"``).
     color_by
-        ``"stability"`` (default): blue/red by stability; ``"branch"``: one colour per
-        branch, line style still by stability.
+        ``"stability"``: blue solid / red dashed by stability, legend "stable",
+        "unstable"; ``"branch"``: one colour per distinct ``label`` (branches sharing a
+        label share the colour and the entry), line style still by stability, and the
+        legend says which style is which; ``"auto"`` (default): ``"branch"`` when the
+        branches carry two or more distinct labels, else ``"stability"``.
 
     Returns
     -------
@@ -144,34 +151,39 @@ def plot_force_deflection(
     """
     if component not in ("fx", "fy"):
         raise InputError("component", component, "must be 'fx' or 'fy'")
+    if color_by not in ("auto", "stability", "branch"):
+        raise InputError("color_by", color_by, "must be 'auto', 'stability' or 'branch'")
     items = [branches] if isinstance(branches, Branch) else list(branches)
     ax = _axes(ax)
     drawn = [b for b in items if b.points]
     if not drawn:
         ax.text(0.5, 0.5, "no equilibria", ha="center", va="center", transform=ax.transAxes)
         return ax
+    names = list(dict.fromkeys(b.label for b in drawn if b.label))
+    mode = ("branch" if len(names) > 1 else "stability") if color_by == "auto" else color_by
     length, stiffness = scales(drawn[0].points[0].chain)
     cycle = [c["color"] for c in _color_cycle()]
+    colours = {name: cycle[i % len(cycle)] for i, name in enumerate(names)}
     seen_stability: set[bool] = set()
+    seen_labels: set[str] = set()
     seen_events: set[str] = set()
     for b_index, branch in enumerate(drawn):
         x, y = _branch_values(branch, component, length, stiffness)
         flags = [p.stable for p in branch.points]
+        colour = colours.get(branch.label, cycle[b_index % len(cycle)])
         for start, stop, stable in _runs(flags):
             stop_incl = min(stop + 1, len(flags))
             style = stability_style(stable)
-            if color_by == "branch":
-                style["color"] = cycle[b_index % len(cycle)]
             label = None
-            if color_by == "stability" and stable not in seen_stability:
+            if mode == "branch":
+                style["color"] = colour
+                if labels and branch.label and branch.label not in seen_labels:
+                    label = branch.label
+                    seen_labels.add(branch.label)
+            elif stable not in seen_stability:
                 label = "stable" if stable else "unstable"
-                seen_stability.add(stable)
+            seen_stability.add(stable)
             ax.plot(x[start:stop_incl], y[start:stop_incl], label=label, **style)
-        if color_by == "branch" and branch.label:
-            ax.plot([], [], color=cycle[b_index % len(cycle)], label=branch.label)
-        elif labels and branch.label:
-            ax.annotate(branch.label, (x[-1], y[-1]), xytext=(3, 2), textcoords="offset points",
-                        fontsize=8, color=stability_style(flags[-1])["color"])
         if events:
             for event in branch.events:
                 spec = EVENT_MARKERS.get(event.kind, {"marker": "x", "color": "gray", "label": event.kind})
@@ -186,11 +198,34 @@ def plot_force_deflection(
                 seen_events.add(event.kind)
                 ax.plot([ex], [ey], linestyle="none", marker=spec["marker"], color=spec["color"],
                         markersize=8, markeredgecolor="black", markeredgewidth=0.6, label=label, zorder=5)
+    if mode == "branch":  # which line style means what: grey proxies, no data
+        for stable in sorted(seen_stability, reverse=True):
+            style = stability_style(stable)
+            style["color"] = "0.35"
+            ax.plot([], [], label="stable (solid)" if stable else "unstable (dashed)", **style)
     ax.set_xlabel(r"tip shortening $\delta_x / L$")
     ax.set_ylabel(r"compression $-f_x L / k$" if component == "fx" else r"lateral force $f_y L / k$")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="best")
     return ax
+
+
+def thin(points: Sequence[T], count: int) -> list[T]:
+    """At most ``count`` of ``points``, evenly spread over the sequence, first and last kept.
+
+    For drawing a few shapes of a long path (:func:`plot_shapes`).
+
+    >>> thin(list(range(10)), 4)
+    [0, 3, 6, 9]
+    >>> thin([1, 2], 5)
+    [1, 2]
+    """
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 2:
+        raise InputError("count", count, "must be a whole number >= 2")
+    if len(points) <= count:
+        return list(points)
+    idx = np.unique(np.linspace(0, len(points) - 1, count).round().astype(int))
+    return [points[i] for i in idx]
 
 
 def _color_cycle() -> list[dict[str, str]]:
@@ -205,6 +240,7 @@ def plot_shapes(
     *,
     colorbar: bool = True,
     cmap: str = "viridis",
+    legend: bool = True,
 ) -> Any:
     """Chain shapes along a path: one polyline per equilibrium, coloured by the shortening.
 
@@ -216,6 +252,10 @@ def plot_shapes(
         Axes to draw on; default a new figure.
     colorbar
         Add a colour bar of ``delta_x / L``.
+    cmap
+        Matplotlib colour map of the shortening.
+    legend
+        Add a legend: the base, and which line style is stable and which unstable.
 
     Returns
     -------
@@ -237,7 +277,12 @@ def plot_shapes(
         xy = joint_positions(p.chain.link_lengths, p.joint_angles) / length
         ax.plot(xy[:, 0], xy[:, 1], marker="o", markersize=3.5, color=colormap(norm(dx)),
                 linestyle="-" if p.stable else "--", linewidth=1.4)
-    ax.plot([0], [0], marker="^", markersize=10, color="black", linestyle="none", label="base")
+    ax.plot([0], [0], marker="^", markersize=10, color="black", linestyle="none", label="base (pinned)")
+    for stable in sorted({p.stable for p in items}, reverse=True):
+        ax.plot([], [], color="0.35", linestyle="-" if stable else "--", linewidth=1.4,
+                label="stable (solid)" if stable else "unstable (dashed)")
+    if legend:
+        ax.legend(fontsize=8, loc="best", framealpha=0.85)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel(r"$x / L$")
     ax.set_ylabel(r"$y / L$")
@@ -406,7 +451,7 @@ def plot_energy_map(
     for point in points:
         kind = str(getattr(point, "kind", ""))
         spec = CRITICAL_MARKERS.get(kind, {"marker": "x", "color": "gray", "label": kind})
-        px, py = _point_xy(point)
+        px, py = critical_point_xy(point)
         ax.plot([px], [py], linestyle="none", marker=spec["marker"], color=spec["color"], markersize=size,
                 markeredgecolor="white", markeredgewidth=edge,
                 label=spec["label"] if kind not in seen else None, zorder=5)
@@ -432,7 +477,13 @@ def _map_arrays(energy_map: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
     return x, y, energy
 
 
-def _point_xy(point: Any) -> tuple[float, float]:
+def critical_point_xy(point: Any) -> tuple[float, float]:
+    """Map coordinates ``(x, y)`` of a critical point: its ``x``, ``y`` or its ``coordinates``.
+
+    >>> from types import SimpleNamespace
+    >>> critical_point_xy(SimpleNamespace(coordinates=(0.5, -1.0)))
+    (0.5, -1.0)
+    """
     if hasattr(point, "x") and hasattr(point, "y"):
         return float(point.x), float(point.y)
     coords: ArrayLike = point.coordinates

@@ -43,11 +43,13 @@ from .path import Branch, Equilibrium, Loading
 
 __all__ = [
     "PAPER",
+    "TABLE3_SIGNS",
     "Comparison",
     "FigureReport",
     "PaperValue",
     "compare",
     "constrained_index",
+    "paper_shape_name",
     "reduced_energy",
     "three_link_u_branch",
     "two_link_branch",
@@ -97,11 +99,48 @@ PAPER: dict[str, PaperValue] = {
     "table3_stable_U": PaperValue("stable", "Table 3", ""),
     "table3_stable_ZU": PaperValue("unstable", "Table 3", ""),
     "table3_stable_Z": PaperValue("unstable", "Table 3", ""),
+    "fig7_branches": PaperValue("U+, U-, Z+, Z-", "Fig. 7 caption", "three-link chain, initial U+ shape"),
     "fig11_critical_points": PaperValue("1 min, 1 max, 1 saddle", "Fig. 11 text",
                                         "four-link U shape, dx = 0.4L"),
     "fig13_critical_points": PaperValue("1 min, 1 max", "Fig. 13 text", "four-link Z shape, dx = 0.4L"),
     "fig16_equilibria": PaperValue("2 stable, 4 unstable", "Fig. 16 text", "straight four-link, dx = 0.5L"),
 }
+
+#: Table 3's sign patterns of the joint angles ``q`` (the case ``q1 < 0``).
+TABLE3_SIGNS: dict[str, str] = {"U": "-+++", "Z": "-+-+", "ZU": "-++-"}
+
+
+def paper_shape_name(pattern: str) -> str:
+    """The paper's name of a shape given the signs of its joint angles ``q``, e.g. ``"-+-+"``.
+
+    The paper names shapes by the sign pattern of ``q`` (Table 3, Fig. 9), the project's
+    ``shape`` label (:mod:`stiffchain.shapes`) by the lateral deflections of the joints;
+    the two agree for buckled straight chains but not always for bent ones.  With the
+    pattern turned so that ``q1 < 0``: all later angles positive is a ``U``, alternating
+    signs a ``Z``, and (four links) ``-++-`` the ``ZU`` of Table 3.  The suffix is the
+    sign of ``q1`` (the paper's ``U+`` of Fig. 7 has ``q1 > 0`` in our angles, ``Z-`` of
+    Fig. 8 ``q1 < 0``, and Fig. 9 calls ``-+-`` Z- and ``+-+`` Z+).  A pattern with a zero
+    or of no named kind is returned as it is.
+
+    >>> [paper_shape_name(p) for p in ("+--", "-++", "+-+", "-+-")]
+    ['U+', 'U-', 'Z+', 'Z-']
+    >>> [paper_shape_name(p) for p in ("-+++", "+-+-", "-++-", "-+--", "0+-")]
+    ['U-', 'Z+', 'ZU-', '-+--', '0+-']
+    """
+    if len(pattern) < 2 or any(c not in "+-" for c in pattern):
+        return pattern
+    first = pattern[0]
+    rest = pattern[1:] if first == "-" else pattern[1:].translate(str.maketrans("+-", "-+"))
+    if set(rest) == {"+"}:
+        name = "U"
+    elif all(c == "+-"[i % 2] for i, c in enumerate(rest)):
+        name = "Z"
+    elif rest == "++-":
+        name = "ZU"
+    else:
+        return pattern
+    return name + first
+
 
 #: Table 2's eigenvectors ``v = (q_1..q_4, F_y)``, as printed.
 TABLE2_VECTORS: tuple[tuple[float, ...], ...] = (

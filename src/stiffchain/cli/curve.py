@@ -15,6 +15,7 @@ import json
 import math
 import os
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +28,7 @@ from .options import add_chain_options, chain_from_args
 
 __all__ = ["register", "run"]
 
+GLOBAL_MAX_LINKS = 20  # --path global: multistart (dense Newton, ~1 s a point) up to this many links
 CSV_FIELDS = ("dx", "dy", "fx", "fy", "index", "stable", "tangent_stiffness", "min_eigenvalue", "shape",
               "residual")
 
@@ -49,8 +51,11 @@ def register(sub: Any) -> None:
     parser.add_argument("--at", type=float, nargs="+", metavar="D",
                         help="solve exactly at these shortenings instead of a range")
     parser.add_argument("--path", choices=("followed", "global"), default="followed",
-                        help="followed: continuation from the unloaded chain (history); "
-                        "global: the global energy minimum at every dx (the paper's choice)")
+                        help="followed: continuation from the unloaded chain (history; where it loses "
+                        "stability with no stable branch to go on, the chain snaps: a jump event); "
+                        "global: the global energy minimum at every dx (the paper's choice): complete "
+                        "search for n <= 5, seeded multistart (may be incomplete) for "
+                        f"n <= {GLOBAL_MAX_LINKS}, refused beyond")
     parser.add_argument("--branches", action="store_true",
                         help="list every branch from every bifurcation with its mode, sign and stability")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
@@ -77,20 +82,33 @@ def run(args: argparse.Namespace) -> int:
     flag = "--at" if args.at is not None else "--dx-max"
     if not np.all(np.isfinite(values)):
         raise InputError(flag, values.tolist(), "must be finite")
-    from ..continuation import _check_reach
+    from ..continuation import _at_pinned_base, _check_reach
 
+    skipped: list[float] = []
+    if args.at is None:  # a grid point that lands on the pinned base is left out (not unique there)
+        skipped = [float(v) for v in values if _at_pinned_base(chain, float(v))]
+        values = np.array([v for v in values if float(v) not in skipped])
+        if not values.size:
+            raise InputError("--dx-max", args.dx_max, "every point puts the tip on the pinned base")
     for value in values:
         _check_reach(chain, float(value), flag)
+    if args.path == "global" and chain.n > GLOBAL_MAX_LINKS:
+        raise InputError("--path", "global", f"the global-minimum search handles at most {GLOBAL_MAX_LINKS} "
+                         f"links (the chain has {chain.n}); use --path followed")
     if args.branches:
         return _run_branches(args, name, chain, values)
     branch = _followed(chain, values) if args.path == "followed" else _global(chain, values)
     if args.csv:
         _write_csv(Path(args.csv), branch)
     if args.json:
-        data = {"model": name, "chain": chain.to_dict(), "path": args.path, **_branch_json(branch)}
+        data = {"model": name, "chain": chain.to_dict(), "path": args.path, **_branch_json(branch),
+                "skipped": skipped}
         print(json.dumps(_clean(data), indent=2, allow_nan=False))
     else:
         print(_table(name, chain, branch, args.path))
+        for v in skipped:
+            print(f"note: dx = {v:g} left out: it puts the tip on the pinned base, where the closed "
+                  "chain turns freely (no unique equilibrium)")
     return 0 if branch.status == 0 else 1
 
 
@@ -106,8 +124,12 @@ def _global(chain: Chain, values: np.ndarray) -> Branch:
     except ImportError as exc:  # pragma: no cover - depends on the installed modules
         raise InputError("--path", "global",
                          "the global-minimum path is not available in this build") from exc
-    result: Branch = global_path(chain, values)
-    return result
+    if chain.n <= 5:
+        result: Branch = global_path(chain, values)
+        return result
+    found: Branch = global_path(chain, values, method="multistart")
+    return replace(found, message=f"{found.message}; n = {chain.n} > 5: seeded multistart search, the "
+                   "global minimum may be missed (incomplete)")
 
 
 def _run_branches(args: argparse.Namespace, name: str, chain: Chain, values: np.ndarray) -> int:

@@ -75,16 +75,17 @@ def _figure() -> tuple[Any, Any]:
 
 def _paths(chain: Chain, dx_max: float, points: int) -> tuple[list[Any], str]:
     """The branches to draw and how they were obtained; empty when no solver can give them."""
-    from ..reproduce import NotAvailable, _api
+    from ..reproduce import NotAvailable, merge_mirror_pairs, solver_function
 
     try:
         if chain.is_straight and chain.tip == "roller":
-            return list(_api("continuation", "buckled_branches")(chain, dx_max=dx_max)), "continuation"
-        return [_api("continuation", "trace_path")(chain, dx_max=dx_max)], "continuation"
+            buckled = solver_function("continuation", "buckled_branches")
+            return merge_mirror_pairs(buckled(chain, dx_max=dx_max)), "continuation"
+        return [solver_function("continuation", "trace_path")(chain, dx_max=dx_max)], "continuation"
     except NotAvailable as first:
         if chain.tip == "roller" and chain.n <= 5:
             try:
-                path = _api("equilibria", "global_path")
+                path = solver_function("equilibria", "global_path")
             except NotAvailable:
                 raise first from None
             start = dx_max / points if chain.is_straight else 0.0  # the straight chain is singular at 0
@@ -94,8 +95,8 @@ def _paths(chain: Chain, dx_max: float, points: int) -> tuple[list[Any], str]:
 
 def run(args: argparse.Namespace) -> int:
     """Compute and draw everything, then write the images; print their paths."""
-    from ..plotting import plot_energy_map, plot_force_deflection, plot_mode_shapes, plot_shapes
-    from ..reproduce import NotAvailable, _api, _thin
+    from ..plotting import plot_energy_map, plot_force_deflection, plot_mode_shapes, plot_shapes, thin
+    from ..reproduce import NotAvailable, solver_function
 
     name, chain = chain_from_args(args)
     dx_max, map_dx = _check(args, chain)
@@ -116,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
         figures["lateral-force"] = fig
         main = next((b for b in branches if b.points and b.points[-1].stable), branches[0])
         fig, ax = _figure()
-        plot_shapes(_thin(main.points, 10), ax=ax)
+        plot_shapes(thin(main.points, 10), ax=ax)
         ax.set_title(f"{name}: shapes along '{main.label}'", fontsize=10)
         figures["shapes"] = fig
     except NotAvailable as exc:
@@ -131,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
         skipped.append("buckling modes: the chain is not straight")
     if chain.n in (3, 4) and chain.tip == "roller":
         try:
-            make = _api("energy_map", "energy_map")
+            make = solver_function("energy_map", "energy_map")
             if chain.n == 3:  # E(dx, phi): one energy curve per shortening (the paper's Fig. 9)
                 emap = make(chain, dx=tuple(sorted((0.0, dx_max))), coordinates="dx-phi")
                 title = f"{name}: energy over shortening and base angle"
