@@ -72,6 +72,7 @@ from .errors import ConvergenceError, InputError
 from .kinematics import absolute_angles, relative_angles
 from .model import Chain
 from .path import Branch, Equilibrium, Event, unloaded_tip
+from .reach import at_pinned_base, check_shortening
 from .stability import (
     bordered_solve,
     constraint_rows,
@@ -611,38 +612,6 @@ def _targets(targets: ArrayLike | None) -> list[float]:
     return [_finite("targets", t) for t in values.ravel()]
 
 
-def _pinned_base_dx(chain: Chain) -> float | None:
-    """The shortening that puts the tip on a pinned base (``x0``), or None.
-
-    With a pinned base (``k_1 = 0``) and the roller line through the base (``y0 = 0``),
-    the tip at the base closes the chain into a loop that turns freely about the base:
-    the equilibria at that ``dx`` form a continuum (a rigid rotation), not a point.
-    """
-    x0, y0 = unloaded_tip(chain)
-    if chain.joint_stiffness[0] == 0.0 and abs(float(y0)) <= 1e-12 * chain.total_length:
-        return float(x0)
-    return None
-
-
-def _check_reach(chain: Chain, dx: float, name: str) -> None:
-    x0, y0 = unloaded_tip(chain)
-    x = x0 - dx
-    reach = float(np.hypot(x, y0))
-    if reach > chain.total_length * (1 + 1e-12):
-        raise InputError(name, dx, f"puts the tip at x={x:.6g}, beyond the reach {chain.total_length:g} "
-                         "of the chain (links are rigid)")
-    if chain.is_straight and dx < 0:
-        raise InputError(name, dx, "a straight chain of rigid links cannot lengthen")
-    if reach >= chain.total_length * (1 - 1e-9) and not (chain.is_straight and dx == 0):
-        raise InputError(name, dx, f"puts the tip at x={x:.6g}, the edge of the reach "
-                         f"{chain.total_length:g}: the chain would be fully stretched, which takes an "
-                         "infinite force")
-    x_base = _pinned_base_dx(chain)
-    if x_base is not None and abs(dx - x_base) <= 1e-9 * chain.total_length:
-        raise InputError(name, dx, "puts the tip on the pinned base (x = 0): the closed chain turns freely "
-                         "about the base there, so the equilibrium is not unique")
-
-
 def _start_node(tr: _Tracer, u: FloatArray, lam: float, guess: FloatArray) -> _Node:
     t = tr.tangent(u, lam, guess / np.sqrt(tr.dot(guess, guess)))
     return _Node(u, lam, t, tr.equilibrium(u, lam), vector=tr.last_vector)
@@ -705,7 +674,7 @@ def trace_path(
         if dx_max is None:
             raise InputError("dx_max", None, "control='dx' needs dx_max")
         end = _finite("dx_max", dx_max)
-        _check_reach(chain, end, "dx_max")
+        check_shortening(chain, end, "dx_max")
         if chain.is_straight and start is None:
             raise InputError("control", control, "a straight chain cannot shorten before it buckles: "
                              "use curve() or buckled_branches(), or control='force'")
@@ -716,7 +685,7 @@ def trace_path(
     goal = _targets(targets)
     if control == "dx":
         for t in goal:
-            _check_reach(chain, t, "targets")
+            check_shortening(chain, t, "targets")
     if start is None:
         theta = absolute_angles(chain.initial_angles)
         u, lam = np.append(theta, 0.0), 0.0
@@ -821,7 +790,7 @@ def buckled_branches(
     end = _finite("dx_max", dx_max)
     if end <= 0:
         raise InputError("dx_max", dx_max, "a buckled branch shortens the chain: dx_max must be positive")
-    _check_reach(chain, end, "dx_max")
+    check_shortening(chain, end, "dx_max")
     steps = _check_steps(steps)
     max_steps = 20 * steps + 200 if max_steps is None else _check_steps(max_steps, "max_steps")
     goal = _targets(targets)
@@ -938,7 +907,7 @@ def curve(
         if not np.all(np.isfinite(values)):
             raise InputError("dx_values", values.tolist(), "must be finite")
     for v in values:
-        _check_reach(chain, float(v), "dx_values")
+        check_shortening(chain, float(v), "dx_values")
     steps = max(50, 2 * values.size) if steps is None else _check_steps(steps)
     positive = values[values > 0]
     negative = values[values < 0]
@@ -1024,7 +993,7 @@ def _follow(chain: Chain, targets: FloatArray, end: float, steps: int, first: Br
         bif = next((e for e in branch.events if e.kind == "bifurcation" and e.point is not None
                     and abs(e.dx - loss.dx) <= 1e-9 * max(1.0, abs(loss.dx))), None)
         switched = None
-        if bif is not None and not _at_pinned_base(chain, bif.dx):
+        if bif is not None and not at_pinned_base(chain, bif.dx):
             remaining = [t for t in targets if direction * (t - bif.dx) > 0]
             for sign in (1, -1):
                 candidate = _switch_at(_tracer(chain, "dx"), bif, sign, end, steps, max_steps, remaining)
@@ -1057,7 +1026,7 @@ def _follow(chain: Chain, targets: FloatArray, end: float, steps: int, first: Br
         target = snap_target(chain, loss.point, direction=int(direction))
         at_fold = any(e.kind == "fold" and abs(e.dx - loss.dx) <= 1e-9 * max(1.0, abs(loss.dx)) for e in kept)
         why = "a fold" if at_fold else "a bifurcation with no stable branch"
-        if _at_pinned_base(chain, loss.dx):
+        if at_pinned_base(chain, loss.dx):
             why = "the tip passing the pinned base (the chain turns over about it)"
         if target is None:
             note = (f"stability is lost at {why} at dx={loss.dx:.6g} and no stable state was found to "
@@ -1085,11 +1054,6 @@ def _order_in(points: Sequence[Equilibrium], point: Equilibrium | None) -> int:
     return int(np.argmin([float(np.max(np.abs(p.joint_angles - q))) for p in points]))
 
 
-def _at_pinned_base(chain: Chain, dx: float) -> bool:
-    x_base = _pinned_base_dx(chain)
-    return x_base is not None and abs(dx - x_base) <= 1e-6 * chain.total_length
-
-
 SNAP_STEP = 1e-5  # how far past the point of lost stability (in units of the total length) a snap lands
 
 
@@ -1110,14 +1074,14 @@ def snap_target(chain: Chain, point: Equilibrium, *, direction: int = 1) -> Equi
         raise InputError("direction", direction, "must be 1 or -1")
     dx_past = point.dx + direction * SNAP_STEP * chain.total_length
     try:
-        _check_reach(chain, dx_past, "dx")
+        check_shortening(chain, dx_past, "dx")
     except InputError:
         return None
     if chain.n <= 5:
-        from .equilibria import _jump_target
+        from .equilibria import jump_target
 
         try:
-            found = _jump_target(chain, point, dx_past, 0.0, "reduced")
+            found = jump_target(chain, point, dx_past, 0.0, "reduced")
         except ConvergenceError:
             found = None
         if found is not None and found.stable:
@@ -1228,7 +1192,7 @@ def bifurcation_branches(
     followed = Branch(points=main.points, events=main.events, label="followed", status=main.status,
                       message=main.message, steps=main.steps, newton_iterations=main.newton_iterations,
                       extra=main.extra)
-    base = [e for e in main.events if e.kind == "bifurcation" and _at_pinned_base(chain, e.dx)]
+    base = [e for e in main.events if e.kind == "bifurcation" and at_pinned_base(chain, e.dx)]
     if base:  # not a buckling: the loop closed at a pinned base turns freely (a continuum at one dx)
         note = (f"; at dx={base[0].dx:.6g} the tip passes the pinned base: the closed chain turns "
                 "freely about it there (a continuum of equilibria at that dx), so no branch is switched to")

@@ -58,6 +58,7 @@ from .errors import InputError
 from .kinematics import tip_jacobian, tip_position
 from .model import Chain
 from .path import Branch, Equilibrium, Event, unloaded_tip
+from .reach import pinned_base_shortening
 
 __all__ = [
     "EquilibriumSet",
@@ -67,6 +68,7 @@ __all__ = [
     "followed_path",
     "global_path",
     "hysteresis",
+    "jump_target",
     "strain_energy",
 ]
 
@@ -779,9 +781,8 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
             ties.sort(key=lambda e: _distance(chain, e.joint_angles, prev.joint_angles))
         points.append(ties[0])
     events: list[Event] = []
-    from .continuation import _pinned_base_dx
 
-    x_base = _pinned_base_dx(chain)
+    x_base = pinned_base_shortening(chain)
     for a, b in itertools.pairwise(points):
         if x_base is not None and (a.dx - x_base) * (b.dx - x_base) <= 0:
             # the tip passes (or sits on) the pinned base: the loop turns freely about the
@@ -793,7 +794,7 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
         reached, last = _track(chain, current, b.dx, dy, require_stable=True)
         if reached is None:  # the minimum loses stability on the way: branching or a fold?
             good, bad = _stable_end(chain, last, b.dx, dy)
-            target = _jump_target(chain, good, bad, dy, method)
+            target = jump_target(chain, good, bad, dy, method)
             if _distance(chain, good.joint_angles, target.joint_angles) < BRANCHING_DISTANCE:
                 events.append(_branching_event(good, target))
                 current = target
@@ -905,7 +906,14 @@ def _descend(chain: Chain, start: Equilibrium, dx: float, dy: float) -> Equilibr
     return min(results, key=lambda e: strain_energy(chain, e.joint_angles))
 
 
-def _jump_target(chain: Chain, fold: Equilibrium, dx_past: float, dy: float, method: Method) -> Equilibrium:
+def jump_target(chain: Chain, fold: Equilibrium, dx_past: float, dy: float, method: Method) -> Equilibrium:
+    """The stable state a chain held at ``(dx_past, dy)`` lands on after losing ``fold``.
+
+    The energy is descended from ``fold`` at the new tip position and the state reached
+    is identified among :func:`all_equilibria` there; without a descent, the lowest stable
+    equilibrium below the fold's energy is taken.  Used by :func:`followed_path` and by
+    :func:`stiffchain.continuation.snap_target`.
+    """
     descended = _descend(chain, fold, dx_past, dy)
     found = all_equilibria(chain, dx=dx_past, dy=dy, method=method if chain.n <= 5 else "multistart")
     if descended is not None:
@@ -1003,7 +1011,7 @@ def followed_path(
             if reached is not None:
                 break
             good, bad = _stable_end(chain, last, float(d), dy)
-            target = _jump_target(chain, good, bad, dy, method)
+            target = jump_target(chain, good, bad, dy, method)
             if _distance(chain, good.joint_angles, target.joint_angles) < BRANCHING_DISTANCE:
                 events.append(_branching_event(good, target))
             else:

@@ -24,6 +24,7 @@ import numpy as np
 from ..errors import InputError
 from ..model import Chain
 from ..path import Branch
+from ..reach import at_pinned_base, check_shortening
 from .options import add_chain_options, chain_from_args
 
 __all__ = ["register", "run"]
@@ -82,16 +83,15 @@ def run(args: argparse.Namespace) -> int:
     flag = "--at" if args.at is not None else "--dx-max"
     if not np.all(np.isfinite(values)):
         raise InputError(flag, values.tolist(), "must be finite")
-    from ..continuation import _at_pinned_base, _check_reach
 
     skipped: list[float] = []
     if args.at is None:  # a grid point that lands on the pinned base is left out (not unique there)
-        skipped = [float(v) for v in values if _at_pinned_base(chain, float(v))]
+        skipped = [float(v) for v in values if at_pinned_base(chain, float(v))]
         values = np.array([v for v in values if float(v) not in skipped])
         if not values.size:
             raise InputError("--dx-max", args.dx_max, "every point puts the tip on the pinned base")
     for value in values:
-        _check_reach(chain, float(value), flag)
+        check_shortening(chain, float(value), flag)
     if args.path == "global" and chain.n > GLOBAL_MAX_LINKS:
         raise InputError("--path", "global", f"the global-minimum search handles at most {GLOBAL_MAX_LINKS} "
                          f"links (the chain has {chain.n}); use --path followed")

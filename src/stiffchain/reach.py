@@ -1,0 +1,58 @@
+"""Which tip positions a chain can be held at: the reach of rigid links and the pinned base.
+
+Shared by the path follower, the equilibrium search and the ``curve`` command, so that
+all of them refuse the same positions with the same words.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import InputError
+from .model import Chain
+from .path import unloaded_tip
+
+__all__ = ["at_pinned_base", "check_shortening", "pinned_base_shortening"]
+
+
+def pinned_base_shortening(chain: Chain) -> float | None:
+    """The shortening that puts the tip on a pinned base (``x0``), or None.
+
+    With a pinned base (``k_1 = 0``) and the roller line through the base (``y0 = 0``),
+    the tip at the base closes the chain into a loop that turns freely about the base:
+    the equilibria at that ``dx`` form a continuum (a rigid rotation), not a point.
+    """
+    x0, y0 = unloaded_tip(chain)
+    if chain.joint_stiffness[0] == 0.0 and abs(float(y0)) <= 1e-12 * chain.total_length:
+        return float(x0)
+    return None
+
+
+def check_shortening(chain: Chain, dx: float, name: str) -> None:
+    """Raise :class:`InputError` naming ``name`` unless the tip can be held at shortening ``dx``.
+
+    Refused: beyond the reach of the rigid links, lengthening a straight chain, the edge
+    of the reach (fully stretched: an infinite force) and the tip on a pinned base.
+    """
+    x0, y0 = unloaded_tip(chain)
+    x = x0 - dx
+    reach = float(np.hypot(x, y0))
+    if reach > chain.total_length * (1 + 1e-12):
+        raise InputError(name, dx, f"puts the tip at x={x:.6g}, beyond the reach {chain.total_length:g} "
+                         "of the chain (links are rigid)")
+    if chain.is_straight and dx < 0:
+        raise InputError(name, dx, "a straight chain of rigid links cannot lengthen")
+    if reach >= chain.total_length * (1 - 1e-9) and not (chain.is_straight and dx == 0):
+        raise InputError(name, dx, f"puts the tip at x={x:.6g}, the edge of the reach "
+                         f"{chain.total_length:g}: the chain would be fully stretched, which takes an "
+                         "infinite force")
+    x_base = pinned_base_shortening(chain)
+    if x_base is not None and abs(dx - x_base) <= 1e-9 * chain.total_length:
+        raise InputError(name, dx, "puts the tip on the pinned base (x = 0): the closed chain turns freely "
+                         "about the base there, so the equilibrium is not unique")
+
+
+def at_pinned_base(chain: Chain, dx: float) -> bool:
+    """Whether shortening ``dx`` puts the tip on a pinned base (to 1e-6 of the length)."""
+    x_base = pinned_base_shortening(chain)
+    return x_base is not None and abs(dx - x_base) <= 1e-6 * chain.total_length
