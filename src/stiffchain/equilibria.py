@@ -174,8 +174,7 @@ def strain_energy(chain: Chain, q: ArrayLike) -> float:
     >>> strain_energy(Chain.uniform(2), [0.0, 0.5])
     0.125
     """
-    d = np.asarray(q, dtype=float) - chain.initial_angles
-    return float(0.5 * np.dot(chain.joint_stiffness, d * d))
+    return chain.strain_energy(q)
 
 
 def _hessian(chain: Chain, q: FloatArray, force: FloatArray) -> FloatArray:

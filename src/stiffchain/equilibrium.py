@@ -60,8 +60,7 @@ def energy(chain: Chain, q: ArrayLike) -> float:
     >>> round(energy(Chain.uniform(2, stiffness=2.0), [0.1, -0.2]), 12)
     0.05
     """
-    dq = np.asarray(q, dtype=float) - chain.initial_angles
-    return float(0.5 * np.dot(chain.joint_stiffness, dq * dq))
+    return chain.strain_energy(q)
 
 
 def equilibrium_residual(chain: Chain, theta: FloatArray, force: FloatArray) -> FloatArray:

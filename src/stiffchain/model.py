@@ -179,6 +179,15 @@ class Chain:
         """True when the unloaded chain is straight (all initial angles zero)."""
         return not bool(np.any(self.initial_angles))
 
+    def strain_energy(self, joint_angles: ArrayLike) -> float:
+        """Strain energy ``1/2 sum_i k_i (q_i - q0_i)^2`` of relative joint angles ``q : (n,)``.
+
+        >>> round(Chain.uniform(2, stiffness=2.0).strain_energy([0.1, -0.2]), 12)
+        0.05
+        """
+        dq = np.asarray(joint_angles, dtype=float) - self.initial_angles
+        return float(0.5 * np.dot(self.joint_stiffness, dq * dq))
+
     def to_dict(self) -> dict[str, object]:
         """Plain-data form, the same keys a model file uses."""
         return {
