@@ -380,3 +380,35 @@ def test_near_full_extension_matches_eq1_and_the_edge_is_refused() -> None:
     assert_allclose(branch.points[0].fx, -2 * (phi - alpha) / np.sin(phi), rtol=1e-8)
     with pytest.raises(InputError, match="fully stretched"):
         curve(chain, [2 * np.cos(alpha) - 2])
+
+
+def test_imperfect_column_knee_is_not_jumped() -> None:
+    """A long pinned-pinned chain with random tiny initial angles: under displacement control
+    its force rises steeply, turns a sharp knee below the Euler load and then follows the
+    elastica.  Long predictor steps across the knee used to land on another branch (a
+    spurious fold, then a chain "locking up" at forces far above pi^2)."""
+    n = 2000
+    a = 1.0 / n
+    rng = np.random.default_rng(0)
+    chain = Chain.uniform(n, length=a, stiffness=1 / a, base_stiffness=0.0,
+                          initial_angles=rng.normal(0.0, 1e-4, n))
+    branch = curve(chain, dx_max=0.3, points=11)
+    dxs = np.linspace(0.0, 0.3, 11)[1:]
+    assert branch.status == 0, branch.message
+    assert not _kinds(branch, "fold") and not _kinds(branch, "jump")
+    # independent: Newton at each dx, stepping from the unloaded chain in small increments
+    x0, y0 = unloaded_tip(chain)
+    q = chain.initial_angles.copy()
+    expected = {}
+    for dx in np.unique(np.concatenate([np.geomspace(1e-7, 0.3, 60), dxs])):
+        e = solve_equilibrium(chain, tip=(x0 - dx, y0), initial_guess=q)
+        q = e.joint_angles
+        expected[float(dx)] = e.fx
+    got = {p.dx: p.fx for p in branch.points}
+    for target in dxs:
+        key = min(got, key=lambda d: abs(d - target))
+        assert_allclose(key, target, rtol=0.0, atol=1e-11)
+        # fx is ill-conditioned in dx near the straight state (d fx/dx ~ 1e6 here)
+        assert_allclose(got[key], expected[float(target)], rtol=1e-7)
+    assert all(p.stable for p in branch.points)
+    assert -branch.points[-1].fx < 1.2 * np.pi**2

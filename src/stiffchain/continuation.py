@@ -103,6 +103,10 @@ FORCE_LIMIT = 1e4  # stop when the tip force exceeds this many force scales (a l
 MAX_SWITCHES = 8  # branch switches at stability-losing bifurcations along one followed curve
 STALL_STEPS = 40  # stop when the control moved less than 1e-3 of the way left in this many steps
 MAX_TURN = 0.35  # largest angle (rad, in the scaled metric) between successive tangents
+# A step across which the control turns back is accepted only once a step this many times
+# shorter sees the same fold: a long predictor step over a sharp knee can land on another
+# branch, and the apparent fold is then the jump (an imperfect column near its Euler load).
+FOLD_CONFIRM = 4.0
 
 
 class ContinuationProblem(Protocol):
@@ -362,6 +366,7 @@ def _run(tr: _Tracer, first: _Node, end: float, targets: Sequence[float], steps:
     ds_min = 1e-9
     ds_max = 0.25
     node = first
+    fold_step: float | None = None  # length of the step that first saw an unconfirmed fold
     for _ in range(max_steps):
         c_now = tr.value(node.u, node.lam)
         gu, gl = tr.gradient(node.u, node.lam)
@@ -390,11 +395,19 @@ def _run(tr: _Tracer, first: _Node, end: float, targets: Sequence[float], steps:
                 solved = None
             else:
                 turned = tr.dot(t_new, node.tangent) < np.cos(MAX_TURN)
+                gun, gln = tr.gradient(u_new, l_new)
+                folded = slope * float(np.dot(gun, t_new[:-1]) + gln * t_new[-1]) < 0
+                if folded and (fold_step is None or step > fold_step / FOLD_CONFIRM * (1 + 1e-9)):
+                    # unconfirmed fold: retry FOLD_CONFIRM times shorter before believing it
+                    fold_step = step if fold_step is None else fold_step
+                    ds = min(0.5 * step, fold_step / FOLD_CONFIRM)
+                    continue
         if solved is None or (turned and step > 16 * ds_min):
             ds = 0.5 * step
             if ds < ds_min:
                 return nodes, 1, f"step size fell below {ds_min:g} at {tr.control}={c_now:.6g}"
             continue
+        fold_step = None
         point = tr.equilibrium(u_new, l_new, node.vector, t_new)
         new = _Node(u_new, l_new, t_new, point, target=hit, vector=tr.last_vector)
         _events(tr, node, new)
