@@ -12,7 +12,7 @@ Run it with ``python examples/curve_with_events.py``.
 from __future__ import annotations
 
 import stiffchain as sc
-from stiffchain.continuation import curve
+from stiffchain.followed import curve
 
 
 def main() -> float:

@@ -336,7 +336,7 @@ def test_followed_curve_snaps_at_folds_like_the_reduced_search() -> None:
 
 
 def test_damped_descent_lands_where_the_reduced_search_does() -> None:
-    from stiffchain.continuation import SNAP_STEP, _descent
+    from stiffchain.followed import SNAP_STEP, _descent
 
     for jump in _kinds(curve(SNAPPING, [3.0]), "jump"):
         assert jump.point is not None and jump.target is not None

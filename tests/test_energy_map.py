@@ -8,7 +8,8 @@ from numpy.testing import assert_allclose
 
 from stiffchain import Chain, InputError
 from stiffchain.energy_map import energy_map, energy_map_3link, relaxed_slice
-from stiffchain.equilibria import _distance, all_equilibria, strain_energy
+from stiffchain.equilibria import all_equilibria, strain_energy
+from stiffchain.equilibrium_search import _distance
 from stiffchain.io import load_model
 from stiffchain.kinematics import tip_position
 from stiffchain.path import Equilibrium, unloaded_tip

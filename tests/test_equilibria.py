@@ -8,8 +8,6 @@ from numpy.testing import assert_allclose
 
 from stiffchain import Chain, InputError
 from stiffchain.equilibria import (
-    _hessian,
-    _track,
     all_equilibria,
     equilibrium_near,
     followed_path,
@@ -17,8 +15,10 @@ from stiffchain.equilibria import (
     hysteresis,
     strain_energy,
 )
+from stiffchain.equilibrium_search import _hessian
 from stiffchain.io import load_model
 from stiffchain.kinematics import tip_jacobian, tip_position
+from stiffchain.observed import _track
 from stiffchain.path import unloaded_tip
 
 STRAIGHT3 = Chain.from_lists([1, 1, 1], [0, 1, 1])

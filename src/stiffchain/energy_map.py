@@ -40,7 +40,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .equilibria import (
+from .equilibrium_search import (
     SAME_TOL,
     _distance,
     _equilibrium,

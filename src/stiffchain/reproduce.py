@@ -560,7 +560,7 @@ BRANCH_ORDER: tuple[str, ...] = ("U+", "U-", "U±", "Z+", "Z-", "Z±", "ZU+", "Z
 
 
 def _branch_energy(branch: Branch, grid: np.ndarray) -> np.ndarray:
-    from .equilibria import strain_energy
+    from .equilibrium_search import strain_energy
 
     dx = branch.array("dx")
     energy = np.array([strain_energy(p.chain, p.joint_angles) for p in branch.points])

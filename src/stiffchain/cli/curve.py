@@ -113,14 +113,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _followed(chain: Chain, values: np.ndarray) -> Branch:
-    from ..continuation import curve
+    from ..followed import curve
 
     return curve(chain, values)
 
 
 def _global(chain: Chain, values: np.ndarray) -> Branch:
     try:
-        from ..equilibria import global_path
+        from ..observed import global_path
     except ImportError as exc:  # pragma: no cover - depends on the installed modules
         raise InputError("--path", "global",
                          "the global-minimum path is not available in this build") from exc
@@ -133,7 +133,7 @@ def _global(chain: Chain, values: np.ndarray) -> Branch:
 
 
 def _run_branches(args: argparse.Namespace, name: str, chain: Chain, values: np.ndarray) -> int:
-    from ..continuation import bifurcation_branches, buckled_branches
+    from ..branching import bifurcation_branches, buckled_branches
 
     dx_max = float(np.max(values))
     if dx_max <= 0:

@@ -1,0 +1,271 @@
+"""Pseudo-arclength continuation of one path: the step loop and its front door :func:`trace_path`.
+
+:func:`_run` advances from an accepted point by a tangent predictor and a Newton
+corrector on the plane orthogonal to the tangent (or at a requested control value),
+adapts the step, confirms folds with a shorter step, records the events between
+consecutive points (:mod:`stiffchain.events`) and stops at the end, on lock-up or when
+the branch runs away.  :func:`trace_path` validates the input and traces from the
+unloaded chain or a given equilibrium; the small input checks here are shared with
+:mod:`stiffchain.branching` and :mod:`stiffchain.followed`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import ConvergenceError, InputError
+from .events import _events, _quasi_buckling
+from .kinematics import absolute_angles
+from .model import Chain
+from .path import Branch, Equilibrium, Event
+from .reach import check_shortening
+from .tracer import Control, _Node, _Tracer, _tracer
+
+__all__ = ["trace_path"]
+
+FloatArray = NDArray[np.float64]
+FORCE_LIMIT = 1e4  # stop when the tip force exceeds this many force scales (a locked chain)
+STALL_STEPS = 40  # stop when the control moved less than 1e-3 of the way left in this many steps
+MAX_TURN = 0.35  # largest angle (rad, in the scaled metric) between successive tangents
+# A step across which the control turns back is accepted only once a step this many times
+# shorter sees the same fold: a long predictor step over a sharp knee can land on another
+# branch, and the apparent fold is then the jump (an imperfect column near its Euler load).
+FOLD_CONFIRM = 4.0
+
+
+def _run(tr: _Tracer, first: _Node, end: float, targets: Sequence[float], steps: int,
+         max_steps: int) -> tuple[list[_Node], int, str]:
+    """Trace from ``first`` (already a node) until the control reaches ``end``."""
+    nodes = [first]
+    direction = 1.0 if end >= tr.value(first.u, first.lam) else -1.0
+    pending = sorted((t for t in targets if direction * (t - tr.value(first.u, first.lam)) > 1e-14),
+                     key=lambda t: direction * t)
+    if not pending or abs(pending[-1] - end) > 1e-14 * max(1.0, abs(end)):
+        pending.append(end)
+    c_first = tr.value(first.u, first.lam)
+    span = abs(end - c_first)
+    dc_max = max(span / max(steps, 1), 1e-12)
+    ds = 0.05
+    ds_min = 1e-9
+    ds_max = 0.25
+    node = first
+    fold_step: float | None = None  # length of the step that first saw an unconfirmed fold
+    for _ in range(max_steps):
+        c_now = tr.value(node.u, node.lam)
+        gu, gl = tr.gradient(node.u, node.lam)
+        slope = float(np.dot(gu, node.tangent[:-1]) + gl * node.tangent[-1])  # dc/ds
+        if abs(slope) > 1e-12:
+            ds = min(ds, 1.5 * dc_max / abs(slope))
+        # relative step control where the force is large (near full extension or lock-up)
+        ds = min(max(ds, ds_min), ds_max * max(1.0, float(np.hypot(node.lam, node.u[-1])) / tr.force_scale))
+        target = pending[0]
+        # would this step (stretched by at most 30 %) pass the next target? then aim at it
+        hit = direction * slope > 0 and direction * (c_now + 1.3 * ds * slope - target) >= -1e-15
+        step = min(1.3 * ds, (target - c_now) / slope) if hit else ds
+        up = node.u + step * node.tangent[:-1]
+        lp = node.lam + step * node.tangent[-1]
+        before = tr.newton_iterations
+        if hit:
+            solved = tr.at_value(up, lp, target)
+        else:
+            solved = tr.on_plane(up, lp, node.tangent)
+        turned = False
+        if solved is not None:
+            u_new, l_new = solved
+            try:
+                t_new = tr.tangent(u_new, l_new, node.tangent)
+            except ConvergenceError:
+                solved = None
+            else:
+                turned = tr.dot(t_new, node.tangent) < np.cos(MAX_TURN)
+                gun, gln = tr.gradient(u_new, l_new)
+                folded = slope * float(np.dot(gun, t_new[:-1]) + gln * t_new[-1]) < 0
+                if folded and (fold_step is None or step > fold_step / FOLD_CONFIRM * (1 + 1e-9)):
+                    # unconfirmed fold: retry FOLD_CONFIRM times shorter before believing it
+                    fold_step = step if fold_step is None else fold_step
+                    ds = min(0.5 * step, fold_step / FOLD_CONFIRM)
+                    continue
+        if solved is None or (turned and step > 16 * ds_min):
+            ds = 0.5 * step
+            if ds < ds_min:
+                return nodes, 1, f"step size fell below {ds_min:g} at {tr.control}={c_now:.6g}"
+            continue
+        fold_step = None
+        point = tr.equilibrium(u_new, l_new, node.vector, t_new)
+        new = _Node(u_new, l_new, t_new, point, target=hit, vector=tr.last_vector)
+        _events(tr, node, new)
+        nodes.append(new)
+        node = new
+        used = tr.newton_iterations - before
+        ds *= 1.3 if used <= 3 else (0.7 if used >= 6 else 1.0)
+        if hit:
+            pending.pop(0)
+            if not pending:
+                return nodes, 0, "completed"
+        elif float(np.hypot(node.lam, node.u[-1])) > FORCE_LIMIT * tr.force_scale:
+            return nodes, 2, (f"the tip force passed {FORCE_LIMIT:g} times the force scale at "
+                              f"{tr.control}={tr.value(node.u, node.lam):.6g}: the chain locks up")
+        elif len(nodes) > STALL_STEPS and _stalled(tr, nodes, end):
+            return nodes, 2, (f"{tr.control} stalled at {tr.value(node.u, node.lam):.6g} over {STALL_STEPS} "
+                              f"steps while the force grew to {node.lam:.4g}: the chain locks up")
+        elif direction * (tr.value(node.u, node.lam) - c_first) < -span:
+            return nodes, 2, f"the branch runs away from {tr.control}={end:g} (turned back past the start)"
+    return nodes, 1, f"stopped after {max_steps} steps at {tr.control}={tr.value(node.u, node.lam):.6g}"
+
+
+
+def _stalled(tr: _Tracer, nodes: list[_Node], end: float) -> bool:
+    """The control moved less than 1e-3 of the way left over the last ``STALL_STEPS`` steps."""
+    now = tr.value(nodes[-1].u, nodes[-1].lam)
+    before = tr.value(nodes[-STALL_STEPS].u, nodes[-STALL_STEPS].lam)
+    return abs(now - before) < 1e-3 * abs(end - now)
+
+
+
+def _check_steps(steps: int, name: str = "steps") -> int:
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+        raise InputError(name, steps, "must be a positive whole number")
+    return int(steps)
+
+
+
+def _finite(name: str, value: object) -> float:
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InputError(name, value, "must be a number") from exc
+    if not np.isfinite(v):
+        raise InputError(name, value, "must be finite")
+    return v
+
+
+
+def _targets(targets: ArrayLike | None) -> list[float]:
+    if targets is None:
+        return []
+    try:
+        values = np.atleast_1d(np.asarray(targets, dtype=float))
+    except (TypeError, ValueError) as exc:
+        raise InputError("targets", targets, "must be numbers") from exc
+    return [_finite("targets", t) for t in values.ravel()]
+
+
+
+def _start_node(tr: _Tracer, u: FloatArray, lam: float, guess: FloatArray) -> _Node:
+    t = tr.tangent(u, lam, guess / np.sqrt(tr.dot(guess, guess)))
+    return _Node(u, lam, t, tr.equilibrium(u, lam), vector=tr.last_vector)
+
+
+
+def trace_path(
+    chain: Chain,
+    *,
+    control: Control = "dx",
+    dx_max: float | None = None,
+    force_max: float | None = None,
+    steps: int = 100,
+    targets: ArrayLike | None = None,
+    start: Equilibrium | None = None,
+    max_steps: int | None = None,
+) -> Branch:
+    """Follow the equilibrium path of ``chain`` (tip on its roller line) from ``start``.
+
+    Parameters
+    ----------
+    chain
+        A chain with ``tip="roller"``.  Under ``control="dx"`` a straight chain cannot
+        shorten before it buckles: use :func:`curve` or :func:`buckled_branches`.
+    control : {"dx", "force"}
+        Tip shortening (displacement control) or the axial force ``fx`` (dead load).
+    dx_max, force_max : float
+        Where to stop (``dx_max`` for ``control="dx"``, ``force_max`` = ``fx`` for
+        ``control="force"``; negative ``dx_max`` is tension, negative ``force_max``
+        compression).
+    steps : int
+        The control advances at most ``|end - start| / steps`` per step (the step is
+        adaptive below that).
+    targets : (k,), optional
+        Control values to land on exactly (solved there, not interpolated).
+    start : Equilibrium, optional
+        An equilibrium on the roller line to start from (default: the unloaded chain).
+    max_steps : int, optional
+        Give up after this many accepted steps (default ``20 * steps + 200``).
+
+    Returns
+    -------
+    Branch
+        Every accepted point in the order traced, with the events.  ``extra["targets"]``
+        holds the indices of the points that sit exactly on ``targets`` and the end.
+
+    Examples
+    --------
+    >>> from stiffchain.io import load_model
+    >>> branch = trace_path(load_model("paper-three-link").chain, control="force", force_max=-3.5,
+    ...                     steps=20)
+    >>> [(e.kind, round(e.fx, 9)) for e in branch.events if e.kind == "bifurcation"]
+    [('bifurcation', -1.0), ('bifurcation', -3.0)]
+    """
+    if not isinstance(chain, Chain):
+        raise InputError("chain", chain, "must be a stiffchain.Chain")
+    tr = _tracer(chain, control)
+    steps = _check_steps(steps)
+    max_steps = 20 * steps + 200 if max_steps is None else _check_steps(max_steps, "max_steps")
+    if control == "dx":
+        if dx_max is None:
+            raise InputError("dx_max", None, "control='dx' needs dx_max")
+        end = _finite("dx_max", dx_max)
+        check_shortening(chain, end, "dx_max")
+        if chain.is_straight and start is None:
+            raise InputError("control", control, "a straight chain cannot shorten before it buckles: "
+                             "use curve() or buckled_branches(), or control='force'")
+    else:
+        if force_max is None:
+            raise InputError("force_max", None, "control='force' needs force_max")
+        end = _finite("force_max", force_max)
+    goal = _targets(targets)
+    if control == "dx":
+        for t in goal:
+            check_shortening(chain, t, "targets")
+    if start is None:
+        theta = absolute_angles(chain.initial_angles)
+        u, lam = np.append(theta, 0.0), 0.0
+    else:
+        if not isinstance(start, Equilibrium):
+            raise InputError("start", start, "must be a stiffchain.path.Equilibrium")
+        theta = absolute_angles(start.joint_angles)
+        u, lam = np.append(theta, -start.fy), start.fx
+        if tr.problem.residual_norm(u, lam) > 1e-8:
+            raise InputError("start", start.dx, "is not an equilibrium with the tip on the roller line")
+    gu, gl = tr.gradient(u, lam)
+    guess = np.append(gu, gl)
+    c0 = tr.value(u, lam)
+    if end < c0:
+        guess = -guess
+    if not np.any(guess):
+        guess = np.zeros(u.size + 1)
+        guess[-1] = 1.0 if end >= c0 else -1.0
+    first = _start_node(tr, u, lam, guess)
+    nodes, status, message = _run(tr, first, end, goal, steps, max_steps)
+    return _branch(tr, nodes, status, message, label=f"{control} path")
+
+
+
+def _branch(tr: _Tracer, nodes: list[_Node], status: int, message: str, *, label: str,
+            mode: int | None = None, sign: int = 0) -> Branch:
+    events = sorted(tr.events + _quasi_buckling(tr, nodes), key=lambda e: _order(nodes, e))
+    marked = [i for i, nd in enumerate(nodes) if nd.target]
+    return Branch(points=tuple(nd.point for nd in nodes), events=tuple(events), label=label, mode=mode,
+                  sign=sign, status=status, message=message, steps=len(nodes) - 1,
+                  newton_iterations=tr.newton_iterations, extra={"targets": marked})
+
+
+
+def _order(nodes: list[_Node], event: Event) -> int:
+    if event.point is None:
+        return 0
+    # position along the path: the nearest node in joint-angle space
+    q = event.point.joint_angles
+    return int(np.argmin([float(np.max(np.abs(nd.point.joint_angles - q))) for nd in nodes]))
