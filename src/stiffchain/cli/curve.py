@@ -235,12 +235,15 @@ def _table(name: str, chain: Chain, branch: Branch, path: str) -> str:
         f"{name}: {chain.n} links, total length {chain.total_length:g}, tip on its roller; path {path}",
         "forces applied to the tip (compression: fx < 0); dx = x0 - x shortening",
         "",
-        f"{'dx':>10} {'fx':>13} {'fy':>11} {'index':>5} {'stable':<6} {'dfx/dx':>11} {'shape':<8}",
+        f"{'dx':>10} {'fx':>13} {'fy':>11} {'index':>5} {'stable':<6} {'dfx/dx':>11} {'shape':<8} "
+        f"{'signs':<8}",
     ]
     for p in branch.points:
         kt = "inf" if math.isinf(p.tangent_stiffness) else f"{p.tangent_stiffness:.5g}"
-        lines.append(f"{p.dx:>10.5g} {p.fx:>13.8g} {p.fy:>11.4g} {p.index:>5} "
-                     f"{'yes' if p.stable else 'no':<6} {kt:>11} {p.shape:<8}")
+        signs = p.sign_pattern if chain.n <= 8 else "..."
+        # "+ 0.0" turns a negative zero into 0 so the table never prints "-0"
+        lines.append(f"{p.dx + 0.0:>10.5g} {p.fx + 0.0:>13.8g} {p.fy + 0.0:>11.4g} {p.index:>5} "
+                     f"{'yes' if p.stable else 'no':<6} {kt:>11} {p.shape:<8} {signs:<8}")
     lines.append("")
     if branch.events:
         lines.append("events:")
