@@ -85,6 +85,8 @@ def test_model_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
         (["critical", "--links", "3", "--stiffness", "nan"], "--stiffness"),
         (["critical", "--links", "3", "--stiffness", "1", "--method", "qr"], "--method"),
         (["nonsense"], "invalid choice"),
+        (["critical", "paper-four-link", "--tolerance", "0.05", "1.5"], "--tolerance"),
+        (["critical", "paper-four-link", "--tolerance", "0.05"], "--tolerance"),
     ],
 )
 def test_bad_input_one_line_exit_2(capsys: pytest.CaptureFixture[str], argv: list[str], words: str) -> None:
@@ -122,3 +124,15 @@ def test_json_lists_all_modes_of_small_chains_only(capsys: pytest.CaptureFixture
     assert len(json.loads(out)["modes"]) == 49
     _, out, _ = run(capsys, "critical", "--links", "1000", "--stiffness", "1", "--json")
     assert len(json.loads(out)["modes"]) == 10
+
+
+def test_tolerance_band_in_json_equals_the_api(capsys: pytest.CaptureFixture[str]) -> None:
+    from stiffchain import tolerance_band
+
+    code, out, _ = run(capsys, "critical", "paper-four-link", "--tolerance", "0.05", "0.01", "--json")
+    band = json.loads(out)["tolerance_band"]
+    expected = tolerance_band(load_model("paper-four-link").chain, stiffness_tolerance=0.05,
+                              length_tolerance=0.01)
+    assert code == 0
+    assert band["worst_low"] == expected.worst_low < expected.nominal < band["worst_high"]
+    assert band["std"] == expected.std

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+from dataclasses import asdict
 from typing import Any
 
 from ..buckling import buckling, mode_count
-from ..sensitivity import force_sensitivities
+from ..errors import InputError
+from ..sensitivity import force_sensitivities, tolerance_band
 from .options import add_chain_options, chain_from_args
 
 __all__ = ["register", "run"]
@@ -31,6 +34,9 @@ def register(sub: Any) -> None:
                         help="structured: O(n) per mode (default); dense: the paper's Algorithm 1")
     parser.add_argument("--sensitivity", action="store_true",
                         help="also report dP/dk and dP/dL of each mode")
+    parser.add_argument("--tolerance", nargs=2, type=float, metavar=("DK", "DL"),
+                        help="relative tolerances of every joint stiffness and link length: "
+                        "report the first-order band of the critical force")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.set_defaults(handler=run)
 
@@ -44,8 +50,17 @@ def run(args: argparse.Namespace) -> int:
         modes = min(total, 10) if not args.json or total > JSON_ALL_MODES else total
     result = buckling(chain, modes=modes, method=args.method)
     sens = force_sensitivities(chain, result=result) if args.sensitivity else ()
+    band = None
+    if args.tolerance is not None:
+        if not all(math.isfinite(t) and 0.0 <= t < 1.0 for t in args.tolerance):
+            raise InputError("--tolerance", args.tolerance, "both must be relative tolerances in [0, 1)")
+        band = tolerance_band(chain, stiffness_tolerance=args.tolerance[0],
+                              length_tolerance=args.tolerance[1], method=args.method)
     if args.json:
         data = {"model": name, **result.to_dict(), "status": result.status, "message": result.message}
+        if band is not None:
+            data["tolerance_band"] = {"stiffness_tolerance": args.tolerance[0],
+                                      "length_tolerance": args.tolerance[1], **asdict(band)}
         if sens:
             modes_out = data["modes"]
             assert isinstance(modes_out, list)
@@ -54,6 +69,10 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(data, indent=2))
     else:
         print(_table(name, result, sens))
+        if band is not None:
+            print(f"with k within {args.tolerance[0]:.3g} and L within {args.tolerance[1]:.3g} (relative): "
+                  f"critical force in [{band.worst_low:.6g}, {band.worst_high:.6g}] (linear worst case), "
+                  f"standard deviation {band.std:.3g} (independent errors)")
     return 0 if result.status == 0 else 1
 
 
