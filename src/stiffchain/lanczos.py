@@ -21,6 +21,7 @@ from scipy.sparse.linalg import LinearOperator, eigsh
 __all__ = ["LanczosResult", "largest_eigenpairs"]
 
 FloatArray = NDArray[np.float64]
+REORTHOGONALISE = 0.7  # Kahan-Parlett: repeat Gram-Schmidt when a pass keeps less than this
 
 
 @dataclass(frozen=True)
@@ -62,10 +63,17 @@ def largest_eigenpairs(
         w = matvec(v)
         matvecs += 1
         alpha[j] = float(w @ v)
-        # two passes of classical Gram-Schmidt against the whole basis
-        for _ in range(2):
-            w -= basis[: j + 1].T @ (basis[: j + 1] @ w)
+        # the three-term recurrence, then full reorthogonalisation by classical Gram-Schmidt;
+        # a second pass only when the first cancelled most of w ("twice is enough")
+        w -= alpha[j] * v
+        if j:
+            w -= beta[j - 1] * basis[j - 1]
+        before = float(np.linalg.norm(w))
+        w -= basis[: j + 1].T @ (basis[: j + 1] @ w)
         beta[j] = float(np.linalg.norm(w))
+        if beta[j] < REORTHOGONALISE * before:
+            w -= basis[: j + 1].T @ (basis[: j + 1] @ w)
+            beta[j] = float(np.linalg.norm(w))
         steps = j + 1
         if steps >= k and (steps % 2 == 0 or steps == max_basis or beta[j] == 0.0):
             theta, s = eigh_tridiagonal(alpha[:steps], beta[: steps - 1])
