@@ -12,7 +12,7 @@ Run it with ``python examples/curve_with_events.py``.
 from __future__ import annotations
 
 import stiffchain as sc
-from stiffchain.followed import curve
+from stiffchain.continuation import curve
 
 
 def main() -> float:

@@ -8,10 +8,12 @@ from pathlib import Path
 from types import ModuleType
 
 import numpy as np
-import pytest
 from numpy.testing import assert_allclose
 
 import stiffchain as sc
+from stiffchain.continuation import curve
+from stiffchain.equilibria import global_path
+from stiffchain.report import constrained_index
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -36,8 +38,6 @@ def test_buckling_custom_chain() -> None:
     # independently: the smallest P with det(K - P G) = 0 on the roller's constraint, by bisection
     # on the inertia of the dense linearised problem (eq. 29-30)
     chain = _load("buckling_custom_chain").build_chain()
-    from stiffchain.report import constrained_index
-
     q = np.zeros(chain.n)
     assert constrained_index(chain, q, [-(value * (1 - 1e-6)), 0.0])[0] == 0
     assert constrained_index(chain, q, [-(value * (1 + 1e-6)), 0.0])[0] == 1
@@ -47,7 +47,6 @@ def test_curve_with_events() -> None:
     value = _load("curve_with_events").main()
     assert_allclose(value, 1.0060158809933817, rtol=1e-9)
     # the same point from the global-minimum search (a different solver)
-    global_path = pytest.importorskip("stiffchain.equilibria").global_path
     other = global_path(sc.load_model("paper-four-link-z").chain, [0.0, 0.1, 0.3])
     assert_allclose(-other.points[-1].fx, value, rtol=1e-9)
 
@@ -56,6 +55,5 @@ def test_energy_map_four_link() -> None:
     value = _load("energy_map_four_link").main()
     assert_allclose(value, 0.968055953953202, rtol=1e-9)
     # the map's minimum is the stable buckled U branch of the path follower at dx = 0.5
-    curve = pytest.importorskip("stiffchain.continuation").curve
     path = curve(sc.Chain.uniform(4), [0.5])
     assert_allclose(-path.points[-1].fx, value, rtol=1e-9)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import io
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import matplotlib
 
@@ -15,8 +15,11 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 from numpy.testing import assert_allclose
+from scipy.optimize import brentq
 
-from stiffchain import Chain, InputError, buckling
+from stiffchain import Chain, InputError, buckling, load_model
+from stiffchain.energy_map import energy_map
+from stiffchain.paper_branches import straight_branch
 from stiffchain.path import Branch, Event
 from stiffchain.plotting import (
     EVENT_MARKERS,
@@ -49,10 +52,7 @@ def _colours(fig: Figure) -> int:
 
 def _straight_then_buckled() -> Branch:
     """The straight two-link chain loaded past F_c (stable, then unstable) joined to eq. 1."""
-    from stiffchain.reproduce import _straight_branch
-
-    straight = _straight_branch(Chain([1.0, 1.0], [0.0, 1.0]), np.linspace(0.0, 3.0, 31))
-    return straight
+    return straight_branch(Chain([1.0, 1.0], [0.0, 1.0]), np.linspace(0.0, 3.0, 31))
 
 
 def test_force_deflection_splits_at_stability_change() -> None:
@@ -149,8 +149,6 @@ def test_energy_curves_mark_the_equilibrium_of_eq1() -> None:
     minimum = next(line for line in ax.get_lines() if line.get_label() == "minimum (stable)")
     maximum = [line for line in ax.get_lines() if line.get_label() == "maximum (unstable)"]
     assert not maximum  # q = 0 is the end of the plotted range, not an interior extremum
-    from scipy.optimize import brentq
-
     q_star = brentq(lambda a: 2 * a / math.sin(a) - 3.0, 0.1, 2.5)
     assert_allclose(minimum.get_xdata()[0], 2 * (1 - math.cos(q_star)), atol=5e-3)
     with pytest.raises(InputError):
@@ -192,11 +190,8 @@ def test_energy_map_marks_critical_points() -> None:
         plot_energy_map(_Map(x, y, energy.T, ()), ax=_axes())
 
 
-def test_real_energy_map_if_available() -> None:
-    energy_map = pytest.importorskip("stiffchain.energy_map")
-    from stiffchain import load_model
-
-    emap = energy_map.energy_map(load_model("paper-four-link-u").chain, dx=0.4, grid=61)
+def test_real_energy_map() -> None:
+    emap = energy_map(load_model("paper-four-link-u").chain, dx=0.4, grid=61)
     ax = _axes()
     plot_energy_map(emap, ax=ax)
     assert len(ax.collections) > 0
@@ -211,8 +206,6 @@ def test_style_helpers() -> None:
 
 
 def test_branch_colours_one_legend_entry_per_name_and_no_text_on_the_curves() -> None:
-    from dataclasses import replace
-
     u = three_link_u_branch(np.linspace(0.05, 1.0, 12), label="U±")
     mirror = replace(u, label="U±")
     straight = _straight_then_buckled()

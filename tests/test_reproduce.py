@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import ast
 import csv
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib
@@ -12,11 +14,19 @@ matplotlib.use("Agg")
 
 import numpy as np
 import pytest
+from matplotlib.figure import Figure
 from numpy.testing import assert_allclose
 
+import stiffchain
+import stiffchain.reproduce as reproduce_module
 from stiffchain import Chain, InputError, buckling, load_model
 from stiffchain.cli import main
-from stiffchain.kinematics import tip_jacobian
+from stiffchain.continuation import buckled_branches
+from stiffchain.equilibria import strain_energy
+from stiffchain.kinematics import tip_jacobian, tip_position
+from stiffchain.paper_branches import continued_branches, merge_mirror_pairs
+from stiffchain.path import Branch
+from stiffchain.plotting import plot_force_deflection
 from stiffchain.report import (
     PAPER,
     TABLE3_SIGNS,
@@ -28,7 +38,7 @@ from stiffchain.report import (
     two_link_branch,
     two_link_energy,
 )
-from stiffchain.reproduce import MARKER, STEPS, Step, continued_branches, merge_mirror_pairs, reproduce
+from stiffchain.reproduce import MARKER, STEPS, Step, reproduce
 
 # --- closed forms -----------------------------------------------------------------------
 
@@ -96,8 +106,6 @@ def test_reduced_energy_matches_direct_energy() -> None:
     chain = load_model("paper-three-link-z").chain
     phi = np.linspace(-0.8, 0.8, 17)
     energy = reduced_energy(chain, 0.3, 0.0, phi[:, None])
-    from stiffchain.kinematics import tip_position
-
     x0, y0 = tip_position(chain.link_lengths, chain.initial_angles)
     # rebuild each configuration independently and evaluate E and the tip
     for row, sign in enumerate((1.0, -1.0)):
@@ -158,9 +166,7 @@ def test_reproduce_everything(full_report: tuple[Path, object, list[str]]) -> No
     assert [f.key for f in figures] == [s.key for s in STEPS]
     assert not result.failed, [(f.key, f.reason) for f in result.failed]  # type: ignore[attr-defined]
     for f in figures:
-        assert f.status in ("ok", "partial", "not available")
-        if f.status == "not available":
-            assert f.reason and not f.images
+        assert f.status == "ok" and not f.reason, (f.key, f.reason)
         for name in (*f.images, *f.data):
             assert (out / name).is_file()
     assert len(lines) == 2 * len(STEPS)
@@ -215,9 +221,7 @@ def test_interrupted_run_leaves_nothing(tmp_path: Path, monkeypatch: pytest.Monk
     # with a previous complete report, the interruption leaves it untouched
     reproduce(out, steps=steps[:1])
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    import stiffchain.reproduce as module
-
-    monkeypatch.setattr(module, "write_html", lambda *a, **k: _boom(None))
+    monkeypatch.setattr(reproduce_module, "write_html", lambda *a, **k: _boom(None))
     with pytest.raises(KeyboardInterrupt):
         reproduce(out, steps=[s for s in STEPS if s.key == "table3"])
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
@@ -279,28 +283,6 @@ def test_plot_cli_bad_input(argv: list[str], tmp_path: Path, capsys: pytest.Capt
     assert list(tmp_path.iterdir()) == []
 
 
-def test_missing_solver_degrades_gracefully(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """Without the path follower: closed-form figures are partial, solver-only ones not available."""
-    import stiffchain.reproduce as module
-
-    real = module.solver_function
-
-    def no_continuation(name: str, function: str) -> object:
-        if name == "continuation":
-            raise module.NotAvailable("stiffchain.continuation is not installed")
-        return real(name, function)
-
-    monkeypatch.setattr(module, "solver_function", no_continuation)
-    steps = [s for s in STEPS if s.key in ("fig02", "fig12")]
-    result = reproduce(tmp_path / "rep", steps=steps)
-    fig2, fig12 = result.figures
-    assert fig2.status == "partial" and "continuation" in fig2.reason and fig2.images == ("fig02.png",)
-    assert fig12.status == "not available" and not fig12.images and not fig12.data
-    assert not (tmp_path / "rep" / "fig12.png").exists()
-    html = (tmp_path / "rep" / "report.html").read_text(encoding="utf-8")
-    assert "not available:</b> stiffchain.continuation is not installed" in html
-
-
 # --- shape names, Fig. 7 by continuation, the paper's names in the report --------------
 
 
@@ -328,9 +310,6 @@ def fig7_branches() -> list[object]:
 
 
 def test_fig7_has_the_four_branches_of_the_paper(fig7_branches: list[object]) -> None:
-    from stiffchain.equilibria import strain_energy
-    from stiffchain.path import Branch
-
     branches = [b for b in fig7_branches if isinstance(b, Branch)]
     assert [b.label for b in branches] == ["U+", "U-", "Z+", "Z-"]
     for b in branches:
@@ -359,10 +338,6 @@ def test_fig7_has_the_four_branches_of_the_paper(fig7_branches: list[object]) ->
 
 
 def test_fig7_figure_draws_four_named_curves(tmp_path: Path) -> None:
-    from matplotlib.figure import Figure
-
-    from stiffchain.plotting import plot_force_deflection
-
     branches = continued_branches(load_model("paper-three-link-u").chain, 0.0, 0.6)
     ax = Figure().add_subplot()
     plot_force_deflection(branches, ax=ax)
@@ -393,13 +368,10 @@ def test_report_gives_the_paper_shape_names(full_report: tuple[Path, object, lis
 
 
 def test_no_private_imports_across_modules() -> None:
-    """reproduce, report, plotting and the plot/reproduce commands use only public names of each other."""
-    import ast
-
-    import stiffchain
-
+    """The report's modules and the plot/reproduce commands use only public names of each other."""
     root = Path(stiffchain.__file__).parent
-    for name in ("reproduce.py", "report.py", "plotting.py", "cli/plot.py", "cli/reproduce.py"):
+    for name in ("reproduce.py", "recorder.py", "paper_branches.py", "paper_figures.py", "paper_tables.py",
+                 "report.py", "plotting.py", "cli/plot.py", "cli/reproduce.py"):
         tree = ast.parse((root / name).read_text(encoding="utf-8"))
         private = [(node.module, alias.name) for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
                    and node.level > 0 for alias in node.names
@@ -408,10 +380,6 @@ def test_no_private_imports_across_modules() -> None:
 
 
 def test_mirror_pairs_share_one_name() -> None:
-    from dataclasses import replace
-
-    from stiffchain.continuation import buckled_branches
-
     branches = buckled_branches(load_model("paper-three-link").chain, dx_max=0.5, steps=20)
     assert [b.label for b in branches] == ["U+", "U-", "Z+", "Z-"]
     assert [b.label for b in merge_mirror_pairs(branches)] == ["U±", "U±", "Z±", "Z±"]

@@ -29,10 +29,13 @@ from .model import Chain
 from .path import Branch, Equilibrium
 
 __all__ = [
+    "COLUMN_LINKS",
     "EVENT_MARKERS",
     "STABLE",
     "UNSTABLE",
+    "ChainUnits",
     "EnergyCurve",
+    "chain_units",
     "critical_point_xy",
     "plot_energy_curves",
     "plot_energy_map",
@@ -80,6 +83,43 @@ def scales(chain: Chain) -> tuple[float, float]:
     return float(np.mean(chain.link_lengths)), k if k > 0 else 1.0
 
 
+COLUMN_LINKS = 6  # chains longer than this are drawn in column units (total length, EI / l^2)
+
+
+@dataclass(frozen=True)
+class ChainUnits:
+    """Units of the axes: lengths divided by ``length``, forces by ``force``.
+
+    Short chains (the paper's) use the link length ``L`` and ``k / L``; a chain of more
+    than :data:`COLUMN_LINKS` links, usually a model of a column, uses its total length
+    ``l`` and ``EI / l^2`` with ``EI = k a`` (median spring times mean link length), so
+    that its Euler load reads ``pi^2`` whatever the number of links.
+    """
+
+    length: float
+    force: float
+    length_symbol: str
+    force_symbol: str
+
+
+def chain_units(chain: Chain) -> ChainUnits:
+    """Axis units for ``chain`` (see :class:`ChainUnits`).
+
+    >>> chain_units(Chain.uniform(4, length=0.5, stiffness=2.0)).force
+    4.0
+    >>> u = chain_units(Chain.uniform(100, length=0.01, stiffness=100.0, base_stiffness=0.0))
+    >>> round(u.length, 12), round(u.force, 12)  # total length 1, EI = 100 * 0.01
+    (1.0, 1.0)
+    """
+    length, stiffness = scales(chain)
+    if chain.n <= COLUMN_LINKS:
+        return ChainUnits(length, stiffness / length, "L", "k/L")
+    positive = chain.joint_stiffness[chain.joint_stiffness > 0]
+    ei = float(np.median(positive)) * float(np.mean(chain.link_lengths))
+    total = chain.total_length
+    return ChainUnits(total, ei / total**2, r"\ell", r"EI/\ell^2")
+
+
 def _axes(ax: Any) -> Any:
     if ax is not None:
         return ax
@@ -100,13 +140,13 @@ def _runs(flags: Sequence[bool]) -> list[tuple[int, int, bool]]:
     return runs
 
 
-def _branch_values(branch: Branch, component: Component, length: float, stiffness: float) -> tuple[
+def _branch_values(branch: Branch, component: Component, units: ChainUnits) -> tuple[
     FloatArray, FloatArray
 ]:
-    """``(dx / L, F L / k)`` of a branch, ``F`` the compression ``-fx`` or the lateral ``fy``."""
-    x = branch.array("dx") / length
+    """``(dx, F)`` of a branch in ``units``, ``F`` the compression ``-fx`` or the lateral ``fy``."""
+    x = branch.array("dx") / units.length
     y = -branch.array("fx") if component == "fx" else branch.array("fy")
-    return x, y * length / stiffness
+    return x, y / units.force
 
 
 def plot_force_deflection(
@@ -161,14 +201,14 @@ def plot_force_deflection(
         return ax
     names = list(dict.fromkeys(b.label for b in drawn if b.label))
     mode = ("branch" if len(names) > 1 else "stability") if color_by == "auto" else color_by
-    length, stiffness = scales(drawn[0].points[0].chain)
+    units = chain_units(drawn[0].points[0].chain)
     cycle = [c["color"] for c in _color_cycle()]
     colours = {name: cycle[i % len(cycle)] for i, name in enumerate(names)}
     seen_stability: set[bool] = set()
     seen_labels: set[str] = set()
     seen_events: set[str] = set()
     for b_index, branch in enumerate(drawn):
-        x, y = _branch_values(branch, component, length, stiffness)
+        x, y = _branch_values(branch, component, units)
         flags = [p.stable for p in branch.points]
         colour = colours.get(branch.label, cycle[b_index % len(cycle)])
         for start, stop, stable in _runs(flags):
@@ -188,12 +228,12 @@ def plot_force_deflection(
             for event in branch.events:
                 spec = EVENT_MARKERS.get(event.kind, {"marker": "x", "color": "gray", "label": event.kind})
                 if event.point is not None:
-                    ex = event.point.dx / length
-                    ey = (-event.point.fx if component == "fx" else event.point.fy) * length / stiffness
+                    ex = event.point.dx / units.length
+                    ey = (-event.point.fx if component == "fx" else event.point.fy) / units.force
                 else:
                     if component != "fx":
                         continue
-                    ex, ey = event.dx / length, -event.fx * length / stiffness
+                    ex, ey = event.dx / units.length, -event.fx / units.force
                 label = spec["label"] if event.kind not in seen_events else None
                 seen_events.add(event.kind)
                 ax.plot([ex], [ey], linestyle="none", marker=spec["marker"], color=spec["color"],
@@ -203,8 +243,9 @@ def plot_force_deflection(
             style = stability_style(stable)
             style["color"] = "0.35"
             ax.plot([], [], label="stable (solid)" if stable else "unstable (dashed)", **style)
-    ax.set_xlabel(r"tip shortening $\delta_x / L$")
-    ax.set_ylabel(r"compression $-f_x L / k$" if component == "fx" else r"lateral force $f_y L / k$")
+    ls, fs = units.length_symbol, units.force_symbol
+    ax.set_xlabel(rf"tip shortening $\delta_x / {ls}$")
+    ax.set_ylabel(rf"compression $-f_x / ({fs})$" if component == "fx" else rf"lateral force $f_y / ({fs})$")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="best")
     return ax
@@ -268,28 +309,31 @@ def plot_shapes(
     if not items:
         ax.text(0.5, 0.5, "no equilibria", ha="center", va="center", transform=ax.transAxes)
         return ax
-    length, _ = scales(items[0].chain)
+    units = chain_units(items[0].chain)
+    length, symbol = units.length, units.length_symbol
     dxs = np.array([p.dx for p in items]) / length
     low, high = float(dxs.min()), float(dxs.max())
     norm = mpl.colors.Normalize(vmin=low, vmax=high if high > low else low + 1.0)
     colormap = mpl.colormaps[cmap]
     for p, dx in zip(items, dxs, strict=True):
         xy = joint_positions(p.chain.link_lengths, p.joint_angles) / length
-        ax.plot(xy[:, 0], xy[:, 1], marker="o", markersize=3.5, color=colormap(norm(dx)),
+        ax.plot(xy[:, 0], xy[:, 1], marker="o" if p.chain.n <= 30 else None, markersize=3.5,
+                color=colormap(norm(dx)),
                 linestyle="-" if p.stable else "--", linewidth=1.4)
-    ax.plot([0], [0], marker="^", markersize=10, color="black", linestyle="none", label="base (pinned)")
+    base = "base (pinned)" if items[0].chain.joint_stiffness[0] == 0 else "base (elastic)"
+    ax.plot([0], [0], marker="^", markersize=10, color="black", linestyle="none", label=base)
     for stable in sorted({p.stable for p in items}, reverse=True):
         ax.plot([], [], color="0.35", linestyle="-" if stable else "--", linewidth=1.4,
                 label="stable (solid)" if stable else "unstable (dashed)")
     if legend:
         ax.legend(fontsize=8, loc="best", framealpha=0.85)
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel(r"$x / L$")
-    ax.set_ylabel(r"$y / L$")
+    ax.set_xlabel(rf"$x / {symbol}$")
+    ax.set_ylabel(rf"$y / {symbol}$")
     ax.grid(True, alpha=0.3)
     if colorbar:
         mappable = mpl.cm.ScalarMappable(norm=norm, cmap=colormap)
-        ax.figure.colorbar(mappable, ax=ax, label=r"$\delta_x / L$", shrink=0.8)
+        ax.figure.colorbar(mappable, ax=ax, label=rf"$\delta_x / {symbol}$", shrink=0.8)
     return ax
 
 

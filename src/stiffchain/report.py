@@ -408,8 +408,7 @@ def _wrap(angle: FloatArray) -> FloatArray:
 class FigureReport:
     """One figure or table of the paper as reproduced.
 
-    ``status`` is ``"ok"``, ``"partial"`` (some curves missing, ``reason`` says which) or
-    ``"not available"`` / ``"failed"`` (``reason`` says why); ``images`` and ``data``
+    ``status`` is ``"ok"`` or ``"failed"`` (``reason`` says why); ``images`` and ``data``
     are file names relative to the report folder.
     """
 
@@ -464,15 +463,15 @@ th { background: #f2f2f2; }
 td.ok { color: #146c2e; font-weight: 600; } td.diff { color: #b00020; font-weight: 600; }
 td.na { color: #777; }
 .status { display: inline-block; padding: .1em .5em; border-radius: .3em; font-size: .85em; }
-.status.ok { background: #d8f0dd; } .status.partial { background: #fff1c2; }
-.status.na, .status.failed { background: #f8d7da; }
+.status.ok { background: #d8f0dd; } .status.failed { background: #f8d7da; }
 img { max-width: 100%; border: 1px solid #eee; margin: .4em 0; }
 .notes li { margin: .2em 0; } .small { color: #666; font-size: .85em; }
 """
 
 
-def _status_class(status: str) -> str:
-    return {"ok": "ok", "partial": "partial", "failed": "failed"}.get(status, "na")
+def _badge(status: str) -> str:
+    """A step's status as a coloured label (``ok`` green, ``failed`` red)."""
+    return f"<span class='status {html.escape(status)}'>{html.escape(status)}</span>"
 
 
 def write_html(
@@ -509,18 +508,17 @@ def write_html(
     parts.append("<h2>Contents</h2><ul>")
     parts.extend(
         f"<li><a href='#{html.escape(f.key)}'>{html.escape(f.title)}</a> "
-        f"<span class='status {_status_class(f.status)}'>{html.escape(f.status)}</span></li>"
+        f"{_badge(f.status)}</li>"
         for f in figures
     )
     parts.append("</ul>")
     for f in figures:
         parts.append(
             f"<h2 id='{html.escape(f.key)}'>{html.escape(f.title)} "
-            f"<span class='status {_status_class(f.status)}'>{html.escape(f.status)}</span></h2>"
+            f"{_badge(f.status)}</h2>"
         )
         if f.reason:
-            label = "not available" if f.status == "not available" else f.status
-            parts.append(f"<p><b>{html.escape(label)}:</b> {html.escape(f.reason)}</p>")
+            parts.append(f"<p><b>{html.escape(f.status)}:</b> {html.escape(f.reason)}</p>")
         for image in f.images:
             data = base64.b64encode((folder / image).read_bytes()).decode("ascii")
             parts.append(f"<img alt='{html.escape(f.title)}' src='data:image/png;base64,{data}'>")

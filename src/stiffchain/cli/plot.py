@@ -15,10 +15,15 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from ..buckling import buckling, mode_count
+from ..continuation import buckled_branches, curve
+from ..energy_map import energy_map
 from ..errors import InputError
 from ..model import Chain
+from ..paper_branches import merge_mirror_pairs
+from ..path import Branch
+from ..plotting import plot_energy_map, plot_force_deflection, plot_mode_shapes, plot_shapes, thin
+from ..recorder import new_figure
 from .options import add_chain_options, chain_from_args
 
 __all__ = ["register", "run"]
@@ -40,7 +45,8 @@ def register(sub: Any) -> None:
     parser.add_argument("--dx-max", type=float, metavar="D",
                         help="largest tip shortening of the curve (default 0.3 of the chain length)")
     parser.add_argument("--points", type=int, default=41, metavar="N",
-                        help="shortenings on the curve when it is built from equilibria (default 41)")
+                        help="points solved exactly along the followed path of a bent chain (default 41); "
+                        "events and the straight chain's branches are traced by continuation")
     parser.add_argument("--map-dx", type=float, metavar="D",
                         help="tip shortening of the energy map (default half of --dx-max)")
     parser.add_argument("--format", choices=FORMATS, default="png", help="image format (default png)")
@@ -67,84 +73,62 @@ def _check(args: argparse.Namespace, chain: Chain) -> tuple[float, float]:
 
 
 def _figure() -> tuple[Any, Any]:
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(6.4, 4.6), layout="constrained")
-    return fig, fig.add_subplot()
+    fig, axes = new_figure(size=(6.4, 4.6))
+    return fig, axes[0, 0]
 
 
-def _paths(chain: Chain, dx_max: float, points: int) -> tuple[list[Any], str]:
-    """The branches to draw and how they were obtained; empty when no solver can give them."""
-    from ..reproduce import NotAvailable, merge_mirror_pairs, solver_function
+PLOTTED_MODES = 3  # buckled branches drawn for a straight chain (both signs of each)
 
-    try:
-        if chain.is_straight and chain.tip == "roller":
-            buckled = solver_function("continuation", "buckled_branches")
-            return merge_mirror_pairs(buckled(chain, dx_max=dx_max)), "continuation"
-        return [solver_function("continuation", "trace_path")(chain, dx_max=dx_max)], "continuation"
-    except NotAvailable as first:
-        if chain.tip == "roller" and chain.n <= 5:
-            try:
-                path = solver_function("equilibria", "global_path")
-            except NotAvailable:
-                raise first from None
-            start = dx_max / points if chain.is_straight else 0.0  # the straight chain is singular at 0
-            return [path(chain, np.linspace(start, dx_max, points))], "global minimum"
-        raise
+
+def _paths(chain: Chain, dx_max: float, points: int) -> list[Branch]:
+    """The branches to draw: the lowest buckled branches of a straight chain, else its followed path."""
+    if chain.is_straight:
+        modes = min(PLOTTED_MODES, mode_count(chain))
+        return merge_mirror_pairs(buckled_branches(chain, modes=modes, dx_max=dx_max))
+    return [curve(chain, dx_max=dx_max, points=points)]
 
 
 def run(args: argparse.Namespace) -> int:
     """Compute and draw everything, then write the images; print their paths."""
-    from ..plotting import plot_energy_map, plot_force_deflection, plot_mode_shapes, plot_shapes, thin
-    from ..reproduce import NotAvailable, solver_function
-
     name, chain = chain_from_args(args)
     dx_max, map_dx = _check(args, chain)
     stem = Path(name).stem.replace(" ", "-")
     figures: dict[str, Any] = {}
     skipped: list[str] = []
-    try:
-        if chain.tip != "roller":
-            raise NotAvailable("path following needs the tip on a roller (--tip roller)")
-        branches, how = _paths(chain, dx_max, args.points)
+    if chain.tip == "roller":
+        branches = _paths(chain, dx_max, args.points)
         fig, ax = _figure()
         plot_force_deflection(branches, ax=ax)
-        ax.set_title(f"{name}: force-deflection ({how})", fontsize=10)
+        ax.set_title(f"{name}: force-deflection (continuation)", fontsize=10)
         figures["force-deflection"] = fig
         fig, ax = _figure()
         plot_force_deflection(branches, ax=ax, component="fy")
-        ax.set_title(f"{name}: lateral force ({how})", fontsize=10)
+        ax.set_title(f"{name}: lateral force (continuation)", fontsize=10)
         figures["lateral-force"] = fig
         main = next((b for b in branches if b.points and b.points[-1].stable), branches[0])
         fig, ax = _figure()
         plot_shapes(thin(main.points, 10), ax=ax)
         ax.set_title(f"{name}: shapes along '{main.label}'", fontsize=10)
         figures["shapes"] = fig
-    except NotAvailable as exc:
-        skipped.append(f"force-deflection and shapes: {exc}")
+    else:
+        skipped.append("force-deflection and shapes: path following needs the tip on a roller (--tip roller)")
     if chain.is_straight:
-        from ..buckling import buckling
-
         fig, ax = _figure()
         plot_mode_shapes(buckling(chain, modes=min(chain.n - (chain.tip == "roller"), 6)), ax=ax)
         figures["modes"] = fig
     else:
         skipped.append("buckling modes: the chain is not straight")
     if chain.n in (3, 4) and chain.tip == "roller":
-        try:
-            make = solver_function("energy_map", "energy_map")
-            if chain.n == 3:  # E(dx, phi): one energy curve per shortening (the paper's Fig. 9)
-                emap = make(chain, dx=tuple(sorted((0.0, dx_max))), coordinates="dx-phi")
-                title = f"{name}: energy over shortening and base angle"
-            else:
-                emap = make(chain, dx=map_dx)
-                title = f"{name}: energy map at dx = {map_dx:g}"
-            fig, ax = _figure()
-            plot_energy_map(emap, ax=ax)
-            ax.set_title(title, fontsize=10)
-            figures["energy-map"] = fig
-        except NotAvailable as exc:
-            skipped.append(f"energy map: {exc}")
+        if chain.n == 3:  # E(dx, phi): one energy curve per shortening (the paper's Fig. 9)
+            emap = energy_map(chain, dx=tuple(sorted((0.0, dx_max))), coordinates="dx-phi")
+            title = f"{name}: energy over shortening and base angle"
+        else:
+            emap = energy_map(chain, dx=map_dx)
+            title = f"{name}: energy map at dx = {map_dx:g}"
+        fig, ax = _figure()
+        plot_energy_map(emap, ax=ax)
+        ax.set_title(title, fontsize=10)
+        figures["energy-map"] = fig
     else:
         skipped.append("energy map: only for three- and four-link chains on a roller")
     written = _write(Path(args.out), stem, figures, args.format, args.dpi)
