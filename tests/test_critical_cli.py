@@ -74,7 +74,7 @@ def test_model_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
         (["critical", "--links", "3", "--stiffness", "1", "--length", "0"], "--length"),
         (["critical", "--links", "0", "--stiffness", "1"], "--links"),
         (["critical", "--lengths", "1", "1", "--stiffness", "1", "1", "1"], "--stiffness"),
-        (["critical", "--links", "3", "--stiffness", "1", "--modes", "9"], "modes"),
+        (["critical", "--links", "3", "--stiffness", "1", "--modes", "9"], "--modes=9"),
         (["critical", "--links", "3", "--stiffness", "0"], "mechanism"),
         (["critical", "--links", "3"], "--stiffness"),
         (["critical"], "model"),

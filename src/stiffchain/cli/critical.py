@@ -45,9 +45,11 @@ def run(args: argparse.Namespace) -> int:
     """Solve and print; return the exit code (1 if a residual check failed)."""
     name, chain = chain_from_args(args)
     modes = args.modes
+    total = mode_count(chain)
     if modes is None:
-        total = mode_count(chain)
         modes = min(total, 10) if not args.json or total > JSON_ALL_MODES else total
+    elif not 1 <= modes <= total:
+        raise InputError("--modes", modes, f"must be a whole number from 1 to {total} for this chain")
     result = buckling(chain, modes=modes, method=args.method)
     sens = force_sensitivities(chain, result=result) if args.sensitivity else ()
     band = None
