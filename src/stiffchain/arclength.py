@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import ConvergenceError, InputError
 from .events import _events, _quasi_buckling
 from .kinematics import absolute_angles
-from .model import Chain
+from .model import Chain, as_scalar
 from .path import Branch, Equilibrium, Event
 from .reach import check_shortening
 from .tracer import Control, _Node, _Tracer, _tracer
@@ -131,18 +131,6 @@ def _check_steps(steps: int, name: str = "steps") -> int:
     return int(steps)
 
 
-
-def _finite(name: str, value: object) -> float:
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as exc:
-        raise InputError(name, value, "must be a number") from exc
-    if not np.isfinite(v):
-        raise InputError(name, value, "must be finite")
-    return v
-
-
-
 def _targets(targets: ArrayLike | None) -> list[float]:
     if targets is None:
         return []
@@ -150,7 +138,7 @@ def _targets(targets: ArrayLike | None) -> list[float]:
         values = np.atleast_1d(np.asarray(targets, dtype=float))
     except (TypeError, ValueError) as exc:
         raise InputError("targets", targets, "must be numbers") from exc
-    return [_finite("targets", t) for t in values.ravel()]
+    return [as_scalar("targets", t) for t in values.ravel()]
 
 
 
@@ -216,7 +204,7 @@ def trace_path(
     if control == "dx":
         if dx_max is None:
             raise InputError("dx_max", None, "control='dx' needs dx_max")
-        end = _finite("dx_max", dx_max)
+        end = as_scalar("dx_max", dx_max)
         check_shortening(chain, end, "dx_max")
         if chain.is_straight and start is None:
             raise InputError("control", control, "a straight chain cannot shorten before it buckles: "
@@ -224,7 +212,7 @@ def trace_path(
     else:
         if force_max is None:
             raise InputError("force_max", None, "control='force' needs force_max")
-        end = _finite("force_max", force_max)
+        end = as_scalar("force_max", force_max)
     goal = _targets(targets)
     if control == "dx":
         for t in goal:

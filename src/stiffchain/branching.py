@@ -16,11 +16,11 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .arclength import _branch, _check_steps, _finite, _run, _targets, trace_path
+from .arclength import _branch, _check_steps, _run, _targets, trace_path
 from .buckling import BucklingMode, buckling
 from .errors import InputError
 from .kinematics import absolute_angles
-from .model import Chain
+from .model import Chain, as_scalar
 from .path import Branch, Event
 from .reach import at_pinned_base, check_shortening
 from .stability import bordered_solve, constraint_rows, lagrangian_hessian
@@ -90,7 +90,7 @@ def buckled_branches(
         bad = [m for m in wanted if not 1 <= m <= total]
         if bad:
             raise InputError("modes", modes, f"mode numbers must be from 1 to {total}")
-    end = _finite("dx_max", dx_max)
+    end = as_scalar("dx_max", dx_max)
     if end <= 0:
         raise InputError("dx_max", dx_max, "a buckled branch shortens the chain: dx_max must be positive")
     check_shortening(chain, end, "dx_max")
@@ -172,7 +172,7 @@ def bifurcation_branches(
         raise InputError("chain", chain, "must be a stiffchain.Chain")
     if chain.is_straight:
         return buckled_branches(chain, dx_max=dx_max, steps=steps, max_steps=max_steps)
-    end = _finite("dx_max", dx_max)
+    end = as_scalar("dx_max", dx_max)
     steps = _check_steps(steps)
     max_steps = 20 * steps + 200 if max_steps is None else _check_steps(max_steps, "max_steps")
     main = trace_path(chain, control="dx", dx_max=end, steps=steps, max_steps=max_steps)

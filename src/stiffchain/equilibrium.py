@@ -39,6 +39,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .buckling import buckling
 from .errors import ConvergenceError, InputError
 from .kinematics import absolute_angles, relative_angles, tip_position
 from .model import Chain, as_vector
@@ -202,7 +203,6 @@ def _start(case: _Case, t: float) -> _Case:
 
 def _mode_guess(case: _Case) -> FloatArray:
     """A bent first guess for a straight chain held at a point: the first buckling mode."""
-    from .buckling import buckling
 
     chain = case.chain
     try:

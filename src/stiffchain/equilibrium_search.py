@@ -58,7 +58,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import ConvergenceError, InputError
 from .kinematics import tip_jacobian, tip_position
-from .model import Chain, as_vector
+from .model import Chain, as_scalar, as_vector
 from .path import Equilibrium, unloaded_tip
 
 __all__ = [
@@ -326,13 +326,7 @@ def _target(chain: Chain, dx: object, dy: object) -> FloatArray:
     """The held tip point, validated: finite and reachable."""
     values = []
     for name, value in (("dx", dx), ("dy", dy)):
-        try:
-            v = float(value)  # type: ignore[arg-type]
-        except (TypeError, ValueError) as exc:
-            raise InputError(name, value, "must be a number") from exc
-        if not math.isfinite(v):
-            raise InputError(name, value, "must be finite")
-        values.append(v)
+        values.append(as_scalar(name, value))
     x0, y0 = unloaded_tip(chain)
     target = np.array([x0 - values[0], y0 + values[1]])
     reach = float(np.hypot(*target))

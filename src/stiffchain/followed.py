@@ -16,13 +16,13 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .arclength import _check_steps, _finite, trace_path
+from .arclength import _check_steps, trace_path
 from .branching import _critical_direction, _switch_at, buckled_branches
 from .buckling import buckling
 from .equilibrium import energy, equilibrium_residual, solve_equilibrium
 from .errors import ConvergenceError, InputError
 from .kinematics import absolute_angles, relative_angles
-from .model import Chain
+from .model import Chain, as_scalar
 from .observed import jump_target
 from .path import Branch, Equilibrium, Event, unloaded_tip
 from .reach import at_pinned_base, check_shortening
@@ -84,7 +84,7 @@ def curve(
     if dx_values is None:
         if dx_max is None:
             raise InputError("dx_values", None, "give dx_values or dx_max")
-        end = _finite("dx_max", dx_max)
+        end = as_scalar("dx_max", dx_max)
         points = _check_steps(points, "points")
         values = np.linspace(0.0, end, points) if points > 1 else np.array([end])
     else:

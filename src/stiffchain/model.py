@@ -24,12 +24,27 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError
 
-__all__ = ["TIP_CONDITIONS", "Chain", "TipCondition", "as_vector"]
+__all__ = ["TIP_CONDITIONS", "Chain", "TipCondition", "as_scalar", "as_vector"]
 
 TipCondition = Literal["roller", "free"]
 TIP_CONDITIONS: tuple[str, ...] = get_args(TipCondition)
 
 FloatArray = NDArray[np.float64]
+
+
+def as_scalar(name: str, value: object) -> float:
+    """Validate ``value`` as one finite number; raise :class:`InputError` naming ``name``.
+
+    >>> as_scalar("dx_max", "0.5")
+    0.5
+    """
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InputError(name, value, "must be a number") from exc
+    if not np.isfinite(number):
+        raise InputError(name, value, "must be finite")
+    return number
 
 
 def as_vector(

@@ -38,7 +38,7 @@ from .equilibrium_search import (
 )
 from .errors import ConvergenceError, InputError
 from .kinematics import tip_jacobian, tip_position
-from .model import Chain, as_vector
+from .model import Chain, as_scalar, as_vector
 from .path import Branch, Equilibrium, Event
 from .reach import pinned_base_shortening
 
@@ -491,12 +491,9 @@ def hysteresis(chain: Chain, dx_max: float, points: int = 81, *, dy: float = 0.0
     -------
     Hysteresis
     """
-    try:
-        top = float(dx_max)
-    except (TypeError, ValueError) as exc:
-        raise InputError("dx_max", dx_max, "must be a number") from exc
-    if not math.isfinite(top) or top == 0:
-        raise InputError("dx_max", dx_max, "must be finite and nonzero")
+    top = as_scalar("dx_max", dx_max)
+    if top == 0:
+        raise InputError("dx_max", dx_max, "must be nonzero")
     _target(chain, top, dy)
     if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 2:
         raise InputError("points", points, "must be a whole number >= 2")
