@@ -412,3 +412,19 @@ def test_imperfect_column_knee_is_not_jumped() -> None:
         assert_allclose(got[key], expected[float(target)], rtol=1e-7)
     assert all(p.stable for p in branch.points)
     assert -branch.points[-1].fx < 1.2 * np.pi**2
+
+
+def test_small_requested_shortenings_after_buckling_are_solved() -> None:
+    """The first step off a pitchfork shortens the chain by ~ds^2; targets below it were skipped."""
+    branch = curve(load_model("paper-three-link").chain, [0.001, 0.01, 0.1])
+    assert branch.status == 0, branch.message
+    assert_allclose([p.dx for p in branch.points], [0.001, 0.01, 0.1], rtol=1e-9)
+    # exact 3-link U branch: F = k phi / (L sin phi) at shortening 2 L (1 - cos phi)
+    phi = np.arccos(1 - np.array([0.001, 0.01, 0.1]) / 2)
+    assert_allclose([-p.fx for p in branch.points], phi / np.sin(phi), rtol=1e-9)
+    n = 50
+    (u_plus,) = buckled_branches(Chain.uniform(n, length=1 / n, stiffness=n, base_stiffness=0.0),
+                                 modes=1, dx_max=0.1, targets=[1e-4, 1e-3], signs=(1,))
+    dxs = [p.dx for p in u_plus.points]
+    for target in (1e-4, 1e-3, 0.1):
+        assert min(abs(d - target) for d in dxs) < 1e-12

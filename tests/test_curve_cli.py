@@ -177,3 +177,41 @@ def test_global_path_for_larger_chains(capsys: pytest.CaptureFixture[str]) -> No
     assert "incomplete" in str(data["message"])
     points = data["points"]
     assert isinstance(points, list) and points[0]["stable"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["curve", "paper-four-link", "--dx-max", "0"], "--dx-max=0.0"),
+        (["curve", "paper-four-link", "--branches", "--path", "global"], "--path='global'"),
+    ],
+)
+def test_meaningless_combinations_are_refused(capsys: pytest.CaptureFixture[str], argv: list[str],
+                                              words: str) -> None:
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1 and words in captured.err
+
+
+def test_csv_to_a_folder_is_refused_and_files_get_the_usual_mode(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import os
+
+    assert main(["curve", "paper-three-link", "--at", "0.5", "--csv", str(tmp_path)]) == 2
+    assert "is a folder" in capsys.readouterr().err
+    target = tmp_path / "c.csv"
+    mask = os.umask(0o022)
+    try:
+        assert main(["curve", "paper-three-link", "--at", "0.5", "--csv", str(target)]) == 0
+    finally:
+        os.umask(mask)
+    assert target.stat().st_mode & 0o777 == 0o644
+    header = target.read_text(encoding="utf-8").splitlines()[0].split(",")
+    assert "sign_pattern" in header
+
+
+def test_json_has_no_negative_zeros(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["curve", "paper-three-link", "--at", "0", "0.3", "--json"]) == 0
+    text = capsys.readouterr().out
+    assert "-0.0," not in text and "-0.0\n" not in text and json.loads(text)["points"]

@@ -263,3 +263,10 @@ def test_far_convergence_is_flagged() -> None:
     assert_allclose(-far.fx, 2 * far.joint_angles[0] / np.sin(far.joint_angles[0]), rtol=1e-12)
     assert near.status == 0
     assert far.status == 1 and "another branch" in far.message
+
+
+def test_tip_too_close_to_the_base_is_bad_input() -> None:
+    """A 3 + 1 chain cannot bring its tip closer than 2 to the base."""
+    with pytest.raises(InputError, match="closer than the chain can fold") as info:
+        solve_equilibrium(Chain([3.0, 1.0], [1.0, 1.0]), tip=(1.0, 0.0))
+    assert info.value.argument == "tip"

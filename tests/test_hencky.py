@@ -151,3 +151,16 @@ def test_mode_satisfies_equilibrium_and_constraint(chain: Chain) -> None:
         assert abs(chain.link_lengths @ theta) < 1e-10 * np.abs(chain.link_lengths * theta).sum()
     else:
         assert mode.tip_reaction == 0.0
+
+
+def test_huge_force_range_keeps_every_dense_mode_and_flags_structured() -> None:
+    """Forces spanning 12 orders of magnitude: the dense method keeps all modes (chosen by
+    count, not by a threshold on lambda); the structured one reports the accuracy it lost
+    on the high modes instead of claiming convergence."""
+    chain = Chain([1.0, 1e-6, 1e-6, 1.0], [1e-3, 1e3, 1e3, 1e-3])
+    dense = buckling(chain, method="dense")
+    assert len(dense.modes) == dense.total_modes == 3
+    structured = buckling(chain)
+    assert_allclose(structured.forces[0], dense.forces[0], rtol=1e-10)
+    assert structured.status == 1 and "method='dense'" in structured.message
+    assert structured.modes[0].residual < 1e-12 < structured.modes[2].residual

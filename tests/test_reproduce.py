@@ -386,3 +386,15 @@ def test_mirror_pairs_share_one_name() -> None:
     # same names, different curves: left alone
     mixed = [branches[0], replace(branches[3], label="U-")]
     assert [b.label for b in merge_mirror_pairs(mixed)] == ["U+", "U-"]
+
+
+def test_report_folder_gets_the_usual_mode(tmp_path: Path) -> None:
+    """The folder is built by mkdtemp (private); the finished report must be readable by others."""
+    import os
+
+    mask = os.umask(0o022)
+    try:
+        reproduce(tmp_path / "r", steps=[s for s in STEPS if s.key == "table2"])
+    finally:
+        os.umask(mask)
+    assert (tmp_path / "r").stat().st_mode & 0o777 == 0o755

@@ -123,14 +123,15 @@ def _switch(tr: _Tracer, mode: object, mode_no: int, sign: int, end: float, goal
     span = end
     # first step off the straight path along the mode (a pitchfork leaves it orthogonally)
     ds = min(0.05, np.sqrt(2.0 * span / max(steps, 1) / chain.total_length) + 1e-3)
-    solved = None
-    for _ in range(30):
-        solved = tr.on_plane(u_b + ds * direction[:-1], lam_b + ds * direction[-1], direction)
-        if solved is not None and float(np.max(np.abs(solved[0][:-1]))) > 0.1 * ds * float(
-                np.max(np.abs(direction[:-1]))):
+    solved = _leave(tr, u_b, lam_b, direction, ds)
+    # the shortening grows like ds^2 off a pitchfork: a first point past the smallest
+    # requested shortening would skip it, so shorten the first step until it does not
+    nearest = min((t for t in [*goal, end] if t > 0), default=end)
+    for _ in range(8):
+        if solved is None or tr.value(*solved) < nearest:
             break
-        solved = None
-        ds *= 0.5
+        ds *= float(np.sqrt(0.5 * nearest / tr.value(*solved)))
+        solved = _leave(tr, u_b, lam_b, direction, ds)
     bif = Event(kind="bifurcation", dx=bif_point.dx, fx=bif_point.fx, point=bif_point,
                 detail=f"mode {mode_no} ({mode.shape}) at P = {mode.force:.10g}")
     if solved is None:
@@ -146,6 +147,21 @@ def _switch(tr: _Tracer, mode: object, mode_no: int, sign: int, end: float, goal
                   status=status, message=message, steps=branch.steps,
                   newton_iterations=branch.newton_iterations, extra=branch.extra)
 
+
+
+def _leave(tr: _Tracer, u_b: FloatArray, lam_b: float, direction: FloatArray,
+           ds: float) -> tuple[FloatArray, float] | None:
+    """The first point off a bifurcation at ``(u_b, lam_b)`` along ``direction``, or None.
+
+    The step is halved until the corrector lands off the original path.
+    """
+    for _ in range(30):
+        solved = tr.on_plane(u_b + ds * direction[:-1], lam_b + ds * direction[-1], direction)
+        if solved is not None and float(np.max(np.abs(solved[0][:-1]))) > 0.1 * ds * float(
+                np.max(np.abs(direction[:-1]))):
+            return solved
+        ds *= 0.5
+    return None
 
 
 def bifurcation_branches(

@@ -203,6 +203,9 @@ def buckling(chain: Chain, *, modes: int | None = None, method: Method = "struct
     worst = max(m.residual for m in described)
     status, message = (0, "converged") if worst <= RESIDUAL_LIMIT else (
         1, f"largest relative residual {worst:.3g} exceeds {RESIDUAL_LIMIT:g}")
+    if status and method == "structured":
+        message += ("; the forces span too many orders of magnitude for the highest modes: "
+                    "try method='dense' for them")
     return BucklingResult(
         chain=chain,
         method=method,
@@ -261,7 +264,9 @@ def _structured(chain: Chain, modes: int) -> _Solved:
         values, vectors = np.linalg.eigh(h)
         order = np.argsort(values)[::-1][:modes]
         values, vectors = values[order], vectors[:, order]
-        scale = max(abs(float(values[0])), np.finfo(float).tiny)
+        # relative to each mode's own eigenvalue: |d lambda| <= ||r||, so this bounds the
+        # relative error of its force (high modes of chains with a huge force range show it)
+        scale = np.maximum(np.abs(values), np.finfo(float).tiny)
         residuals = np.linalg.norm(h @ vectors - vectors * values, axis=0) / scale
         products, solver = dim, "dense symmetric flexibility"
     else:
@@ -295,8 +300,11 @@ def _dense(chain: Chain, modes: int) -> _Solved:
     a, b = paper_matrices(chain)
     lam, vec = np.linalg.eig(np.linalg.solve(b, a))
     lam_real = lam.real
-    keep = np.abs(lam_real) > 1e-12 * np.max(np.abs(lam_real))
-    order = np.flatnonzero(keep)[np.argsort(lam_real[keep])][:modes]  # most negative first
+    # a roller chain's pencil has exactly two zero eigenvalues (the border): drop the
+    # eigenvalues of smallest magnitude by count, not by a threshold, so that very high
+    # modes (tiny |lambda|) of chains with a huge force range are kept
+    keep = np.argsort(np.abs(lam_real))[lam_real.size - mode_count(chain):]
+    order = keep[np.argsort(lam_real[keep])][:modes]  # most negative first
     lam_sel = lam_real[order]
     v = vec[:, order].real
     forces = -1.0 / lam_sel

@@ -184,6 +184,11 @@ def _validate(chain: Chain, loading: str | None, tip: ArrayLike | None, axial_fo
         if reach > chain.total_length * (1.0 + 1e-12):
             raise InputError("tip", target.tolist(), f"is {reach:.6g} from the base, beyond the chain's "
                              f"length {chain.total_length:g}")
+        # the longest link minus all the others: the tip cannot come closer to the base
+        inner = 2.0 * float(np.max(chain.link_lengths)) - chain.total_length
+        if reach < inner * (1.0 - 1e-12):
+            raise InputError("tip", target.tolist(), f"is {reach:.6g} from the base, closer than the chain "
+                             f"can fold (its longest link exceeds the others by {inner:.6g})")
         return _Case(chain, "position", target, np.zeros(0))
     if loading == "roller":
         fx = as_vector("axial_force", axial_force, 1)  # type: ignore[arg-type]

@@ -100,9 +100,9 @@ def _checked(
     method: str,
 ) -> LanczosResult:
     vectors = vectors / np.linalg.norm(vectors, axis=0)
-    scale = max(abs(float(values[0])), np.finfo(float).tiny)
+    # relative to each eigenvalue, so that the residual bounds its relative error
     residuals = np.array(
-        [np.linalg.norm(matvec(vectors[:, i]) - values[i] * vectors[:, i]) / scale
-         for i in range(values.size)]
+        [np.linalg.norm(matvec(vectors[:, i]) - values[i] * vectors[:, i])
+         / max(abs(float(values[i])), np.finfo(float).tiny) for i in range(values.size)]
     )
     return LanczosResult(values, vectors, residuals, matvecs + values.size, method)

@@ -175,6 +175,9 @@ def reproduce(
     say = progress or (lambda _line: None)
     target.parent.mkdir(parents=True, exist_ok=True)
     build = Path(tempfile.mkdtemp(prefix=f".{target.name}.partial-", dir=target.parent))
+    mask = os.umask(0o022)
+    os.umask(mask)
+    os.chmod(build, 0o777 & ~mask)  # mkdtemp makes the folder private; give it the usual mode
     start = time.perf_counter()
     try:
         cache: dict[str, Any] = {}

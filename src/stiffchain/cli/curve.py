@@ -31,7 +31,7 @@ __all__ = ["register", "run"]
 
 GLOBAL_MAX_LINKS = 20  # --path global: multistart (dense Newton, ~1 s a point) up to this many links
 CSV_FIELDS = ("dx", "dy", "fx", "fy", "index", "stable", "tangent_stiffness", "min_eigenvalue", "shape",
-              "residual")
+              "sign_pattern", "residual")
 
 
 def register(sub: Any) -> None:
@@ -77,8 +77,8 @@ def run(args: argparse.Namespace) -> int:
         values = np.asarray(args.at, dtype=float)
     else:
         dx_max = 0.5 * chain.total_length if args.dx_max is None else float(args.dx_max)
-        if not math.isfinite(dx_max):
-            raise InputError("--dx-max", dx_max, "must be finite")
+        if not math.isfinite(dx_max) or dx_max == 0:
+            raise InputError("--dx-max", dx_max, "must be finite and nonzero")
         values = np.linspace(0.0, dx_max, args.points) if args.points > 1 else np.array([dx_max])
     flag = "--at" if args.at is not None else "--dx-max"
     if not np.all(np.isfinite(values)):
@@ -96,6 +96,9 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--path", "global", f"the global-minimum search handles at most {GLOBAL_MAX_LINKS} "
                          f"links (the chain has {chain.n}); use --path followed")
     if args.branches:
+        if args.path == "global":
+            raise InputError("--path", "global", "--branches lists the branches of the traced path; "
+                             "it does not combine with --path global")
         return _run_branches(args, name, chain, values)
     branch = _followed(chain, values) if args.path == "followed" else _global(chain, values)
     if args.csv:
@@ -180,13 +183,14 @@ def _branch_json(branch: Branch) -> dict[str, object]:
 
 
 def _clean(value: Any) -> Any:
-    """JSON-safe: non-finite floats (an infinite stiffness of a straight chain) become null."""
+    """JSON-safe: non-finite floats (an infinite stiffness of a straight chain) become null,
+    and negative zeros plain zeros."""
     if isinstance(value, dict):
         return {k: _clean(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [_clean(v) for v in value]
     if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
+        return float(value) + 0.0 if math.isfinite(value) else None
     if isinstance(value, np.integer):
         return int(value)
     if isinstance(value, np.bool_):
@@ -205,14 +209,17 @@ def _write_csv(path: Path, *branches: Branch) -> None:
         for p in b.points:
             row = p.to_dict()
             writer.writerow(([b.label] if many else []) + [_csv_value(row[f]) for f in CSV_FIELDS]
-                            + [repr(float(a)) for a in p.joint_angles])
+                            + [repr(float(a) + 0.0) for a in p.joint_angles])
     folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise InputError("--csv", str(path), "is a folder; give a file name")
     if not folder.is_dir():
         raise InputError("--csv", str(path), f"folder {str(folder)!r} does not exist")
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
             handle.write(buffer.getvalue())
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes the file private; give it the usual mode
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
@@ -225,7 +232,7 @@ def _csv_value(value: object) -> str:
         return "true" if value else "false"
     if isinstance(value, float):
         if math.isfinite(value):
-            return repr(value)
+            return repr(value + 0.0)  # no negative zeros
         return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
     return str(value)
 
@@ -257,3 +264,9 @@ def _table(name: str, chain: Chain, branch: Branch, path: str) -> str:
         lines.append(f"note: {branch.message}")
     return "\n".join(lines)
 
+
+def _umask() -> int:
+    """The process's file-creation mask (read by setting it and putting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
