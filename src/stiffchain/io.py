@@ -75,8 +75,9 @@ def build_chain(
         return label(arg, arg) or arg
 
     if lengths is not None and (links is not None or length is not None):
-        other = named("links") if links is not None else named("length")
-        raise InputError(named("lengths"), lengths, f"give either it or {other}, not both")
+        other = "links" if links is not None else "length"
+        spelled = named(other).rsplit(": ", 1)[-1]  # the key or flag alone, without the file name
+        raise InputError(named("lengths"), lengths, f"give either it or {spelled}, not both")
     if lengths is None:
         if links is None:
             raise InputError(named("links"), None,

@@ -101,10 +101,15 @@ def run(args: argparse.Namespace) -> int:
         plot_force_deflection(branches, ax=ax)
         ax.set_title(f"{name}: force-deflection (continuation)", fontsize=10)
         figures["force-deflection"] = fig
-        fig, ax = _figure()
-        plot_force_deflection(branches, ax=ax, component="fy")
-        ax.set_title(f"{name}: lateral force (continuation)", fontsize=10)
-        figures["lateral-force"] = fig
+        fy = max((abs(p.fy) for b in branches for p in b.points), default=0.0)
+        fx = max((abs(p.fx) for b in branches for p in b.points), default=0.0)
+        if fy <= 1e-9 * fx:  # a pinned base and the roller line through it: fy = 0 by moments
+            skipped.append("lateral force: it is zero along the whole path (moments about the pinned base)")
+        else:
+            fig, ax = _figure()
+            plot_force_deflection(branches, ax=ax, component="fy")
+            ax.set_title(f"{name}: lateral force (continuation)", fontsize=10)
+            figures["lateral-force"] = fig
         main = next((b for b in branches if b.points and b.points[-1].stable), branches[0])
         fig, ax = _figure()
         plot_shapes(thin(main.points, 10), ax=ax)
