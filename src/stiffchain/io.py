@@ -76,8 +76,8 @@ def build_chain(
 
     if lengths is not None and (links is not None or length is not None):
         other = "links" if links is not None else "length"
-        spelled = named(other).rsplit(": ", 1)[-1]  # the key or flag alone, without the file name
-        raise InputError(named("lengths"), lengths, f"give either it or {spelled}, not both")
+        bare = named(other).rsplit(": ", 1)[-1]  # the key or flag alone, without the file name
+        raise InputError(named("lengths"), lengths, f"give either it or {bare}, not both")
     if lengths is None:
         if links is None:
             raise InputError(named("links"), None,
