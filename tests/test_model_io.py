@@ -109,3 +109,9 @@ def test_unreadable_model_files(tmp_path: Path) -> None:
         load_model(write(tmp_path, "chain.yaml", "links: 3"))
     with pytest.raises(ModelFileError, match="table"):
         load_model(write(tmp_path, "list.json", "[1, 2]"))
+
+
+def test_both_lengths_and_links_message_names_the_keys(tmp_path: Path) -> None:
+    path = write(tmp_path, "both.toml", "link_lengths = [1, 1]\nlinks = 2\nstiffness = 1\n")
+    with pytest.raises(ModelFileError, match=r"link_lengths=\[1, 1\]: give either it or links, not both$"):
+        load_model(path)
