@@ -270,3 +270,16 @@ def test_tip_too_close_to_the_base_is_bad_input() -> None:
     with pytest.raises(InputError, match="closer than the chain can fold") as info:
         solve_equilibrium(Chain([3.0, 1.0], [1.0, 1.0]), tip=(1.0, 0.0))
     assert info.value.argument == "tip"
+
+
+def test_without_a_guess_the_stable_loaded_state_is_found() -> None:
+    """Loading the four-link Z chain to dx = 0.4 in one step lands on an unstable state
+    (fx = -1.629, index 1); finer load steps reach the stable one the followed path has."""
+    from stiffchain.continuation import curve
+    from stiffchain.path import unloaded_tip
+
+    chain = load_model("paper-four-link-z").chain
+    x0, y0 = unloaded_tip(chain)
+    eq = solve_equilibrium(chain, tip=(x0 - 0.4, y0))
+    assert eq.index == 0 and eq.status == 0
+    assert_allclose(eq.fx, curve(chain, [0.4]).points[-1].fx, rtol=1e-10)

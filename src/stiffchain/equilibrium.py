@@ -261,7 +261,8 @@ def solve_equilibrium(
     Returns
     -------
     Equilibrium
-        ``status = 1`` when the point converged far from its guess (maybe another branch).
+        ``status = 1`` when the point converged far from its guess (maybe another branch),
+        or when, without a guess, no load stepping from the unloaded chain ends stable.
 
     Raises
     ------
@@ -294,6 +295,7 @@ def solve_equilibrium(
         return _finish(case, theta, nu, res, analyse, theta0, first)
     theta_start = absolute_angles(chain.initial_angles)
     straight_held = case.loading == "position" and chain.is_straight
+    unstable: tuple[FloatArray, FloatArray, float] | None = None
     for pieces in (1, 4, 16, 64):
         theta, nu = theta_start.copy(), np.zeros(m)
         ok, flagged, res, its = True, 0.0, 0.0, 0
@@ -305,7 +307,15 @@ def solve_equilibrium(
                 break
             flagged = max(flagged, _jump(theta, guess, first))
         if ok and flagged == 0.0:
-            return _finish(case, theta, nu, res, analyse, None, 0.0)
+            # a long load step can land on an unstable equilibrium although the chain, loaded
+            # gradually from rest, stays on a stable one: prefer finer steps that end stable
+            if stability(chain, theta, case.force(nu), case.loading, eigenvalue=False,
+                         stiffness=False).index == 0:
+                return _finish(case, theta, nu, res, analyse, None, 0.0)
+            unstable = unstable or (theta, nu, res)
+    if unstable is not None:
+        theta, nu, res = unstable
+        return _finish(case, theta, nu, res, analyse, None, 0.0, unstable_end=True)
     if ok:
         return _finish(case, theta, nu, res, analyse, None, 0.0, note=flagged)
     raise ConvergenceError(_failure(case, res, its))
@@ -336,13 +346,18 @@ def _failure(case: _Case, res: float, its: int) -> str:
 
 
 def _finish(case: _Case, theta: FloatArray, nu: FloatArray, res: float, analyse: bool,
-            guess: FloatArray | None, first: float, note: float = 0.0) -> Equilibrium:
+            guess: FloatArray | None, first: float, note: float = 0.0,
+            unstable_end: bool = False) -> Equilibrium:
     chain = case.chain
     f = case.force(nu)
     distance = _jump(theta, guess, first) if guess is not None else note
     status, message = (0, "converged") if distance == 0.0 else (
         1, f"converged {distance:.3g} rad from the guess, after damped steps or more than "
            f"{JUMP_RATIO:g} full Newton steps: possibly another branch")
+    if unstable_end:
+        status, message = 1, ("converged, but loading in up to 64 steps from the unloaded chain "
+                              "ends on an unstable equilibrium: the chain may snap before this "
+                              "load; follow it with curve() or search all_equilibria()")
     q = relative_angles(theta)
     tip = tip_position(chain.link_lengths, q)
     if analyse:
