@@ -112,7 +112,7 @@ def test_csv_untouched_on_error(tmp_path: Path, capsys: pytest.CaptureFixture[st
     (["paper-four-link", "--tip", "free"], "--tip"),
     (["no-such-model"], "no-such-model"),
     (["paper-three-link", "--at", "abc"], "invalid float"),
-    (["--links", "3", "--stiffness", "1", "--initial-angles", "0.1", "--at", "0.1"], "--initial-angles"),
+    (["--links", "3", "--stiffness", "1", "--initial-angles", "0.1", "0.2", "--at", "0.1"], "--initial-angles"),
     (["paper-three-link", "--csv", "/no/such/folder/x.csv", "--at", "0.1"], "--csv"),
 ])
 def test_bad_input_is_one_line_and_exit_2(argv: list[str], needle: str,
@@ -215,3 +215,10 @@ def test_json_has_no_negative_zeros(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["curve", "paper-three-link", "--at", "0", "0.3", "--json"]) == 0
     text = capsys.readouterr().out
     assert "-0.0," not in text and "-0.0\n" not in text and json.loads(text)["points"]
+
+
+def test_one_initial_angle_stands_for_every_joint(capsys: pytest.CaptureFixture[str]) -> None:
+    one = _json(capsys, "--links", "5", "--stiffness", "1", "--initial-angles", "0.05", "--at", "0.2")
+    five = _json(capsys, "--links", "5", "--stiffness", "1", "--initial-angles", *["0.05"] * 5,
+                 "--at", "0.2")
+    assert one["points"] == five["points"]

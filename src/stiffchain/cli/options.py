@@ -34,7 +34,8 @@ def add_chain_options(parser: argparse.ArgumentParser, *, initial_angles: bool =
                        help="stiffness of the base joint, set apart (0 = pinned base)")
     if initial_angles:
         group.add_argument("--initial-angles", nargs="+", type=float, metavar="Q0",
-                           help="unloaded relative joint angles in radians (default straight)")
+                           help="unloaded relative joint angles in radians; one value stands for "
+                           "every joint (default straight)")
     group.add_argument("--tip", choices=TIP_CONDITIONS, default=None,
                        help="tip condition (default roller; overrides the model file)")
 
@@ -67,11 +68,12 @@ def chain_from_args(args: argparse.Namespace) -> tuple[str, Chain]:
     stiffness: list[float] | None = args.stiffness
     if stiffness is None:
         raise InputError("--stiffness", None, "give the joint stiffness (one value or one per joint)")
+    angles: list[float] | None = getattr(args, "initial_angles", None)
     chain = build_chain(
         lengths=lengths, links=links, length=length,
         stiffness=stiffness[0] if len(stiffness) == 1 else stiffness,
         base_stiffness=args.base_stiffness,
-        initial_angles=getattr(args, "initial_angles", None),
+        initial_angles=angles[0] if angles is not None and len(angles) == 1 else angles,
         tip=args.tip or "roller", names=FLAG_NAMES,
     )
     return f"chain of {chain.n} links", chain
