@@ -112,7 +112,8 @@ def test_csv_untouched_on_error(tmp_path: Path, capsys: pytest.CaptureFixture[st
     (["paper-four-link", "--tip", "free"], "--tip"),
     (["no-such-model"], "no-such-model"),
     (["paper-three-link", "--at", "abc"], "invalid float"),
-    (["--links", "3", "--stiffness", "1", "--initial-angles", "0.1", "0.2", "--at", "0.1"], "--initial-angles"),
+    (["--links", "3", "--stiffness", "1", "--initial-angles", "0.1", "0.2", "--at", "0.1"],
+     "--initial-angles"),
     (["paper-three-link", "--csv", "/no/such/folder/x.csv", "--at", "0.1"], "--csv"),
 ])
 def test_bad_input_is_one_line_and_exit_2(argv: list[str], needle: str,
