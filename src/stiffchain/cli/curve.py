@@ -21,8 +21,11 @@ from typing import Any
 
 import numpy as np
 
+from ..branching import bifurcation_branches, buckled_branches
 from ..errors import InputError
+from ..followed import curve
 from ..model import Chain
+from ..observed import global_path
 from ..path import Branch
 from ..reach import at_pinned_base, check_shortening
 from .options import add_chain_options, chain_from_args
@@ -116,17 +119,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _followed(chain: Chain, values: np.ndarray) -> Branch:
-    from ..followed import curve
-
     return curve(chain, values)
 
 
 def _global(chain: Chain, values: np.ndarray) -> Branch:
-    try:
-        from ..observed import global_path
-    except ImportError as exc:  # pragma: no cover - depends on the installed modules
-        raise InputError("--path", "global",
-                         "the global-minimum path is not available in this build") from exc
     if chain.n <= 5:
         result: Branch = global_path(chain, values)
         return result
@@ -136,8 +132,6 @@ def _global(chain: Chain, values: np.ndarray) -> Branch:
 
 
 def _run_branches(args: argparse.Namespace, name: str, chain: Chain, values: np.ndarray) -> int:
-    from ..branching import bifurcation_branches, buckled_branches
-
     dx_max = float(np.max(values))
     if dx_max <= 0:
         raise InputError("--dx-max", dx_max, "branches are traced towards positive shortening")
