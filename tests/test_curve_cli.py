@@ -85,9 +85,9 @@ def test_csv_is_written_whole(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert main(["curve", "paper-four-link-u", "--dx-max", "0.5", "--points", "6", "--csv", str(target)]) == 0
     capsys.readouterr()
     lines = target.read_text().splitlines()
-    assert lines[0].split(",")[:4] == ["dx", "dy", "fx", "fy"] and lines[0].endswith("q4")
+    assert lines[0].split(",")[:5] == ["branch", "dx", "dy", "fx", "fy"] and lines[0].endswith("q4")
     assert len(lines) == 7
-    assert_allclose([float(line.split(",")[0]) for line in lines[1:]], np.linspace(0, 0.5, 6), atol=1e-12)
+    assert_allclose([float(line.split(",")[1]) for line in lines[1:]], np.linspace(0, 0.5, 6), atol=1e-12)
     assert [p.name for p in tmp_path.iterdir()] == ["curve.csv"]  # no temporary file left
 
 

@@ -188,14 +188,14 @@ def test_report_numbers_equal_the_api(full_report: tuple[Path, object, list[str]
     dense = buckling(load_model("paper-four-link").chain, method="dense")
     for i, mode in enumerate(dense.modes, 1):
         assert float(rows[("table2", f"eigenvalue #{i} (dense, B^-1 A)")]["computed"]) == -1.0 / mode.force
-        assert rows[("table2", f"eigenvalue #{i} (dense, B^-1 A)")]["agree"] == "True"
-    assert rows[("table3", "Z: axial force F_x L/k")]["agree"] == "False"  # the misprint
+        assert rows[("table2", f"eigenvalue #{i} (dense, B^-1 A)")]["agree"] == "true"
+    assert rows[("table3", "Z: axial force F_x L/k")]["agree"] == "false"  # the misprint
     three = buckling(load_model("paper-three-link").chain)
     row = rows[("fig05", "U critical force F^U L/k (buckling analysis)")]
     assert float(row["computed"]) == three.modes[0].force
     table = _rows(out / "table3.csv")
     assert [r["shape"] for r in table] == ["U", "ZU", "Z"]
-    assert [r["signs_q"] for r in table] == ["+---", "+--+", "+-+-"]  # Table 3, case 2
+    assert [r["sign_pattern"] for r in table] == ["+---", "+--+", "+-+-"]  # Table 3, case 2
 
 
 def test_reproduce_replaces_a_previous_report(tmp_path: Path) -> None:
@@ -232,7 +232,7 @@ def test_failing_step_is_reported_not_hidden(tmp_path: Path) -> None:
     def broken(rec: object) -> None:
         raise RuntimeError("solver exploded")
 
-    result = reproduce(tmp_path / "rep", steps=[Step("bad", "Broken step", broken)])
+    result = reproduce(tmp_path / "rep", steps=[Step("bad", "Broken step", broken)], partial=True)
     (figure,) = result.figures
     assert figure.status == "failed" and "solver exploded" in figure.reason
     assert "solver exploded" in (tmp_path / "rep" / "report.html").read_text(encoding="utf-8")
@@ -351,14 +351,14 @@ def test_report_gives_the_paper_shape_names(full_report: tuple[Path, object, lis
     out, _, _ = full_report
     rows = {(r["figure"], r["quantity"]): r for r in _rows(out / "comparisons.csv")}
     row = rows[("fig07", "equilibrium branches (continuation from each equilibrium at δx = 0)")]
-    assert row["computed"] == "U+, U-, Z+, Z-" and row["agree"] == "True"
+    assert row["computed"] == "U+, U-, Z+, Z-" and row["agree"] == "true"
     least = rows[("fig07", "branch of least energy at every shortening (the one observed)")]
-    assert least["computed"] == "U+" and least["agree"] == "True"
+    assert least["computed"] == "U+" and least["agree"] == "true"
     # the bent four-link Z chain keeps the Z signs while its geometric label turns to U
     row = rows[("fig14", "signs of q along the path (the paper's shape)")]
-    assert row["computed"] == "-+-+ (Z-)" and row["agree"] == "True" and "Z -> U" in row["note"]
+    assert row["computed"] == "-+-+ (Z-)" and row["agree"] == "true" and "Z -> U" in row["note"]
     row = rows[("fig13", "shape of the stable point on the loading path, by the signs of q")]
-    assert row["computed"] == "Z- (-+-+)" and row["agree"] == "True"
+    assert row["computed"] == "Z- (-+-+)" and row["agree"] == "true"
     for shape, signs in TABLE3_SIGNS.items():
         assert rows[("table3", f"{shape}: signs of q (case q1 < 0)")]["computed"] == signs
     html = (out / "report.html").read_text(encoding="utf-8")

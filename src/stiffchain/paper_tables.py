@@ -35,6 +35,7 @@ def step_table1(rec: Recorder) -> None:
                             note="the printed 4-digit angles leave the tip 1e-4 L off the axis"))
         rec.compare(compare(f"{model}: initial shape", f"table1_shape_{case}", point.shape))
         rows.append({"model": model, "x0": float(x0), "y0": float(y0), "shape": point.shape,
+                     "sign_pattern": point.sign_pattern,
                      **{f"q{i}": float(q) for i, q in enumerate(chain.initial_angles, 1)}})
         plot_shapes([point], ax=ax, colorbar=False)
         ax.set_title(f"{model}: {point.shape} shape, tip ({x0:.4f}, {y0:.1e})")
@@ -85,7 +86,7 @@ def step_table3(rec: Recorder) -> None:
         rec.compare(Comparison(f"{s}: signs of q (case q1 < 0)", TABLE3_SIGNS.get(s), turned,
                                turned == TABLE3_SIGNS.get(s), "Table 3",
                                f"the paper's name for these signs: {paper_shape_name(turned)[:-1]}"))
-        rows.append({"shape": s, "signs_q": signs, "paper_name": paper_shape_name(signs),
+        rows.append({"shape": s, "sign_pattern": signs, "paper_name": paper_shape_name(signs),
                      "force": mode.force, "energy_factor": mode.energy_factor,
                      "stable": mode.stable, "stability_index": mode.stability_index,
                      "postbuckling_slope": mode.postbuckling_slope})

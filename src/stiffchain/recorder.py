@@ -2,9 +2,9 @@
 
 :class:`Recorder` is handed to each step of :data:`stiffchain.reproduce.STEPS`; it
 saves the step's figures and tables into the build folder and collects its
-comparisons with the paper and its notes.  :func:`write_csv` and :func:`branch_rows`
-are the one CSV format of the report (floats written with ``repr``, so they read back
-exactly).  :func:`new_figure` makes the figure a step draws on.
+comparisons with the paper and its notes.  Every file goes through
+:func:`stiffchain.output.write_file` in the one CSV format of :mod:`stiffchain.output`,
+the same as ``curve --csv``.  :func:`new_figure` makes the figure a step draws on.
 
 It is a module of its own, below both the runner (:mod:`stiffchain.reproduce`, which
 holds the registry of steps) and the step modules (:mod:`stiffchain.paper_figures`,
@@ -14,17 +14,16 @@ import cycle.
 
 from __future__ import annotations
 
-import csv
+import io
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from .output import branch_rows, write_csv, write_file
 from .path import Branch
 from .report import Comparison
 
-__all__ = ["DPI", "Recorder", "branch_rows", "new_figure", "write_csv"]
+__all__ = ["DPI", "Recorder", "new_figure"]
 
 DPI = 110  # resolution of the report's PNG images
 
@@ -48,7 +47,9 @@ class Recorder:
     def figure(self, fig: Any, suffix: str = "") -> str:
         """Save a matplotlib figure as ``<key><suffix>.png``."""
         name = f"{self.key}{suffix}.png"
-        fig.savefig(self.folder / name, dpi=DPI)
+        image = io.BytesIO()
+        fig.savefig(image, format="png", dpi=DPI)
+        write_file(self.folder / name, image.getvalue())
         self.images.append(name)
         return name
 
@@ -61,46 +62,13 @@ class Recorder:
 
     def branches_csv(self, suffix: str, branches: Iterable[Branch]) -> str:
         """Write every point of ``branches`` as ``<key><suffix>.csv``."""
-        return self.csv(suffix, [row for b in branches for row in branch_rows(b)])
+        return self.csv(suffix, branch_rows(branches))
 
     def compare(self, comparison: Comparison) -> None:
         self.comparisons.append(comparison)
 
     def note(self, text: str) -> None:
         self.notes.append(text)
-
-
-def write_csv(path: Path, rows: Sequence[dict[str, object]]) -> None:
-    """Write ``rows`` to ``path``; the header is the union of their keys, in order of appearance."""
-    keys: list[str] = []
-    for row in rows:
-        keys.extend(k for k in row if k not in keys)
-    with path.open("w", newline="", encoding="utf-8") as handle:
-        writer = csv.DictWriter(handle, fieldnames=keys or ["empty"])
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: _cell(v) for k, v in row.items()})
-
-
-def _cell(value: object) -> object:
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return " ".join(repr(float(v)) for v in value)
-    return value
-
-
-def branch_rows(branch: Branch) -> list[dict[str, object]]:
-    """One CSV row per point of ``branch``: label, tip, force, stability, shape, residual, angles."""
-    rows = []
-    for p in branch.points:
-        row: dict[str, object] = {"branch": branch.label, "dx": p.dx, "dy": p.dy, "fx": p.fx, "fy": p.fy,
-                                  "index": p.index, "stable": p.stable, "shape": p.shape,
-                                  "tangent_stiffness": p.tangent_stiffness, "residual": p.residual}
-        for i, q in enumerate(p.joint_angles, 1):
-            row[f"q{i}"] = float(q)
-        rows.append(row)
-    return rows
 
 
 def new_figure(rows: int = 1, cols: int = 1, size: tuple[float, float] | None = None) -> tuple[Any, Any]:

@@ -39,6 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import InputError
 from .kinematics import tip_jacobian, tip_position
 from .model import Chain
+from .output import write_file
 from .path import Branch, Equilibrium, Loading
 
 __all__ = [
@@ -532,4 +533,4 @@ def write_html(
             parts.append("<p class='small'>files: " + ", ".join(html.escape(x) for x in files)
                          + f"; computed in {f.seconds:.2f} s</p>")
     parts.append("</body></html>")
-    path.write_text("\n".join(parts), encoding="utf-8")
+    write_file(path, "\n".join(parts))

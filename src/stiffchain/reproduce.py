@@ -5,27 +5,40 @@ PNG, writing the numbers behind it as CSV and comparing what it computed with wh
 paper prints (:data:`stiffchain.report.PAPER`).  The steps live in
 :mod:`stiffchain.paper_figures` (Fig. 2-16) and :mod:`stiffchain.paper_tables`
 (Tables 1-3) and write through a :class:`~stiffchain.recorder.Recorder`.  A step that
-raises is reported as ``failed`` with the error, and nothing it drew is kept.
+raises is reported as ``failed`` with the error, and nothing it drew is kept; an
+operating-system error (a full disk, a read-only folder) ends the run instead.
 
-The output is atomic: everything is built in a hidden sibling folder of ``out`` and
-renamed into place at the end, so an interrupted run leaves no half report, and a
-previous report is replaced only by a complete one.
+The user's files come first.  Everything is built in a hidden sibling folder
+(``.NAME.partial-*``) and only a complete report, every step ``ok`` (or
+``partial=True``), is put in place, by one atomic exchange of the two folders, so at
+every moment ``out`` holds the old report or the new one.  Only a folder that carries
+:data:`MARKER` (our own report) or an empty one is ever replaced: a symbolic link,
+the working folder, or any folder with other files is refused, also when it appears
+while the run computes.  A lock file beside ``out`` refuses a second run on the same
+folder, and folders that a killed run left behind are removed by the next one.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import errno
+import fcntl
+import glob
 import os
 import shutil
+import stat
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from . import __version__
 from .errors import InputError
+from .output import umask, write_csv, write_file
 from .paper_figures import (
     step_fig2,
     step_fig3,
@@ -42,12 +55,13 @@ from .paper_figures import (
     step_fig16,
 )
 from .paper_tables import step_table1, step_table2, step_table3
-from .recorder import Recorder, write_csv
+from .recorder import Recorder
 from .report import Comparison, FigureReport, write_html
 
 __all__ = ["MARKER", "STEPS", "Recorder", "ReproduceResult", "Step", "reproduce"]
 
 MARKER = ".stiffchain-report"  # a file that marks a folder as written by reproduce
+BUILDING = ".stiffchain-building"  # marks a build folder (removed when the report is finished)
 REPORT_NAME = "report.html"
 
 
@@ -58,6 +72,7 @@ class ReproduceResult:
     out: Path
     figures: tuple[FigureReport, ...]
     seconds: float
+    written: bool = True  # False: a step failed and the report was not put in place
 
     @property
     def report(self) -> Path:
@@ -107,21 +122,24 @@ STEPS: tuple[Step, ...] = (
 )
 
 
-# --- the runner -----------------------------------------------------------------------
+# --- the runner
 
 
 def _run_step(step: Step, folder: Path, cache: dict[str, Any]) -> FigureReport:
     rec = Recorder(folder, step.key, cache)
+    before = set(os.listdir(folder))
     start = time.perf_counter()
     status, reason = "ok", ""
     try:
         step.run(rec)
+    except (OSError, MemoryError):  # the machine, not the step: end the run, keep the old report
+        raise
     except Exception as exc:  # a bug or a solver failure: reported, never hidden
         status, reason = "failed", f"{type(exc).__name__}: {exc}"
     finally:
         _close_figures()
-    if status == "failed":
-        for name in rec.images + rec.data:  # never show a figure from a step that did not finish
+    if status == "failed":  # never show a file from a step that did not finish, registered or not
+        for name in set(os.listdir(folder)) - before:
             (folder / name).unlink(missing_ok=True)
         rec.images.clear()
         rec.data.clear()
@@ -138,66 +156,70 @@ def _close_figures() -> None:
         sys.modules["matplotlib.pyplot"].close("all")
 
 
-def _check_out(out: Path) -> None:
-    if out.exists():
-        if not out.is_dir():
-            raise InputError("out", str(out), "exists and is not a folder")
-        if any(out.iterdir()) and not (out / MARKER).exists():
-            raise InputError("out", str(out), "exists and is not a stiffchain report; choose another folder")
-
-
 def reproduce(
     out: str | Path = "stiffchain-report",
     *,
     progress: Callable[[str], None] | None = None,
     steps: Sequence[Step] | None = None,
+    partial: bool = False,
 ) -> ReproduceResult:
     """Regenerate the paper's figures and tables into ``out``: PNG, CSV and ``report.html``.
 
     Parameters
     ----------
     out
-        Folder to write; a previous report there is replaced only when the new one is
-        complete.  A non-empty folder that is not a report is refused.
+        Folder to write: absent, empty, or a previous report (which is replaced only
+        when the new one is complete).  Anything else is refused with an
+        :class:`~stiffchain.errors.InputError`, and so is a second run on the same folder.
     progress
         Called with one line of text as each step starts and ends.
     steps
         The steps to run (default :data:`STEPS`: every figure and table).
+    partial
+        Put the report in place even when a step failed (default: keep the previous
+        one and return with ``written=False``).
 
     Returns
     -------
     ReproduceResult
-        The folder, one :class:`~stiffchain.report.FigureReport` per step, the run time.
+        The folder, one :class:`~stiffchain.report.FigureReport` per step, the run time
+        and whether the report was written.
     """
     target = Path(out).absolute()
     _check_out(target)
     chosen = tuple(STEPS if steps is None else steps)
     say = progress or (lambda _line: None)
     target.parent.mkdir(parents=True, exist_ok=True)
-    build = Path(tempfile.mkdtemp(prefix=f".{target.name}.partial-", dir=target.parent))
-    mask = os.umask(0o022)
-    os.umask(mask)
-    os.chmod(build, 0o777 & ~mask)  # mkdtemp makes the folder private; give it the usual mode
     start = time.perf_counter()
-    try:
-        cache: dict[str, Any] = {}
-        figures = []
-        width = len(str(len(chosen)))
-        for i, step in enumerate(chosen, 1):
-            say(f"[{i:>{width}}/{len(chosen)}] {step.title} ...")
-            figure = _run_step(step, build, cache)
-            tail = f": {figure.reason}" if figure.reason else ""
-            say(f"[{i:>{width}}/{len(chosen)}] {figure.status} in {figure.seconds:.1f} s{tail}")
-            figures.append(figure)
-        seconds = time.perf_counter() - start
-        _write_summary(build, figures)
-        write_html(build / REPORT_NAME, figures, folder=build, preamble=_preamble(seconds))
-        (build / MARKER).write_text(f"stiffchain {__version__}\n", encoding="utf-8")
-        _swap_into_place(build, target)
-    except BaseException:
-        shutil.rmtree(build, ignore_errors=True)
-        raise
-    return ReproduceResult(out=target, figures=tuple(figures), seconds=time.perf_counter() - start)
+    with _locked(target):
+        _clean_leftovers(target)
+        _check_out(target)
+        build = Path(tempfile.mkdtemp(prefix=f".{target.name[:200]}.partial-", dir=target.parent))
+        try:
+            os.chmod(build, 0o777 & ~umask())  # mkdtemp makes the folder private; give it the usual mode
+            write_file(build / BUILDING, f"stiffchain {__version__}\n")
+            cache: dict[str, Any] = {}
+            figures = []
+            width = len(str(len(chosen)))
+            for i, step in enumerate(chosen, 1):
+                say(f"[{i:>{width}}/{len(chosen)}] {step.title} ...")
+                figure = _run_step(step, build, cache)
+                tail = f": {figure.reason}" if figure.reason else ""
+                say(f"[{i:>{width}}/{len(chosen)}] {figure.status} in {figure.seconds:.1f} s{tail}")
+                figures.append(figure)
+            seconds = time.perf_counter() - start
+            written = partial or all(f.status == "ok" for f in figures)
+            if written:
+                _write_summary(build, figures)
+                write_html(build / REPORT_NAME, figures, folder=build, preamble=_preamble(seconds))
+                write_file(build / MARKER, f"stiffchain {__version__}\n")
+                (build / BUILDING).unlink()
+                _put_in_place(build, target)
+        finally:
+            if build.exists():  # the unfinished build, or the previous report the swap moved here
+                _remove_ours(build)
+    return ReproduceResult(out=target, figures=tuple(figures), seconds=time.perf_counter() - start,
+                           written=written)
 
 
 def _preamble(seconds: float) -> list[str]:
@@ -220,18 +242,144 @@ def _write_summary(folder: Path, figures: Sequence[FigureReport]) -> None:
                                          "data": " ".join(f.data)} for f in figures])
 
 
-def _swap_into_place(build: Path, target: Path) -> None:
-    """Rename ``build`` to ``target``; an old ``target`` is moved aside first and removed after."""
-    old: Path | None = None
-    if target.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
-        old.rmdir()
-        os.replace(target, old)
+# --- the folder: what may be replaced, the lock, the atomic exchange -----------------------
+
+
+def _check_out(out: Path) -> None:
+    """Refuse an ``out`` that is not absent, an empty folder or one of our reports."""
+    kind = _kind(out)
+    if kind == "link":
+        raise InputError("--out", str(out), "is a symbolic link; give the folder itself")
+    here = Path.cwd().resolve()
+    if out.resolve() == here or out.resolve() in here.parents:
+        raise InputError("--out", str(out), "is the current folder or holds it; give a new folder name")
+    if kind == "other":
+        raise InputError("--out", str(out), "exists and is not a folder")
+    if kind == "foreign":
+        raise InputError("--out", str(out), "exists and is not a stiffchain report; choose another folder")
+
+
+def _kind(path: Path) -> str:
+    """What is at ``path``: absent, link, other (not a folder), empty, ours (a report) or foreign."""
     try:
-        os.replace(build, target)
-    except BaseException:
-        if old is not None:
-            os.replace(old, target)
-        raise
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        return "absent"
+    if stat.S_ISLNK(mode):
+        return "link"
+    if not stat.S_ISDIR(mode):
+        return "other"
+    if (path / MARKER).is_file() or (path / BUILDING).is_file():
+        return "ours"
+    with os.scandir(path) as entries:
+        return "foreign" if any(entries) else "empty"
+
+
+def _remove_ours(path: Path) -> None:
+    """Remove a folder of ours (marked), or an empty one; anything else is left alone."""
+    kind = _kind(path)
+    if kind == "ours":
+        shutil.rmtree(path)
+    elif kind == "empty":
+        with contextlib.suppress(OSError):
+            path.rmdir()
+
+
+@contextlib.contextmanager
+def _locked(target: Path) -> Iterator[None]:
+    """Hold ``.NAME.lock`` beside ``target``; a second run on the same folder is refused."""
+    lock = target.parent / f".{target.name[:200]}.lock"
+    while True:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o666 & ~umask())
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise InputError("--out", str(target), "another stiffchain reproduce is writing this folder; "
+                             "wait for it to finish") from None
+        try:
+            same = os.path.samestat(os.fstat(fd), os.stat(lock))
+        except FileNotFoundError:  # the run before us removed it after we opened it
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            lock.unlink()  # while still locked, so no other run can hold the unlinked file
+        os.close(fd)
+
+
+def _clean_leftovers(target: Path) -> None:
+    """Remove what a killed run on ``target`` left beside it (called under the lock)."""
+    for prefix in (f".{target.name[:200]}.partial-", f".{target.name[:200]}.old-"):
+        for entry in target.parent.glob(glob.escape(prefix) + "*"):
+            if prefix.endswith(".old-") and _kind(target) == "absent" and (entry / MARKER).is_file():
+                os.rename(entry, target)  # killed between the two renames of the fallback swap
+            else:
+                _remove_ours(entry)
+
+
+def _put_in_place(build: Path, target: Path) -> None:
+    """Move the finished ``build`` to ``target`` in one step; what was there ends up at ``build``.
+
+    With ``renameat2`` (Linux) the two folders are exchanged atomically; what came out
+    is checked once more (it must be a report of ours or empty) and swapped back
+    otherwise, so a folder the user made meanwhile is never touched.  Without it, the
+    old report is renamed aside first (a kill in between is repaired by the next run).
+    """
+    try:
+        _renameat2(build, target, _RENAME_NOREPLACE)
+        return
+    except FileExistsError:
+        pass
+    except OSError as exc:
+        if exc.errno not in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
+            raise
+        _put_in_place_by_renames(build, target)
+        return
+    _renameat2(build, target, _RENAME_EXCHANGE)
+    if _kind(build) not in ("ours", "empty"):
+        _renameat2(build, target, _RENAME_EXCHANGE)
+        _refuse_changed(target)
+
+
+def _put_in_place_by_renames(build: Path, target: Path) -> None:
+    if _kind(target) == "absent":
+        try:
+            os.rename(build, target)  # fails if a non-empty folder appeared meanwhile
+        except OSError as exc:
+            if exc.errno in (errno.ENOTEMPTY, errno.EEXIST, errno.ENOTDIR):
+                _refuse_changed(target)
+            raise
+        return
+    old = Path(tempfile.mkdtemp(prefix=f".{target.name[:200]}.old-", dir=target.parent))
+    old.rmdir()
+    os.rename(target, old)
+    if _kind(old) not in ("ours", "empty"):
+        os.rename(old, target)
+        _refuse_changed(target)
+    os.rename(build, target)
+    os.rename(old, build)  # removed with the build folder
+
+
+def _refuse_changed(target: Path) -> None:
+    raise InputError("--out", str(target), "something other than a stiffchain report appeared there "
+                     "while the report was computed; it was left as it is and no report was written")
+
+
+_RENAME_NOREPLACE = 1
+_RENAME_EXCHANGE = 2
+
+
+def _renameat2(src: Path, dst: Path, flags: int) -> None:
+    """``renameat2(2)``: rename with ``RENAME_NOREPLACE`` or ``RENAME_EXCHANGE``."""
+    function = getattr(ctypes.CDLL(None, use_errno=True), "renameat2", None)
+    if function is None:
+        raise OSError(errno.ENOSYS, os.strerror(errno.ENOSYS))
+    at_fdcwd = -100
+    if function(at_fdcwd, os.fsencode(src), at_fdcwd, os.fsencode(dst), flags) != 0:
+        code = ctypes.get_errno()
+        raise OSError(code, os.strerror(code), str(src), None, str(dst))

@@ -8,13 +8,8 @@ Sign convention: ``fx``, ``fy`` are the force applied to the tip in the base fra
 from __future__ import annotations
 
 import argparse
-import contextlib
-import csv
-import io
 import json
 import math
-import os
-import tempfile
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -26,6 +21,7 @@ from ..errors import InputError
 from ..followed import curve
 from ..model import Chain
 from ..observed import global_path
+from ..output import branch_rows, check_target, write_csv
 from ..path import Branch
 from ..reach import at_pinned_base, check_shortening
 from .options import add_chain_options, chain_from_args
@@ -33,8 +29,6 @@ from .options import add_chain_options, chain_from_args
 __all__ = ["register", "run"]
 
 GLOBAL_MAX_LINKS = 20  # --path global: multistart (dense Newton, ~1 s a point) up to this many links
-CSV_FIELDS = ("dx", "dy", "fx", "fy", "index", "stable", "tangent_stiffness", "min_eigenvalue", "shape",
-              "sign_pattern", "residual")
 
 
 def register(sub: Any) -> None:
@@ -70,6 +64,9 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Compute, print, and write the CSV if asked; return the exit code."""
     name, chain = chain_from_args(args)
+    inputs = [args.model] if args.model is not None and Path(args.model).is_file() else []
+    if args.csv is not None:
+        check_target(args.csv, "--csv", inputs=inputs)  # refuse a bad target before computing
     if chain.tip != "roller":
         raise InputError("--tip", chain.tip, "curve pushes the tip along its roller: use --tip roller")
     if args.at is not None and args.dx_max is not None:
@@ -102,10 +99,10 @@ def run(args: argparse.Namespace) -> int:
         if args.path == "global":
             raise InputError("--path", "global", "--branches lists the branches of the traced path; "
                              "it does not combine with --path global")
-        return _run_branches(args, name, chain, values)
+        return _run_branches(args, name, chain, values, inputs)
     branch = _followed(chain, values) if args.path == "followed" else _global(chain, values)
-    if args.csv:
-        _write_csv(Path(args.csv), branch)
+    if args.csv is not None and branch.status == 0:  # written only when the command succeeds
+        write_csv(args.csv, branch_rows([branch]), argument="--csv", inputs=inputs)
     if args.json:
         data = {"model": name, "chain": chain.to_dict(), "path": args.path, **_branch_json(branch),
                 "skipped": skipped}
@@ -131,7 +128,8 @@ def _global(chain: Chain, values: np.ndarray) -> Branch:
                    "global minimum may be missed (incomplete)")
 
 
-def _run_branches(args: argparse.Namespace, name: str, chain: Chain, values: np.ndarray) -> int:
+def _run_branches(args: argparse.Namespace, name: str, chain: Chain, values: np.ndarray,
+                  inputs: list[str]) -> int:
     dx_max = float(np.max(values))
     if dx_max <= 0:
         raise InputError("--dx-max", dx_max, "branches are traced towards positive shortening")
@@ -156,9 +154,10 @@ def _run_branches(args: argparse.Namespace, name: str, chain: Chain, values: np.
                 f"{first.fx:>12.8g} {'yes' if after.stable else 'no':<8} {after.index:>5} {last.dx:>10.5g} "
                 f"{last.fx:>12.8g}  {b.message}")
         print("\n".join(lines))
-    if args.csv:
-        _write_csv(Path(args.csv), *branches)
-    return 0 if all(b.status == 0 for b in branches) else 1
+    ok = all(b.status == 0 for b in branches)
+    if args.csv is not None and ok:
+        write_csv(args.csv, branch_rows(branches), argument="--csv", inputs=inputs)
+    return 0 if ok else 1
 
 
 def _start(b: Branch) -> dict[str, object]:
@@ -192,45 +191,6 @@ def _clean(value: Any) -> Any:
     return value
 
 
-def _write_csv(path: Path, *branches: Branch) -> None:
-    """Write the points atomically: a temporary file in the same folder, then a rename."""
-    buffer = io.StringIO()
-    n = branches[0].points[0].chain.n if branches and branches[0].points else 0
-    writer = csv.writer(buffer, lineterminator="\n")
-    many = len(branches) > 1
-    writer.writerow((["branch"] if many else []) + list(CSV_FIELDS) + [f"q{i}" for i in range(1, n + 1)])
-    for b in branches:
-        for p in b.points:
-            row = p.to_dict()
-            writer.writerow(([b.label] if many else []) + [_csv_value(row[f]) for f in CSV_FIELDS]
-                            + [repr(float(a) + 0.0) for a in p.joint_angles])
-    folder = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise InputError("--csv", str(path), "is a folder; give a file name")
-    if not folder.is_dir():
-        raise InputError("--csv", str(path), f"folder {str(folder)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(buffer.getvalue())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes the file private; give it the usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-
-
-def _csv_value(value: object) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        if math.isfinite(value):
-            return repr(value + 0.0)  # no negative zeros
-        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
-    return str(value)
-
-
 def _table(name: str, chain: Chain, branch: Branch, path: str) -> str:
     lines = [
         f"{name}: {chain.n} links, total length {chain.total_length:g}, tip on its roller; path {path}",
@@ -257,10 +217,3 @@ def _table(name: str, chain: Chain, branch: Branch, path: str) -> str:
     elif branch.message not in ("", "completed"):
         lines.append(f"note: {branch.message}")
     return "\n".join(lines)
-
-
-def _umask() -> int:
-    """The process's file-creation mask (read by setting it and putting it back)."""
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask

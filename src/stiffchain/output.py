@@ -1,0 +1,156 @@
+"""Files the tool writes: one atomic file writer and one CSV format for every output.
+
+:func:`write_file` is the only way a file is written (``curve --csv``, ``plot``, every
+file of a ``reproduce`` report): the bytes go to a temporary file in the target's
+folder, which is then renamed over the target, so a reader sees the old file or the
+new one, never a half-written one.  It writes only to regular files: a symbolic link,
+FIFO, device or folder at the path is refused (replacing it would break the link or
+the device instead of writing through it), and so is a path that names one of the
+command's input files.
+
+:func:`csv_text` is the one CSV format (:func:`cell` spells each value): floats as
+``repr`` (they read back exactly, without negative zeros), ``inf``/``-inf`` and
+``nan`` kept apart, booleans as ``true``/``false``, numpy scalars as plain numbers and
+lists as space-separated values.  :func:`branch_rows` gives the columns of a traced
+path, the same in the report and in ``curve --csv``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import math
+import os
+import stat
+import tempfile
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .path import Branch
+
+__all__ = ["POINT_FIELDS", "branch_rows", "cell", "check_target", "csv_text", "umask", "write_csv",
+           "write_file"]
+
+POINT_FIELDS = ("dx", "dy", "fx", "fy", "index", "stable", "tangent_stiffness", "min_eigenvalue", "shape",
+                "sign_pattern", "residual")  # then q1 .. qn, the joint angles
+
+
+def cell(value: object) -> str:
+    """One CSV cell: the single spelling of every value the tool writes."""
+    if isinstance(value, (bool, np.bool_)):
+        return "true" if value else "false"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        x = float(value)
+        if math.isnan(x):
+            return "nan"
+        if math.isinf(x):
+            return "inf" if x > 0 else "-inf"
+        return repr(x + 0.0)  # "+ 0.0": no negative zeros
+    if value is None:
+        return ""
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return " ".join(cell(v) for v in np.asarray(value).ravel().tolist())
+    return str(value)
+
+
+def csv_text(rows: Sequence[Mapping[str, object]]) -> str:
+    """``rows`` as CSV; the header is the union of their keys, in order of appearance."""
+    keys: list[str] = []
+    for row in rows:
+        keys.extend(k for k in row if k not in keys)
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(keys or ["empty"])
+    for row in rows:
+        writer.writerow([cell(row[k]) if k in row else "" for k in keys])
+    return buffer.getvalue()
+
+
+def branch_rows(branches: Iterable[Branch]) -> list[dict[str, object]]:
+    """One row per point: the branch label, :data:`POINT_FIELDS`, then the joint angles q1..qn."""
+    rows = []
+    for b in branches:
+        for p in b.points:
+            data = p.to_dict()
+            row: dict[str, object] = {"branch": b.label, **{f: data[f] for f in POINT_FIELDS}}
+            row.update((f"q{i}", float(q)) for i, q in enumerate(p.joint_angles, 1))
+            rows.append(row)
+    return rows
+
+
+def check_target(path: str | Path, argument: str, *, inputs: Iterable[str | Path] = ()) -> Path:
+    """``path`` if a file may be written there, else an :class:`InputError` naming ``argument``.
+
+    The folder must exist; what is at ``path`` must be absent or a regular file (not a
+    link, FIFO, device or folder) and not one of ``inputs``.
+    """
+    if str(path) == "":
+        raise InputError(argument, "", "give a file name")
+    target = Path(path)
+    folder = target.parent
+    try:
+        info = os.lstat(target)
+    except FileNotFoundError:
+        info = None
+    except OSError as exc:
+        raise InputError(argument, str(target), f"cannot be used: {exc.strerror}") from None
+    if info is not None:
+        if stat.S_ISLNK(info.st_mode):
+            raise InputError(argument, str(target), "is a symbolic link; give the file itself")
+        if stat.S_ISDIR(info.st_mode):
+            raise InputError(argument, str(target), "is a folder; give a file name")
+        if not stat.S_ISREG(info.st_mode):
+            raise InputError(argument, str(target), "is not a regular file (a FIFO, socket or device)")
+        for source in inputs:
+            with contextlib.suppress(OSError):
+                if os.path.samefile(source, target):
+                    raise InputError(argument, str(target), "is an input of this command; give another file")
+    if not folder.is_dir():
+        raise InputError(argument, str(target), f"folder {str(folder)!r} does not exist")
+    return target
+
+
+def write_file(path: str | Path, data: str | bytes, *, argument: str = "file",
+               inputs: Iterable[str | Path] = ()) -> Path:
+    """Write ``data`` to ``path`` atomically (a temporary sibling renamed over it).
+
+    The target is checked with :func:`check_target` before and again just before the
+    rename.  The file gets the usual mode (``0o666`` less the umask).  On any error the
+    temporary file is removed and the previous file at ``path`` is left as it was.
+    """
+    inputs = tuple(inputs)
+    target = check_target(path, argument, inputs=inputs)
+    raw = data.encode("utf-8") if isinstance(data, str) else data
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name[:200]}.", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(raw)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.chmod(tmp, 0o666 & ~umask())  # mkstemp makes the file private; give it the usual mode
+        check_target(target, argument, inputs=inputs)  # nothing odd appeared there meanwhile
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return target
+
+
+def write_csv(path: str | Path, rows: Sequence[Mapping[str, object]], *, argument: str = "file",
+              inputs: Iterable[str | Path] = ()) -> Path:
+    """Write ``rows`` (see :func:`csv_text`) to ``path`` with :func:`write_file`."""
+    return write_file(path, csv_text(rows), argument=argument, inputs=inputs)
+
+
+def umask() -> int:
+    """The process's file-creation mask (read by setting it and putting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
