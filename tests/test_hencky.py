@@ -162,5 +162,6 @@ def test_huge_force_range_keeps_every_dense_mode_and_flags_structured() -> None:
     assert len(dense.modes) == dense.total_modes == 3
     structured = buckling(chain)
     assert_allclose(structured.forces[0], dense.forces[0], rtol=1e-10)
-    assert structured.status == 1 and "method='dense'" in structured.message
+    assert structured.status == 1 and "modes 2, 3 of 3 not resolved" in structured.message
+    assert "dense" not in structured.message  # no advice to use a method that is no better here
     assert structured.modes[0].residual < 1e-12 < structured.modes[2].residual

@@ -24,20 +24,23 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+import scipy.linalg
 from numpy.typing import NDArray
 
 from .errors import InputError
-from .flexibility import flexibility_operator, suffix_sums
+from .flexibility import FlexibilityOperator, flexibility_operator, suffix_sums
 from .lanczos import largest_eigenpairs
+from .limits import DENSE_MAX_LINKS, MEMORY_LIMIT
 from .model import Chain
 from .shapes import half_wave_runs, shape_label, sign_pattern
 
-__all__ = ["BucklingMode", "BucklingResult", "Method", "buckling", "critical_force", "mode_count"]
+__all__ = [
+    "BucklingMode", "BucklingResult", "Method", "buckling", "check_request", "critical_force", "mode_count",
+]
 
 FloatArray = NDArray[np.float64]
 Method = Literal["structured", "dense"]
-RESIDUAL_LIMIT = 1e-8  # relative eigen-residual above which a result is flagged (status 1)
-MEMORY_LIMIT = 4e9  # bytes of working arrays a request may need before it is refused
+RESIDUAL_LIMIT = 1e-8  # relative error bound above which a mode counts as unresolved (status 1)
 DENSE_LIMIT = 200  # below this many reduced coordinates "structured" forms H densely
 
 
@@ -48,7 +51,8 @@ class BucklingMode:
     Attributes
     ----------
     force : float
-        Magnitude of the compressive tip load at which the mode appears.
+        Magnitude of the compressive tip load at which the mode appears; ``nan`` when the
+        method returned no positive finite value for it (the result's status is then 1).
     joint_angles : (n,)
         Mode shape in relative joint angles, unit Euclidean norm, sign fixed so that the
         first clearly non-zero entry is positive.
@@ -67,7 +71,10 @@ class BucklingMode:
         Initial slope ``dP/d(delta_x)`` of the post-buckling branch (shortening
         ``delta_x``); positive = stable-symmetric (supercritical) bifurcation.
     residual : float
-        Relative residual of the eigen-equation for this mode.
+        Bound on the relative error of ``force``: the residual of the mode against the
+        symmetric flexibility operator relative to its eigenvalue (for ``"dense"``, at
+        least the eigenvalue's condition estimate too).  Above ``RESIDUAL_LIMIT`` the
+        mode is unresolved.
     """
 
     force: float
@@ -79,6 +86,10 @@ class BucklingMode:
     stability_index: int
     postbuckling_slope: float
     residual: float
+
+    def __repr__(self) -> str:
+        return (f"BucklingMode(force={self.force:.6g}, shape={self.shape!r}, signs={self.sign_pattern!r}, "
+                f"stable={self.stable}, residual={self.residual:.2g})")
 
     @property
     def stable(self) -> bool:
@@ -95,21 +106,23 @@ class BucklingMode:
         """Signs of the joint angles, e.g. ``"+--+"`` (the paper's Table 3 naming, up to sign)."""
         return sign_pattern(self.joint_angles)
 
-    def to_dict(self) -> dict[str, object]:
-        """Plain-data form used by the CLI's JSON output."""
-        return {
+    def to_dict(self, *, per_joint: bool = True) -> dict[str, object]:
+        """Plain-data form for the CLI's JSON output; ``per_joint=False`` leaves out angles and signs."""
+        out: dict[str, object] = {
             "force": self.force,
             "energy_factor": self.energy_factor,
             "shape": self.shape,
-            "sign_pattern": self.sign_pattern,
             "half_waves": self.half_waves,
             "stable": self.stable,
             "stability_index": self.stability_index,
             "postbuckling_slope": self.postbuckling_slope,
             "tip_reaction": self.tip_reaction,
             "residual": self.residual,
-            "joint_angles": self.joint_angles.tolist(),
         }
+        if per_joint:
+            out["sign_pattern"] = self.sign_pattern
+            out["joint_angles"] = self.joint_angles.tolist()
+        return out
 
 
 @dataclass(frozen=True)
@@ -125,6 +138,13 @@ class BucklingResult:
     operator_products: int = 0
     solver: str = field(default="")
 
+    def __repr__(self) -> str:
+        """One line: the chain's size, the modes found, the critical force, the status."""
+        critical = f"{self.critical_force:.6g}" if self.modes else "none"
+        return (f"BucklingResult(n={self.chain.n}, method={self.method!r}, modes={len(self.modes)} of "
+                f"{self.total_modes}, critical_force={critical}, status={self.status}, "
+                f"message={self.message[:80]!r})")
+
     @property
     def critical_force(self) -> float:
         """The smallest eigen-force: the buckling load."""
@@ -137,21 +157,29 @@ class BucklingResult:
 
     @property
     def max_residual(self) -> float:
-        """Largest relative residual over the modes returned."""
-        return max(m.residual for m in self.modes)
+        """Largest relative residual over the modes returned (``nan`` if any is ``nan``)."""
+        return float(np.max([m.residual for m in self.modes]))
 
-    def to_dict(self, *, include_chain: bool = True) -> dict[str, object]:
-        """Plain-data form used by the CLI's JSON output."""
+    def to_dict(self, *, include_chain: bool = True, per_joint: bool = True) -> dict[str, object]:
+        """Plain-data form used by the CLI's JSON output.
+
+        ``per_joint=False`` leaves out every per-joint and per-link array (the chain's lists
+        and the modes' joint angles), which for a long chain are nearly all of the output;
+        the chain is then described by its number of links, tip and total length.
+        """
         out: dict[str, object] = {
             "critical_force": self.critical_force,
             "method": self.method,
             "solver": self.solver,
             "total_modes": self.total_modes,
             "max_residual": self.max_residual,
-            "modes": [m.to_dict() for m in self.modes],
+            "modes": [m.to_dict(per_joint=per_joint) for m in self.modes],
         }
         if include_chain:
-            out = {"chain": self.chain.to_dict(), **out}
+            chain = self.chain
+            described = chain.to_dict() if per_joint else {
+                "links": chain.n, "tip": chain.tip, "total_length": chain.total_length}
+            out = {"chain": described, **out}
         return out
 
 
@@ -197,15 +225,23 @@ def buckling(chain: Chain, *, modes: int | None = None, method: Method = "struct
     solvers = _METHODS.get(method)
     if solvers is None:
         raise InputError("method", method, f"must be one of {', '.join(_METHODS)}")
-    _check_memory(chain, int(modes), method)
+    check_request(chain.n, int(modes), method)
     forces, angles, residuals, products, solver = solvers(chain, int(modes))
+    resolved = np.isfinite(forces) & (forces > 0)
+    forces = np.where(resolved, forces, np.nan)  # no eigen-force is negative or infinite
+    resolved &= residuals <= RESIDUAL_LIMIT  # False for a nan residual too
     described = _describe_modes(chain, forces, angles, residuals)
-    worst = max(m.residual for m in described)
-    status, message = (0, "converged") if worst <= RESIDUAL_LIMIT else (
-        1, f"largest relative residual {worst:.3g} exceeds {RESIDUAL_LIMIT:g}")
-    if status and method == "structured":
-        message += ("; the forces span too many orders of magnitude for the highest modes: "
-                    "try method='dense' for them")
+    status, message = 0, "converged"
+    if not resolved.all():
+        status = 1
+        bad = np.flatnonzero(~resolved) + 1
+        named = f"mode{'s' if bad.size > 1 else ''} {', '.join(map(str, bad))}"
+        message = (f"{named} of {int(modes)} not resolved: relative error bound above {RESIDUAL_LIMIT:g} "
+                   f"(largest {np.nanmax(residuals):.3g})")
+        spread = _force_spread(chain)
+        if spread > 1e8:
+            message += (f"; the joint stiffnesses and link lengths span about {spread:.0e} in k/L, "
+                        "beyond what double precision resolves for the modes named")
     return BucklingResult(
         chain=chain,
         method=method,
@@ -236,24 +272,37 @@ def _uses_dense_flexibility(dim: int, modes: int) -> bool:
     return dim <= DENSE_LIMIT or modes > dim // 2
 
 
-def _check_memory(chain: Chain, modes: int, method: str) -> None:
-    """Refuse, before allocating, a request whose working arrays would not fit."""
-    dim = mode_count(chain)
+def check_request(links: int, modes: int, method: str) -> None:
+    """Refuse, from the sizes alone and before anything is allocated, a request too big to serve.
+
+    ``"dense"`` is limited in ``links`` (O(n^3) time, see :data:`~stiffchain.limits.DENSE_MAX_LINKS`);
+    both methods by the memory of their working arrays (:data:`~stiffchain.limits.MEMORY_LIMIT`).
+    """
+    if method == "dense" and links > DENSE_MAX_LINKS:
+        raise InputError(
+            "method", method,
+            f"the paper's algorithm solves a non-symmetric eigenproblem in O(n^3) time and O(n^2) memory and "
+            f"serves at most {DENSE_MAX_LINKS} links (this chain has {links}); use method='structured'",
+        )
     if method == "dense":
-        need = 4.0 * 8 * (chain.n + 1) ** 2
-        hint = "use method='structured'"
-    elif _uses_dense_flexibility(dim, modes):
-        need = 3.0 * 8 * dim**2
-        hint = "ask for fewer modes"
+        need = 6.0 * 8 * (links + 1) ** 2
+    elif _uses_dense_flexibility(links, modes):
+        need = 3.0 * 8 * links**2
     else:
-        need = 8.0 * dim * min(dim, max(4 * modes + 20, 40))
-        hint = "ask for fewer modes"
+        need = 8.0 * links * min(links, max(4 * modes + 20, 40))
     if need > MEMORY_LIMIT:
         raise InputError(
-            "modes" if method == "structured" else "method", modes if method == "structured" else method,
-            f"{modes} modes of a {chain.n}-link chain by the {method} method need about "
-            f"{need / 1e9:.0f} GB of memory; {hint}",
+            "modes", modes,
+            f"{modes} modes of a {links}-link chain by the {method} method need about "
+            f"{need / 1e9:.0f} GB of memory (limit {MEMORY_LIMIT / 1e9:g} GB); ask for fewer modes",
         )
+
+
+def _force_spread(chain: Chain) -> float:
+    """Ratio of the largest to the smallest ``k/L`` scale in the chain (1 for a uniform chain)."""
+    k = chain.joint_stiffness[chain.joint_stiffness > 0]
+    lengths = chain.link_lengths
+    return float((k.max() / k.min()) * (lengths.max() / lengths.min()))
 
 
 def _structured(chain: Chain, modes: int) -> _Solved:
@@ -273,8 +322,12 @@ def _structured(chain: Chain, modes: int) -> _Solved:
         found = largest_eigenpairs(op.matvec, dim, modes)
         values, vectors, residuals = found.values, found.vectors, found.residuals
         products, solver = found.matvecs, f"{found.method} on the flexibility operator"
-    angles = op.to_joint_angles(vectors)
-    return 1.0 / values, angles, residuals, products, solver
+    # the rounding floor of any symmetric eigen-solve, |d mu| ~ eps ||H|| = eps mu_max: the
+    # computed residual cannot see it, and it dominates the high modes of huge force ranges
+    with np.errstate(divide="ignore", invalid="ignore"):
+        floor = np.finfo(float).eps * abs(float(values[0])) / np.abs(values)
+        forces = 1.0 / values
+    return forces, op.to_joint_angles(vectors), np.maximum(residuals, floor), products, solver
 
 
 def paper_matrices(chain: Chain) -> tuple[FloatArray, FloatArray]:
@@ -298,7 +351,8 @@ def paper_matrices(chain: Chain) -> tuple[FloatArray, FloatArray]:
 
 def _dense(chain: Chain, modes: int) -> _Solved:
     a, b = paper_matrices(chain)
-    lam, vec = np.linalg.eig(np.linalg.solve(b, a))
+    m = np.linalg.solve(b, a)
+    lam, left, right = scipy.linalg.eig(m, left=True, right=True)
     lam_real = lam.real
     # a roller chain's pencil has exactly two zero eigenvalues (the border): drop the
     # eigenvalues of smallest magnitude by count, not by a threshold, so that very high
@@ -306,12 +360,30 @@ def _dense(chain: Chain, modes: int) -> _Solved:
     keep = np.argsort(np.abs(lam_real))[lam_real.size - mode_count(chain):]
     order = keep[np.argsort(lam_real[keep])][:modes]  # most negative first
     lam_sel = lam_real[order]
-    v = vec[:, order].real
-    forces = -1.0 / lam_sel
-    residuals = np.linalg.norm(a @ v * forces + b @ v, axis=0) / (
-        (np.linalg.norm(a, 2) * forces + np.linalg.norm(b, 2)) * np.linalg.norm(v, axis=0)
-    )
+    v = right[:, order].real
+    with np.errstate(divide="ignore", invalid="ignore"):
+        forces = -1.0 / lam_sel
+        # a priori: |d lambda| <~ eps ||M|| kappa, kappa = 1 / |y^H x| for unit left/right vectors
+        # (||M||_2 <= sqrt(||M||_1 ||M||_inf)); a zero or tiny lambda has no relative accuracy
+        kappa = 1.0 / np.abs(np.sum(left[:, order].conj() * right[:, order], axis=0))
+        norm_m = np.sqrt(np.linalg.norm(m, 1) * np.linalg.norm(m, np.inf))
+        conditioned = np.finfo(float).eps * norm_m * kappa / np.abs(lam_sel)
+        # a posteriori: the mode checked against the symmetric flexibility operator
+        checked = _flexibility_residuals(flexibility_operator(chain), v[: chain.n], 1.0 / forces)
+    residuals = np.where(np.isnan(checked), np.inf, np.maximum(conditioned, checked))
     return forces, v[: chain.n], residuals, a.shape[0], "numpy eig of B^-1 A"
+
+
+def _flexibility_residuals(op: FlexibilityOperator, angles: FloatArray, values: FloatArray) -> FloatArray:
+    """``||H z - mu z|| / (|mu| ||z||)`` for the modes ``q = R z`` (columns of ``angles``).
+
+    ``H`` is symmetric, so an eigenvalue lies within ``||H z - mu z|| / ||z||`` of ``mu``:
+    the number bounds the relative error of ``mu = 1/P``, hence of ``P``, whatever the
+    method that produced the mode.
+    """
+    z = op.from_joint_angles(angles)
+    norms = np.linalg.norm(z, axis=0)
+    return np.asarray(np.linalg.norm(op.matvec(z) - z * values, axis=0) / (np.abs(values) * norms))
 
 
 _METHODS: dict[str, Callable[[Chain, int], _Solved]] = {"structured": _structured, "dense": _dense}
@@ -331,7 +403,6 @@ def _describe_modes(
         theta = np.cumsum(q)
         weighted = lengths * theta
         mtheta = float(weighted @ theta)
-        energy_factor = float(k @ q**2) / mtheta
         if chain.tip == "roller":
             # least-squares reaction from K q = P C^T M C q + f_y S0
             tip_reaction = float(s0 @ (k * q - force * suffix_sums(weighted)) / (s0 @ s0))
@@ -341,7 +412,9 @@ def _describe_modes(
             lateral = np.cumsum(weighted)
         # fourth-order coefficient of the energy along the mode (symmetric bifurcation)
         quartic = tip_reaction * float(weighted @ theta**2) / 6.0 + force * float(weighted @ theta**3) / 24.0
-        slope = 8.0 * quartic / mtheta**2
+        with np.errstate(divide="ignore", invalid="ignore"):  # an unresolved mode gives nan, not a warning
+            energy_factor = float(k @ q**2) / mtheta if mtheta else np.nan
+            slope = 8.0 * quartic / mtheta**2 if mtheta else np.nan
         lower = int(np.sum(forces[:i] < force * (1.0 - 1e-9)))
         out.append(
             BucklingMode(
@@ -360,6 +433,9 @@ def _describe_modes(
 
 
 def _normalised(q: FloatArray) -> FloatArray:
-    q = q / np.linalg.norm(q)
+    norm = np.linalg.norm(q)
+    if not norm > 0:  # a spurious mode of the dense method: no joint angles at all
+        return np.zeros_like(q)
+    q = q / norm
     first = int(np.argmax(np.abs(q) > 1e-8 * np.max(np.abs(q))))
     return q if q[first] > 0 else -q

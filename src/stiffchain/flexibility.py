@@ -67,7 +67,7 @@ class FlexibilityOperator:
         if self.normal is None:
             return z
         c = self.normal
-        return z - np.outer(c, c @ z).reshape(z.shape)
+        return z - c * (c @ z) if z.ndim == 1 else z - np.outer(c, c @ z)
 
     def to_joint_angles(self, z: FloatArray) -> FloatArray:
         """``q = R z``."""
@@ -89,6 +89,12 @@ class FlexibilityOperator:
             qp = q[p]
             q = rest - (np.outer(self.weights, qp).reshape(rest.shape))
         return self._project(self._scale(q))
+
+    def from_joint_angles(self, q: FloatArray) -> FloatArray:
+        """``z`` with ``R z = q``, for joint angles ``q`` that meet the tip constraint."""
+        if self.passive is not None:
+            q = np.delete(q, self.passive, axis=0)
+        return self._project(q / (self.inv_sqrt_k if q.ndim == 1 else self.inv_sqrt_k[:, None]))
 
     def matvec(self, z: FloatArray) -> FloatArray:
         """``H z`` in O(n)."""

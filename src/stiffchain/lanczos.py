@@ -69,10 +69,11 @@ def largest_eigenpairs(
         if j:
             w -= beta[j - 1] * basis[j - 1]
         before = float(np.linalg.norm(w))
-        w -= basis[: j + 1].T @ (basis[: j + 1] @ w)
+        block = basis[: j + 1]
+        w -= (block @ w) @ block
         beta[j] = float(np.linalg.norm(w))
         if beta[j] < REORTHOGONALISE * before:
-            w -= basis[: j + 1].T @ (basis[: j + 1] @ w)
+            w -= (block @ w) @ block
             beta[j] = float(np.linalg.norm(w))
         steps = j + 1
         if steps >= k and (steps % 2 == 0 or steps == max_basis or beta[j] == 0.0):

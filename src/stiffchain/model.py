@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError
+from .limits import MAGNITUDE_RANGE, check_links
 
 __all__ = ["TIP_CONDITIONS", "Chain", "TipCondition", "as_scalar", "as_vector"]
 
@@ -80,6 +81,22 @@ def as_vector(
     return array
 
 
+def _check_magnitudes(name: str, values: FloatArray) -> None:
+    """Refuse non-zero entries outside :data:`~stiffchain.limits.MAGNITUDE_RANGE` (see its reason)."""
+    low, high = MAGNITUDE_RANGE
+    magnitude = np.abs(values)
+    bad = (magnitude != 0) & ((magnitude < low) | (magnitude > high))
+    if bad.any():
+        i = int(np.argmax(bad))
+        shown: object = values.tolist() if values.size <= 8 else f"[... {values.size} values]"
+        where = f"entry {i + 1} is {values[i]:g}; " if values.size > 1 else ""
+        raise InputError(
+            name, float(values[0]) if values.size == 1 else shown,
+            f"{where}non-zero values must lie within {low:g} to {high:g} (choose the units) so that "
+            "forces, energies and their squares stay inside the floating-point range",
+        )
+
+
 @dataclass(frozen=True, eq=False)
 class Chain:
     """A serial chain of ``n`` rigid links and ``n`` elastic joints, validated on construction.
@@ -112,7 +129,10 @@ class Chain:
         n = lengths.size
         if n == 0:
             raise InputError("link_lengths", self.link_lengths, "a chain needs at least one link")
+        check_links("link_lengths", n)
         stiffness = as_vector("joint_stiffness", self.joint_stiffness, n, nonnegative=True)
+        _check_magnitudes("link_lengths", lengths)
+        _check_magnitudes("joint_stiffness", stiffness)
         if self.initial_angles is None:
             angles = np.zeros(n)  # type: ignore[unreachable]
             angles.setflags(write=False)
@@ -158,14 +178,25 @@ class Chain:
         tip: TipCondition = "roller",
         initial_angles: ArrayLike | None = None,
     ) -> Chain:
-        """A chain of ``links`` equal links and equal joints; ``base_stiffness`` sets joint 1 apart."""
-        if isinstance(links, bool) or not isinstance(links, (int, np.integer)) or links < 1:
-            raise InputError("links", links, "must be a positive whole number")
-        size = int(links)
-        k = np.full(size, as_vector("stiffness", stiffness, 1, nonnegative=True)[0])
+        """A chain of ``links`` equal links and equal joints; ``base_stiffness`` sets joint 1 apart.
+
+        One number for ``initial_angles`` stands for every joint, as in model files.
+
+        >>> Chain.uniform(3, initial_angles=0.01).initial_angles.tolist()
+        [0.01, 0.01, 0.01]
+        """
+        size = check_links("links", links)
+        def one(name: str, value: object, **sign: bool) -> float:
+            checked = as_vector(name, value, 1, **sign)  # type: ignore[arg-type]
+            _check_magnitudes(name, checked)
+            return float(checked[0])
+
+        k = np.full(size, one("stiffness", stiffness, nonnegative=True))
         if base_stiffness is not None:
-            k[0] = as_vector("base_stiffness", base_stiffness, 1, nonnegative=True)[0]
-        lengths = np.full(size, as_vector("length", length, 1, positive=True)[0])
+            k[0] = one("base_stiffness", base_stiffness, nonnegative=True)
+        lengths = np.full(size, one("length", length, positive=True))
+        if initial_angles is not None and np.ndim(initial_angles) == 0:
+            initial_angles = np.full(size, as_vector("initial_angles", initial_angles, 1)[0])
         return cls(lengths, k, initial_angles, tip)  # type: ignore[arg-type]
 
     @classmethod

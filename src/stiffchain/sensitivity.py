@@ -59,12 +59,17 @@ class ModeSensitivity:
     d_length: FloatArray
     repeated: bool
 
-    def to_dict(self) -> dict[str, object]:
-        """Plain-data form for JSON output."""
+    def to_dict(self, *, per_joint: bool = True) -> dict[str, object]:
+        """Plain-data form for JSON output; ``per_joint=False`` keeps only the largest entries."""
+        if per_joint:
+            return {"force": self.force, "d_stiffness": self.d_stiffness.tolist(),
+                    "d_length": self.d_length.tolist(), "repeated": self.repeated}
+        joint = int(np.argmax(np.abs(self.d_stiffness)))
+        link = int(np.argmax(np.abs(self.d_length)))
         return {
             "force": self.force,
-            "d_stiffness": self.d_stiffness.tolist(),
-            "d_length": self.d_length.tolist(),
+            "largest_d_stiffness": {"joint": joint + 1, "value": float(self.d_stiffness[joint])},
+            "largest_d_length": {"link": link + 1, "value": float(self.d_length[link])},
             "repeated": self.repeated,
         }
 

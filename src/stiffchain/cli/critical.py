@@ -8,14 +8,16 @@ import math
 from dataclasses import asdict
 from typing import Any
 
-from ..buckling import buckling, mode_count
+from ..buckling import buckling, check_request, mode_count
 from ..errors import InputError
+from ..limits import check_links
 from ..sensitivity import force_sensitivities, tolerance_band
 from .options import add_chain_options, chain_from_args
 
 __all__ = ["register", "run"]
 
 JSON_ALL_MODES = 200  # --json lists every mode of chains with at most this many
+JSON_PER_JOINT_LINKS = 1000  # --json carries per-joint arrays up to this many links (else --per-joint)
 
 
 def register(sub: Any) -> None:
@@ -37,12 +39,18 @@ def register(sub: Any) -> None:
     parser.add_argument("--tolerance", nargs=2, type=float, metavar=("DK", "DL"),
                         help="relative tolerances of every joint stiffness and link length: "
                         "report the first-order band of the critical force")
-    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--json", action="store_true", help="print one JSON object (compact)")
+    parser.add_argument("--per-joint", action="store_true",
+                        help="--json: include the per-joint and per-link arrays (chain lists, joint angles, "
+                        f"sensitivities) for any size; by default only up to {JSON_PER_JOINT_LINKS} links")
     parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Solve and print; return the exit code (1 if a residual check failed)."""
+    links = _links_asked(args)
+    if links is not None:  # refuse from the sizes alone, before the chain is built
+        check_request(links, args.modes or min(links, 10), args.method)
     name, chain = chain_from_args(args)
     modes = args.modes
     total = mode_count(chain)
@@ -59,7 +67,9 @@ def run(args: argparse.Namespace) -> int:
         band = tolerance_band(chain, stiffness_tolerance=args.tolerance[0],
                               length_tolerance=args.tolerance[1], method=args.method)
     if args.json:
-        data = {"model": name, **result.to_dict(), "status": result.status, "message": result.message}
+        per_joint = bool(args.per_joint or chain.n <= JSON_PER_JOINT_LINKS)
+        data = {"model": name, **result.to_dict(per_joint=per_joint), "per_joint": per_joint,
+                "status": result.status, "message": result.message}
         if band is not None:
             data["tolerance_band"] = {"stiffness_tolerance": args.tolerance[0],
                                       "length_tolerance": args.tolerance[1], **asdict(band)}
@@ -67,8 +77,9 @@ def run(args: argparse.Namespace) -> int:
             modes_out = data["modes"]
             assert isinstance(modes_out, list)
             for entry, s in zip(modes_out, sens, strict=True):
-                entry["sensitivity"] = s.to_dict()
-        print(json.dumps(data, indent=2))
+                entry["sensitivity"] = s.to_dict(per_joint=per_joint)
+        # standard JSON only: a value that is not finite (an unresolved mode) is written null
+        print(json.dumps(_finite(data), separators=(",", ":"), allow_nan=False))
     else:
         print(_table(name, result, sens))
         if band is not None:
@@ -76,6 +87,26 @@ def run(args: argparse.Namespace) -> int:
                   f"critical force in [{band.worst_low:.6g}, {band.worst_high:.6g}] (linear worst case), "
                   f"standard deviation {band.std:.3g} (independent errors)")
     return 0 if result.status == 0 else 1
+
+
+def _links_asked(args: argparse.Namespace) -> int | None:
+    """The number of links the flags ask for (``None`` for a model file), known before building."""
+    if args.model is not None:
+        return None
+    if args.links is not None:
+        return check_links("--links", args.links)
+    return len(args.lengths) if args.lengths else None
+
+
+def _finite(value: Any) -> Any:
+    """``value`` with every float that is not finite replaced by ``None`` (JSON ``null``)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {key: _finite(v) for key, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
 
 
 def _table(name: str, result: Any, sens: Any) -> str:

@@ -6,6 +6,7 @@ import argparse
 
 from ..errors import InputError
 from ..io import build_chain, load_model
+from ..limits import check_links
 from ..model import TIP_CONDITIONS, Chain
 
 __all__ = ["add_chain_options", "chain_from_args"]
@@ -69,11 +70,32 @@ def chain_from_args(args: argparse.Namespace) -> tuple[str, Chain]:
     if stiffness is None:
         raise InputError("--stiffness", None, "give the joint stiffness (one value or one per joint)")
     angles: list[float] | None = getattr(args, "initial_angles", None)
-    chain = build_chain(
-        lengths=lengths, links=links, length=length,
-        stiffness=stiffness[0] if len(stiffness) == 1 else stiffness,
-        base_stiffness=args.base_stiffness,
-        initial_angles=angles[0] if angles is not None and len(angles) == 1 else angles,
-        tip=args.tip or "roller", names=FLAG_NAMES,
-    )
+    if links is not None:  # refused from the number alone, before any list is built
+        check_links("--links", links)
+    if lengths is None and len(stiffness) == 1 and (angles is None or len(angles) == 1):
+        chain = _uniform(links, length, stiffness[0], args.base_stiffness, angles, args.tip or "roller")
+    else:
+        chain = build_chain(
+            lengths=lengths, links=links, length=length,
+            stiffness=stiffness[0] if len(stiffness) == 1 else stiffness,
+            base_stiffness=args.base_stiffness,
+            initial_angles=angles[0] if angles is not None and len(angles) == 1 else angles,
+            tip=args.tip or "roller", names=FLAG_NAMES,
+        )
     return f"chain of {chain.n} links", chain
+
+
+def _uniform(links: int | None, length: float | None, stiffness: float, base_stiffness: float | None,
+             angles: list[float] | None, tip: str) -> Chain:
+    """A uniform chain from flags in O(n) array operations (no Python list of n values)."""
+    flags = {**FLAG_NAMES, "link_lengths": "--length", "joint_stiffness": "--stiffness",
+             "length": "--length", "stiffness": "--stiffness"}
+    try:
+        return Chain.uniform(
+            links,  # type: ignore[arg-type]
+            length=1.0 if length is None else length, stiffness=stiffness,
+            base_stiffness=base_stiffness, initial_angles=None if angles is None else angles[0],
+            tip=tip,  # type: ignore[arg-type]
+        )
+    except InputError as exc:
+        raise InputError(flags.get(exc.argument, exc.argument), exc.value, exc.why) from None
