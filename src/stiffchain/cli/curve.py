@@ -19,6 +19,7 @@ import numpy as np
 from ..branching import bifurcation_branches, buckled_branches
 from ..errors import InputError
 from ..followed import curve
+from ..limits import MAX_POINTS, check_points
 from ..model import Chain
 from ..observed import global_path
 from ..output import branch_rows, check_target, write_csv
@@ -71,8 +72,10 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--tip", chain.tip, "curve pushes the tip along its roller: use --tip roller")
     if args.at is not None and args.dx_max is not None:
         raise InputError("--at", args.at, "give --at or --dx-max/--points, not both")
-    if args.points is not None and args.points < 1:
-        raise InputError("--points", args.points, "must be at least 1")
+    if args.points is not None:  # from the number alone, before any grid is built
+        check_points("--points", args.points)
+    if args.at is not None and len(args.at) > MAX_POINTS:
+        raise InputError("--at", f"{len(args.at)} values", f"at most {MAX_POINTS:,} shortenings are served")
     if args.at is not None:
         values = np.asarray(args.at, dtype=float)
     else:
