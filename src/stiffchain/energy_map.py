@@ -121,6 +121,12 @@ class EnergyMap:
     critical_points: tuple[CriticalPoint, ...]
     message: str
 
+    def __repr__(self) -> str:
+        """One line: the coordinates, the grid, the tip, the critical points found."""
+        kinds = ", ".join(f"{self.count(k)} {k}" for k in ("minimum", "saddle", "maximum") if self.count(k))
+        return (f"EnergyMap({self.coordinates!r}, grid {self.x.size} x {self.y.size}, dx={self.dx:.6g}, "
+                f"dy={self.dy:.6g}, elbow={self.elbow}, critical points: {kinds or 'none'})")
+
     def count(self, kind: Kind) -> int:
         """How many critical points of ``kind``."""
         return sum(1 for c in self.critical_points if c.kind == kind)

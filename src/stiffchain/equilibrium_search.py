@@ -109,6 +109,11 @@ class EquilibriumSet:
     dx: float
     dy: float
 
+    def __repr__(self) -> str:
+        """One line: where, how many equilibria (how many stable), how they were found."""
+        return (f"EquilibriumSet(dx={self.dx:.6g}, dy={self.dy:.6g}, {len(self.equilibria)} equilibria "
+                f"({len(self.stable)} stable), method={self.method!r}, complete={self.complete})")
+
     @property
     def stable(self) -> tuple[Equilibrium, ...]:
         """The stable equilibria (index 0), lowest energy first."""

@@ -84,6 +84,12 @@ class Hysteresis:
     dissipated_energy: float
     jump_energy: float
 
+    def __repr__(self) -> str:
+        """One line: the two paths, the jumps, the dissipated energy."""
+        return (f"Hysteresis({len(self.loading.points)} loading and {len(self.unloading.points)} unloading "
+                f"points, {len(self.jumps)} jumps, {len(self.intervals)} intervals, "
+                f"dissipated_energy={self.dissipated_energy:.6g})")
+
     @property
     def jumps(self) -> tuple[Event, ...]:
         """Every jump of the cycle, loading first."""

@@ -86,6 +86,13 @@ class Equilibrium:
     status: int = 0
     message: str = "converged"
 
+    def __repr__(self) -> str:
+        """One line: where, what force, how stable (the chain and arrays are left out)."""
+        return (f"Equilibrium(n={self.chain.n}, loading={self.loading!r}, dx={_g(self.dx)}, "
+                f"dy={_g(self.dy)}, fx={_g(self.fx)}, fy={_g(self.fy)}, index={self.index}, "
+                f"shape={self.shape!r}, signs={self.sign_pattern!r}, residual={self.residual:.2g}, "
+                f"status={self.status})")
+
     @property
     def stable(self) -> bool:
         """True when no direction lowers the energy (``index == 0``)."""
@@ -142,6 +149,16 @@ class Equilibrium:
         }
 
 
+def _g(value: float) -> str:
+    """A float in six significant digits, no negative zero (for the one-line reprs)."""
+    return f"{float(value) + 0.0:.6g}"
+
+
+def _short(text: str, limit: int = 80) -> str:
+    """``text`` cut to ``limit`` characters (an ellipsis marks the cut)."""
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
 def _lateral(points: FloatArray, interior: FloatArray) -> FloatArray:
     """Signed distances of ``interior`` joints from the base-tip line (the chain's axis)."""
     chord = points[-1] - points[0]
@@ -169,6 +186,9 @@ class Event:
     detail: str = ""
     target: Equilibrium | None = None
 
+    def __repr__(self) -> str:
+        return f"Event({self.kind!r}, dx={_g(self.dx)}, fx={_g(self.fx)}, detail={self.detail!r})"
+
     def to_dict(self) -> dict[str, object]:
         """Plain data for JSON output."""
         return {"kind": self.kind, "dx": self.dx, "fx": self.fx, "detail": self.detail}
@@ -193,6 +213,14 @@ class Branch:
     steps: int = 0
     newton_iterations: int = 0
     extra: dict[str, object] = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        """One line: label, how many points over which shortenings, the events, the status."""
+        span = (f", dx {_g(min(p.dx for p in self.points))} to {_g(max(p.dx for p in self.points))}"
+                if self.points else "")
+        kinds = ", ".join(e.kind for e in self.events) or "none"
+        return (f"Branch({self.label!r}, {len(self.points)} points{span}, events: {kinds}, "
+                f"status={self.status}, message={_short(self.message)!r})")
 
     def array(self, name: str) -> FloatArray:
         """One attribute of every point as an array, e.g. ``branch.array("fx")``."""
