@@ -29,10 +29,16 @@ from .reach import at_pinned_base, check_shortening
 from .stability import bordered_solve, constraint_rows, lagrangian_hessian, reduced_count
 from .tracer import _tracer
 
-__all__ = ["curve", "snap_target"]
+__all__ = ["DEFAULT_DX_FRACTION", "curve", "default_dx_max", "snap_target"]
 
 FloatArray = NDArray[np.float64]
 MAX_SWITCHES = 8  # branch switches at stability-losing bifurcations along one followed curve
+DEFAULT_DX_FRACTION = 0.5  # default range of curve(), `stiffchain curve` and `plot`: half the total length
+
+
+def default_dx_max(chain: Chain) -> float:
+    """The largest shortening of a curve when none is asked for: half the chain's total length."""
+    return DEFAULT_DX_FRACTION * chain.total_length
 
 
 def curve(
@@ -62,7 +68,8 @@ def curve(
     dx_values : (k,), optional
         Shortenings ``x0 - x`` to report.
     dx_max, points
-        Instead of ``dx_values``: ``points`` values from 0 to ``dx_max``.
+        Instead of ``dx_values``: ``points`` values from 0 to ``dx_max`` (default
+        :func:`default_dx_max`, half the total length, as on the command line).
     steps : int, optional
         Continuation steps over the range (default ``max(50, 2 * points)``).
 
@@ -82,9 +89,7 @@ def curve(
     if not isinstance(chain, Chain):
         raise InputError("chain", chain, "must be a stiffchain.Chain")
     if dx_values is None:
-        if dx_max is None:
-            raise InputError("dx_values", None, "give dx_values or dx_max")
-        end = as_scalar("dx_max", dx_max)
+        end = default_dx_max(chain) if dx_max is None else as_scalar("dx_max", dx_max)
         points = _check_steps(points, "points")
         values = np.linspace(0.0, end, points) if points > 1 else np.array([end])
     else:

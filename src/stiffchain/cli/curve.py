@@ -18,7 +18,7 @@ import numpy as np
 
 from ..branching import bifurcation_branches, buckled_branches
 from ..errors import InputError
-from ..followed import curve
+from ..followed import curve, default_dx_max
 from ..limits import MAX_POINTS, check_points
 from ..model import Chain
 from ..observed import global_path
@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     if args.at is not None:
         values = np.asarray(args.at, dtype=float)
     else:
-        dx_max = 0.5 * chain.total_length if args.dx_max is None else float(args.dx_max)
+        dx_max = default_dx_max(chain) if args.dx_max is None else float(args.dx_max)
         if not math.isfinite(dx_max) or dx_max == 0:
             raise InputError("--dx-max", dx_max, "must be finite and nonzero")
         values = np.linspace(0.0, dx_max, args.points) if args.points > 1 else np.array([dx_max])
@@ -105,10 +105,12 @@ def run(args: argparse.Namespace) -> int:
         return _run_branches(args, name, chain, values, inputs)
     branch = _followed(chain, values) if args.path == "followed" else _global(chain, values)
     if args.csv is not None and branch.status == 0:  # written only when the command succeeds
-        write_csv(args.csv, branch_rows([branch]), argument="--csv", inputs=inputs)
+        write_csv(args.csv, _as_requested(branch_rows([branch]), values, chain), argument="--csv",
+                  inputs=inputs)
     if args.json:
-        data = {"model": name, "chain": chain.to_dict(), "path": args.path, **_branch_json(branch),
-                "skipped": skipped}
+        found = _branch_json(branch)
+        found["points"] = _as_requested(found["points"], values, chain)  # type: ignore[arg-type]
+        data = {"model": name, "chain": chain.to_dict(), "path": args.path, **found, "skipped": skipped}
         print(json.dumps(_clean(data), indent=2, allow_nan=False))
     else:
         print(_table(name, chain, branch, args.path))
@@ -161,6 +163,21 @@ def _run_branches(args: argparse.Namespace, name: str, chain: Chain, values: np.
     if args.csv is not None and ok:
         write_csv(args.csv, branch_rows(branches), argument="--csv", inputs=inputs)
     return 0 if ok else 1
+
+
+def _as_requested(rows: list[dict[str, object]], values: np.ndarray, chain: Chain) -> list[dict[str, object]]:
+    """``rows`` with each ``dx`` that differs from a requested shortening only by rounding set to it.
+
+    A point solved at ``dx = v`` holds the tip at ``x0 - v``; ``x0 - x`` computed back from the
+    tip differs from ``v`` in the last bits (``--at 0.2`` gave 0.20000000000000107).
+    """
+    tol = 64 * np.finfo(float).eps * max(chain.total_length, float(np.max(np.abs(values))))
+    out = []
+    for row in rows:
+        dx = float(row["dx"])  # type: ignore[arg-type]
+        near = float(values[np.argmin(np.abs(values - dx))])
+        out.append(dict(row, dx=near) if abs(near - dx) <= tol else row)
+    return out
 
 
 def _start(b: Branch) -> dict[str, object]:

@@ -19,6 +19,7 @@ from ..buckling import buckling, mode_count
 from ..continuation import buckled_branches, curve
 from ..energy_map import energy_map
 from ..errors import InputError
+from ..followed import default_dx_max
 from ..model import Chain
 from ..paper_branches import merge_mirror_pairs
 from ..path import Branch
@@ -43,7 +44,8 @@ def register(sub: Any) -> None:
     add_chain_options(parser, initial_angles=True)
     parser.add_argument("--out", required=True, metavar="DIR", help="folder for the images (created)")
     parser.add_argument("--dx-max", type=float, metavar="D",
-                        help="largest tip shortening of the curve (default 0.3 of the chain length)")
+                        help="largest tip shortening of the curve (default half the chain length, as "
+                        "for curve)")
     parser.add_argument("--points", type=int, default=41, metavar="N",
                         help="points solved exactly along the followed path of a bent chain (default 41); "
                         "events and the straight chain's branches are traced by continuation")
@@ -55,7 +57,7 @@ def register(sub: Any) -> None:
 
 
 def _check(args: argparse.Namespace, chain: Chain) -> tuple[float, float]:
-    dx_max = args.dx_max if args.dx_max is not None else 0.3 * chain.total_length
+    dx_max = args.dx_max if args.dx_max is not None else default_dx_max(chain)
     if not math.isfinite(dx_max) or dx_max == 0 or abs(dx_max) >= chain.total_length:
         raise InputError("--dx-max", args.dx_max,
                          f"must be finite, nonzero and less than the chain length {chain.total_length:g}")
