@@ -18,21 +18,21 @@ from __future__ import annotations
 
 import itertools
 import math
-import textwrap
 from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from .buckling import buckling
 from .continuation import buckled_branches, trace_path
-from .energy_map import CriticalPoint, energy_map
+from .energy_map import CriticalPoint, EnergyMap, energy_map
 from .equilibria import all_equilibria, global_path, strain_energy
 from .io import load_model
 from .kinematics import tip_position
 from .model import Chain
 from .paper_branches import continued_branches, merge_mirror_pairs, straight_branch
-from .path import Branch, Equilibrium
+from .path import Branch, Equilibrium, Event
 from .plotting import (
     EnergyCurve,
     critical_point_xy,
@@ -40,8 +40,11 @@ from .plotting import (
     plot_energy_map,
     plot_force_deflection,
     plot_shapes,
+    plot_tangent_stiffness,
+    reachable_extent,
     scales,
     thin,
+    units_caption,
 )
 from .recorder import Recorder, new_figure
 from .report import (
@@ -57,12 +60,33 @@ from .report import (
 )
 
 __all__ = [
-    "step_fig2", "step_fig3", "step_fig5", "step_fig6", "step_fig7", "step_fig8", "step_fig9",
-    "step_fig11", "step_fig12", "step_fig13", "step_fig14", "step_fig15", "step_fig16",
+    "StiffnessDrop",
+    "band_map",
+    "quasi_buckling_note",
+    "reach_limits",
+    "step_fig2",
+    "step_fig3",
+    "step_fig5",
+    "step_fig6",
+    "step_fig7",
+    "step_fig8",
+    "step_fig9",
+    "step_fig11",
+    "step_fig12",
+    "step_fig13",
+    "step_fig14",
+    "step_fig15",
+    "step_fig16",
+    "stiffness_drop",
 ]
 
 
 # --- helpers --------------------------------------------------------------------------
+
+
+def _caption(fig: Any, chain: Chain, model: str = "") -> None:
+    """A line under the figure saying what the units are (what k and L are) and which model it is."""
+    fig.supxlabel((f"{model}; " if model else "") + units_caption(chain), fontsize=8, color="0.3")
 
 
 def _cached(rec: Recorder, key: str, compute: Callable[[], Any]) -> Any:
@@ -145,7 +169,10 @@ def _two_link(rec: Recorder, alpha: float, model: str, forces: Sequence[float]) 
     plot_force_deflection(branches, ax=ax)
     _overlay_points(ax, solver, "path follower (points)")
     ax.set_ylim(-1.0 if alpha else 0.0, 5.0)
-    ax.set_title(f"(a) force-deflection, alpha = {alpha:.4g}: eq. 1 (lines)")
+    angle = "α = 0" if alpha == 0.0 else f"α = π/{round(math.pi / alpha)}"
+    if alpha and not math.isclose(math.pi / round(math.pi / alpha), alpha):
+        angle = f"α = {alpha:.4g}"
+    ax.set_title(f"(a) compression -f_x(δx), {angle}: eq. 1 (lines)", fontsize=10)
     qq = np.linspace(-alpha + 1e-3, math.pi - alpha - 0.3, 400) if alpha else np.linspace(-2.6, 2.6, 401)
     curves = []
     rows: list[dict[str, object]] = []
@@ -156,14 +183,32 @@ def _two_link(rec: Recorder, alpha: float, model: str, forces: Sequence[float]) 
                     for a, d, e in zip(qq, delta, v, strict=True))
     plot_energy_curves(curves, ax=axes[0, 1], xlabel=r"configuration angle $q$ (rad)",
                        ylabel=r"potential energy $V / k$ (eq. 3)")
-    axes[0, 1].set_title("(b) energy curves V(q)")
+    axes[0, 1].set_title(f"(b) energy curves V(q), {angle}", fontsize=10)
+    _caption(fig, chain, model)
     rec.csv("_energy", rows)
     rec.figure(fig)
-    rec.note("Panel (b) draws V against the angle q rather than the deflection Δ(q) of the paper: for "
-             "alpha = 0, Δ is even in q, and against q the straight equilibrium q = 0 is an interior "
-             "point, so its minimum (F < F_c) or maximum (F > F_c) is marked; the CSV has Δ too.")
+    if alpha == 0.0:
+        rec.note("Panel (b) draws V against the angle q rather than the deflection Δ(q) of the paper: for "
+                 "alpha = 0, Δ is even in q, and against q the straight equilibrium q = 0 is an interior "
+                 "point, so its minimum (F < F_c) or maximum (F > F_c) is marked; the CSV has Δ too.")
+    else:
+        rec.note(_bent_energy_note(curves))
     rec.note("Stability of the closed-form points: the Hessian of E - F·p on the roller's constraint "
              "(a dead load, the loading of eq. 3). Forces in k/L, deflections in L.")
+
+
+def _bent_energy_note(curves: Sequence[EnergyCurve]) -> str:
+    """Fig. 3b in words, from the curves drawn: how many minima and maxima each has."""
+    counts = []
+    for c in curves:
+        d = np.diff(c.energy)
+        counts.append((int(np.sum((d[:-1] < 0) & (d[1:] >= 0))), int(np.sum((d[:-1] > 0) & (d[1:] <= 0)))))
+    single = all(c == (1, 0) for c in counts)
+    each = ("every curve has a single minimum and no maximum" if single else
+            "; ".join(f"{c.label}: {m} minima, {x} maxima" for c, (m, x) in zip(curves, counts, strict=True)))
+    return (f"Panel (b) draws V against the angle q (the CSV has Δ too). For the bent chain {each}: one "
+            "stable equilibrium at every load, which moves continuously with F (marked), and no critical "
+            "force F_c: the chain does not buckle but acts as a softening, then stiffening spring.")
 
 
 def _overlay_points(ax: Any, branches: Iterable[Branch], label: str, count: int = 25) -> None:
@@ -190,8 +235,6 @@ def step_fig2(rec: Recorder) -> None:
 
 def step_fig3(rec: Recorder) -> None:
     _two_link(rec, math.pi / 6, "paper-two-link-bent", [-1.0, 0.0, 1.0, 2.0, 3.0])
-    rec.note("For alpha = pi/6 each energy curve has a single minimum, and F(Δ) passes through 0: "
-             "no buckling, the chain acts as a softening/stiffening spring.")
 
 
 def step_fig5(rec: Recorder) -> None:
@@ -234,6 +277,7 @@ def step_fig5(rec: Recorder) -> None:
                       label=f"quasi-straight chain, U{_suffix(path)} ({path.points[-1].sign_pattern})")
     plot_force_deflection([labelled], ax=ax, color_by="branch")
     ax.set_title(f"Fig. 5b: quasi-straight chain, (α1, α2) = (ε, ε), ε = {eps}", fontsize=10)
+    _caption(fig, chain, "paper-three-link")
     last = path.points[-1]
     observed = paper_shape_name(last.sign_pattern)
     stays = ", stable all along" if all(p.stable for p in path.points) else ""
@@ -263,24 +307,27 @@ def _reference_line(ax: Any, branch: Branch, label: str) -> None:
 
 
 def _shape_title(branch: Branch) -> str:
+    """Branch name, signs of q, stability; the paper's name and the geometric label only where they differ."""
     last = branch.points[-1]
     stable = "stable" if all(p.stable for p in branch.points[1:]) else "unstable"
-    return (f"{branch.label}: {last.shape} shape, q signs {last.sign_pattern} "
-            f"(paper: {paper_shape_name(last.sign_pattern)}), {stable}")
+    name = paper_shape_name(last.sign_pattern)
+    extra = ([f"paper: {name}"] if name != branch.label else []) + (
+        [f"geometric {last.shape}"] if last.shape != name.rstrip("+-") else [])
+    return f"{branch.label}, q signs {last.sign_pattern}" + "".join(f", {e}" for e in extra) + f", {stable}"
 
 
-def _shapes_after_buckling(rec: Recorder, model: str, dx_max: float, figure: str, *, width: float,
-                           wrap: int | None = None) -> None:
+def _shapes_after_buckling(rec: Recorder, model: str, dx_max: float, figure: str, *, width: float) -> None:
     """Six shapes along each buckled branch of a straight chain, one sign of each mode, a panel each."""
-    solver = _solver_branches(rec, load_model(model).chain, dx_max, f"buckled:{model}")
+    chain = load_model(model).chain
+    solver = _solver_branches(rec, chain, dx_max, f"buckled:{model}")
     picked = [b for b in solver if b.sign >= 0 and b.points]
     if not picked:
         raise RuntimeError(f"buckled_branches returned no buckled branch of {model}")
-    fig, axes = new_figure(1, len(picked), size=(width * len(picked), 4.0))
+    fig, axes = new_figure(1, len(picked), size=(width * len(picked), 4.2))
     for ax, b in zip(axes[0], picked, strict=True):
         plot_shapes(thin(b.points[1:], 6), ax=ax)
-        title = f"{figure}: {_shape_title(b)}"
-        ax.set_title(title if wrap is None else "\n".join(textwrap.wrap(title, wrap)), fontsize=9)
+        ax.set_title(f"{figure}: {_shape_title(b)}", fontsize=10)
+    _caption(fig, chain, model)
     rec.branches_csv("", picked)
     rec.figure(fig)
 
@@ -308,8 +355,8 @@ def step_fig7(rec: Recorder) -> None:
     plot_force_deflection(curves, ax=ax, color_by="branch")
     top = 8.0
     ax.set_ylim(min(-0.2, *(float(np.min(-b.array("fx"))) - 0.2 for b in curves)), top)
-    ax.set_title("Fig. 7: initial U+ configuration, (α1, α2) = (-π/4, -π/3): every equilibrium branch",
-                 fontsize=10)
+    ax.set_title("Fig. 7: initial U+, (α1, α2) = (-π/4, -π/3): every equilibrium branch", fontsize=10)
+    _caption(fig, chain, "paper-three-link-u")
     rec.branches_csv("", curves)
     rec.figure(fig)
     labels = [b.label for b in curves]
@@ -342,23 +389,37 @@ def step_fig7(rec: Recorder) -> None:
              f"The Z curves rise steeply beyond the top of the plot ({top:g} k/L); the CSV has all points.")
 
 
+FIG8_ZOOM = 0.15  # L: the part of Fig. 8 where Z- gives way to U, drawn enlarged
+
+
 def step_fig8(rec: Recorder) -> None:
     chain = load_model("paper-three-link-z").chain
     dx = np.linspace(0.0, 1.2, 121)
     path = global_path(chain, dx)
-    fig, axes = new_figure(1, 2)
+    fig, axes = new_figure(1, 3, size=(18.0, 4.8))
     ax = axes[0, 0]
     others = continued_branches(chain, 0.0, 1.2)
     # the two stable branches born where the symmetric Z- minimum splits (a pitchfork)
     born = continued_branches(chain, 0.06, 1.2, only=lambda e: e.stable)
     others += merge_mirror_pairs(born)
-    _reference_line(ax, path, "global minimum (the paper's curve)")
     events_only = Branch(points=path.points[:1], events=path.events)  # its events, drawn over the band
-    plot_force_deflection([*others, events_only], ax=ax, color_by="branch")
-    ax.set_ylim(0.0, 9.5)
-    ax.set_title("Fig. 8: initial Z- configuration, (α1, α2) = (π/10, -π/10)", fontsize=10)
-    plot_shapes(thin(path.points, 9), ax=axes[0, 1])
-    axes[0, 1].set_title("Fig. 8: shape along the global-minimum path", fontsize=10)
+    for target in (ax, axes[0, 1]):
+        _reference_line(target, path, "global minimum (the paper's curve)")
+        plot_force_deflection([*others, events_only], ax=target, color_by="branch")
+    top = max(float(np.max(-b.array("fx"))) for b in [path, *others] if b.points)
+    ax.set_ylim(0.0, 1.08 * top)
+    ax.set_title("Fig. 8a: initial Z-, (α1, α2) = (π/10, -π/10)", fontsize=10)
+    zoom = axes[0, 1]
+    window = FIG8_ZOOM
+    near = [p for p in path.points if p.dx <= window]
+    zoom.set_xlim(0.0, window)
+    zoom.set_ylim(0.0, 1.3 * max(-p.fx for p in near))
+    zoom.get_legend().remove()
+    zoom.set_title(f"Fig. 8b: zoom on δx ≤ {window:g} L (Z- gives way to U)", fontsize=10)
+    ax.indicate_inset([0.0, 0.0, window, zoom.get_ylim()[1]], edgecolor="0.4")  # where (b) looks
+    plot_shapes(thin(path.points, 9), ax=axes[0, 2])
+    axes[0, 2].set_title("Fig. 8c: shape along the global-minimum path", fontsize=10)
+    _caption(fig, chain, "paper-three-link-z")
     first, last = path.points[0], path.points[-1]
     rec.compare(Comparison("observed shape before and after loading (geometric label)", "Z -> U",
                            f"{first.shape} -> {last.shape}", (first.shape, last.shape) == ("Z", "U"),
@@ -381,7 +442,8 @@ def step_fig8(rec: Recorder) -> None:
     rec.compare(Comparison("how the shape changes", "sudden jump",
                            "jump" if "jump" in kinds else ", ".join(kinds) or "no event",
                            "jump" in kinds, "Fig. 8 text", why))
-    rec.note("Panel (a): the global-minimum path (the only curve the paper draws) and, by continuation, "
+    rec.note("Panel (a), enlarged in (b): the global-minimum path (the only curve the paper draws) and, by "
+             "continuation, "
              "the other branches: Z- from the unloaded chain (stable until the pitchfork, then a saddle), "
              "Z+ (unstable), and the mirror pair of stable branches born at the pitchfork, traced from "
              "δx = 0.06 L, whose joint-angle signs turn from Z- to U+ or U-. Names are the signs of q "
@@ -396,13 +458,14 @@ def step_fig8(rec: Recorder) -> None:
 
 def step_fig9(rec: Recorder) -> None:
     chain = load_model("paper-three-link-z").chain
-    phi = np.linspace(-1.6, 1.6, 641)
+    grid = np.linspace(-1.6, 1.6, 641)
     deltas = (0.05, 0.1, 0.2, 0.4, 0.6, 0.8)
-    fig, axes = new_figure(2, 3, size=(15.0, 7.6))
+    fig, axes = new_figure(2, 3, size=(16.0, 8.0))
     rows: list[dict[str, object]] = []
     minima: list[float] = []
     patterns: list[str] = []
-    for ax, d in zip(axes.ravel(), deltas, strict=True):
+    for letter, ax, d in zip("abcdef", axes.ravel(), deltas, strict=True):
+        phi = np.union1d(grid, reach_limits(chain, d))  # the curves run up to where the elbows meet
         energy = reduced_energy(chain, d, 0.0, phi[:, None])
         curves = [EnergyCurve(r"elbow $q_3 \geq 0$", phi, energy[0]),
                   EnergyCurve(r"elbow $q_3 \leq 0$", phi, energy[1])]
@@ -416,10 +479,12 @@ def step_fig9(rec: Recorder) -> None:
         else:
             minima.append(float(best.joint_angles[0]))
             patterns.append(best.sign_pattern)
-            named = f", q signs {patterns[-1]} ({paper_shape_name(patterns[-1])})"
-        ax.set_title(f"Fig. 9: Δ = {d:g} L, global min. at φ = {minima[-1]:+.3f}{named}", fontsize=10)
+            name = paper_shape_name(patterns[-1])
+            named = f", signs {patterns[-1]}" + (f" ({name})" if name != patterns[-1] else "")
+        ax.set_title(f"Fig. 9{letter}: Δ = {d:g} L, least E at φ = {minima[-1]:+.3f}{named}", fontsize=10)
         rows.extend({"delta": d, "phi": float(p), "E_elbow_plus": float(a), "E_elbow_minus": float(b)}
                     for p, a, b in zip(phi, energy[0], energy[1], strict=True))
+    _caption(fig, chain, "paper-three-link-z")
     rec.csv("", rows)
     rec.figure(fig)
     _fig9_map(rec, chain)
@@ -442,6 +507,33 @@ def step_fig9(rec: Recorder) -> None:
              "from Z to U, where q still has Z signs while the joints already bow one way.")
 
 
+def reach_limits(chain: Chain, dx: float) -> np.ndarray:
+    """Base angles ``φ`` at which the last two links of a three-link chain just reach the tip held at
+    shortening ``dx`` (stretched or folded: the two elbows meet), each nudged into the reachable side.
+
+    With the first link at ``φ`` its end is ``L1 (cos φ, sin φ)``; the tip ``T`` is reachable while
+    ``|a - b| <= |T - L1 (cos φ, sin φ)| <= a + b`` (``a``, ``b`` the last two links), so each
+    limit solves ``|T| cos(φ - atan2(T)) = (|T|² + L1² - r²) / (2 L1)`` for ``r = a + b`` and ``|a - b|``.
+    """
+    lengths = chain.link_lengths
+    x0, y0 = tip_position(lengths, chain.initial_angles)
+    tx, ty = x0 - dx, y0
+    first, a, b = (float(v) for v in lengths)
+    radius, beta = math.hypot(tx, ty), math.atan2(ty, tx)
+    found = []
+    for r in (a + b, abs(a - b)):
+        c = (radius**2 + first**2 - r**2) / (2.0 * first * radius) if radius > 0 else math.inf
+        if abs(c) > 1.0:
+            continue
+        for sign in (1.0, -1.0):
+            phi = beta + sign * math.acos(c)
+            for nudge in (0.0, *(s * 10.0**e for e in range(-15, -6) for s in (1.0, -1.0))):
+                if np.all(np.isfinite(reduced_energy(chain, dx, 0.0, [[phi + nudge]]))):
+                    found.append(phi + nudge)
+                    break
+    return np.array(sorted(found))
+
+
 def _global_minimum(chain: Chain, dx: float) -> Equilibrium | None:
     """The least-energy equilibrium with the tip held at shortening ``dx`` (``None`` if there is none).
 
@@ -462,18 +554,45 @@ def _fig9_map(rec: Recorder, chain: Chain) -> None:
     """The solver's E(dx, phi) map beside the curves, and the two evaluations of eq. 9-10 compared."""
     fig, axes = new_figure(1, 2)
     worst = 0.0
-    for ax, elbow in zip(axes[0], (1, -1), strict=True):
-        emap = energy_map(chain, dx=(0.0, 0.8), coordinates="dx-phi", elbow=elbow, grid=(41, 181))
-        plot_energy_map(emap, ax=ax)
-        ax.set_title(f"E(δx, φ), elbow q3 {'≥' if elbow > 0 else '≤'} 0", fontsize=10)
+    maps = [band_map(chain, dx=(0.0, 0.8), coordinates="dx-phi", elbow=elbow, grid=(41, 181))
+            for elbow in (1, -1)]
+    levels = _shared_levels(maps)
+    for ax, emap in zip(axes[0], maps, strict=True):
+        elbow = emap.elbow
+        plot_energy_map(emap, ax=ax, levels=levels)
+        ax.set_xlabel(r"tip shortening $\delta_x / L$")
+        ax.set_title(f"Fig. 9 map: E(δx, φ), elbow q3 {'≥' if elbow > 0 else '≤'} 0", fontsize=10)
         row = 0 if elbow > 0 else 1
         phis = np.asarray(emap.y)[:, None]
         mine = np.array([reduced_energy(chain, float(d), 0.0, phis)[row] for d in np.asarray(emap.x)]).T
         both = np.isfinite(mine) & np.isfinite(emap.energy)
         worst = max(worst, float(np.max(np.abs(mine[both] - np.asarray(emap.energy)[both]))))
+    _caption(fig, chain, "paper-three-link-z")
     rec.figure(fig, "_map")
     rec.compare(Comparison("max |E| difference: these curves vs the energy_map module", 0.0, worst,
                            worst < 1e-9, "eq. 9-10", "two implementations of the reduced energy"))
+
+
+def band_map(chain: Chain, **options: Any) -> EnergyMap:
+    """:func:`energy_map` over the box of its reachable cells only.
+
+    The default grid spans a full turn of each angle, but the configurations that reach the
+    tip often form a thin band: a first map finds the band, a second one spends the whole
+    grid on it (finer cells, smoother edges, the same critical points).
+    """
+    coarse = dict(options, grid=(options.get("grid", (181, 181))[0], 91)) if options.get(
+        "coordinates") == "dx-phi" else dict(options, grid=91)  # enough to find the band
+    first = energy_map(chain, **coarse)
+    (x_low, x_high), (y_low, y_high) = reachable_extent(first.x, first.y, first.energy)
+    if options.get("coordinates") == "dx-phi":
+        return energy_map(chain, **options, y_range=(y_low, y_high))
+    return energy_map(chain, **options, x_range=(x_low, x_high), y_range=(y_low, y_high))
+
+
+def _shared_levels(maps: Sequence[EnergyMap], count: int = 30) -> list[float]:
+    """Contour levels over the finite energies of every map: one colour scale for all panels."""
+    values = np.concatenate([np.asarray(m.energy)[np.isfinite(m.energy)] for m in maps])
+    return [float(v) for v in np.linspace(float(values.min()), float(values.max()), count)]
 
 
 def _energy_map_step(rec: Recorder, model: str, dx: float, expected_key: str,
@@ -482,11 +601,12 @@ def _energy_map_step(rec: Recorder, model: str, dx: float, expected_key: str,
     chain = load_model(model).chain
     fig, axes = new_figure(1, len(elbows))
     points: list[CriticalPoint] = []  # of every map, each equilibrium once
-    for ax, elbow in zip(axes[0], elbows, strict=True):
-        emap = energy_map(chain, dx=dx, elbow=elbow)
-        plot_energy_map(emap, ax=ax)
-        side = "q4 > 0" if elbow > 0 else "q4 < 0"
-        ax.set_title(f"{figure}: {model}, E(q1, q2) at δx = {dx:g} L, δy = 0 ({side})", fontsize=10)
+    maps = [band_map(chain, dx=dx, elbow=elbow) for elbow in elbows]
+    levels = _shared_levels(maps)
+    for ax, emap in zip(axes[0], maps, strict=True):
+        plot_energy_map(emap, ax=ax, levels=levels)
+        side = "q4 > 0" if emap.elbow > 0 else "q4 < 0"
+        ax.set_title(f"{figure}: E(q1, q2) at δx = {dx:g} L, δy = 0, elbow {side}", fontsize=10)
         for p in emap.critical_points:
             if not any(np.max(np.abs(other.equilibrium.joint_angles - p.equilibrium.joint_angles)) < 1e-6
                        for other in points):
@@ -543,6 +663,7 @@ def _energy_map_step(rec: Recorder, model: str, dx: float, expected_key: str,
                  "configuration.")
     rows = [{"kind": p.kind, **_point_row(p)} for p in points]
     rec.csv("_critical_points", rows)
+    _caption(fig, chain, model)
     rec.figure(fig)
 
 
@@ -566,15 +687,75 @@ def step_fig16(rec: Recorder) -> None:
     _energy_map_step(rec, "paper-four-link", 0.5, "fig16_equilibria", elbows=(1, -1))
 
 
+@dataclass(frozen=True)
+class StiffnessDrop:
+    """How the tangent stiffness and the smallest stability eigenvalue behave along a path.
+
+    Read off the path's points (no model of the curve): ``steepest_dx`` is where the
+    stiffness ``d(-f_x)/d(delta_x)`` falls fastest, ``eigen_dx`` where the smallest
+    stability eigenvalue has its least interior value, ``stiffness_min_dx`` where the
+    stiffness is least.  Forces per length in ``k/L^2``, eigenvalues in ``k``, for a chain
+    with ``L = k = 1``.
+    """
+
+    start_stiffness: float
+    steepest_dx: float
+    stiffness_at_eigen_min: float
+    eigen_dx: float
+    eigen_min: float
+    stiffness_min_dx: float
+    stiffness_min: float
+    stiffness_after: float
+    after_dx: float
+    falls_through: bool  # the stiffness decreases through the eigenvalue's minimum (no minimum of its own)
+
+
+def stiffness_drop(branch: Branch) -> StiffnessDrop:
+    """The numbers of :class:`StiffnessDrop` for ``branch`` (points with a finite stiffness)."""
+    pts = [p for p in branch.points if math.isfinite(p.tangent_stiffness)]
+    dx = np.array([p.dx for p in pts])
+    kt = np.array([p.tangent_stiffness for p in pts])
+    ev = np.array([p.min_eigenvalue for p in pts])
+    slope = np.gradient(kt, dx)
+    steep = int(np.argmin(slope))
+    inner = int(np.argmin(ev[1:-1])) + 1
+    after = min(int(np.searchsorted(dx, 1.25 * dx[inner])), dx.size - 1)
+    least = int(np.argmin(kt))
+    falls = bool(kt[inner - 1] > kt[inner] > kt[inner + 1])
+    return StiffnessDrop(float(kt[0]), float(dx[steep]), float(kt[inner]), float(dx[inner]), float(ev[inner]),
+                         float(dx[least]), float(kt[least]), float(kt[after]), float(dx[after]), falls)
+
+
+def quasi_buckling_note(drop: StiffnessDrop, event: Event) -> str:
+    """What Fig. 14's numbers show, in words: where the stiffness falls and where the eigenvalue is least."""
+    assert event.point is not None
+    at = event.point
+    stiffness = (f"it keeps falling through it, to its least value {drop.stiffness_min:.3g} k/L² at "
+                 f"δx = {drop.stiffness_min_dx:.2f} L" if drop.falls_through
+                 else "the stiffness has a local minimum there too")
+    return (f"Panel (c): the tangent stiffness d(-f_x)/dδx falls steeply from "
+            f"{drop.start_stiffness:.3g} k/L² at δx = 0 to {drop.stiffness_after:.3g} k/L² "
+            f"at δx = {drop.after_dx:.3f} L, fastest near δx = {drop.steepest_dx:.3f} L. "
+            "The sharp minimum is in the smallest stability eigenvalue (dotted): "
+            f"{at.min_eigenvalue:.3g} k at the quasi-buckling (star, δx = {event.dx:.3f} L), "
+            "well above zero, so the path stays stable; the stiffness there is "
+            f"{at.tangent_stiffness:.3g} k/L² and {stiffness}. The geometric label changes Z -> U "
+            "after it (diamond), but the joint angles keep the Z signs -+-+ all along: that is why "
+            "the paper still calls the state at δx = 0.4 L (Fig. 13) a Z shape.")
+
+
 def _four_link_curves(rec: Recorder, model: str, quasi_expected: bool) -> None:
     chain = load_model(model).chain
     path = _traced(rec, chain, 1.2, f"trace:{model}")
-    fig, axes = new_figure(1, 2)
+    fig, axes = new_figure(1, 3, size=(17.0, 4.6))
     plot_force_deflection(path, ax=axes[0, 0], component="fx")
     plot_force_deflection(path, ax=axes[0, 1], component="fy")
+    plot_tangent_stiffness(path, ax=axes[0, 2])
     figure = "Fig. 14" if quasi_expected else "Fig. 12"
-    axes[0, 0].set_title(f"{figure}: {model}, axial force F_x(δx), δy = 0", fontsize=10)
-    axes[0, 1].set_title(f"{figure}: {model}, lateral force F_y(δx), δy = 0", fontsize=10)
+    axes[0, 0].set_title(f"{figure}a: compression -f_x(δx), δy = 0", fontsize=10)
+    axes[0, 1].set_title(f"{figure}b: lateral reaction f_y(δx) (paper: F_y = -f_y)", fontsize=10)
+    axes[0, 2].set_title(f"{figure}c: tangent stiffness and stability", fontsize=10)
+    _caption(fig, chain, model)
     patterns = list(dict.fromkeys(p.sign_pattern for p in path.points[1:]))
     shapes = list(dict.fromkeys(p.shape for p in path.points))
     changes = [e for e in path.events if e.kind == "shape_change"]
@@ -590,11 +771,14 @@ def _four_link_curves(rec: Recorder, model: str, quasi_expected: bool) -> None:
                            "; ".join(f"at dx = {e.dx:.4g}, -fx = {-e.fx:.4g}" for e in quasi)))
     rec.branches_csv("", [path])
     rec.figure(fig)
-    if quasi_expected:
-        rec.note("The quasi-buckling (star) is where the tangent stiffness d f_x / d x has a sharp minimum "
-                 "without reaching zero; the path stays stable. The geometric label changes Z -> U after it "
-                 "(diamond), but the joint angles keep the Z signs -+-+ all along: that is why the paper "
-                 "still calls the state at δx = 0.4 L (Fig. 13) a Z shape.")
+    if quasi_expected and quasi:
+        rec.note(quasi_buckling_note(stiffness_drop(path), quasi[0]))
+    elif not quasi_expected:
+        drop = stiffness_drop(path)
+        rec.note(f"Panel (c): the tangent stiffness d(-f_x)/dδx falls from {drop.start_stiffness:.3g} k/L² "
+                 f"to {drop.stiffness_min:.3g} k/L² (at δx = {drop.stiffness_min_dx:.2f} L) without the "
+                 "sharp dip of the Z chain (Fig. 14): the smallest stability eigenvalue has no deep interior "
+                 "minimum, so there is no quasi-buckling.")
 
 
 def step_fig12(rec: Recorder) -> None:
@@ -606,9 +790,9 @@ def step_fig14(rec: Recorder) -> None:
 
 
 def step_fig15(rec: Recorder) -> None:
-    _shapes_after_buckling(rec, "paper-four-link", 1.0, "Fig. 15", width=5.4, wrap=48)
+    _shapes_after_buckling(rec, "paper-four-link", 1.0, "Fig. 15", width=5.4)
     rec.note("Six shapes after buckling on each branch of the straight four-link chain (one sign of each "
-             "mode; the other is its mirror image). Titles give the geometric label, the signs of q and the "
-             "paper's name for them (Table 3).")
+             "mode; the other is its mirror image). Titles give the branch name, the signs of q, the "
+             "paper's name for them (Table 3) and the geometric label where these differ from the name.")
 
 

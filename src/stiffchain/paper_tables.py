@@ -14,7 +14,7 @@ from .buckling import BucklingResult, buckling
 from .io import load_model
 from .kinematics import tip_position
 from .path import Equilibrium
-from .plotting import plot_mode_shapes, plot_shapes
+from .plotting import plot_mode_shapes, plot_shapes, units_caption
 from .recorder import Recorder, new_figure
 from .report import TABLE2_VECTORS, TABLE3_SIGNS, Comparison, compare, paper_shape_name
 
@@ -38,7 +38,8 @@ def step_table1(rec: Recorder) -> None:
                      "sign_pattern": point.sign_pattern,
                      **{f"q{i}": float(q) for i, q in enumerate(chain.initial_angles, 1)}})
         plot_shapes([point], ax=ax, colorbar=False)
-        ax.set_title(f"{model}: {point.shape} shape, tip ({x0:.4f}, {y0:.1e})")
+        ax.set_title(f"{model}: {point.shape} shape, tip ({x0:.4f}, {y0:.1e})", fontsize=10)
+    fig.supxlabel(units_caption(chain), fontsize=8, color="0.3")
     rec.csv("", rows)
     rec.figure(fig)
 
@@ -94,6 +95,8 @@ def step_table3(rec: Recorder) -> None:
     rec.note(f"The Z force is {z.force:.10f} k/L: the paper's 3.5199 is a misprint; its own energy factor "
              "3.5203 (which equals the force, eq. 38-39) confirms the value computed here.")
     fig, axes = new_figure(size=(7.5, 5.0))
-    plot_mode_shapes(result, ax=axes[0, 0])
+    ax = plot_mode_shapes(result, ax=axes[0, 0])
+    ax.set_title("Table 3: buckling modes, 4 links (roller tip)", fontsize=10)
+    fig.supxlabel("paper-four-link; " + units_caption(result.chain), fontsize=8, color="0.3")
     rec.csv("", rows)
     rec.figure(fig)

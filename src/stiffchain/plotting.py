@@ -15,6 +15,7 @@ compression ``-f_x`` (positive for a pushed tip), the way the paper draws it.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal, TypeVar
@@ -42,9 +43,12 @@ __all__ = [
     "plot_force_deflection",
     "plot_mode_shapes",
     "plot_shapes",
+    "plot_tangent_stiffness",
+    "reachable_extent",
     "scales",
     "stability_style",
     "thin",
+    "units_caption",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -101,6 +105,16 @@ class ChainUnits:
     length_symbol: str
     force_symbol: str
 
+    @property
+    def stiffness_symbol(self) -> str:
+        """Unit of a force per length (a tip stiffness): ``k/L^2`` or ``EI/l^3``."""
+        return r"k/L^2" if self.length_symbol == "L" else r"EI/\ell^3"
+
+    @property
+    def energy_symbol(self) -> str:
+        """Unit of an energy (force times length): ``k`` or ``EI/l``."""
+        return "k" if self.length_symbol == "L" else r"EI/\ell"
+
 
 def chain_units(chain: Chain) -> ChainUnits:
     """Axis units for ``chain`` (see :class:`ChainUnits`).
@@ -118,6 +132,22 @@ def chain_units(chain: Chain) -> ChainUnits:
     ei = float(np.median(positive)) * float(np.mean(chain.link_lengths))
     total = chain.total_length
     return ChainUnits(total, ei / total**2, r"\ell", r"EI/\ell^2")
+
+
+def units_caption(chain: Chain) -> str:
+    """What the axis units of a plot of ``chain`` are, in numbers (for a line under the figure).
+
+    >>> units_caption(Chain([1.0, 1.0, 1.0], [0.0, 2.0, 2.0]))
+    'units: L = 1 (mean link length), k = 2 (largest joint stiffness); forces in k/L, energies in k'
+    """
+    units = chain_units(chain)
+    if units.length_symbol == "L":
+        k = units.force * units.length
+        return (f"units: L = {units.length:.6g} (mean link length), k = {k:.6g} (largest joint stiffness); "
+                "forces in k/L, energies in k")
+    ei = units.force * units.length**2
+    return (f"units: l = {units.length:.6g} (total length), EI = {ei:.6g} (median joint stiffness x mean "
+            "link length); forces in EI/l^2")
 
 
 def _axes(ax: Any) -> Any:
@@ -251,6 +281,74 @@ def plot_force_deflection(
     return ax
 
 
+def plot_tangent_stiffness(
+    branch: Branch,
+    ax: Any = None,
+    *,
+    eigenvalue: bool = True,
+    events: bool = True,
+) -> Any:
+    """Tangent stiffness ``d(-f_x)/d(delta_x)`` along a path, and its smallest stability eigenvalue.
+
+    The stiffness (left axis, units force per length: ``k/L^2``) is drawn in the
+    stability style; with ``eigenvalue`` the smallest eigenvalue of the reduced Hessian
+    (``min_eigenvalue``, units of ``k``) goes on a second axis on the right, dotted.
+    Events are marked on both curves.  Infinite stiffness (a straight chain) is left out.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        The stiffness axes (the eigenvalue axes is ``ax.right_axis`` when drawn).
+    """
+    ax = _axes(ax)
+    if not branch.points:
+        ax.text(0.5, 0.5, "no equilibria", ha="center", va="center", transform=ax.transAxes)
+        return ax
+    units = chain_units(branch.points[0].chain)
+    per_length = units.force / units.length
+    ls = units.length_symbol
+    x = branch.array("dx") / units.length
+    kt = branch.array("tangent_stiffness") / per_length
+    shown = np.isfinite(kt)
+    flags = [p.stable for p in branch.points]
+    seen: set[bool] = set()
+    for start, stop, stable in _runs(flags):
+        piece = slice(start, min(stop + 1, len(flags)))
+        keep = shown[piece]
+        label = None if stable in seen else ("stiffness (stable)" if stable else "stiffness (unstable)")
+        seen.add(stable)
+        ax.plot(x[piece][keep], kt[piece][keep], label=label, **stability_style(stable))
+    ax.set_xlabel(rf"tip shortening $\delta_x / {ls}$")
+    ax.set_ylabel(rf"tangent stiffness $d(-f_x)/d\delta_x \;/\; ({units.stiffness_symbol})$")
+    ax.grid(True, alpha=0.3)
+    right = None
+    if eigenvalue:
+        right = ax.twinx()
+        ev = branch.array("min_eigenvalue") / (units.force * units.length)
+        right.plot(x, ev, color="0.25", linestyle=":", linewidth=1.6, label="smallest stability eigenvalue")
+        right.set_ylabel(rf"smallest stability eigenvalue $/\; {units.energy_symbol}$")
+        ax.right_axis = right
+    if events:
+        for event in branch.events:
+            if event.point is None:
+                continue
+            spec = EVENT_MARKERS.get(event.kind, {"marker": "x", "color": "gray", "label": event.kind})
+            style = {"linestyle": "none", "marker": spec["marker"], "color": spec["color"], "markersize": 8,
+                     "markeredgecolor": "black", "markeredgewidth": 0.6, "zorder": 5}
+            ex = event.point.dx / units.length
+            if math.isfinite(event.point.tangent_stiffness):
+                ax.plot([ex], [event.point.tangent_stiffness / per_length], label=spec["label"], **style)
+            if right is not None:
+                right.plot([ex], [event.point.min_eigenvalue / (units.force * units.length)], **style)
+    handles, labels = ax.get_legend_handles_labels()
+    if right is not None:
+        extra_h, extra_l = right.get_legend_handles_labels()
+        handles, labels = handles + extra_h, labels + extra_l
+    unique = dict(zip(labels, handles, strict=True))
+    ax.legend(list(unique.values()), list(unique.keys()), fontsize=8, loc="center right")
+    return ax
+
+
 def thin(points: Sequence[T], count: int) -> list[T]:
     """At most ``count`` of ``points``, evenly spread over the sequence, first and last kept.
 
@@ -367,7 +465,8 @@ def plot_mode_shapes(
         raise InputError("amplitude", amplitude, "must be positive")
     ax = _axes(ax)
     chain = result.chain
-    length, force = scales(chain)
+    units = chain_units(chain)
+    length, force = units.length, units.force
     total = chain.total_length / length
     gap = 4.0 * amplitude * total
     for i, mode in enumerate(result.modes):
@@ -381,15 +480,15 @@ def plot_mode_shapes(
         style = stability_style(mode.stable)
         ax.plot([0, total], [offset, offset], color="0.75", linewidth=0.8)
         ax.plot(xy[:, 0], xy[:, 1] + offset, marker="o", markersize=4, **style)
-        ax.text(total * 1.03, offset,
-                f"mode {i + 1}: {mode.shape}\nP = {mode.force * length / force:.4f} k/L\n"
+        ax.text(total * 1.06, offset,
+                f"mode {i + 1}: {mode.shape}\nP = {mode.force / force:.4f} ${units.force_symbol}$\n"
                 f"{'stable' if mode.stable else 'unstable'}",
                 va="center", fontsize=8, color=style["color"])
     ax.set_xlim(-0.05 * total, total * 1.45)
     ax.set_ylim(-(len(result.modes) - 1) * gap - 2 * amplitude * total, 2 * amplitude * total)
     ax.set_aspect("equal", adjustable="box")
     ax.set_yticks([])
-    ax.set_xlabel(r"$x / L$")
+    ax.set_xlabel(rf"$x / {units.length_symbol}$")
     ax.set_title(f"buckling modes, {chain.n} links ({chain.tip} tip)", fontsize=10)
     return ax
 
@@ -435,12 +534,16 @@ def plot_energy_curves(
     ax = _axes(ax)
     cycle = [c["color"] for c in _color_cycle()]
     marked = {"min": False, "max": False}
-    for i, curve in enumerate(curves):
+    items = list(curves)
+    for i, curve in enumerate(items):  # every curve first, then the markers: one legend order everywhere
         x = np.asarray(curve.deflection, dtype=float)
         v = np.asarray(curve.energy, dtype=float)
         if x.shape != v.shape or x.ndim != 1:
             raise InputError("curves", curve.label, "deflection and energy must be 1-D arrays of one size")
         ax.plot(x, v, color=cycle[i % len(cycle)], linewidth=1.4, label=curve.label)
+    for curve in items:
+        x = np.asarray(curve.deflection, dtype=float)
+        v = np.asarray(curve.energy, dtype=float)
         if not mark_extrema or x.size < 3:
             continue
         minima, maxima = _interior_extrema(v)
@@ -456,7 +559,10 @@ def plot_energy_curves(
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    handles, names = ax.get_legend_handles_labels()
+    rank = {"minimum (stable)": 1, "maximum (unstable)": 2}
+    order = sorted(range(len(names)), key=lambda i: rank.get(names[i], 0))
+    ax.legend([handles[i] for i in order], [names[i] for i in order], fontsize=8, loc="best")
     return ax
 
 
@@ -464,7 +570,7 @@ def plot_energy_map(
     energy_map: Any,
     ax: Any = None,
     *,
-    levels: int = 30,
+    levels: int | Sequence[float] = 30,
     colorbar: bool = True,
 ) -> Any:
     """Contour map of an energy landscape with its critical points marked.
@@ -473,7 +579,10 @@ def plot_energy_map(
     grid axes ``x : (nx,)`` and ``y : (ny,)``, values ``energy : (ny, nx)`` (``nan``
     where the coordinates are unreachable), optional ``x_label``/``y_label``, and
     ``critical_points``: items with ``kind`` in {"minimum", "maximum", "saddle"} and
-    coordinates ``x``, ``y`` (or ``coordinates``).
+    coordinates ``x``, ``y`` (or ``coordinates``).  The axes span the reachable cells
+    (and the critical points), not the whole grid: a thin reachable band fills the panel.
+    ``levels`` is a number of levels or the level values (the same values give two maps
+    one colour scale).
 
     Returns
     -------
@@ -500,11 +609,43 @@ def plot_energy_map(
                 markeredgecolor="white", markeredgewidth=edge,
                 label=spec["label"] if kind not in seen else None, zorder=5)
         seen.add(kind)
+    (x_low, x_high), (y_low, y_high) = reachable_extent(x, y, energy)
+    xs, ys = zip(*(critical_point_xy(p) for p in points), strict=True) if points else ((), ())
+    ax.set_xlim(min([x_low, *xs]), max([x_high, *xs]))
+    ax.set_ylim(min([y_low, *ys]), max([y_high, *ys]))
     ax.set_xlabel(getattr(energy_map, "x_label", "x"))
     ax.set_ylabel(getattr(energy_map, "y_label", "y"))
     if seen:
-        ax.legend(fontsize=8, loc="best", framealpha=0.85)
+        handles, names = ax.get_legend_handles_labels()
+        rank = [spec["label"] for spec in CRITICAL_MARKERS.values()]  # minimum, maximum, saddle
+        order = sorted(range(len(names)),
+                       key=lambda i: rank.index(names[i]) if names[i] in rank else len(rank))
+        ax.legend([handles[i] for i in order], [names[i] for i in order], fontsize=8, loc="best",
+                  framealpha=0.85)
     return ax
+
+
+def reachable_extent(x: FloatArray, y: FloatArray, energy: FloatArray) -> tuple[
+    tuple[float, float], tuple[float, float]
+]:
+    """``((x_low, x_high), (y_low, y_high))``: the box of the finite cells of ``energy : (ny, nx)``,
+    widened by one grid step on each side (clipped to the grid).
+
+    >>> e = np.full((5, 5), np.nan); e[1:3, 2] = 0.0
+    >>> reachable_extent(np.arange(5.0), np.arange(5.0), e)
+    ((1.0, 3.0), (0.0, 3.0))
+    """
+    finite = np.isfinite(energy)
+    cols = np.flatnonzero(finite.any(axis=0))
+    rows = np.flatnonzero(finite.any(axis=1))
+    if not cols.size:
+        return (float(x[0]), float(x[-1])), (float(y[0]), float(y[-1]))
+
+    def span(axis: FloatArray, idx: NDArray[np.intp]) -> tuple[float, float]:
+        low, high = max(int(idx[0]) - 1, 0), min(int(idx[-1]) + 1, axis.size - 1)
+        return float(axis[low]), float(axis[high])
+
+    return span(x, cols), span(y, rows)
 
 
 def _map_arrays(energy_map: Any) -> tuple[FloatArray, FloatArray, FloatArray]:

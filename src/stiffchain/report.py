@@ -49,6 +49,7 @@ __all__ = [
     "FigureReport",
     "PaperValue",
     "compare",
+    "comparison_summary",
     "constrained_index",
     "paper_shape_name",
     "reduced_energy",
@@ -470,6 +471,31 @@ img { max-width: 100%; border: 1px solid #eee; margin: .4em 0; }
 """
 
 
+def comparison_summary(comparisons: Sequence[Comparison]) -> str:
+    """The counts of a run's comparisons, in words; they add up to the total.
+
+    >>> rows = [Comparison("a", 1.0, 1.0, True), Comparison("b", 1.0, 2.0, False),
+    ...         Comparison("c", None, 3, None)]
+    >>> for part in comparison_summary(rows).split(", "):
+    ...     print(part)
+    3 comparisons: 1 agrees with the paper to the digits it prints
+    1 differs (each explained)
+    1 has no printed value to compare (n/a: computed only)
+    """
+    agree = sum(1 for c in comparisons if c.agree is True)
+    differ = sum(1 for c in comparisons if c.agree is False)
+    other = len(comparisons) - agree - differ
+
+    def verb(n: int, one: str, many: str) -> str:
+        return f"{n} {one if n == 1 else many}"
+
+    text = (f"{len(comparisons)} comparisons: {verb(agree, 'agrees', 'agree')} with the paper to the digits "
+            f"it prints, {verb(differ, 'differs', 'differ')} (each explained)")
+    if other:
+        text += f", {verb(other, 'has', 'have')} no printed value to compare (n/a: computed only)"
+    return text
+
+
 def _badge(status: str) -> str:
     """A step's status as a coloured label (``ok`` green, ``failed`` red)."""
     return f"<span class='status {html.escape(status)}'>{html.escape(status)}</span>"
@@ -495,24 +521,22 @@ def write_html(
     ]
     parts.extend(f"<p>{html.escape(p)}</p>" for p in preamble)
     all_rows = [c for f in figures for c in f.comparisons]
-    differ = [c for c in all_rows if c.agree is False]
     parts.append(
-        f"<p><b>{sum(1 for c in all_rows if c.agree)}</b> of {len(all_rows)} printed values agree "
-        f"with the computed ones to the digits printed; <b>{len(differ)}</b> differ (each explained "
-        "below); figures: "
+        f"<p>{html.escape(comparison_summary(all_rows))}; figures: "
         + ", ".join(f"{html.escape(f.title.split(':')[0])} ({html.escape(f.status)})" for f in figures)
         + ".</p>"
     )
-    parts.append("<h2 id='summary'>Summary of the comparisons</h2>")
-    names = [f.title.split(":")[0] for f in figures for _ in f.comparisons]
-    parts.append(_comparison_table(all_rows, names))
     parts.append("<h2>Contents</h2><ul>")
+    parts.append("<li><a href='#summary'>Summary of the comparisons</a></li>")
     parts.extend(
         f"<li><a href='#{html.escape(f.key)}'>{html.escape(f.title)}</a> "
         f"{_badge(f.status)}</li>"
         for f in figures
     )
     parts.append("</ul>")
+    parts.append("<h2 id='summary'>Summary of the comparisons</h2>")
+    names = [f.title.split(":")[0] for f in figures for _ in f.comparisons]
+    parts.append(_comparison_table(all_rows, names))
     for f in figures:
         parts.append(
             f"<h2 id='{html.escape(f.key)}'>{html.escape(f.title)} "

@@ -128,6 +128,7 @@ STEPS: tuple[Step, ...] = (
 def _run_step(step: Step, folder: Path, cache: dict[str, Any]) -> FigureReport:
     rec = Recorder(folder, step.key, cache)
     before = set(os.listdir(folder))
+    figures_before = _pyplot_figures()
     start = time.perf_counter()
     status, reason = "ok", ""
     try:
@@ -137,7 +138,7 @@ def _run_step(step: Step, folder: Path, cache: dict[str, Any]) -> FigureReport:
     except Exception as exc:  # a bug or a solver failure: reported, never hidden
         status, reason = "failed", f"{type(exc).__name__}: {exc}"
     finally:
-        _close_figures()
+        _close_figures(figures_before)
     if status == "failed":  # never show a file from a step that did not finish, registered or not
         for name in set(os.listdir(folder)) - before:
             (folder / name).unlink(missing_ok=True)
@@ -150,10 +151,20 @@ def _run_step(step: Step, folder: Path, cache: dict[str, Any]) -> FigureReport:
     )
 
 
-def _close_figures() -> None:
-    """Close any figure a step opened with pyplot (the steps here draw on unregistered figures)."""
+def _pyplot_figures() -> set[int]:
+    """Numbers of the figures open in pyplot now (none if pyplot was never imported)."""
+    if "matplotlib.pyplot" not in sys.modules:
+        return set()
+    return set(sys.modules["matplotlib.pyplot"].get_fignums())
+
+
+def _close_figures(keep: set[int]) -> None:
+    """Close the figures a step opened with pyplot, and only those: the caller's stay open
+    (the steps here draw on unregistered figures, so usually there are none)."""
     if "matplotlib.pyplot" in sys.modules:
-        sys.modules["matplotlib.pyplot"].close("all")
+        pyplot = sys.modules["matplotlib.pyplot"]
+        for number in set(pyplot.get_fignums()) - keep:
+            pyplot.close(number)
 
 
 def reproduce(

@@ -23,7 +23,14 @@ from ..followed import default_dx_max
 from ..model import Chain
 from ..paper_branches import merge_mirror_pairs
 from ..path import Branch
-from ..plotting import plot_energy_map, plot_force_deflection, plot_mode_shapes, plot_shapes, thin
+from ..plotting import (
+    plot_energy_map,
+    plot_force_deflection,
+    plot_mode_shapes,
+    plot_shapes,
+    thin,
+    units_caption,
+)
 from ..recorder import new_figure
 from .options import add_chain_options, chain_from_args
 
@@ -138,6 +145,8 @@ def run(args: argparse.Namespace) -> int:
         figures["energy-map"] = fig
     else:
         skipped.append("energy map: only for three- and four-link chains on a roller")
+    for fig in figures.values():  # every image says what its units are, and all use the same ones
+        fig.supxlabel(units_caption(chain), fontsize=8, color="0.3")
     written = _write(Path(args.out), stem, figures, args.format, args.dpi)
     for path in written:
         print(path)

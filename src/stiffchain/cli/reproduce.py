@@ -6,6 +6,7 @@ import argparse
 import sys
 from typing import Any
 
+from ..report import comparison_summary
 from ..reproduce import STEPS, reproduce
 
 __all__ = ["register", "run"]
@@ -46,8 +47,6 @@ def run(args: argparse.Namespace) -> int:
     counts: dict[str, int] = {}
     for f in result.figures:
         counts[f.status] = counts.get(f.status, 0) + 1
-    agree = sum(1 for c in result.comparisons if c.agree)
-    differ = sum(1 for c in result.comparisons if c.agree is False)
     if not result.written:
         failed = ", ".join(f.key for f in result.failed)
         print(f"stiffchain reproduce: error: {len(result.failed)} step(s) failed ({failed}); no report was "
@@ -55,6 +54,5 @@ def run(args: argparse.Namespace) -> int:
         return 1
     print(f"{result.report}")
     say(f"{len(result.figures)} figures and tables in {result.seconds:.1f} s ("
-        + ", ".join(f"{n} {s}" for s, n in counts.items()) + f"); {agree} printed values agree, "
-        f"{differ} differ (explained in the report)")
+        + ", ".join(f"{n} {s}" for s, n in counts.items()) + f"); {comparison_summary(result.comparisons)}")
     return 1 if result.failed else 0
