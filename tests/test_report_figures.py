@@ -33,6 +33,7 @@ from stiffchain.plotting import chain_units, plot_energy_map, plot_mode_shapes, 
 from stiffchain.recorder import Recorder
 from stiffchain.report import Comparison, FigureReport, comparison_summary, reduced_energy, write_html
 from stiffchain.reproduce import STEPS, Step, reproduce
+from stiffchain.sensitivity import force_sensitivities
 
 # every kind of figure once (the slow run takes every step)
 FAST = ("fig02", "fig03", "fig05", "fig06", "fig09", "fig11", "fig12", "fig14", "fig15", "table1", "table3")
@@ -310,7 +311,7 @@ def test_results_print_as_one_short_line() -> None:
                      dx_max=0.05, points=3)
     results = [followed, followed.points[-1], buckling(column), buckling(column).modes[0],
                all_equilibria(four, dx=0.4, dy=0.0), energy_map(four, dx=0.4, grid=41),
-               hysteresis(z3, dx_max=0.3, points=5)]
+               hysteresis(z3, dx_max=0.3, points=5), force_sensitivities(column)[0]]
     results += list(followed.events)
     for result in results:
         text = repr(result)

@@ -59,6 +59,14 @@ class ModeSensitivity:
     d_length: FloatArray
     repeated: bool
 
+    def __repr__(self) -> str:
+        """One line: the force and the joint and link it is most sensitive to."""
+        joint = int(np.argmax(np.abs(self.d_stiffness)))
+        link = int(np.argmax(np.abs(self.d_length)))
+        return (f"ModeSensitivity(force={self.force:.6g}, {self.d_stiffness.size} joints, largest dP/dk at "
+                f"joint {joint + 1}: {self.d_stiffness[joint]:.4g}, largest |dP/dL| at link {link + 1}: "
+                f"{self.d_length[link]:.4g}, repeated={self.repeated})")
+
     def to_dict(self, *, per_joint: bool = True) -> dict[str, object]:
         """Plain-data form for JSON output; ``per_joint=False`` keeps only the largest entries."""
         if per_joint:
