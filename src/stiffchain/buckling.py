@@ -226,7 +226,11 @@ def buckling(chain: Chain, *, modes: int | None = None, method: Method = "struct
     if solvers is None:
         raise InputError("method", method, f"must be one of {', '.join(_METHODS)}")
     check_request(chain.n, int(modes), method)
-    forces, angles, residuals, products, solver = solvers(chain, int(modes))
+    # the problem is homogeneous (P scales as k/L, the mode shapes not at all): solve it in
+    # units of the stiffest joint and the mean link, so that no method depends on the units
+    k_ref, l_ref = float(chain.joint_stiffness.max()), chain.total_length / chain.n
+    forces, angles, residuals, products, solver = solvers(chain._in_units(l_ref, k_ref), int(modes))
+    forces = forces * (k_ref / l_ref)
     resolved = np.isfinite(forces) & (forces > 0)
     forces = np.where(resolved, forces, np.nan)  # no eigen-force is negative or infinite
     resolved &= residuals <= RESIDUAL_LIMIT  # False for a nan residual too

@@ -210,6 +210,22 @@ class Chain:
         """Build a chain from plain sequences (the arrays are validated and copied)."""
         return cls(link_lengths, joint_stiffness, initial_angles, tip)  # type: ignore[arg-type]
 
+    def _in_units(self, length: float, stiffness: float) -> Chain:
+        """The same chain with lengths in units of ``length`` and stiffnesses in units of ``stiffness``.
+
+        Not validated again on purpose: a positive scaling keeps every property checked at
+        construction, and the scaled values of a chain with a wide spread of its own may fall
+        outside ``MAGNITUDE_RANGE`` (which bounds what a user gives, not what a solver uses).
+        """
+        scaled = object.__new__(Chain)
+        lengths, k = self.link_lengths / length, self.joint_stiffness / stiffness
+        lengths.setflags(write=False)
+        k.setflags(write=False)
+        for name, value in (("link_lengths", lengths), ("joint_stiffness", k),
+                            ("initial_angles", self.initial_angles), ("tip", self.tip)):
+            object.__setattr__(scaled, name, value)
+        return scaled
+
     @property
     def n(self) -> int:
         """Number of links (and joints)."""
