@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError, ModelFileError
+from .limits import MAX_MODEL_FILE_BYTES
 from .model import TIP_CONDITIONS, Chain, as_vector
 
 if sys.version_info >= (3, 11):
@@ -163,6 +164,10 @@ def load_model(path: str | Path) -> ModelFile:
     where = str(path)
     if not path.is_file():
         raise ModelFileError("model", where, "no such file (nor a bundled model of that name)")
+    size = path.stat().st_size
+    if size > MAX_MODEL_FILE_BYTES:  # refused by its size, before a byte is read
+        raise ModelFileError("model", where, f"is {size / 2**20:.0f} MB; model files of at most "
+                             f"{MAX_MODEL_FILE_BYTES // 2**20} MB are read (write a long chain as links = N)")
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
