@@ -115,3 +115,130 @@ def test_both_lengths_and_links_message_names_the_keys(tmp_path: Path) -> None:
     path = write(tmp_path, "both.toml", "link_lengths = [1, 1]\nlinks = 2\nstiffness = 1\n")
     with pytest.raises(ModelFileError, match=r"link_lengths=\[1, 1\]: give either it or links, not both$"):
         load_model(path)
+
+
+# --- hostile model files: one ModelFileError naming the key, never a crash -------------------
+
+
+@pytest.mark.parametrize(("name", "text", "words"), [
+    ("deep.json", "[" * 100_000 + "]" * 100_000, "nested too deeply"),
+    ("deep2.json", '{"links": ' + "[" * 5000 + "]" * 5000 + "}", "nested too deeply"),
+    ("deep.toml", "links = " + "[" * 5000 + "]" * 5000, "nested too deeply"),
+    ("deep2.toml", "links = " + "{a=" * 3000 + "1" + "}" * 3000, "nested too deeply"),
+    ("digits.json", '{"links": ' + "1" * 5000 + ', "stiffness": 1}', "4300 digits"),
+    ("digits.toml", "links = " + "1" * 5000 + "\nstiffness = 1\n", "4300 digits"),
+    ("big_k.json", '{"links": 4, "stiffness": ' + "1" * 400 + "}", "stiffness"),
+    ("big_lengths.json", '{"link_lengths": [1, ' + "1" * 400 + '], "stiffness": 1}', "link_lengths"),
+    ("big_q0.json", '{"links": 2, "stiffness": 1, "initial_angles": ' + "1" * 400 + "}", "initial_angles"),
+    ("big_base.json", '{"links": 4, "stiffness": 1, "base_stiffness": ' + "1" * 400 + "}", "base_stiffness"),
+    ("big_links.json", '{"links": 1' + "0" * 30 + ', "stiffness": 1}', "links"),
+    ("big_links.toml", "links = 0x7fffffffffffffff\nstiffness = 1\n", "links"),
+    ("twice.json", '{"links": 4, "links": 3, "stiffness": 1}', "links=3: is given twice"),
+    ("twice_name.json", '{"links": 4, "stiffness": 1, "name": "a", "name": "b"}', "name='b': is given twice"),
+])
+def test_hostile_model_files_are_one_clear_error(tmp_path: Path, name: str, text: str, words: str) -> None:
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(ModelFileError) as info:
+        load_model(path)
+    assert words in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("bad", ["a\nb", "\x1b[31mRED\x1b[0m", "a\x00b", "a\ud800b", "a\rb", "\x7f", "../x",
+                                 "a/b", "a\\b", "", "  "])
+def test_names_from_files_are_plain_text(tmp_path: Path, bad: str) -> None:
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps({"name": bad, "links": 3, "stiffness": 1}), encoding="utf-8")
+    with pytest.raises(ModelFileError, match="name") as info:
+        load_model(path)
+    message = str(info.value)
+    assert message.isprintable() and message.isascii()  # the bad characters are escaped, not printed
+
+
+def test_descriptions_may_have_lines_but_no_control_characters(tmp_path: Path) -> None:
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps({"description": "two\nlines\tand a tab", "links": 3, "stiffness": 1}))
+    assert load_model(path).description == "two\nlines\tand a tab"
+    path.write_text(json.dumps({"description": "\x1b[2J", "links": 3, "stiffness": 1}))
+    with pytest.raises(ModelFileError, match="description"):
+        load_model(path)
+
+
+def test_keys_are_escaped_in_messages(tmp_path: Path) -> None:
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps({"\x1b[31mRED\x1b[0m": 1, "links": 3, "stiffness": 1}))
+    with pytest.raises(ModelFileError, match="unknown key") as info:
+        load_model(path)
+    assert "\x1b" not in str(info.value) and "\\x1b" in str(info.value)
+    (tmp_path / "m.toml").write_text('"a\\nb" = 1\n', encoding="utf-8")
+    with pytest.raises(ModelFileError, match="unknown key") as info:
+        load_model(tmp_path / "m.toml")
+    assert "\n" not in str(info.value)
+
+
+def test_random_structures_never_crash_the_loader(tmp_path: Path) -> None:
+    """300 files of random nested values under random keys: a ModelFile or a ModelFileError, nothing else."""
+    rng = np.random.default_rng(7)
+    leaves: list[object] = [0, 1, -1, 3, 2**70, -(2**70), 10**400, 1.5, -0.0, 1e308, float("nan"), True, None,
+                            "", "x", "\x00", "\ud800", "a\nb", [], {}]
+    keys = ["links", "length", "link_lengths", "stiffness", "joint_stiffness", "base_stiffness",
+            "initial_angles", "tip", "name", "description"]
+
+    def value(depth: int) -> object:
+        kind = rng.integers(0, 4 if depth < 4 else 1)
+        if kind == 0:
+            return leaves[rng.integers(len(leaves))]
+        if kind == 1:
+            return [value(depth + 1) for _ in range(rng.integers(0, 4))]
+        if kind == 2:
+            return {str(rng.integers(9)): value(depth + 1) for _ in range(rng.integers(0, 3))}
+        return [float(x) for x in rng.normal(size=rng.integers(1, 5))]
+
+    outcomes = {"ok": 0, "refused": 0}
+    for i in range(300):
+        data = {k: value(0) for k in rng.choice(keys, size=rng.integers(1, 6), replace=False)}
+        path = tmp_path / f"m{i}.json"
+        path.write_text(json.dumps(data), encoding="utf-8")  # nan, 10**400 and surrogates survive as JSON
+        try:
+            load_model(path)
+            outcomes["ok"] += 1
+        except ModelFileError as exc:
+            assert str(exc).isprintable(), str(exc)
+            outcomes["refused"] += 1
+    assert outcomes["refused"] > 200  # most random files are bad, and every one said so cleanly
+
+
+@pytest.mark.parametrize("given", ["/no/such/dir/paper-four-link", "../paper-four-link", "paper-four-link/.",
+                                   "./paper-four-link", "paper-four-link.toml", "paper-four-link.json"])
+def test_a_path_is_never_taken_for_a_bundled_name(given: str, tmp_path: Path,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ModelFileError, match="no such file") as info:
+        load_model(given)
+    assert "name alone: paper-four-link" in str(info.value)
+    assert load_model("paper-four-link").chain.n == 4  # the bare name still finds it
+
+
+def test_odd_model_paths(tmp_path: Path) -> None:
+    with pytest.raises(ModelFileError, match="is a folder"):
+        load_model(tmp_path)
+    fifo = tmp_path / "pipe.toml"
+    import os
+
+    os.mkfifo(fifo)
+    with pytest.raises(ModelFileError, match="not a regular file"):
+        load_model(fifo)  # refused without opening it (which would block)
+    with pytest.raises(ModelFileError, match="not a regular file"):
+        load_model("/dev/null")
+    with pytest.raises(ModelFileError, match="too long"):
+        load_model("a" * 5000)
+    (tmp_path / "dangling.toml").symlink_to(tmp_path / "nowhere.toml")
+    with pytest.raises(ModelFileError, match="no such file"):
+        load_model(tmp_path / "dangling.toml")
+    for bad in (None, 5, b"paper-four-link"):
+        with pytest.raises(ModelFileError, match="model"):
+            load_model(bad)
+    bom = tmp_path / "bom.json"
+    bom.write_bytes(b"\xef\xbb\xbf" + json.dumps({"links": 3, "stiffness": 1}).encode())
+    assert load_model(bom).chain.n == 3

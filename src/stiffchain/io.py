@@ -11,13 +11,19 @@ A file gives the links either one by one or as a uniform chain::
     initial_angles = [0, 0, 0, 0]   # optional, radians; default straight
 
 A single number given for ``link_lengths``, ``joint_stiffness`` or
-``initial_angles`` stands for every link or joint.  Unknown keys are errors, so a
-misspelt key never passes silently.
+``initial_angles`` stands for every link or joint.  Unknown and repeated keys are
+errors, so a misspelt or doubled key never passes silently.  Whatever a file holds
+(deep nesting, huge integers, control characters in strings), the loader answers
+with one :class:`~stiffchain.errors.ModelFileError` naming the key, never a crash,
+and the name and description are plain printable text.
 """
 
 from __future__ import annotations
 
 import json
+import math
+import os
+import stat
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -87,14 +93,18 @@ def build_chain(
             raise InputError(named("links"), links, "must be a positive whole number")
         if length is not None and not _is_number(length):
             raise InputError(named("length"), length, "must be a number")
-        lengths = [1.0 if length is None else length] * int(links)
+        try:
+            lengths = [1.0 if length is None else length] * int(links)
+        except (OverflowError, MemoryError):
+            raise InputError(named("links"), links, "is too large") from None
     lengths_v = _vector(named("lengths"), lengths, None, positive=True)
     n = lengths_v.size
     if stiffness is None:
         raise InputError(named("stiffness"), None, "give the joint stiffness (one number or one per joint)")
     k = _vector(named("stiffness"), stiffness, n, nonnegative=True).copy()
     if base_stiffness is not None:
-        if not _is_number(base_stiffness) or not np.isfinite(base_stiffness) or base_stiffness < 0:
+        finite = _is_number(base_stiffness) and math.isfinite(_float(named("base_stiffness"), base_stiffness))
+        if not finite or base_stiffness < 0:
             raise InputError(named("base_stiffness"), base_stiffness,
                              "must be a finite number, zero or positive")
         k[0] = float(base_stiffness)
@@ -114,7 +124,7 @@ def chain_from_mapping(data: Mapping[str, Any], where: str = "model") -> ModelFi
         raise ModelFileError(where, type(data).__name__, "a model file must hold a table of keys")
     unknown = sorted(set(data) - set(KEYS))
     if unknown:
-        raise ModelFileError(f"{where}: {unknown[0]}", data[unknown[0]],
+        raise ModelFileError(f"{where}: {_show_key(unknown[0])}", data[unknown[0]],
                              f"unknown key; known keys are {', '.join(KEYS)}")
     names = {
         "lengths": "link_lengths", "links": "links", "length": "length",
@@ -128,6 +138,8 @@ def chain_from_mapping(data: Mapping[str, Any], where: str = "model") -> ModelFi
     for text_key in ("name", "description"):
         if text_key in data and not isinstance(data[text_key], str):
             raise ModelFileError(f"{where}: {text_key}", data[text_key], "must be a string")
+        if text_key in data:
+            _check_text(f"{where}: {text_key}", data[text_key], name_field=text_key == "name")
     try:
         chain = build_chain(
             lengths=data.get("link_lengths"),
@@ -151,39 +163,110 @@ def chain_from_mapping(data: Mapping[str, Any], where: str = "model") -> ModelFi
     )
 
 
-def load_model(path: str | Path) -> ModelFile:
+def load_model(path: str | Path | Any) -> ModelFile:
     """Read a TOML (``.toml``) or JSON (``.json``) model file; a bare name finds a bundled model.
+
+    A bare name has no folder and no suffix (``paper-four-link``); anything else is a
+    path, and a missing path is an error even when its last part is a bundled name.
 
     >>> load_model("paper-four-link").chain.n
     4
     """
-    path = Path(path)
-    if not path.exists() and path.suffix == "" and path.name in bundled_models():
-        with resources.as_file(resources.files("stiffchain") / "models" / f"{path.name}.toml") as found:
-            return load_model(found)
+    if isinstance(path, bytes) or not isinstance(path, (str, os.PathLike)):
+        raise ModelFileError("model", path, "must be a file path or the name of a bundled model")
+    raw = os.fspath(path)
+    bare = raw not in ("", ".", "..") and not any(sep and sep in raw for sep in ("/", os.sep, os.altsep)) \
+        and Path(raw).suffix == ""
     where = str(path)
-    if not path.is_file():
-        raise ModelFileError("model", where, "no such file (nor a bundled model of that name)")
-    size = path.stat().st_size
-    if size > MAX_MODEL_FILE_BYTES:  # refused by its size, before a byte is read
-        raise ModelFileError("model", where, f"is {size / 2**20:.0f} MB; model files of at most "
+    try:
+        info = os.stat(raw)
+    except (FileNotFoundError, NotADirectoryError):
+        info = None
+    except OSError as exc:
+        raise ModelFileError("model", where, f"cannot be read: {exc.strerror}") from None
+    if info is None:
+        if bare and raw in bundled_models():
+            with resources.as_file(resources.files("stiffchain") / "models" / f"{raw}.toml") as found:
+                return load_model(found)
+        name = Path(raw).name
+        if bare:
+            why = "no such file, nor a bundled model of that name (see the README for the bundled models)"
+        elif Path(name).stem in bundled_models():
+            why = (f"no such file (a name with a folder or a suffix is read as a path; the bundled model "
+                   f"is given by its name alone: {Path(name).stem})")
+        else:
+            why = "no such file"
+        raise ModelFileError("model", where, why)
+    if stat.S_ISDIR(info.st_mode):
+        raise ModelFileError("model", where, "is a folder, not a model file")
+    if not stat.S_ISREG(info.st_mode):
+        raise ModelFileError("model", where, "is not a regular file (a FIFO, socket or device)")
+    suffix = Path(raw).suffix.lower()
+    if suffix not in (".json", ".toml"):
+        raise ModelFileError("model", where, "the file name must end in .toml or .json")
+    if info.st_size > MAX_MODEL_FILE_BYTES:  # refused by its size, before a byte is read
+        raise ModelFileError("model", where, f"is {info.st_size / 2**20:.0f} MB; model files of at most "
                              f"{MAX_MODEL_FILE_BYTES // 2**20} MB are read (write a long chain as links = N)")
     try:
-        text = path.read_text(encoding="utf-8")
+        text = Path(raw).read_bytes().decode("utf-8-sig")  # a byte-order mark is allowed
     except (OSError, UnicodeDecodeError) as exc:
-        raise ModelFileError("model", where, f"cannot be read: {exc}") from None
-    suffix = path.suffix.lower()
+        reason = (exc.strerror or str(exc)) if isinstance(exc, OSError) else str(exc)
+        raise ModelFileError("model", where, f"cannot be read: {reason}") from None
     try:
-        if suffix == ".json":
-            data = json.loads(text)
-        elif suffix == ".toml":
-            data = tomllib.loads(text)
-        else:
-            raise ModelFileError("model", where, "the file name must end in .toml or .json")
-    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
+        data = json.loads(text, object_pairs_hook=_unique_keys) if suffix == ".json" else tomllib.loads(text)
+    except _RepeatedKey as exc:
+        raise ModelFileError(f"{where}: {_show_key(exc.key)}", exc.value,
+                             "is given twice; give each key once") from None
+    except RecursionError:
+        raise ModelFileError("model", where, "is nested too deeply to be a model file") from None
+    except (ValueError, MemoryError) as exc:  # syntax errors, integers beyond 4300 digits
         raise ModelFileError("model", where, f"is not valid {suffix[1:].upper()}: {exc}") from None
-    name = path.stem
-    return chain_from_mapping(data, where=name if path.parent.name == "models" else where)
+    name = Path(raw).stem
+    return chain_from_mapping(data, where=name if Path(raw).parent.name == "models" else where)
+
+
+class _RepeatedKey(Exception):
+    def __init__(self, key: str, value: Any) -> None:
+        super().__init__(key)
+        self.key = key
+        self.value = value
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object as a dict, refusing a key given twice (as TOML does)."""
+    data: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in data:
+            raise _RepeatedKey(key, value)
+        data[key] = value
+    return data
+
+
+def _show_key(key: object) -> str:
+    """A key as written in a message: plain when it is a plain word, else quoted and escaped."""
+    plain = isinstance(key, str) and key.replace("-", "_").isidentifier() and key.isascii()
+    return str(key) if plain else repr(key)
+
+
+def _check_text(name: str, value: str, *, name_field: bool = False) -> None:
+    """Refuse control characters (ANSI escapes, NUL), lone surrogates and, in a name, path separators."""
+    allowed = "" if name_field else "\n\t"
+    bad = next((c for c in value if (not c.isprintable() and c not in allowed) or 0xD800 <= ord(c) <= 0xDFFF),
+               None)
+    if bad is not None:
+        raise ModelFileError(name, value, f"holds {bad!r} (a control character or a lone surrogate); "
+                             "use plain text")
+    if name_field and (not value.strip() or "/" in value or "\\" in value):
+        raise ModelFileError(name, value, "must be a non-empty name without / or \\ (it names output files)")
+
+
+def _float(name: str, value: Any) -> float:
+    """``value`` as a float; an integer too large for one is an :class:`InputError` naming ``name``."""
+    try:
+        return float(value)
+    except OverflowError:
+        raise InputError(name, f"an integer of {len(str(abs(int(value))))} digits",
+                         "is too large for a floating-point number") from None
 
 
 def bundled_models() -> list[str]:
@@ -204,4 +287,5 @@ def _vector(
         value = [value] * (n or 1)
     if not isinstance(value, (list, tuple, np.ndarray)) or any(not _is_number(v) for v in value):
         raise InputError(name, value, "must be a number or a list of numbers")
+    value = [_float(name, v) for v in value]
     return as_vector(name, value, n, positive=positive, nonnegative=nonnegative)
