@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError, ModelFileError
-from .limits import MAX_MODEL_FILE_BYTES
+from .limits import MAX_LINKS, MAX_MODEL_FILE_BYTES, check_count
 from .model import TIP_CONDITIONS, Chain, as_vector
 
 if sys.version_info >= (3, 11):
@@ -93,10 +93,8 @@ def build_chain(
             raise InputError(named("links"), links, "must be a positive whole number")
         if length is not None and not _is_number(length):
             raise InputError(named("length"), length, "must be a number")
-        try:
-            lengths = [1.0 if length is None else length] * int(links)
-        except (OverflowError, MemoryError):
-            raise InputError(named("links"), links, "is too large") from None
+        size = check_count(named("links"), links, MAX_LINKS, "see stiffchain.limits.MAX_LINKS")
+        lengths = np.full(size, 1.0 if length is None else _float(named("length"), length))
     lengths_v = _vector(named("lengths"), lengths, None, positive=True)
     n = lengths_v.size
     if stiffness is None:
@@ -284,8 +282,10 @@ def _vector(
 ) -> np.ndarray:
     """A vector of ``n`` entries (``None``: any length); one number stands for every entry."""
     if _is_number(value):
-        value = [value] * (n or 1)
+        value = np.full(n or 1, _float(name, value))
+    if isinstance(value, np.ndarray) and value.dtype.kind == "f":
+        return as_vector(name, value, n, positive=positive, nonnegative=nonnegative)
     if not isinstance(value, (list, tuple, np.ndarray)) or any(not _is_number(v) for v in value):
         raise InputError(name, value, "must be a number or a list of numbers")
-    value = [_float(name, v) for v in value]
+    value = [_float(name, v) for v in value]  # an integer too large for a float names its key
     return as_vector(name, value, n, positive=positive, nonnegative=nonnegative)
