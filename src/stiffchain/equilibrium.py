@@ -33,11 +33,14 @@ flagged (``status = 1``) because it may sit on another branch.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import eigh_tridiagonal
+from scipy.optimize import minimize
 
 from .buckling import buckling
 from .errors import ConvergenceError, InputError
@@ -53,6 +56,9 @@ LoadingName = Literal["position", "roller", "free"]
 LOADINGS: tuple[str, ...] = ("position", "roller", "free")
 MAX_ANGLE_STEP = 0.5  # largest change of a link angle in one Newton step (rad)
 JUMP_RATIO = 4.0  # converged distance / first Newton step above which a point is flagged
+DESCENT_MAX_LINKS = 200  # the constrained descent (SLSQP, dense) is refused beyond this size
+DESCENT_OFFSET = 0.05  # rad: the largest link rotation of the start off an unstable equilibrium
+POLISH_STEP = 1e-8  # rad: a final Newton correction at most this large leaves an error of its square
 
 
 def energy(chain: Chain, q: ArrayLike) -> float:
@@ -103,32 +109,43 @@ class _Case:
             p[1:] - self.target if self.loading == "roller" else np.zeros(0))
         return g, c
 
-    def torque_scale(self, nu: FloatArray) -> float:
-        f = float(np.hypot(*self.force(nu)))
-        return max(float(np.max(self.chain.joint_stiffness)), f * float(np.max(self.chain.link_lengths)),
-                   np.finfo(float).tiny)
-
     def norm(self, theta: FloatArray, nu: FloatArray) -> float:
+        """Dimensionless KKT residual: the largest joint angle error and tip gap.
+
+        Each joint's torque imbalance (in relative angles: a reverse sum of the
+        link-angle residual) is divided by that joint's own stiffness against rotation,
+        ``k_i + |F| R_i`` (``R_i`` the length from joint ``i`` to the tip), so a soft joint
+        in a stiff chain is held to the same angle accuracy as the others; constraint
+        gaps are divided by the total length.
+        """
         g, c = self.residual(theta, nu)
-        rg = float(np.max(np.abs(g))) / self.torque_scale(nu)
+        imbalance = np.cumsum(g[::-1])[::-1]
+        f = float(np.hypot(*self.force(nu)))
+        lever = np.cumsum(self.chain.link_lengths[::-1])[::-1]
+        stiff = self.chain.joint_stiffness + f * lever
+        angle = np.divide(np.abs(imbalance), stiff, out=np.zeros_like(imbalance), where=stiff > 0)
+        angle[(stiff <= 0) & (imbalance != 0)] = np.inf
         rc = float(np.max(np.abs(c), initial=0.0)) / self.chain.total_length
-        return max(rg, rc)
+        return max(float(np.max(angle)), rc)
 
 
 def _newton(case: _Case, theta: FloatArray, nu: FloatArray, tol: float, max_iter: int
             ) -> tuple[FloatArray, FloatArray, float, int, float, bool]:
     """Damped Newton; returns theta, nu, residual, iterations, step scale, converged.
 
-    The step scale is the first full Newton step, or 0 when any step had to be damped
-    (then the distance travelled alone decides whether the point is flagged).
+    Converged means the residual meets ``tol`` *and* the last Newton correction, which
+    is applied, was below :data:`POLISH_STEP` (the error after it is of its square): the
+    residual alone under-states the error where the Hessian is nearly singular.  A
+    residual that meets ``tol`` but stalls at rounding level (no step lowers it) also
+    counts as converged; one that stalls above ``tol`` does not.  The step scale is the
+    first full Newton step, or 0 when any step had to be damped (then the distance
+    travelled alone decides whether the point is flagged).
     """
     chain = case.chain
     res = case.norm(theta, nu)
     first = 0.0
     damped = False
     for it in range(max_iter + 1):
-        if res <= tol:
-            return theta, nu, res, it, 0.0 if damped else first, True
         if it == max_iter or not np.isfinite(res):
             break
         g, c = case.residual(theta, nu)
@@ -141,6 +158,12 @@ def _newton(case: _Case, theta: FloatArray, nu: FloatArray, tol: float, max_iter
         size = float(np.max(np.abs(dtheta)))
         if it == 0:
             first = size
+        if res <= tol and size <= POLISH_STEP:
+            t_new, n_new = theta + dtheta, nu + dnu
+            r_new = case.norm(t_new, n_new)
+            if np.isfinite(r_new) and r_new <= max(res, tol):
+                theta, nu, res = t_new, n_new, r_new
+            return theta, nu, res, it, 0.0 if damped else first, True
         alpha = min(1.0, MAX_ANGLE_STEP / size) if size > 0 else 1.0
         accepted = False
         for _ in range(30):
@@ -152,7 +175,7 @@ def _newton(case: _Case, theta: FloatArray, nu: FloatArray, tol: float, max_iter
             alpha *= 0.5
         damped = damped or alpha < 1.0
         if not accepted:
-            if res <= 1e3 * tol:  # stagnation at rounding level
+            if res <= tol:  # stalled at rounding level
                 return theta, nu, res, it, 0.0 if damped else first, True
             break
         theta, nu, res = t_new, n_new, r_new
@@ -199,10 +222,21 @@ def _validate(chain: Chain, loading: str | None, tip: ArrayLike | None, axial_fo
 
 
 def _start(case: _Case, t: float) -> _Case:
-    """The case with its load or tip displacement scaled to the fraction ``t``."""
+    """The case with its load or tip displacement scaled to the fraction ``t``.
+
+    The held tip moves from the unloaded tip to the target in polar coordinates about
+    the base (radius and angle in proportion), so every intermediate point lies in the
+    annulus the chain reaches; a straight line could cross the hole a long link leaves
+    around the base, or leave the reach.
+    """
     if case.loading == "position":
         start = unloaded_tip(case.chain)
-        return _Case(case.chain, "position", start + t * (case.target - start), case.given)
+        r0, r1 = float(np.hypot(*start)), float(np.hypot(*case.target))
+        a0, a1 = float(np.arctan2(start[1], start[0])), float(np.arctan2(case.target[1], case.target[0]))
+        turn = (a1 - a0 + np.pi) % (2.0 * np.pi) - np.pi
+        r, a = r0 + t * (r1 - r0), a0 + t * turn
+        point = case.target if t == 1.0 else np.array([r * np.cos(a), r * np.sin(a)])
+        return _Case(case.chain, "position", point, case.given)
     return _Case(case.chain, case.loading, case.target, t * case.given)
 
 
@@ -248,11 +282,14 @@ def solve_equilibrium(
         Implied by which of the three is given.
     initial_guess : (n,), optional
         Relative joint angles to start Newton from.  Without it the load is applied in
-        increments from the unloaded chain (a straight chain held at a point starts from
+        increments from the unloaded chain (a held tip moves in polar coordinates about
+        the base, so it stays within reach; a straight chain held at a point starts from
         its first buckling mode).
     tol : float
-        Tolerance on the scaled KKT residual (torques over ``max(k, |F| L)``, positions
-        over the total length).
+        Tolerance on the dimensionless KKT residual: each joint's torque imbalance over
+        its own rotational stiffness ``k_i + |F| R_i`` (an angle), tip gaps over the total
+        length.  Met, and followed by one last Newton correction below
+        :data:`POLISH_STEP`, for ``status = 0``; the residual is reported.
     max_iter : int
         Newton iterations per increment.
     analyse : bool
@@ -262,7 +299,11 @@ def solve_equilibrium(
     -------
     Equilibrium
         ``status = 1`` when the point converged far from its guess (maybe another branch),
-        or when, without a guess, no load stepping from the unloaded chain ends stable.
+        when a guess under a dead load (free tip, roller) converged to an unstable state,
+        or when, without a guess, loading from the unloaded chain does not end stable.
+        Then the energy is lowered from where loading ended (along the unstable mode past
+        a bifurcation, e.g. a cantilever past buckling) and the stable state reached is
+        returned, still at ``status = 1``: the chain buckled or snapped on the way.
 
     Raises
     ------
@@ -296,14 +337,17 @@ def solve_equilibrium(
     theta_start = absolute_angles(chain.initial_angles)
     straight_held = case.loading == "position" and chain.is_straight
     unstable: tuple[FloatArray, FloatArray, float] | None = None
+    reached: tuple[FloatArray, FloatArray] = (theta_start, np.zeros(m))
     for pieces in (1, 4, 16, 64):
         theta, nu = theta_start.copy(), np.zeros(m)
         ok, flagged, res, its = True, 0.0, 0.0, 0
         for i in range(1, pieces + 1):
             sub = _start(case, i / pieces)
             guess = _mode_guess(sub) if straight_held and i == 1 else theta
+            before = nu
             theta, nu, res, its, first, ok = _newton(sub, guess, nu, tol, max_iter)
             if not ok:
+                reached = (guess, before)
                 break
             flagged = max(flagged, _jump(theta, guess, first))
         if ok and flagged == 0.0:
@@ -313,12 +357,109 @@ def solve_equilibrium(
                          stiffness=False).index == 0:
                 return _finish(case, theta, nu, res, analyse, None, 0.0)
             unstable = unstable or (theta, nu, res)
+    if ok and flagged != 0.0 and unstable is None:
+        return _finish(case, theta, nu, res, analyse, None, 0.0, note=flagged)
+    # the load path from rest meets a bifurcation or a fold: lower the energy from where it ends
+    start, from_equilibrium = (unstable[:2], True) if unstable is not None else (reached, False)
+    found = _descend(case, start[0], start[1], from_equilibrium, tol, max_iter)
+    if found is not None:
+        theta, nu, res = found
+        return _finish(case, theta, nu, res, analyse, None, 0.0, descended=True)
     if unstable is not None:
         theta, nu, res = unstable
         return _finish(case, theta, nu, res, analyse, None, 0.0, unstable_end=True)
-    if ok:
-        return _finish(case, theta, nu, res, analyse, None, 0.0, note=flagged)
-    raise ConvergenceError(_failure(case, res, its))
+    raise ConvergenceError(_failure(case, res, its) + "; loading in up to 64 steps from the unloaded chain "
+                           "and lowering the energy from where that stops found no equilibrium: "
+                           "pass initial_guess= a shape near the one expected")
+
+
+def _potential_load(case: _Case) -> FloatArray:
+    """The given (dead) part of the tip force: all of it for a free tip, ``fx`` on a roller."""
+    if case.loading == "free":
+        return np.array(case.given, dtype=np.float64)
+    if case.loading == "roller":
+        return np.array([float(case.given[0]), 0.0])
+    return np.zeros(2)
+
+
+def _descend(case: _Case, theta: FloatArray, nu: FloatArray, from_equilibrium: bool, tol: float,
+             max_iter: int) -> tuple[FloatArray, FloatArray, float] | None:
+    """A stable equilibrium of ``case`` reached by lowering its potential from ``theta``.
+
+    From an unstable equilibrium the descent starts a little to both sides along its
+    most unstable mode (a buckling mode past a bifurcation).  The potential is
+    ``E - F . p`` with the dead load; the held coordinates are constraints.  A free tip
+    is minimised by a trust-region Newton-Krylov method (tridiagonal Hessian, any size),
+    the constrained loadings by SLSQP (dense, up to :data:`DESCENT_MAX_LINKS` links).
+    Each minimum is polished by :func:`_newton` and must be stable; the lowest is kept.
+    """
+    chain = case.chain
+    if case.m > 0 and chain.n > DESCENT_MAX_LINKS:
+        return None
+    load = _potential_load(case)
+    starts = [theta]
+    if from_equilibrium:
+        d, e = lagrangian_hessian(chain, theta, case.force(nu))
+        b = constraint_rows(chain, theta, case.loading)
+        _, vec = eigh_tridiagonal(d, e, select="i", select_range=(0, 0))
+        v = vec[:, 0]
+        if b.shape[0]:
+            v = v - b.T @ np.linalg.lstsq(b @ b.T, b @ v, rcond=None)[0]
+        big = float(np.max(np.abs(v)))
+        if big == 0.0:
+            return None
+        starts = [theta + DESCENT_OFFSET * v / big, theta - DESCENT_OFFSET * v / big]
+
+    def potential(t: FloatArray) -> float:
+        p = tip_position(chain.link_lengths, relative_angles(t))
+        return chain.strain_energy(relative_angles(t)) - float(load @ p)
+
+    def gradient(t: FloatArray) -> FloatArray:
+        return equilibrium_residual(chain, t, load)
+
+    def hessp(t: FloatArray, x: FloatArray) -> FloatArray:
+        d, e = lagrangian_hessian(chain, t, load)
+        y: FloatArray = d * x
+        y[:-1] += e * x[1:]
+        y[1:] += e * x[:-1]
+        return y
+
+    def gap(t: FloatArray) -> FloatArray:
+        return case.residual(t, np.zeros(case.m))[1]
+
+    best: tuple[float, tuple[FloatArray, FloatArray, float]] | None = None
+    for t0 in starts:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            if case.m == 0:
+                out = minimize(potential, t0, jac=gradient, hessp=hessp, method="trust-krylov",
+                               options={"gtol": 1e-10 * _torque_unit(case), "maxiter": 500})
+            else:
+                out = minimize(potential, t0, jac=gradient, method="SLSQP",
+                               constraints=[{"type": "eq", "fun": gap,
+                                             "jac": lambda t: constraint_rows(chain, t, case.loading)}],
+                               options={"ftol": 1e-15 * _torque_unit(case), "maxiter": 500})
+        t1 = np.asarray(out.x, dtype=np.float64)
+        if not np.all(np.isfinite(t1)):
+            continue
+        g0 = case.residual(t1, np.zeros(case.m))[0]
+        b = constraint_rows(chain, t1, case.loading)
+        n1 = -np.linalg.lstsq(b.T, g0, rcond=None)[0] if case.m else np.zeros(0)
+        t2, n2, res, _, _, ok = _newton(case, t1, n1, tol, max_iter)
+        if not ok or stability(chain, t2, case.force(n2), case.loading, eigenvalue=False,
+                               stiffness=False).index != 0:
+            continue
+        value = potential(t2)
+        if best is None or value < best[0]:
+            best = (value, (t2, n2, res))
+    return None if best is None else best[1]
+
+
+def _torque_unit(case: _Case) -> float:
+    """A torque scale of the problem (for the minimiser's tolerances): ``max(k, |F| L)``."""
+    chain = case.chain
+    f = float(np.hypot(*_potential_load(case)))
+    return max(float(np.max(chain.joint_stiffness)), f * chain.total_length, np.finfo(float).tiny)
 
 
 def _jump(theta: FloatArray, guess: FloatArray, first: float) -> float:
@@ -347,17 +488,31 @@ def _failure(case: _Case, res: float, its: int) -> str:
 
 def _finish(case: _Case, theta: FloatArray, nu: FloatArray, res: float, analyse: bool,
             guess: FloatArray | None, first: float, note: float = 0.0,
-            unstable_end: bool = False) -> Equilibrium:
+            unstable_end: bool = False, descended: bool = False) -> Equilibrium:
     chain = case.chain
     f = case.force(nu)
     distance = _jump(theta, guess, first) if guess is not None else note
     status, message = (0, "converged") if distance == 0.0 else (
         1, f"converged {distance:.3g} rad from the guess, after damped steps or more than "
            f"{JUMP_RATIO:g} full Newton steps: possibly another branch")
-    if unstable_end:
-        status, message = 1, ("converged, but loading in up to 64 steps from the unloaded chain "
-                              "ends on an unstable equilibrium: the chain may snap before this "
-                              "load; follow it with curve() or search all_equilibria()")
+    if descended:
+        status, message = 1, ("converged to a stable equilibrium, but not by loading alone: loading from "
+                              "the unloaded chain meets a bifurcation or a fold (it ends unstable, or "
+                              "Newton fails on the way), and this is the stable state the energy "
+                              "descends to from there, where the chain buckles or snaps; other stable "
+                              "states (a mirror image) may exist")
+    elif unstable_end:
+        advice = ("follow it with curve() or search all_equilibria()" if case.loading != "free" else
+                  "pass initial_guess= a buckled shape, e.g. the first buckling mode of buckling(chain) "
+                  "scaled to the expected tip rotation")
+        status, message = 1, ("converged, but loading in up to 64 steps from the unloaded chain ends on "
+                              "an unstable equilibrium, and lowering the energy from it found no stable "
+                              f"one: the chain may snap before this load; {advice}")
+    elif guess is not None and case.loading != "position" and status == 0 and stability(
+            chain, theta, f, case.loading, eigenvalue=False, stiffness=False).index > 0:
+        status, message = 1, ("converged near the guess to an unstable equilibrium: under this dead load "
+                              "the chain moves away from it; without initial_guess= the solver looks for "
+                              "the stable state it buckles or snaps into")
     q = relative_angles(theta)
     tip = tip_position(chain.link_lengths, q)
     if analyse:
