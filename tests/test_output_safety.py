@@ -435,3 +435,20 @@ def test_bare_command_prints_usage_and_every_command(capsys: pytest.CaptureFixtu
     assert captured.out.startswith("usage: stiffchain") and captured.err == ""
     for command in ("critical", "curve", "plot", "reproduce"):
         assert f"\n    {command}" in captured.out
+
+
+def test_plot_writes_through_the_one_writer(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["plot", "paper-two-link", "--dx-max", "0.5", "--points", "3"]
+    assert main([*argv, "--out", ""]) == 2
+    out = tmp_path / "plots"
+    out.mkdir()
+    victim = tmp_path / "victim.png"
+    victim.write_bytes(b"keep")
+    (out / "paper-two-link-force-deflection.png").symlink_to(victim)
+    capsys.readouterr()
+    assert main([*argv, "--out", str(out)]) == 2
+    assert "symbolic link" in capsys.readouterr().err and victim.read_bytes() == b"keep"
+    (out / "paper-two-link-force-deflection.png").unlink()
+    assert main([*argv, "--out", str(out)]) == 0
+    assert all(p.is_file() and not p.name.startswith(".") for p in out.iterdir())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plots", "victim.png"]

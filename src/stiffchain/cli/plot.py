@@ -7,11 +7,9 @@ Everything is computed and drawn first, then written to a temporary folder next 
 from __future__ import annotations
 
 import argparse
+import io
 import math
-import os
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +19,7 @@ from ..energy_map import energy_map
 from ..errors import InputError
 from ..followed import default_dx_max
 from ..model import Chain
+from ..output import check_target, write_file
 from ..paper_branches import merge_mirror_pairs
 from ..path import Branch
 from ..plotting import (
@@ -147,6 +146,8 @@ def run(args: argparse.Namespace) -> int:
         skipped.append("energy map: only for three- and four-link chains on a roller")
     for fig in figures.values():  # every image says what its units are, and all use the same ones
         fig.supxlabel(units_caption(chain), fontsize=8, color="0.3")
+    if args.out == "":
+        raise InputError("--out", "", "give a folder name ('.' for the current folder)")
     written = _write(Path(args.out), stem, figures, args.format, args.dpi)
     for path in written:
         print(path)
@@ -156,18 +157,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _write(out: Path, stem: str, figures: dict[str, Any], fmt: str, dpi: int) -> list[Path]:
+    """Render every figure first, then write each file atomically (:func:`~stiffchain.output.write_file`)."""
+    rendered = {}
+    for kind, fig in figures.items():
+        image = io.BytesIO()
+        fig.savefig(image, format=fmt, dpi=dpi)
+        rendered[f"{stem}-{kind}.{fmt}"] = image.getvalue()
     out = out.absolute()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    build = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
-    try:
-        names = []
-        for kind, fig in figures.items():
-            name = f"{stem}-{kind}.{fmt}"
-            fig.savefig(build / name, dpi=dpi)
-            names.append(name)
-        out.mkdir(exist_ok=True)
-        for name in names:
-            os.replace(build / name, out / name)
-    finally:
-        shutil.rmtree(build, ignore_errors=True)
-    return [out / name for name in names]
+    out.mkdir(parents=True, exist_ok=True)
+    for name in rendered:  # every target checked before the first is written
+        check_target(out / name, "--out")
+    return [write_file(out / name, data, argument="--out") for name, data in rendered.items()]
