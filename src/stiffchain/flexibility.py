@@ -87,7 +87,7 @@ class FlexibilityOperator:
             p = self.passive
             rest = np.delete(q, p, axis=0)
             qp = q[p]
-            q = rest - (np.outer(self.weights, qp).reshape(rest.shape))
+            q = rest - (self.weights * qp if q.ndim == 1 else np.outer(self.weights, qp))
         return self._project(self._scale(q))
 
     def from_joint_angles(self, q: FloatArray) -> FloatArray:

@@ -55,11 +55,11 @@ def largest_eigenpairs(
     basis = np.empty((max_basis, dim))
     alpha = np.empty(max_basis)
     beta = np.empty(max_basis)
-    v = rng.standard_normal(dim)
+    v = basis[0]  # each Lanczos vector is written straight into its row (no copy, no temporary)
+    v[:] = rng.standard_normal(dim)
     v /= np.linalg.norm(v)
     matvecs = 0
     for j in range(max_basis):
-        basis[j] = v
         w = matvec(v)
         matvecs += 1
         alpha[j] = float(w @ v)
@@ -84,9 +84,9 @@ def largest_eigenpairs(
             if np.all(estimates <= tol * scale) or beta[j] <= tol * scale:
                 vectors = basis[:steps].T @ s[:, order]
                 return _checked(matvec, theta[order], vectors, matvecs, "lanczos")
-        if beta[j] == 0.0 or steps == dim:
+        if beta[j] == 0.0 or steps == dim or steps == max_basis:
             break
-        v = w / beta[j]
+        v = np.divide(w, beta[j], out=basis[j + 1])
     op = LinearOperator((dim, dim), matvec=matvec, dtype=float)
     values, vectors = eigsh(op, k=k, which="LA", tol=tol)
     order = np.argsort(values)[::-1]
