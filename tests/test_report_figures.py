@@ -36,7 +36,7 @@ from stiffchain.reproduce import STEPS, Step, reproduce
 from stiffchain.sensitivity import force_sensitivities
 
 # every kind of figure once (the slow run takes every step)
-FAST = ("fig02", "fig03", "fig05", "fig06", "fig09", "fig11", "fig12", "fig14", "fig15", "table1", "table3")
+FAST = ("fig02", "fig03", "fig09", "fig11", "fig12", "fig14", "fig15", "table1", "table3")
 
 
 class KeepingRecorder(Recorder):
@@ -309,7 +309,8 @@ def test_results_print_as_one_short_line() -> None:
     four = load_model("paper-four-link-z").chain
     followed = curve(Chain.uniform(12, length=1 / 12, stiffness=12.0, initial_angles=[0.01] * 12),
                      dx_max=0.05, points=3)
-    results = [followed, followed.points[-1], buckling(column), buckling(column).modes[0],
+    modes = buckling(column, modes=3)
+    results = [followed, followed.points[-1], modes, modes.modes[0],
                all_equilibria(four, dx=0.4, dy=0.0), energy_map(four, dx=0.4, grid=41),
                hysteresis(z3, dx_max=0.3, points=5), force_sensitivities(column)[0]]
     results += list(followed.events)
