@@ -139,13 +139,16 @@ def _check_against(
 # --- the steps ------------------------------------------------------------------------
 
 
+TWO_LINK_TOP = 5.0  # k/L: top of the force axis of Figs. 2a and 3a
+
+
 def _two_link(rec: Recorder, alpha: float, model: str, forces: Sequence[float]) -> None:
     chain = load_model(model).chain
     fig, axes = new_figure(1, 2)
     if alpha == 0.0:
         q = np.linspace(1e-3, 2.4, 200)
         exact = [two_link_branch(0.0, q, label="buckled, eq. 1"),
-                 straight_branch(chain, np.linspace(0.0, 3.5, 36))]
+                 straight_branch(chain, np.linspace(0.0, TWO_LINK_TOP, 51))]
         result = buckling(chain)
         rec.compare(compare("critical force F_c L/k (buckling analysis)", "two_link_critical",
                             result.critical_force))
@@ -168,7 +171,9 @@ def _two_link(rec: Recorder, alpha: float, model: str, forces: Sequence[float]) 
     rec.branches_csv("_eq1", exact)
     plot_force_deflection(branches, ax=ax)
     _overlay_points(ax, solver, "path follower (points)")
-    ax.set_ylim(-1.0 if alpha else 0.0, 5.0)
+    ax.set_ylim(-1.0 if alpha else 0.0, TWO_LINK_TOP)
+    shown = [float(p.dx) for b in branches for p in b.points if -p.fx <= TWO_LINK_TOP]
+    ax.set_xlim(right=1.05 * max(shown))  # no empty band right of where the curve leaves the top
     angle = "α = 0" if alpha == 0.0 else f"α = π/{round(math.pi / alpha)}"
     if alpha and not math.isclose(math.pi / round(math.pi / alpha), alpha):
         angle = f"α = {alpha:.4g}"
