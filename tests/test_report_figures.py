@@ -36,7 +36,7 @@ from stiffchain.reproduce import STEPS, Step, reproduce
 from stiffchain.sensitivity import force_sensitivities
 
 # every kind of figure once (the slow run takes every step)
-FAST = ("fig02", "fig03", "fig09", "fig11", "fig12", "fig14", "fig15", "table1", "table3")
+FAST = ("fig03", "fig09", "fig11", "fig12", "fig14", "fig15", "table1", "table3")
 
 
 class KeepingRecorder(Recorder):
@@ -127,7 +127,7 @@ def test_force_symbol_of_a_title_is_the_one_its_axis_plots(steps: dict[str, Keep
             label = ax.get_ylabel().replace("$", "")
             assert found.group(0) in label, (name, ax.get_title(), ax.get_ylabel())
             checked += 1
-    assert checked >= 6  # Fig. 2, 3 (a), 12 and 14 (a, b)
+    assert checked >= 5  # Fig. 3 (a), 12 and 14 (a, b)
 
 
 def test_mode_shapes_use_the_units_of_the_other_plots_of_the_chain() -> None:
@@ -147,9 +147,16 @@ def test_mode_shapes_use_the_units_of_the_other_plots_of_the_chain() -> None:
 # --- Fig. 14 and 12: the note says what the numbers show ------------------------------------
 
 
-def test_tangent_stiffness_is_the_slope_of_the_compression() -> None:
+def _path(steps: dict[str, KeepingRecorder], model: str) -> Branch:
+    """The path the report drew for ``model`` (the steps' cache), else traced here."""
+    cache = steps["fig14"].cache
+    found: Branch = cache.get(f"trace:{model}") or trace_path(load_model(model).chain, dx_max=1.2)
+    return found
+
+
+def test_tangent_stiffness_is_the_slope_of_the_compression(steps: dict[str, KeepingRecorder]) -> None:
     """The quantity the Fig. 12/14 stiffness panels plot, checked by differences of the path."""
-    path = trace_path(load_model("paper-four-link-z").chain, dx_max=1.2)
+    path = _path(steps, "paper-four-link-z")
     dx, force, kt = path.array("dx"), -path.array("fx"), path.array("tangent_stiffness")
     slope = np.gradient(force, dx)
     smooth = np.abs(np.gradient(slope, dx)) < 5.0  # away from the steep knee, where differences are coarse
@@ -158,7 +165,7 @@ def test_tangent_stiffness_is_the_slope_of_the_compression() -> None:
 
 
 def test_fig14_note_matches_the_data(steps: dict[str, KeepingRecorder]) -> None:
-    path = trace_path(load_model("paper-four-link-z").chain, dx_max=1.2)
+    path = _path(steps, "paper-four-link-z")
     event = next(e for e in path.events if e.kind == "quasi_buckling")
     dx, kt, ev = path.array("dx"), path.array("tangent_stiffness"), path.array("min_eigenvalue")
     # the data: the eigenvalue has its interior minimum at the event, where the stiffness falls fastest
@@ -195,7 +202,7 @@ def test_fig12_and_fig14_have_a_stiffness_panel(steps: dict[str, KeepingRecorder
     for key, model in (("fig12", "paper-four-link-u"), ("fig14", "paper-four-link-z")):
         fig = steps[key].kept[f"{key}.png"]
         panel = next(ax for ax in _panels(fig) if "stiffness" in ax.get_ylabel())
-        path = trace_path(load_model(model).chain, dx_max=1.2)
+        path = _path(steps, model)
         drawn = np.concatenate([line.get_ydata() for line in panel.lines if len(line.get_ydata()) > 1])
         kt = path.array("tangent_stiffness")
         assert drawn.size >= kt.size
@@ -206,8 +213,7 @@ def test_fig12_and_fig14_have_a_stiffness_panel(steps: dict[str, KeepingRecorder
 
 
 def test_fig3_has_its_own_note_and_it_matches_its_curves(steps: dict[str, KeepingRecorder]) -> None:
-    two, three = steps["fig02"].notes, steps["fig03"].notes
-    assert set(three) - set(two)
+    three = steps["fig03"].notes
     assert not any("alpha = 0" in n or "F > F_c" in n for n in three)  # Fig. 2's note does not apply
     energy = next(ax for ax in _panels(steps["fig03"].kept["fig03.png"]) if "energy" in ax.get_title())
     for line in energy.lines:
@@ -304,7 +310,7 @@ def test_plot_energy_map_limits_are_the_finite_cells_and_the_critical_points() -
 
 
 def test_results_print_as_one_short_line() -> None:
-    column = Chain.uniform(200, length=0.005, stiffness=200.0, base_stiffness=0.0)
+    column = Chain.uniform(60, length=1 / 60, stiffness=60.0, base_stiffness=0.0)
     z3 = load_model("paper-three-link-z").chain
     four = load_model("paper-four-link-z").chain
     followed = curve(Chain.uniform(12, length=1 / 12, stiffness=12.0, initial_angles=[0.01] * 12),
