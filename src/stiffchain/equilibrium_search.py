@@ -31,7 +31,8 @@ Methods of :func:`all_equilibria`:
     two elbow branches joined where the last two links line up, with a cosine spacing
     that makes the loop smooth), so that every sign change of the energy's derivative
     is seen; the outer free angles (``n = 4``: one, ``n = 5``: two) are gridded, and
-    cells of that grid where the outer reduced gradient changes sign seed the Newton
+    cells of that grid where the outer reduced gradient changes sign, and cells cut by
+    the edge of the feasible set (no sign test is possible there), seed the Newton
     polish, together with the deterministic starts of ``"multistart"`` (they catch a
     minimum in a valley narrower than the grid).  ``n = 2`` is the inverse kinematics
     alone.  Complete up to the resolution (``samples``, ``outer``).
@@ -506,10 +507,12 @@ def _reduced_seeds(chain: Chain, target: FloatArray, samples: int, outer: int) -
         for q, g in nodes[idx]:
             # the cell with this node as its lower corner: nearest inner-stationary point at each corner
             grads = [g]
-            for off in itertools.product((0, 1), repeat=m):
-                if not any(off):
-                    continue
+            edge = False  # a neighbouring node off the feasible set: the cell is cut by its edge
+            for off in itertools.product((-1, 0, 1), repeat=m):
                 corner = tuple((i + o) % outer for i, o in zip(idx, off, strict=True))
+                edge = edge or not nodes[corner]
+                if min(off) < 0 or not any(off):
+                    continue
                 best, best_d = None, np.inf
                 for q2, g2 in nodes[corner]:
                     dist = _distance(chain, q, q2)
@@ -518,7 +521,7 @@ def _reduced_seeds(chain: Chain, target: FloatArray, samples: int, outer: int) -
                 if best is not None and best_d < 4 * step + 0.5:
                     grads.append(best)
             gs = np.array(grads)
-            if not np.all(np.isfinite(gs)):
+            if edge or not np.all(np.isfinite(gs)):  # no sign test across the edge: seed it
                 seeds.append(q)
                 continue
             changes = all(np.any(gs[:, i] <= 0) and np.any(gs[:, i] >= 0) for i in range(m))

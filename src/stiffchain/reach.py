@@ -42,7 +42,7 @@ def check_shortening(chain: Chain, dx: float, name: str) -> None:
                          "of the chain (links are rigid)")
     if chain.is_straight and dx < 0:
         raise InputError(name, dx, "a straight chain of rigid links cannot lengthen")
-    if reach >= chain.total_length * (1 - 1e-9) and not (chain.is_straight and dx == 0):
+    if chain.total_length - reach <= _edge(chain) and not (chain.is_straight and dx == 0):
         raise InputError(name, dx, f"puts the tip at x={x:.6g}, the edge of the reach "
                          f"{chain.total_length:g}: the chain would be fully stretched, which takes an "
                          "infinite force")
@@ -50,6 +50,21 @@ def check_shortening(chain: Chain, dx: float, name: str) -> None:
     if x_base is not None and abs(dx - x_base) <= 1e-9 * chain.total_length:
         raise InputError(name, dx, "puts the tip on the pinned base (x = 0): the closed chain turns freely "
                          "about the base there, so the equilibrium is not unique")
+
+
+def _edge(chain: Chain) -> float:
+    """How close to full stretch counts as the edge of the reach (a length).
+
+    A bent chain: ``1e-9`` of its own slack at rest (``L - |p0|``), so that a chain whose
+    whole tension stroke is tiny (a short bent link) keeps its finite tension states, but
+    no closer than rounding of the total length.  A straight chain: ``1e-9 L``.
+    """
+    x0, y0 = unloaded_tip(chain)
+    total = chain.total_length
+    slack = total - float(np.hypot(x0, y0))
+    if chain.is_straight or slack <= 0.0:
+        return 1e-9 * total
+    return max(1e-9 * slack, 64.0 * float(np.finfo(float).eps) * total)
 
 
 def at_pinned_base(chain: Chain, dx: float) -> bool:
