@@ -221,7 +221,6 @@ def test_large_chain_is_fast_and_accurate() -> None:
     (lambda c: curve(c, [7.0]), "dx_values"),  # the tip would be 4 from the base; the chain is 3 long
     (lambda c: curve(c, [-0.1]), "dx_values"),  # a straight chain of rigid links cannot lengthen
     (lambda c: curve(c, [np.nan]), "dx_values"),
-    (lambda c: curve(c), "dx_values"),
     (lambda c: trace_path(c, dx_max=0.5), "control"),  # straight chain under dx control
     (lambda c: trace_path(c, control="force"), "force_max"),
     (lambda c: trace_path(c, control="torque", force_max=1.0), "control"),  # type: ignore[arg-type]

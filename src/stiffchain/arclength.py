@@ -28,74 +28,79 @@ __all__ = ["trace_path"]
 
 FloatArray = NDArray[np.float64]
 FORCE_LIMIT = 1e4  # stop when the tip force exceeds this many force scales (a locked chain)
-STALL_STEPS = 40  # stop when the control moved less than 1e-3 of the way left in this many steps
+STALL_STEPS = 40  # stop when the control moved less than 1e-3 of what was asked in this many steps
 MAX_TURN = 0.35  # largest angle (rad, in the scaled metric) between successive tangents
-# A step across which the control turns back is accepted only once a step this many times
-# shorter sees the same fold: a long predictor step over a sharp knee can land on another
-# branch, and the apparent fold is then the jump (an imperfect column near its Euler load).
+MAX_CORRECTION = 0.5  # largest corrector distance from the predicted point, as a fraction of the step
+MAX_EIGEN_CHANGE = 0.05  # largest change of the smallest reduced eigenvalue in one step, relative to |H|
+# A step across which the control turns back, or the stability index changes, is accepted
+# only once a step this many times shorter sees the same change: a long predictor step
+# over a sharp knee can land on another branch, and the apparent fold or bifurcation is
+# then the jump (an imperfect column near its Euler load).
 FOLD_CONFIRM = 4.0
 
 
 def _run(tr: _Tracer, first: _Node, end: float, targets: Sequence[float], steps: int,
          max_steps: int) -> tuple[list[_Node], int, str]:
-    """Trace from ``first`` (already a node) until the control reaches ``end``."""
+    """Trace from ``first`` (already a node) until the control reaches ``end``.
+
+    A step is accepted only if it stays on its branch as far as can be seen: the corrector
+    converged within :data:`MAX_CORRECTION` of the step from the predicted point, the
+    tangent turned by at most :data:`MAX_TURN`, the smallest reduced eigenvalue changed by
+    at most :data:`MAX_EIGEN_CHANGE` of the Hessian's size, and a fold or a change of
+    index was seen again by a step :data:`FOLD_CONFIRM` times shorter; otherwise the step
+    is shortened.
+    """
     nodes = [first]
-    direction = 1.0 if end >= tr.value(first.u, first.lam) else -1.0
-    pending = sorted((t for t in targets if direction * (t - tr.value(first.u, first.lam)) > 1e-14),
-                     key=lambda t: direction * t)
-    if not pending or abs(pending[-1] - end) > 1e-14 * max(1.0, abs(end)):
-        pending.append(end)
+    unit = tr.unit
     c_first = tr.value(first.u, first.lam)
+    direction = 1.0 if end >= c_first else -1.0
+    pending = sorted((t for t in targets if direction * (t - c_first) > 1e-14 * unit),
+                     key=lambda t: direction * t)
+    if not pending or abs(pending[-1] - end) > 1e-14 * max(unit, abs(end)):
+        pending.append(end)
     span = abs(end - c_first)
-    dc_max = max(span / max(steps, 1), 1e-12)
+    dc_max = max(span / max(steps, 1), 1e-12 * unit)
     ds = 0.05
     ds_min = 1e-9
     ds_max = 0.25
     node = first
-    fold_step: float | None = None  # length of the step that first saw an unconfirmed fold
+    suspect: float | None = None  # length of the step that first saw an unconfirmed fold or index change
     for _ in range(max_steps):
         c_now = tr.value(node.u, node.lam)
         gu, gl = tr.gradient(node.u, node.lam)
         slope = float(np.dot(gu, node.tangent[:-1]) + gl * node.tangent[-1])  # dc/ds
-        if abs(slope) > 1e-12:
+        if abs(slope) > 1e-12 * unit:
             ds = min(ds, 1.5 * dc_max / abs(slope))
         # relative step control where the force is large (near full extension or lock-up)
         ds = min(max(ds, ds_min), ds_max * max(1.0, float(np.hypot(node.lam, node.u[-1])) / tr.force_scale))
         target = pending[0]
         # would this step (stretched by at most 30 %) pass the next target? then aim at it
-        hit = direction * slope > 0 and direction * (c_now + 1.3 * ds * slope - target) >= -1e-15
+        hit = direction * slope > 0 and direction * (c_now + 1.3 * ds * slope - target) >= -1e-15 * unit
         step = min(1.3 * ds, (target - c_now) / slope) if hit else ds
         up = node.u + step * node.tangent[:-1]
         lp = node.lam + step * node.tangent[-1]
         before = tr.newton_iterations
-        if hit:
-            solved = tr.at_value(up, lp, target)
-        else:
-            solved = tr.on_plane(up, lp, node.tangent)
-        turned = False
-        if solved is not None:
-            u_new, l_new = solved
-            try:
-                t_new = tr.tangent(u_new, l_new, node.tangent)
-            except ConvergenceError:
-                solved = None
-            else:
-                turned = tr.dot(t_new, node.tangent) < np.cos(MAX_TURN)
-                gun, gln = tr.gradient(u_new, l_new)
-                folded = slope * float(np.dot(gun, t_new[:-1]) + gln * t_new[-1]) < 0
-                if folded and (fold_step is None or step > fold_step / FOLD_CONFIRM * (1 + 1e-9)):
-                    # unconfirmed fold: retry FOLD_CONFIRM times shorter before believing it
-                    fold_step = step if fold_step is None else fold_step
-                    ds = min(0.5 * step, fold_step / FOLD_CONFIRM)
-                    continue
-        if solved is None or (turned and step > 16 * ds_min):
+        solved = tr.at_value(up, lp, target) if hit else tr.on_plane(up, lp, node.tangent)
+        new = None if solved is None else _checked(tr, node, solved, up, lp, step)
+        if new == "unsure" and step <= 16 * ds_min:
+            new = _checked(tr, node, solved, up, lp, step, strict=False)  # type: ignore[arg-type]
+        if new is None or new == "unsure":
             ds = 0.5 * step
             if ds < ds_min:
                 return nodes, 1, f"step size fell below {ds_min:g} at {tr.control}={c_now:.6g}"
             continue
-        fold_step = None
-        point = tr.equilibrium(u_new, l_new, node.vector, t_new)
-        new = _Node(u_new, l_new, t_new, point, target=hit, vector=tr.last_vector)
+        assert isinstance(new, _Node)
+        gun, gln = tr.gradient(new.u, new.lam)
+        folded = slope * float(np.dot(gun, new.tangent[:-1]) + gln * new.tangent[-1]) < 0
+        index_a, index_b = node.point.index, new.point.index
+        changed = folded or (index_a != index_b and min(index_a, index_b) >= 0)
+        if changed and (suspect is None or step > suspect / FOLD_CONFIRM * (1 + 1e-9)):
+            # unconfirmed fold or index change: retry FOLD_CONFIRM times shorter before believing it
+            suspect = step if suspect is None else suspect
+            ds = min(0.5 * step, suspect / FOLD_CONFIRM)
+            continue
+        suspect = None
+        new.target = hit
         _events(tr, node, new)
         nodes.append(new)
         node = new
@@ -108,7 +113,7 @@ def _run(tr: _Tracer, first: _Node, end: float, targets: Sequence[float], steps:
         elif float(np.hypot(node.lam, node.u[-1])) > FORCE_LIMIT * tr.force_scale:
             return nodes, 2, (f"the tip force passed {FORCE_LIMIT:g} times the force scale at "
                               f"{tr.control}={tr.value(node.u, node.lam):.6g}: the chain locks up")
-        elif len(nodes) > STALL_STEPS and _stalled(tr, nodes, end):
+        elif len(nodes) > STALL_STEPS and _stalled(tr, nodes, end, dc_max):
             return nodes, 2, (f"{tr.control} stalled at {tr.value(node.u, node.lam):.6g} over {STALL_STEPS} "
                               f"steps while the force grew to {node.lam:.4g}: the chain locks up")
         elif direction * (tr.value(node.u, node.lam) - c_first) < -span:
@@ -117,11 +122,39 @@ def _run(tr: _Tracer, first: _Node, end: float, targets: Sequence[float], steps:
 
 
 
-def _stalled(tr: _Tracer, nodes: list[_Node], end: float) -> bool:
-    """The control moved less than 1e-3 of the way left over the last ``STALL_STEPS`` steps."""
+def _checked(tr: _Tracer, node: _Node, solved: tuple[FloatArray, float], up: FloatArray, lp: float,
+             step: float, *, strict: bool = True) -> _Node | str | None:
+    """The new node if the corrected point ``solved`` stays on the branch of ``node``.
+
+    None if its tangent cannot be computed; ``"unsure"`` (with ``strict``) if the
+    corrector went far, the tangent turned too much or the smallest eigenvalue jumped.
+    """
+    u_new, l_new = solved
+    try:
+        t_new = tr.tangent(u_new, l_new, node.tangent)
+    except ConvergenceError:
+        return None
+    moved = np.append(u_new - up, l_new - lp)
+    if strict and (tr.dot(t_new, node.tangent) < np.cos(MAX_TURN)
+                   or np.sqrt(tr.dot(moved, moved)) > MAX_CORRECTION * step):
+        return "unsure"
+    point = tr.equilibrium(u_new, l_new, node.vector, t_new)
+    change = abs(point.min_eigenvalue - node.point.min_eigenvalue)
+    if strict and np.isfinite(change) and change > MAX_EIGEN_CHANGE * tr.hessian_size(node.u, node.lam):
+        return "unsure"
+    return _Node(u_new, l_new, t_new, point, vector=tr.last_vector)
+
+
+
+def _stalled(tr: _Tracer, nodes: list[_Node], end: float, dc_max: float) -> bool:
+    """The control moved less than 1e-3 of what was asked over the last ``STALL_STEPS`` steps.
+
+    What was asked is the way left, or ``STALL_STEPS`` steps of the largest control step
+    ``dc_max`` if that is shorter (dense targets ask for short steps).
+    """
     now = tr.value(nodes[-1].u, nodes[-1].lam)
     before = tr.value(nodes[-STALL_STEPS].u, nodes[-STALL_STEPS].lam)
-    return abs(now - before) < 1e-3 * abs(end - now)
+    return abs(now - before) < 1e-3 * min(abs(end - now), STALL_STEPS * dc_max)
 
 
 
@@ -142,8 +175,18 @@ def _targets(targets: ArrayLike | None) -> list[float]:
 
 
 
-def _start_node(tr: _Tracer, u: FloatArray, lam: float, guess: FloatArray) -> _Node:
+def _start_node(tr: _Tracer, u: FloatArray, lam: float, guess: FloatArray, direction: float) -> _Node:
+    """The first node, its tangent oriented so that the control moves in ``direction``.
+
+    The orientation uses the real rate of the control along the tangent, ``grad(c) . t``:
+    the sign of the weighted product with ``guess`` can differ and send the trace the
+    wrong way (into tension instead of shortening).
+    """
     t = tr.tangent(u, lam, guess / np.sqrt(tr.dot(guess, guess)))
+    gu, gl = tr.gradient(u, lam)
+    rate = float(np.dot(gu, t[:-1]) + gl * t[-1])
+    if direction * rate < 0:
+        t = -t
     return _Node(u, lam, t, tr.equilibrium(u, lam), vector=tr.last_vector)
 
 
@@ -225,6 +268,10 @@ def trace_path(
             raise InputError("start", start, "must be a stiffchain.path.Equilibrium")
         theta = absolute_angles(start.joint_angles)
         u, lam = np.append(theta, -start.fy), start.fx
+        if tr.problem.residual_norm(u, lam) > tr.tol:  # polish it at its control value (other solvers' tests)
+            polished = tr.at_value(u, lam, tr.value(u, lam))
+            if polished is not None and float(np.abs(polished[0][:-1] - theta).max()) <= 1e-6:
+                u, lam = polished
         if tr.problem.residual_norm(u, lam) > 1e-8:
             raise InputError("start", start.dx, "is not an equilibrium with the tip on the roller line")
     gu, gl = tr.gradient(u, lam)
@@ -235,7 +282,7 @@ def trace_path(
     if not np.any(guess):
         guess = np.zeros(u.size + 1)
         guess[-1] = 1.0 if end >= c0 else -1.0
-    first = _start_node(tr, u, lam, guess)
+    first = _start_node(tr, u, lam, guess, 1.0 if end >= c0 else -1.0)
     nodes, status, message = _run(tr, first, end, goal, steps, max_steps)
     return _branch(tr, nodes, status, message, label=f"{control} path")
 

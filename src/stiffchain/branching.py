@@ -153,12 +153,15 @@ def _leave(tr: _Tracer, u_b: FloatArray, lam_b: float, direction: FloatArray,
            ds: float) -> tuple[FloatArray, float] | None:
     """The first point off a bifurcation at ``(u_b, lam_b)`` along ``direction``, or None.
 
-    The step is halved until the corrector lands off the original path.
+    The step is halved until the corrector lands off the original path: its link angles
+    (the straight path has none) must keep a tenth of the predicted ones.  Only angles
+    are compared, so the test is dimensionless (the direction's multiplier entries are
+    forces, whose size follows the stiffness scale).
     """
+    angles = float(np.max(np.abs(direction[:-2])))
     for _ in range(30):
         solved = tr.on_plane(u_b + ds * direction[:-1], lam_b + ds * direction[-1], direction)
-        if solved is not None and float(np.max(np.abs(solved[0][:-1]))) > 0.1 * ds * float(
-                np.max(np.abs(direction[:-1]))):
+        if solved is not None and float(np.max(np.abs(solved[0][:-1] - u_b[:-1]))) > 0.1 * ds * angles:
             return solved
         ds *= 0.5
     return None

@@ -94,7 +94,7 @@ def _bisect_shape(tr: _Tracer, a: _Node, b: _Node) -> Equilibrium:
             lo = mid
         else:
             hi, best = mid, solved
-        if hi - lo < 1e-10:
+        if hi - lo < 1e-8:
             break
     return b.point if best is None else tr.equilibrium(*best)
 
@@ -175,7 +175,7 @@ def _minimise_eigenvalue(tr: _Tracer, a: _Node, m: _Node, b: _Node) -> Equilibri
         w = (c - tr.value(start.u, start.lam))
         gu, gl = tr.gradient(start.u, start.lam)
         slope = float(np.dot(gu, start.tangent[:-1]) + gl * start.tangent[-1])
-        step = w / slope if abs(slope) > 1e-12 else 0.0
+        step = w / slope if abs(slope) > 1e-12 * tr.unit else 0.0
         solved = tr.at_value(start.u + step * start.tangent[:-1], start.lam + step * start.tangent[-1], c)
         if solved is not None:
             cache[c] = solved
@@ -188,6 +188,6 @@ def _minimise_eigenvalue(tr: _Tracer, a: _Node, m: _Node, b: _Node) -> Equilibri
         return _reduced(tr, solved[0], solved[1], 1)
 
     res = minimize_scalar(f, bounds=(min(ca, cb), max(ca, cb)), method="bounded",
-                          options={"xatol": 1e-10 * max(1.0, abs(cm))})
+                          options={"xatol": 1e-10 * max(tr.unit, abs(cm))})
     best = cache.get(float(res.x)) or solve_at(float(res.x))
     return m.point if best is None else tr.equilibrium(*best)

@@ -140,10 +140,11 @@ def curve(
                 notes.extend([note] if note else [])
     out: list[Equilibrium] = []
     status, message = 0, "; ".join(["completed", *notes])
+    landed.sort(key=lambda p: p.dx)
+    landed_dx = np.array([p.dx for p in landed])
     for v in values:
-        found = chosen[0.0] if v == 0 else [
-            min((p for p in landed if abs(p.dx - v) <= 1e-9 * max(1.0, abs(v))), key=lambda p: abs(p.dx - v),
-                default=None)]
+        tol = 1e-9 * max(chain.total_length, abs(v))
+        found = chosen[0.0] if v == 0 else [_nearest(landed, landed_dx, float(v), tol)]
         if not found or found[0] is None:
             status, message = 1, f"the path did not reach dx={v:g}"
             continue
@@ -157,6 +158,14 @@ def curve(
 
 
 
+def _nearest(points: list[Equilibrium], dxs: FloatArray, v: float, tol: float) -> Equilibrium | None:
+    """The point of ``points`` (sorted by ``dx``, given as ``dxs``) nearest ``dx = v``, within ``tol``."""
+    i = int(np.searchsorted(dxs, v))
+    near = [j for j in (i - 1, i) if 0 <= j < dxs.size and abs(dxs[j] - v) <= tol]
+    return min((points[j] for j in near), key=lambda p: abs(p.dx - v), default=None)
+
+
+
 def _follow(chain: Chain, targets: FloatArray, end: float, steps: int, first: Branch | None = None
             ) -> tuple[list[Branch], list[Equilibrium], list[Event], str]:
     """Trace from the unloaded state (or take ``first``, already traced) and follow the
@@ -166,6 +175,7 @@ def _follow(chain: Chain, targets: FloatArray, end: float, steps: int, first: Br
     point (:func:`snap_target`), and the trace goes on from there.  Returns the traces,
     the points on the targets, the events, and a note when the path had to stop."""
     direction = 1.0 if end > 0 else -1.0
+    unit = chain.total_length  # tolerances on dx are relative to it
     max_steps = 20 * steps + 200
     branch = first if first is not None else trace_path(chain, control="dx", dx_max=end, steps=steps,
                                                         targets=targets)
@@ -184,7 +194,7 @@ def _follow(chain: Chain, targets: FloatArray, end: float, steps: int, first: Br
             events.extend(branch.events)
             break
         bif = next((e for e in branch.events if e.kind == "bifurcation" and e.point is not None
-                    and abs(e.dx - loss.dx) <= 1e-9 * max(1.0, abs(loss.dx))), None)
+                    and abs(e.dx - loss.dx) <= 1e-9 * max(unit, abs(loss.dx))), None)
         switched = None
         if bif is not None and not at_pinned_base(chain, bif.dx):
             remaining = [t for t in targets if direction * (t - bif.dx) > 0]
@@ -196,7 +206,7 @@ def _follow(chain: Chain, targets: FloatArray, end: float, steps: int, first: Br
         if switched is not None and bif is not None:
             landed.extend(p for p in marked if direction * (p.dx - bif.dx) < 0)
             events.extend(e for e in branch.events
-                          if direction * (e.dx - bif.dx) <= 1e-12 and e is not bif and e is not loss)
+                          if direction * (e.dx - bif.dx) <= 1e-12 * unit and e is not bif and e is not loss)
             detail = f"{bif.detail}; the path goes on along the stable branch {switched.label}"
             events.append(Event(kind="bifurcation", dx=bif.dx, fx=bif.fx, point=bif.point, detail=detail))
             events.append(loss)
@@ -210,14 +220,15 @@ def _follow(chain: Chain, targets: FloatArray, end: float, steps: int, first: Br
         assert loss.point is not None
         cut = _order_in(branch.points, loss.point)
         landed.extend(p for i, p in zip(marked_idx, marked, strict=True) if i <= cut
-                      and direction * (p.dx - loss.dx) <= 1e-12 * max(1.0, abs(loss.dx)))
+                      and direction * (p.dx - loss.dx) <= 1e-12 * max(unit, abs(loss.dx)))
         kept = [e for e in branch.events if _order_in(branch.points, e.point) <= cut
-                and direction * (e.dx - loss.dx) <= 1e-9 * max(1.0, abs(loss.dx))]
+                and direction * (e.dx - loss.dx) <= 1e-9 * max(unit, abs(loss.dx))]
         events.extend(kept)
         if direction * (end - loss.dx) <= 0:
             break
         target = snap_target(chain, loss.point, direction=int(direction))
-        at_fold = any(e.kind == "fold" and abs(e.dx - loss.dx) <= 1e-9 * max(1.0, abs(loss.dx)) for e in kept)
+        at_fold = any(e.kind == "fold" and abs(e.dx - loss.dx) <= 1e-9 * max(unit, abs(loss.dx))
+                      for e in kept)
         why = "a fold" if at_fold else "a bifurcation with no stable branch"
         if at_pinned_base(chain, loss.dx):
             why = "the tip passing the pinned base (the chain turns over about it)"

@@ -79,19 +79,26 @@ class RollerProblem:
         return out
 
     def residual_norm(self, u: FloatArray, lam: float, r: FloatArray | None = None) -> float:
+        """The largest joint torque imbalance, each relative to that joint's own torques.
+
+        ``r`` is in link angles; the imbalance at joint ``i`` is its tail sum
+        ``sum_{j >= i} r_j``.  Joint ``i`` is measured against the moment of the tip
+        force about it (``|F| sum_{j >= i} L_j``) plus its spring torque at the size of
+        its angles (``k_i (|theta_i| + |theta_{i-1}| + |q0_i|)``, the rounding of the spring
+        term): a soft joint is not judged by the stiffest one.  The roller row is
+        relative to the total length.
+        """
         if r is None:
             r = self.residual(u, lam)
         chain = self.chain
-        torque = max(self._k_max, float(np.hypot(lam, u[-1])) * self._l_max)
-        return max(float(np.abs(r[:-1]).max()) / torque, abs(float(r[-1])) / chain.total_length)
-
-    @property
-    def _k_max(self) -> float:
-        return float(self.chain.joint_stiffness.max())
-
-    @property
-    def _l_max(self) -> float:
-        return float(self.chain.link_lengths.max())
+        theta = np.abs(u[:-1])
+        imbalance = np.abs(np.cumsum(r[-2::-1])[::-1])
+        arm = np.cumsum(chain.link_lengths[::-1])[::-1]
+        angles = theta + np.abs(chain.initial_angles)
+        angles[1:] += theta[:-1]
+        scale = float(np.hypot(lam, u[-1])) * arm + chain.joint_stiffness * angles
+        ratio = np.divide(imbalance, scale, out=np.where(imbalance > 0, np.inf, 0.0), where=scale > 0)
+        return max(float(ratio.max()), abs(float(r[-1])) / chain.total_length)
 
     def parameter_derivative(self, u: FloatArray, lam: float) -> FloatArray:
         theta = u[:-1]

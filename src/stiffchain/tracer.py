@@ -24,14 +24,15 @@ from .kinematics import relative_angles
 from .model import Chain
 from .path import Equilibrium, Event, unloaded_tip
 from .roller_problem import RollerProblem
-from .stability import stability, tangent_stiffness
+from .stability import lagrangian_hessian, stability, tangent_stiffness
 
 __all__: list[str] = []
 
 FloatArray = NDArray[np.float64]
 Control = Literal["dx", "force"]
-CORRECTOR_TOL = 1e-13
+CORRECTOR_TOL = 1e-13  # largest relative joint torque imbalance (RollerProblem.residual_norm) accepted
 MAX_CORRECTOR = 12
+SETTLED = 1e-8  # a Newton step this small (rad, and force scales) leaves only rounding for the next
 
 
 @dataclass
@@ -61,6 +62,16 @@ class _Tracer:
     last_vector: FloatArray | None = None
     force_scale: float = 1.0
 
+    @property
+    def unit(self) -> float:
+        """The size of the control: the total length (``dx``) or the force scale (``force``)."""
+        return self.force_scale if self.control == "force" else self.problem.chain.total_length
+
+    @property
+    def tol(self) -> float:
+        """Corrector tolerance: :data:`CORRECTOR_TOL`, or the rounding of sums over long chains."""
+        return max(CORRECTOR_TOL, 4.0 * self.problem.chain.n * float(np.finfo(float).eps))
+
     # control value and its gradient in (u, lam)
     def value(self, u: FloatArray, lam: float) -> float:
         if self.control == "force":
@@ -72,6 +83,11 @@ class _Tracer:
             return np.zeros(u.size), 1.0
         g = np.append(self.problem.chain.link_lengths * np.sin(u[:-1]), 0.0)
         return g, 0.0
+
+    def hessian_size(self, u: FloatArray, lam: float) -> float:
+        """A bound on the norm of the Hessian of the energy at ``(u, lam)`` (the eigenvalue scale)."""
+        d, e = lagrangian_hessian(self.problem.chain, u[:-1], self.problem.force(u, lam))
+        return float(np.abs(d).max() + 2.0 * np.abs(e).max(initial=0.0))
 
     def dot(self, a: FloatArray, b: FloatArray) -> float:
         return float(np.dot(self.weights * a, b))
@@ -90,6 +106,11 @@ class _Tracer:
                 limit: float = 0.6) -> tuple[FloatArray, float] | None:
         """Newton on ``R = 0, extra = 0`` from ``(u, lam)``; None if it fails.
 
+        ``extra`` is dimensionless (``row`` its gradient).  Converged when every joint's
+        torque imbalance is below :attr:`tol` of that joint's torques, ``|extra| <= 1e-12``
+        and Newton gains no more: the last step was at most :data:`SETTLED` (the next would
+        be rounding) or it did not lower the residual tenfold; a further step that spoils a
+        converged point (at a singular point, where steps only wander) is undone.
         The linear solves skip their own residual check; if Newton fails that way it is
         run again with checked (refined) solves.
         """
@@ -105,25 +126,39 @@ class _Tracer:
         prob = self.problem
         u, lam = u.copy(), float(lam)
         start = u[:-1].copy()
+        tol = self.tol
+        last = np.inf  # size of the last Newton step
+        before = np.inf  # residual before it
+        kept: tuple[FloatArray, float] | None = None  # a converged point that Newton may still improve
         for _ in range(MAX_CORRECTOR):
             r = prob.residual(u, lam)
             res = prob.residual_norm(u, lam, r)
             ex = extra(u, lam)
             if not np.isfinite(res):
-                return None
-            if res <= CORRECTOR_TOL and abs(ex) <= 1e-12:
-                return u, lam
+                return kept
+            if res <= tol and abs(ex) <= 1e-12:
+                # go on while Newton still gains (one step short of rounding is not enough)
+                if last <= SETTLED or res > 0.1 * before:
+                    return u, lam
+                kept = (u, lam)
+            elif kept is not None:  # the extra step spoiled a converged point (a singular direction)
+                return kept
+            before = res
             ru, rl = row(u, lam)
             try:
                 du, dl = prob.solve(u, lam, ru, rl, -r, -ex, check=check)
             except ConvergenceError:
-                return None
+                return kept
             self.newton_iterations += 1
             u, lam = u + du, lam + dl
-            if float(np.abs(u[:-1] - start).max()) > limit:
-                return None
+            last = max(float(np.abs(du[:-1]).max()), abs(float(du[-1])) / self.force_scale,
+                       abs(dl) / self.force_scale)
+            if not np.isfinite(last) or float(np.abs(u[:-1] - start).max()) > limit:
+                return kept
         res = prob.residual_norm(u, lam)
-        return (u, lam) if res <= 1e-11 and abs(extra(u, lam)) <= 1e-10 else None
+        if res <= 100 * tol and abs(extra(u, lam)) <= 1e-10:
+            return u, lam
+        return kept
 
     def equilibrium(self, u: FloatArray, lam: float, guess: FloatArray | None = None,
                     tangent: FloatArray | None = None, *, light: bool = False) -> Equilibrium:
@@ -147,7 +182,8 @@ class _Tracer:
         if tangent is not None:
             dx_ds = float(np.dot(-chain.link_lengths * np.sin(theta), tangent[:-2]))
             kt = float(tangent[-1]) / dx_ds if dx_ds != 0.0 else float("inf")
-            if not np.isfinite(kt) or abs(dx_ds) <= 1e-9 * float(np.abs(tangent[:-2]).max(initial=0.0)):
+            if not np.isfinite(kt) or abs(dx_ds) <= 1e-9 * chain.total_length * float(
+                    np.abs(tangent[:-2]).max(initial=0.0)):
                 kt = tangent_stiffness(chain, theta, force)
         self.last_vector = rep.eigenvector
         q = relative_angles(theta)
@@ -167,7 +203,13 @@ class _Tracer:
         return self.correct(u, lam, extra, lambda uu, ll: (wn[:-1], float(wn[-1])))
 
     def at_value(self, u: FloatArray, lam: float, value: float) -> tuple[FloatArray, float] | None:
-        return self.correct(u, lam, lambda uu, ll: self.value(uu, ll) - value, self.gradient)
+        unit = self.unit
+
+        def row(uu: FloatArray, ll: float) -> tuple[FloatArray, float]:
+            gu, gl = self.gradient(uu, ll)
+            return gu / unit, gl / unit
+
+        return self.correct(u, lam, lambda uu, ll: (self.value(uu, ll) - value) / unit, row)
 
 
 

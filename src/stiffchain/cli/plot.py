@@ -16,7 +16,7 @@ from typing import Any
 from ..buckling import buckling, mode_count
 from ..continuation import buckled_branches, curve
 from ..energy_map import energy_map
-from ..errors import InputError
+from ..errors import ConvergenceError, InputError
 from ..followed import default_dx_max
 from ..model import Chain
 from ..output import check_target, write_file
@@ -105,6 +105,9 @@ def run(args: argparse.Namespace) -> int:
     skipped: list[str] = []
     if chain.tip == "roller":
         branches = _paths(chain, dx_max, args.points)
+        if not any(len(b.points) > 1 for b in branches):  # nothing to draw: say why, never an empty figure
+            raise ConvergenceError("no force-deflection curve to draw: "
+                                   + "; ".join(dict.fromkeys(b.message for b in branches)))
         fig, ax = _figure()
         plot_force_deflection(branches, ax=ax)
         ax.set_title(f"{name}: force-deflection (continuation)", fontsize=10)
@@ -112,7 +115,8 @@ def run(args: argparse.Namespace) -> int:
         fy = max((abs(p.fy) for b in branches for p in b.points), default=0.0)
         fx = max((abs(p.fx) for b in branches for p in b.points), default=0.0)
         if fy <= 1e-9 * fx:  # a pinned base and the roller line through it: fy = 0 by moments
-            skipped.append("lateral force: it is zero along the whole path (moments about the pinned base)")
+            why = " (moments about the pinned base)" if chain.joint_stiffness[0] == 0 else ""
+            skipped.append(f"lateral force: it is zero along the whole path{why}")
         else:
             fig, ax = _figure()
             plot_force_deflection(branches, ax=ax, component="fy")
