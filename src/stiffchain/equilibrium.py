@@ -58,7 +58,7 @@ MAX_ANGLE_STEP = 0.5  # largest change of a link angle in one Newton step (rad)
 JUMP_RATIO = 4.0  # converged distance / first Newton step above which a point is flagged
 DESCENT_MAX_LINKS = 200  # the constrained descent (SLSQP, dense) is refused beyond this size
 DESCENT_OFFSET = 0.05  # rad: the largest link rotation of the start off an unstable equilibrium
-POLISH_STEP = 1e-8  # rad: a final Newton correction at most this large leaves an error of its square
+POLISH_STEP = 1e-8  # a last correction moving link ends by at most this (of the length) is converged
 
 
 def energy(chain: Chain, q: ArrayLike) -> float:
@@ -134,7 +134,8 @@ def _newton(case: _Case, theta: FloatArray, nu: FloatArray, tol: float, max_iter
     """Damped Newton; returns theta, nu, residual, iterations, step scale, converged.
 
     Converged means the residual meets ``tol`` *and* the last Newton correction, which
-    is applied, was below :data:`POLISH_STEP` (the error after it is of its square): the
+    is applied, moved no link end by more than :data:`POLISH_STEP` of the total length
+    (the error after it is of its square): the
     residual alone under-states the error where the Hessian is nearly singular.  A
     residual that meets ``tol`` but stalls at rounding level (no step lowers it) also
     counts as converged; one that stalls above ``tol`` does not.  The step scale is the
@@ -158,7 +159,8 @@ def _newton(case: _Case, theta: FloatArray, nu: FloatArray, tol: float, max_iter
         size = float(np.max(np.abs(dtheta)))
         if it == 0:
             first = size
-        if res <= tol and size <= POLISH_STEP:
+        # the correction as a motion of the links' ends, relative to the length
+        if res <= tol and float(np.max(np.abs(dtheta) * chain.link_lengths)) <= POLISH_STEP * chain.total_length:
             t_new, n_new = theta + dtheta, nu + dnu
             r_new = case.norm(t_new, n_new)
             if np.isfinite(r_new) and r_new <= max(res, tol):
