@@ -452,3 +452,19 @@ def test_plot_writes_through_the_one_writer(tmp_path: Path, capsys: pytest.Captu
     assert main([*argv, "--out", str(out)]) == 0
     assert all(p.is_file() and not p.name.startswith(".") for p in out.iterdir())
     assert sorted(p.name for p in tmp_path.iterdir()) == ["plots", "victim.png"]
+
+
+def test_reproduce_closes_only_the_figures_it_made(tmp_path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    mine = plt.figure()
+
+    def pyplot_step(rec: Recorder) -> None:
+        plt.figure()  # a step that (wrongly) used pyplot: its figure is closed
+        _quick(rec)
+
+    try:
+        reproduce(tmp_path / "r", steps=[Step("p", "pyplot", pyplot_step)])
+        assert plt.get_fignums() == [mine.number]
+    finally:
+        plt.close(mine)
