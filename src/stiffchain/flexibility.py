@@ -76,7 +76,8 @@ class FlexibilityOperator:
             return qt
         assert self.weights is not None
         p = self.passive
-        q = np.insert(qt, p, 0.0, axis=0)
+        q = np.empty((qt.shape[0] + 1, *qt.shape[1:]))  # slices, not np.insert: a plain copy at any n
+        q[:p], q[p + 1:] = qt[:p], qt[p:]
         q[p] = -(self.weights @ qt)
         return q
 
@@ -85,27 +86,36 @@ class FlexibilityOperator:
         if self.passive is not None:
             assert self.weights is not None
             p = self.passive
-            rest = np.delete(q, p, axis=0)
-            qp = q[p]
-            q = rest - (self.weights * qp if q.ndim == 1 else np.outer(self.weights, qp))
+            rest = _without(q, p)
+            rest -= self.weights * q[p] if q.ndim == 1 else np.outer(self.weights, q[p])
+            rest *= self.inv_sqrt_k if rest.ndim == 1 else self.inv_sqrt_k[:, None]
+            return self._project(rest)
         return self._project(self._scale(q))
 
     def from_joint_angles(self, q: FloatArray) -> FloatArray:
         """``z`` with ``R z = q``, for joint angles ``q`` that meet the tip constraint."""
         if self.passive is not None:
-            q = np.delete(q, self.passive, axis=0)
+            q = _without(q, self.passive)
         return self._project(q / (self.inv_sqrt_k if q.ndim == 1 else self.inv_sqrt_k[:, None]))
 
     def matvec(self, z: FloatArray) -> FloatArray:
         """``H z`` in O(n)."""
-        theta = np.cumsum(self.to_joint_angles(z), axis=0)
-        lengths = self.link_lengths if theta.ndim == 1 else self.link_lengths[:, None]
-        return self.from_joint_angles_transposed(suffix_sums(lengths * theta))
+        work = self.to_joint_angles(z)  # a fresh array: the sums below run in place in it
+        np.cumsum(work, axis=0, out=work)  # theta = C q
+        work *= self.link_lengths if work.ndim == 1 else self.link_lengths[:, None]
+        backwards = work[::-1]
+        np.cumsum(backwards, axis=0, out=backwards)  # C^T M theta
+        return self.from_joint_angles_transposed(work)
 
     def dense(self) -> FloatArray:
         """``H`` as a dense symmetric matrix (for small chains and for all modes at once)."""
         h = self.matvec(np.eye(self.dim))
         return np.asarray(0.5 * (h + h.T), dtype=float)
+
+
+def _without(x: FloatArray, p: int) -> FloatArray:
+    """``x`` without row ``p`` (``np.delete`` builds an index mask, several times slower at n = 1e6)."""
+    return np.concatenate([x[:p], x[p + 1:]])
 
 
 def flexibility_operator(chain: Chain) -> FlexibilityOperator:
