@@ -292,7 +292,7 @@ def test_csv_write_failure_keeps_the_old_file(tmp_path: Path, monkeypatch: pytes
         monkeypatch.setattr(output_module.os, "fsync", fail)
         assert main(_curve("--csv", str(target))) == 1
         err = capsys.readouterr().err
-        assert err.count("\n") == 1 and os.strerror(code) in err
+        assert err.count("\n") == 1 and f"c.csv: {os.strerror(code)}" in err
         assert target.read_text() == "old\n" and sorted(p.name for p in tmp_path.iterdir()) == ["c.csv"]
 
 

@@ -136,9 +136,11 @@ def write_file(path: str | Path, data: str | bytes, *, argument: str = "file",
         os.chmod(tmp, 0o666 & ~umask())  # mkstemp makes the file private; give it the usual mode
         check_target(target, argument, inputs=inputs)  # nothing odd appeared there meanwhile
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.filename is None:
+            exc.filename = str(target)  # so that the one-line message names the file
         raise
     return target
 
