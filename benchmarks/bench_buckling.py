@@ -3,9 +3,9 @@
 For the uniform pinned-pinned chain of n equal links (total length 1, EI = 1, so the
 exact critical force is (4 k / a) sin^2(pi / 2n), tending to pi^2) it prints the time of
 the critical force by the structured method for n = 10 ... 10^6 and its relative error,
-and for n <= 2000 the time of the paper's dense Algorithm 1 and the ratio of the two.
+and for n <= 1000 (its limit) the time of the paper's dense Algorithm 1 and the ratio of the two.
 
-    python benchmarks/bench_buckling.py [--max-dense 2000] [--repeat 3]
+    python benchmarks/bench_buckling.py [--max-dense 1000] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from stiffchain import Chain, buckling
+from stiffchain.limits import DENSE_MAX_LINKS
 
 
 def chain(n: int) -> Chain:
@@ -40,7 +41,7 @@ def best_time(n: int, method: str, repeat: int) -> tuple[float, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--max-dense", type=int, default=2000)
+    parser.add_argument("--max-dense", type=int, default=DENSE_MAX_LINKS)
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
     print(f"{'n':>8} {'structured s':>13} {'rel. error':>11} {'dense s':>10} {'dense/structured':>17}")
@@ -48,7 +49,7 @@ def main() -> None:
         t_s, force = best_time(n, "structured", args.repeat)
         error = abs(force - exact(n)) / exact(n)
         line = f"{n:>8} {t_s:>13.4g} {error:>11.2e}"
-        if n <= args.max_dense:
+        if n <= min(args.max_dense, DENSE_MAX_LINKS):
             t_d, force_d = best_time(n, "dense", 1 if n > 500 else args.repeat)
             line += f" {t_d:>10.4g} {t_d / t_s:>17.0f}"
             assert abs(force_d - exact(n)) / exact(n) < 1e-8
