@@ -468,3 +468,17 @@ def test_reproduce_closes_only_the_figures_it_made(tmp_path: Path) -> None:
         assert plt.get_fignums() == [mine.number]
     finally:
         plt.close(mine)
+
+
+def test_a_full_standard_output_is_one_line(monkeypatch: pytest.MonkeyPatch,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    import io
+
+    class Full(io.StringIO):
+        def flush(self) -> None:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(sys, "stdout", Full())
+    assert main(["curve", "paper-three-link", "--at", "0.1"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "No space left on device" in err

@@ -78,7 +78,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         # results they concern are checked (finite forces, residuals) where they are used
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            return int(args.handler(args))
+            code = int(args.handler(args))
+        sys.stdout.flush()  # a full disk or a closed pipe shows here, not in a traceback at exit
+        return code
     except StiffchainError as exc:
         code = EXIT_BAD_INPUT if isinstance(exc, ValueError) else EXIT_FAILED
         print(f"{prefix} {_printable(str(exc))}", file=sys.stderr)
