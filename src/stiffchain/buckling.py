@@ -32,7 +32,7 @@ from .flexibility import FlexibilityOperator, flexibility_operator, suffix_sums
 from .lanczos import largest_eigenpairs
 from .limits import DENSE_MAX_LINKS, MEMORY_LIMIT
 from .model import Chain
-from .shapes import half_wave_runs, shape_label, sign_pattern
+from .shapes import half_wave_runs, label_of_runs, sign_pattern
 
 __all__ = [
     "BucklingMode", "BucklingResult", "Method", "buckling", "check_request", "critical_force", "mode_count",
@@ -420,14 +420,15 @@ def _describe_modes(
             energy_factor = float(k @ q**2) / mtheta if mtheta else np.nan
             slope = 8.0 * quartic / mtheta**2 if mtheta else np.nan
         lower = int(np.sum(forces[:i] < force * (1.0 - 1e-9)))
+        runs = half_wave_runs(lateral)
         out.append(
             BucklingMode(
                 force=float(force),
                 joint_angles=q,
                 tip_reaction=tip_reaction,
                 energy_factor=energy_factor,
-                shape=shape_label(lateral),
-                half_waves=len(half_wave_runs(lateral)),
+                shape=label_of_runs(runs),
+                half_waves=len(runs),
                 stability_index=lower + (1 if quartic < 0 else 0),
                 postbuckling_slope=slope,
                 residual=float(residuals[i]),

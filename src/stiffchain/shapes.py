@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["half_wave_runs", "shape_label", "sign_pattern"]
+__all__ = ["half_wave_runs", "label_of_runs", "shape_label", "sign_pattern"]
 
 
 def half_wave_runs(lateral: ArrayLike, rel_tol: float = 1e-9) -> list[int]:
@@ -61,7 +61,15 @@ def shape_label(lateral: ArrayLike) -> str:
     >>> shape_label([0.21, -0.16, 0.14])
     'Z'
     """
-    runs = half_wave_runs(lateral)
+    return label_of_runs(half_wave_runs(lateral))
+
+
+def label_of_runs(runs: list[int]) -> str:
+    """Shape label from the half-wave run lengths of :func:`half_wave_runs` (computed once by callers).
+
+    >>> label_of_runs([1, 2])
+    'ZU'
+    """
     if not runs:
         return "straight"
     arcs = sum(1 for r in runs if r >= 2)
@@ -74,7 +82,8 @@ def shape_label(lateral: ArrayLike) -> str:
 def sign_pattern(joint_angles: ArrayLike, rel_tol: float = 1e-9) -> str:
     """Signs of the joint angles as a string of ``+``, ``-`` and ``0`` (the paper's naming).
 
-    Entries below ``rel_tol`` times the largest magnitude count as ``0``.
+    Entries below ``rel_tol`` times the largest magnitude count as ``0``; one that is not
+    finite (a mode a solver could not resolve) is ``?``.
 
     Examples
     --------
@@ -82,8 +91,11 @@ def sign_pattern(joint_angles: ArrayLike, rel_tol: float = 1e-9) -> str:
     '-+++'
     >>> sign_pattern([0.1, -1e-14, -0.2])
     '+0-'
+    >>> sign_pattern([0.1, float("nan")])
+    '+?'
     """
     q = np.asarray(joint_angles, dtype=float)
-    scale = float(np.max(np.abs(q))) if q.size else 0.0
-    signs = np.where(np.abs(q) <= rel_tol * scale, 0, np.sign(q)).astype(int)
-    return "".join(np.array(["-", "0", "+"])[signs + 1])
+    finite = np.isfinite(q)
+    scale = float(np.max(np.abs(q[finite]))) if finite.any() else 0.0
+    signs = np.where(np.abs(q) <= rel_tol * scale, 0, np.sign(np.where(finite, q, 0.0))).astype(int)
+    return "".join(np.array(["-", "0", "+", "?"])[np.where(finite, signs + 1, 3)])
