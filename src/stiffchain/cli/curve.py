@@ -58,7 +58,10 @@ def register(sub: Any) -> None:
     parser.add_argument("--branches", action="store_true",
                         help="list every branch from every bifurcation with its mode, sign and stability")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("--csv", metavar="FILE", help="also write the points to FILE (CSV)")
+    parser.add_argument("--csv", metavar="FILE",
+                        help="also write the points to FILE (CSV), atomically and only when the command "
+                        "succeeds; FILE must be a regular file (not a link, FIFO or device) other than "
+                        "the model file")
     parser.set_defaults(handler=run)
 
 
