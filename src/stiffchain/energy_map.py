@@ -442,7 +442,7 @@ def energy_map_3link(
                 phi_e = float(y[0] + (phi_e - y[0]) % (2 * np.pi)) if k[0] == 0 else phi_e
                 if abs(phi_e - y[j]) > 2 * h:
                     continue
-                if any(abs(p.coordinates[0] - d) < 1e-12
+                if any(abs(p.coordinates[0] - d) < 1e-12 * chain.total_length
                        and _distance(chain, eq.joint_angles, p.equilibrium.joint_angles) < SAME_TOL
                        for p in points):
                     continue

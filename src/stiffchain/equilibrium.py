@@ -160,7 +160,8 @@ def _newton(case: _Case, theta: FloatArray, nu: FloatArray, tol: float, max_iter
         if it == 0:
             first = size
         # the correction as a motion of the links' ends, relative to the length
-        if res <= tol and float(np.max(np.abs(dtheta) * chain.link_lengths)) <= POLISH_STEP * chain.total_length:
+        moved = float(np.max(np.abs(dtheta) * chain.link_lengths))
+        if res <= tol and moved <= POLISH_STEP * chain.total_length:
             t_new, n_new = theta + dtheta, nu + dnu
             r_new = case.norm(t_new, n_new)
             if np.isfinite(r_new) and r_new <= max(res, tol):

@@ -32,7 +32,8 @@ Methods of :func:`all_equilibria`:
     that makes the loop smooth), so that every sign change of the energy's derivative
     is seen; the outer free angles (``n = 4``: one, ``n = 5``: two) are gridded, and
     cells of that grid where the outer reduced gradient changes sign, and cells cut by
-    the edge of the feasible set (no sign test is possible there), seed the Newton
+    the edge of the feasible set or of the search domain (no sign test is possible
+    there), seed the Newton
     polish, together with the deterministic starts of ``"multistart"`` (they catch a
     minimum in a valley narrower than the grid).  ``n = 2`` is the inverse kinematics
     alone.  Complete up to the resolution (``samples``, ``outer``).
@@ -414,7 +415,7 @@ def _loops(chain: Chain, head: FloatArray, target: FloatArray, samples: int) -> 
     psi = math.atan2(d[1], d[0])
     arcs: list[tuple[float, float]] = []
     full = False
-    if rho < 1e-12:
+    if rho < 1e-12 * chain.total_length:
         full = (a - b) ** 2 <= l1 * l1 <= (a + b) ** 2
     else:
         c_lo = (rho * rho + l1 * l1 - (a + b) ** 2) / (2 * l1 * rho)
@@ -460,7 +461,7 @@ def _loop_extrema(chain: Chain, loop: list[FloatArray]) -> list[FloatArray]:
     e = np.array([strain_energy(chain, q) for q in loop])
     prev, nxt = np.roll(e, 1), np.roll(e, -1)
     spread = float(np.max(e) - np.min(e))
-    if spread <= 1e-14 * max(1.0, float(np.max(np.abs(e)))):
+    if spread <= 1e-14 * float(np.max(np.abs(e))):
         if max(float(np.max(np.abs(q - loop[0]))) for q in loop) < 1e-9:
             return [loop[0]]  # the loop is one point: the tip at the edge of reach
         return []  # energy constant on the loop (no spring is strained along it)
@@ -511,6 +512,14 @@ def _reduced_seeds(chain: Chain, target: FloatArray, samples: int, outer: int) -
             for off in itertools.product((-1, 0, 1), repeat=m):
                 corner = tuple((i + o) % outer for i, o in zip(idx, off, strict=True))
                 edge = edge or not nodes[corner]
+                # so is a cell across half a turn of an elastic joint (its torque jumps there):
+                # seed the node also as the same shape wound the other way
+                for a, (i, o) in enumerate(zip(idx, off, strict=True)):
+                    if not 0 <= i + o < outer and chain.joint_stiffness[a] > 0:
+                        edge = True
+                        turn = np.zeros(n)
+                        turn[a] = 2 * np.pi if i + o < 0 else -2 * np.pi
+                        seeds.append(q + turn)
                 if min(off) < 0 or not any(off):
                     continue
                 best, best_d = None, np.inf
@@ -546,7 +555,7 @@ def _multistart_seeds(
 ) -> list[FloatArray]:
     n = chain.n
     s = (np.arange(1, n + 1) - 0.5) / n
-    amplitude = math.sqrt(max(abs(dx), 1e-4) / chain.total_length) * 2.0
+    amplitude = math.sqrt(max(abs(dx) / chain.total_length, 1e-4)) * 2.0
     raw = [chain.initial_angles.copy()]
     for mode in range(1, n):
         # link directions of m half-waves of lateral deflection sin(m pi s): theta ~ cos(m pi s)

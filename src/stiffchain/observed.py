@@ -11,7 +11,6 @@ the energy a cycle dissipates.  Every candidate state comes from
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -53,8 +52,8 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 Direction = Literal["loading", "unloading"]
 
-JUMP_TOL = 1e-6  # bisection width (in dx) of jumps and shape changes
-TIE_TOL = 1e-9  # relative energy difference below which two minima are equally low
+JUMP_TOL = 1e-6  # bisection width of jumps and shape changes, relative to the chain's length
+TIE_TOL = 1e-9  # energy difference (of the larger of |E| and max k) below which minima tie
 BRANCHING_DISTANCE = 0.05  # rad: a "jump" closer than this is a continuous branching
 
 
@@ -98,20 +97,23 @@ class Hysteresis:
 
 def _track(
     chain: Chain, start: Equilibrium, dx_to: float, dy: float, *, require_stable: bool,
-    min_step: float = 1e-7,
+    min_step: float | None = None,
 ) -> tuple[Equilibrium | None, Equilibrium]:
     """Follow the branch of ``start`` to ``dx_to`` in adaptive steps.
 
     Returns ``(reached, last)``: ``reached`` the equilibrium at ``dx_to`` (None if the
     branch could not be followed there: a fold, or a loss of stability when
-    ``require_stable``) and ``last`` the farthest point reached.
+    ``require_stable``) and ``last`` the farthest point reached.  ``min_step``: the
+    shortest sub-step (default ``1e-7`` of the chain's length).
     """
+    done = 1e-15 * chain.total_length
+    min_step = 1e-7 * chain.total_length if min_step is None else min_step
     current = start
     dx_now = start.dx
     h = dx_to - dx_now
-    while abs(dx_to - dx_now) > 1e-15:
+    while abs(dx_to - dx_now) > done:
         h = math.copysign(min(abs(h), abs(dx_to - dx_now)), dx_to - dx_now)
-        dx_new = dx_to if abs(dx_to - dx_now - h) < 1e-15 else dx_now + h
+        dx_new = dx_to if abs(dx_to - dx_now - h) < done else dx_now + h
         accepted = None
         try:
             target = _target(chain, dx_new, dy)
@@ -168,7 +170,7 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
     At each ``dx`` of ``dx_values : (m,)`` :func:`all_equilibria` is solved and its
     lowest-energy equilibrium kept.  Where consecutive minima lie on different branches
     (the first does not continue into the second), a ``"jump"`` event is located by
-    bisection in ``dx`` (to ``1e-6``) on the energy difference of the two branches,
+    bisection in ``dx`` (to ``1e-6`` of the length) on the energy difference of the two branches,
     each continued by Newton; ``point`` is the old minimum there, ``target`` the new one
     (a Maxwell point: equal energies).  Where the minimum loses stability and the path
     continues on a branch that bifurcates there (a pitchfork, no jump), a
@@ -189,7 +191,7 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
             raise ConvergenceError(f"no equilibrium found at dx={d}")
         low = float(found.energies[0])
         ties = [e for e, en in zip(found.equilibria, found.energies, strict=True)
-                if en <= low + TIE_TOL * max(1.0, abs(low))]
+                if en <= low + TIE_TOL * max(abs(low), float(np.max(chain.joint_stiffness)))]
         if points and len(ties) > 1:  # mirror-image minima: stay on the one continuing the path
             prev = points[-1]
             ties.sort(key=lambda e: _distance(chain, e.joint_angles, prev.joint_angles))
@@ -197,12 +199,20 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
     events: list[Event] = []
 
     x_base = pinned_base_shortening(chain)
-    for a, b in itertools.pairwise(points):
+    kscale = float(np.max(chain.joint_stiffness))
+    for i in range(len(points) - 1):
+        a, b = points[i], points[i + 1]
         if x_base is not None and (a.dx - x_base) * (b.dx - x_base) <= 0:
             # the tip passes (or sits on) the pinned base: the loop turns freely about the
             # base there and the minimum on the far side is the mirror image (turned by pi)
             if a.dx != x_base and b.dx != x_base:
                 events.append(_base_event(chain, a, b, x_base, dy))
+            continue
+        if _singular(chain, a):
+            # the tip at the edge of reach (a straight chain at dx = 0): no branch passes
+            # through this point; the minimum leaves it on the branch of b (followed back)
+            near, _ = _track(chain, b, a.dx + 1e-3 * (b.dx - a.dx), dy, require_stable=True)
+            events.append(_branching_event(a, near or b))
             continue
         current = a
         reached, last = _track(chain, current, b.dx, dy, require_stable=True)
@@ -213,13 +223,17 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
                 events.append(_branching_event(good, target))
                 current = target
                 reached, _ = _track(chain, current, b.dx, dy, require_stable=True)
+        if reached is not None and not _same(chain, reached, b) and reached.stable:
+            e_r, e_b = strain_energy(chain, reached.joint_angles), strain_energy(chain, b.joint_angles)
+            if abs(e_r - e_b) <= TIE_TOL * max(abs(e_b), kscale):
+                points[i + 1] = b = reached  # an equally low minimum (a mirror image) continues the path
         if reached is not None and _same(chain, reached, b):
             if current.shape != b.shape:
                 events.append(_shape_event(chain, current, b, dy))
             continue
         lo, hi = current.dx, b.dx
         left, right = current, b
-        while abs(hi - lo) > JUMP_TOL:
+        while abs(hi - lo) > JUMP_TOL * chain.total_length:
             mid = 0.5 * (lo + hi)
             ea, eb = _energy_after(chain, left, mid, dy), _energy_after(chain, right, mid, dy)
             if ea <= eb:
@@ -248,15 +262,15 @@ def _base_event(chain: Chain, a: Equilibrium, b: Equilibrium, x_base: float, dy:
 
 
 def _stable_end(chain: Chain, last: Equilibrium, dx_to: float, dy: float) -> tuple[Equilibrium, float]:
-    """Bisect (to ``JUMP_TOL``) where the stable branch of ``last`` ends before ``dx_to``.
+    """Bisect (to ``JUMP_TOL`` of the length) where the stable branch of ``last`` ends before ``dx_to``.
 
     Returns the last stable point and the first ``dx`` past it.
     """
     good, bad = last, dx_to
-    while abs(bad - good.dx) > JUMP_TOL:
+    while abs(bad - good.dx) > JUMP_TOL * chain.total_length:
         mid = 0.5 * (good.dx + bad)
         got, _ = _track(chain, good, mid, dy, require_stable=True,
-                        min_step=max(1e-9, 0.05 * abs(mid - good.dx)))
+                        min_step=max(1e-9 * chain.total_length, 0.05 * abs(mid - good.dx)))
         if got is None:
             bad = mid
         else:
@@ -275,7 +289,7 @@ def _branching_event(good: Equilibrium, target: Equilibrium) -> Event:
 def _shape_event(chain: Chain, a: Equilibrium, b: Equilibrium, dy: float) -> Event:
     """Bisect the shape change between two points of one branch."""
     left, right = a, b
-    while abs(right.dx - left.dx) > JUMP_TOL:
+    while abs(right.dx - left.dx) > JUMP_TOL * chain.total_length:
         mid, _ = _track(chain, left, 0.5 * (left.dx + right.dx), dy, require_stable=False)
         if mid is None:
             break
@@ -295,7 +309,7 @@ def _descend(chain: Chain, start: Equilibrium, dx: float, dy: float) -> Equilibr
         tip_jacobian(chain.link_lengths, start.joint_angles).T @ start.force
     results = []
     for sign in (1.0, -1.0):
-        if float(np.dot(vector, grad)) * sign > 1e-14:
+        if float(np.dot(vector, grad)) * sign > 1e-14 * float(np.max(chain.joint_stiffness)):
             continue  # this side climbs
         q_start = _project(chain, start.joint_angles + sign * 0.05 * vector, target)
         if q_start is None:
@@ -364,7 +378,7 @@ def followed_path(
     (loading) or the global minimum (unloading) at the first value.  Each step follows
     the current minimum by Newton (tangent predictor, adaptive sub-steps).  When the
     minimum cannot be followed stably (a fold under displacement control: it merges with
-    a saddle, or it loses stability), the last stable ``dx`` is bisected to ``1e-6``, the
+    a saddle, or it loses stability), the last stable ``dx`` is bisected to ``1e-6`` of the length, the
     chain drops to the stable equilibrium reached by lowering the energy from just past
     that point (constrained descent, identified among :func:`all_equilibria`; if descent
     fails, the stable equilibrium nearest in energy below), and a ``"jump"`` event is
@@ -402,7 +416,7 @@ def followed_path(
                     current = near[0] if near else current
     else:
         current = start
-        if abs(current.dx - values[0]) > 1e-12:
+        if abs(current.dx - values[0]) > 1e-12 * chain.total_length:
             reached, _ = _track(chain, current, float(values[0]), dy, require_stable=True)
             if reached is None:
                 raise InputError("start", start.dx, f"cannot be followed to dx={values[0]}")
@@ -510,10 +524,10 @@ def hysteresis(chain: Chain, dx_max: float, points: int = 81, *, dy: float = 0.0
     back = followed_path(chain, grid, dy=dy, direction="unloading" if sign > 0 else "loading",
                          start=load.points[-1], method=method)
     intervals: list[tuple[float, float]] = []
-    back_at = {round(p.dx, 12): p for p in back.points}
+    back_at = {round(p.dx / chain.total_length, 12): p for p in back.points}
     open_lo: float | None = None
     for p in load.points:
-        other = back_at.get(round(p.dx, 12))
+        other = back_at.get(round(p.dx / chain.total_length, 12))
         differ = other is not None and not _same(chain, p, other)
         if differ and open_lo is None:
             open_lo = p.dx
