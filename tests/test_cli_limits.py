@@ -132,3 +132,14 @@ def test_uniform_chain_from_flags_equals_the_api(capsys: pytest.CaptureFixture[s
                        "--base-stiffness", "0", "--tip", "roller", "--json")
     expected = buckling(Chain.uniform(5, length=0.5, stiffness=2.0, base_stiffness=0.0))
     assert code == 0 and json.loads(out)["critical_force"] == expected.critical_force
+
+
+@pytest.mark.parametrize(("length", "stiffness"), [("1e-50", "1e50"), ("1e50", "1e-50")])
+def test_curve_serves_the_ends_of_the_range(capsys: pytest.CaptureFixture[str], length: str,
+                                            stiffness: str) -> None:
+    code, out, err = run(capsys, "curve", "--links", "4", "--length", length, "--stiffness", stiffness,
+                         "--points", "3", "--json")
+    data = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-standard JSON constant {c}"))
+    assert code == 0 and err == "" and data["status"] == 0
+    expected = 0.9240275913 * float(stiffness) / float(length)  # buckling of the paper's four-link chain
+    assert math.isclose(-data["events"][0]["fx"], expected, rel_tol=1e-8)
