@@ -71,14 +71,16 @@ class FlexibilityOperator:
 
     def to_joint_angles(self, z: FloatArray) -> FloatArray:
         """``q = R z``."""
-        qt = self._scale(self._project(z))
         if self.passive is None:
-            return qt
+            return self._scale(self._project(z))
         assert self.weights is not None
-        p = self.passive
-        q = np.empty((qt.shape[0] + 1, *qt.shape[1:]))  # slices, not np.insert: a plain copy at any n
-        q[:p], q[p + 1:] = qt[:p], qt[p:]
-        q[p] = -(self.weights @ qt)
+        p, s, w = self.passive, self.inv_sqrt_k, self.weights
+        if z.ndim == 2:
+            s = s[:, None]
+        q = np.empty((z.shape[0] + 1, *z.shape[1:]))  # filled by slices: no np.insert, no temporaries
+        np.multiply(z[:p], s[:p], out=q[:p])
+        np.multiply(z[p:], s[p:], out=q[p + 1:])
+        q[p] = -(w[:p] @ q[:p] + w[p:] @ q[p + 1:])
         return q
 
     def from_joint_angles_transposed(self, q: FloatArray) -> FloatArray:
@@ -86,10 +88,11 @@ class FlexibilityOperator:
         if self.passive is not None:
             assert self.weights is not None
             p = self.passive
-            rest = _without(q, p)
-            rest -= self.weights * q[p] if q.ndim == 1 else np.outer(self.weights, q[p])
+            rest: FloatArray = np.outer(self.weights, -q[p]).reshape(q.shape[0] - 1, *q.shape[1:])
+            rest[:p] += q[:p]
+            rest[p:] += q[p + 1:]
             rest *= self.inv_sqrt_k if rest.ndim == 1 else self.inv_sqrt_k[:, None]
-            return self._project(rest)
+            return rest
         return self._project(self._scale(q))
 
     def from_joint_angles(self, q: FloatArray) -> FloatArray:
