@@ -427,3 +427,15 @@ def test_small_requested_shortenings_after_buckling_are_solved() -> None:
     dxs = [p.dx for p in u_plus.points]
     for target in (1e-4, 1e-3, 0.1):
         assert min(abs(d - target) for d in dxs) < 1e-12
+
+
+def test_dense_targets_do_not_look_like_a_lock_up() -> None:
+    """fault-and-input-testing M6: with many steps asked for, each step moves the control little,
+    and the stall test (less than 1e-3 of the way left in 40 steps) called it a lock-up.  The
+    test is now relative to the step asked for: here the trace just runs out of max_steps."""
+    (branch,) = buckled_branches(Chain.uniform(4), modes=1, dx_max=0.5, steps=100_000, max_steps=120,
+                                 signs=(1,))
+    assert branch.status == 1 and "locks up" not in branch.message, branch.message
+    bent = Chain.uniform(4, initial_angles=[0.1, -0.2, 0.1, 0.05])
+    path = trace_path(bent, dx_max=1.0, steps=100_000, max_steps=120)
+    assert path.status == 1 and "locks up" not in path.message, path.message

@@ -37,6 +37,11 @@ MAX_EIGEN_CHANGE = 0.05  # largest change of the smallest reduced eigenvalue in 
 # over a sharp knee can land on another branch, and the apparent fold or bifurcation is
 # then the jump (an imperfect column near its Euler load).
 FOLD_CONFIRM = 4.0
+# Near an imperfect bifurcation the stable path turns sharply past a nearby unstable branch,
+# and a step several times shorter can still land on it: a fold or an index change is
+# believed only when a step this short (in the scaled metric) still sees it, so a near miss
+# is resolved by steps that follow the turn.
+CROSSING_STEP = 1e-3
 
 
 def _run(tr: _Tracer, first: _Node, end: float, targets: Sequence[float], steps: int,
@@ -47,8 +52,8 @@ def _run(tr: _Tracer, first: _Node, end: float, targets: Sequence[float], steps:
     converged within :data:`MAX_CORRECTION` of the step from the predicted point, the
     tangent turned by at most :data:`MAX_TURN`, the smallest reduced eigenvalue changed by
     at most :data:`MAX_EIGEN_CHANGE` of the Hessian's size, and a fold or a change of
-    index was seen again by a step :data:`FOLD_CONFIRM` times shorter; otherwise the step
-    is shortened.
+    index was seen again by steps :data:`FOLD_CONFIRM` times shorter, down to
+    :data:`CROSSING_STEP`; otherwise the step is shortened.
     """
     nodes = [first]
     unit = tr.unit
@@ -65,6 +70,7 @@ def _run(tr: _Tracer, first: _Node, end: float, targets: Sequence[float], steps:
     ds_max = 0.25
     node = first
     suspect: float | None = None  # length of the step that first saw an unconfirmed fold or index change
+    since = 0.0  # arclength travelled since then (the suspicion lapses beyond the suspect step)
     for _ in range(max_steps):
         c_now = tr.value(node.u, node.lam)
         gu, gl = tr.gradient(node.u, node.lam)
@@ -94,12 +100,21 @@ def _run(tr: _Tracer, first: _Node, end: float, targets: Sequence[float], steps:
         folded = slope * float(np.dot(gun, new.tangent[:-1]) + gln * new.tangent[-1]) < 0
         index_a, index_b = node.point.index, new.point.index
         changed = folded or (index_a != index_b and min(index_a, index_b) >= 0)
-        if changed and (suspect is None or step > suspect / FOLD_CONFIRM * (1 + 1e-9)):
-            # unconfirmed fold or index change: retry FOLD_CONFIRM times shorter before believing it
-            suspect = step if suspect is None else suspect
+        if changed and (suspect is None or step > min(suspect / FOLD_CONFIRM * (1 + 1e-9), CROSSING_STEP)):
+            # unconfirmed fold or index change: home in on it (each sighting by a step longer
+            # than CROSSING_STEP asks for one FOLD_CONFIRM times shorter) until a step that
+            # short, and FOLD_CONFIRM times shorter than the last long sighting, still sees it
+            if suspect is None:
+                suspect, since = step, 0.0
+            elif step > CROSSING_STEP:
+                suspect = min(suspect, step)
             ds = min(0.5 * step, suspect / FOLD_CONFIRM)
             continue
-        suspect = None
+        # the suspicion holds while the path approaches the change in shorter steps (else
+        # each new sighting would ask for a yet shorter step and the trace would creep)
+        since += step
+        if changed or suspect is None or since > suspect:
+            suspect = None
         new.target = hit
         _events(tr, node, new)
         nodes.append(new)

@@ -14,7 +14,12 @@ serves both controls:
 
 The curve is traced by pseudo-arclength continuation (tangent predictor, Newton
 corrector on the plane orthogonal to the tangent, adaptive step), so it passes folds in
-either control.  Requested control values are hit exactly: when a step would pass one,
+either control.  A step is kept only if it stays on its branch as far as the tracer can see
+(a short correction, a small turn of the tangent, a small change of the smallest reduced
+eigenvalue); a fold or a change of index must be seen again by shorter steps before it is
+believed, since a long step over a sharp knee can land on a neighbouring branch.  The
+corrector stops when every joint's torque imbalance is at rounding relative to that
+joint's own torques.  Requested control values are hit exactly: when a step would pass one,
 the corrector's extra equation becomes ``control = value``.  Every Newton step is one
 O(n) bordered solve (:func:`stiffchain.stability.bordered_solve`) through the
 :class:`ContinuationProblem` protocol.
@@ -77,6 +82,9 @@ from __future__ import annotations
 
 from .arclength import FOLD_CONFIRM as FOLD_CONFIRM
 from .arclength import FORCE_LIMIT as FORCE_LIMIT
+from .arclength import CROSSING_STEP as CROSSING_STEP
+from .arclength import MAX_CORRECTION as MAX_CORRECTION
+from .arclength import MAX_EIGEN_CHANGE as MAX_EIGEN_CHANGE
 from .arclength import MAX_TURN as MAX_TURN
 from .arclength import STALL_STEPS as STALL_STEPS
 from .arclength import trace_path

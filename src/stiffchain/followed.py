@@ -71,7 +71,8 @@ def curve(
         Instead of ``dx_values``: ``points`` values from 0 to ``dx_max`` (default
         :func:`default_dx_max`, half the total length, as on the command line).
     steps : int, optional
-        Continuation steps over the range (default ``max(50, 2 * points)``).
+        Continuation steps over the range (default ``max(50, 2 * points)``, at most 1000:
+        denser targets bound the step themselves).
 
     Returns
     -------
@@ -103,7 +104,8 @@ def curve(
             raise InputError("dx_values", values.tolist(), "must be finite")
     for v in values:
         check_shortening(chain, float(v), "dx_values")
-    steps = max(50, 2 * values.size) if steps is None else _check_steps(steps)
+    # dense targets bound the step themselves (each is solved exactly): no more than 1000 steps asked
+    steps = max(50, min(2 * values.size, 1000)) if steps is None else _check_steps(steps)
     positive = values[values > 0]
     negative = values[values < 0]
     traces: list[Branch] = []
