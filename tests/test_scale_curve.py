@@ -92,5 +92,5 @@ def test_tapered_arm_in_si_units_buckles_and_follows() -> None:
     assert len(branch.points) == 7
     forces = [-p.fx for p in branch.points[1:]]
     assert forces[0] == pytest.approx(365.0637549, rel=1e-9)  # the critical force, then rising
-    assert all(b > a for a, b in zip(forces, forces[1:], strict=False))
+    assert all(np.diff(forces) > 0)
     assert all(p.stable for p in branch.points[1:])

@@ -80,9 +80,9 @@ Where the code lives (this module gathers the public names of path following, so
 
 from __future__ import annotations
 
+from .arclength import CROSSING_STEP as CROSSING_STEP
 from .arclength import FOLD_CONFIRM as FOLD_CONFIRM
 from .arclength import FORCE_LIMIT as FORCE_LIMIT
-from .arclength import CROSSING_STEP as CROSSING_STEP
 from .arclength import MAX_CORRECTION as MAX_CORRECTION
 from .arclength import MAX_EIGEN_CHANGE as MAX_EIGEN_CHANGE
 from .arclength import MAX_TURN as MAX_TURN
