@@ -15,6 +15,7 @@ import pytest
 from scipy.optimize import brentq
 
 import stiffchain as sc
+from stiffchain.energy_map import energy_map
 from stiffchain.model import Chain
 from stiffchain.path import unloaded_tip
 from stiffchain.reach import check_shortening
@@ -30,7 +31,9 @@ def scaled(chain: Chain, ck: float, cl: float) -> Chain:
 
 
 def same_equilibrium(a: sc.Equilibrium, b: sc.Equilibrium, ck: float, cl: float, rtol: float = 1e-8) -> None:
-    fscale = max(float(np.max(np.abs(a.force))), 1e-300)
+    # a zero force is known to rounding of the torques: k / L is its unit
+    unit = float(np.max(a.chain.joint_stiffness)) / a.chain.total_length
+    fscale = max(float(np.max(np.abs(a.force))), unit)
     assert np.allclose(b.force * cl / ck, a.force, rtol=rtol, atol=rtol * fscale)
     assert np.allclose(b.tip / cl, a.tip, rtol=rtol, atol=rtol * a.chain.total_length)
     assert np.allclose(b.joint_angles, a.joint_angles, rtol=0, atol=rtol)
@@ -73,3 +76,114 @@ def test_full_stretch_is_still_refused() -> None:
         x_full = float(np.sqrt(chain.total_length ** 2 - y0 ** 2))
         with pytest.raises(sc.InputError, match="infinite force"):
             check_shortening(chain, float(x0 - x_full), "dx")
+
+
+# --------------------------------------------------------------- front doors
+
+
+def bent_chain(seed: int, n: int) -> Chain:
+    rng = np.random.default_rng(seed)
+    return Chain(rng.uniform(0.5, 2.0, n), rng.uniform(0.5, 5.0, n), initial_angles=rng.uniform(-0.6, 0.6, n))
+
+
+@pytest.mark.parametrize("ck,cl", PAIRS)
+def test_solve_equilibrium_is_scale_invariant(ck: float, cl: float) -> None:
+    for seed in range(3):
+        chain = bent_chain(seed, 4)
+        rng = np.random.default_rng(100 + seed)
+        k_over_l = float(np.mean(chain.joint_stiffness) / chain.total_length)
+        tip = np.array(unloaded_tip(chain)) * rng.uniform(0.6, 0.95)
+        force = k_over_l * rng.uniform(-1, 1, 2)
+        free = Chain(chain.link_lengths, chain.joint_stiffness, initial_angles=chain.initial_angles,
+                     tip="free")
+        big = scaled(chain, ck, cl)
+        big_free = scaled(free, ck, cl)
+        cases = [
+            (sc.solve_equilibrium(chain, tip=tip), sc.solve_equilibrium(big, tip=tip * cl)),
+            (sc.solve_equilibrium(free, force=force), sc.solve_equilibrium(big_free, force=force * ck / cl)),
+            (sc.solve_equilibrium(chain, axial_force=-0.3 * k_over_l),
+             sc.solve_equilibrium(big, axial_force=-0.3 * k_over_l * ck / cl)),
+        ]
+        for a, b in cases:
+            same_equilibrium(a, b, ck, cl)
+            assert b.residual <= 1e-12
+            assert np.isclose(b.tangent_stiffness * cl ** 2 / ck, a.tangent_stiffness, rtol=1e-7)
+    # a cantilever past buckling, found by descent (status 1): the same buckled state
+    cantilever = Chain.uniform(8, stiffness=1.0, base_stiffness=2.0, tip="free")
+    pcr = sc.critical_force(cantilever)
+    a = sc.solve_equilibrium(cantilever, force=(-1.5 * pcr, 0.0))
+    b = sc.solve_equilibrium(scaled(cantilever, ck, cl), force=(-1.5 * pcr * ck / cl, 0.0))
+    assert a.index == 0 and abs(a.tip[1]) > 1.0
+    same_equilibrium(a, b, ck, cl, rtol=1e-6)
+
+
+@pytest.mark.parametrize("ck,cl", SOME_PAIRS)
+def test_all_equilibria_is_scale_invariant(ck: float, cl: float) -> None:
+    chain = bent_chain(5, 3)
+    big = scaled(chain, ck, cl)
+    for dx, dy in [(0.3, 0.1), (1.2, -0.4)]:
+        a = sc.all_equilibria(chain, dx=dx, dy=dy)
+        b = sc.all_equilibria(big, dx=dx * cl, dy=dy * cl)
+        assert len(a) == len(b) > 1
+        assert np.allclose(b.energies / ck, a.energies, rtol=1e-8)
+        for ea, eb in zip(a.equilibria, b.equilibria, strict=True):
+            same_equilibrium(ea, eb, ck, cl)
+    a = sc.all_equilibria(chain, dx=0.3, method="multistart", starts=20)
+    b = sc.all_equilibria(big, dx=0.3 * cl, method="multistart", starts=20)
+    assert len(a) == len(b) and np.allclose(b.energies / ck, a.energies, rtol=1e-8)
+
+
+def same_branch(a: sc.Branch, b: sc.Branch, ck: float, cl: float) -> None:
+    assert len(a.points) == len(b.points)
+    for pa, pb in zip(a.points, b.points, strict=True):
+        same_equilibrium(pa, pb, ck, cl, rtol=1e-7)
+    assert [e.kind for e in a.events] == [e.kind for e in b.events]
+    for ea, eb in zip(a.events, b.events, strict=True):
+        assert abs(eb.dx / cl - ea.dx) <= 1e-5 * a.points[0].chain.total_length
+        assert np.isclose(eb.fx * cl / ck, ea.fx, rtol=1e-4)
+
+
+@pytest.mark.parametrize("ck,cl", SOME_PAIRS)
+def test_global_and_followed_paths_are_scale_invariant(ck: float, cl: float) -> None:
+    from stiffchain.io import load_model
+
+    for name, top in [("paper-three-link-z", 0.5), ("paper-three-link", 0.6)]:
+        chain = load_model(name).chain
+        big = scaled(chain, ck, cl)
+        dxs = np.linspace(0.0, top, 6)
+        a, b = sc.global_path(chain, dxs), sc.global_path(big, dxs * cl)
+        assert a.events
+        same_branch(a, b, ck, cl)
+        a, b = sc.followed_path(chain, dxs), sc.followed_path(big, dxs * cl)
+        same_branch(a, b, ck, cl)
+    # a chain with a jump under displacement control, loaded and unloaded
+    chain = load_model("paper-four-link-z").chain
+    big = scaled(chain, ck, cl)
+    a = sc.hysteresis(chain, 1.2, points=7)
+    b = sc.hysteresis(big, 1.2 * cl, points=7)
+    same_branch(a.loading, b.loading, ck, cl)
+    same_branch(a.unloading, b.unloading, ck, cl)
+    assert np.isclose(b.jump_energy / ck, a.jump_energy, rtol=1e-6, atol=1e-9)
+    assert len(a.intervals) == len(b.intervals)
+
+
+@pytest.mark.parametrize("ck,cl", SOME_PAIRS)
+def test_energy_map_is_scale_invariant(ck: float, cl: float) -> None:
+    chain = bent_chain(2, 4)
+    big = scaled(chain, ck, cl)
+    a = energy_map(chain, dx=0.4, dy=0.1, grid=61)
+    b = energy_map(big, dx=0.4 * cl, dy=0.1 * cl, grid=61)
+    assert np.allclose(b.energy / ck, a.energy, rtol=1e-9, atol=1e-12 * float(np.nanmax(a.energy)),
+                       equal_nan=True)
+    assert [(p.kind, p.equilibrium.index) for p in a.critical_points] == \
+        [(p.kind, p.equilibrium.index) for p in b.critical_points]
+    for pa, pb in zip(a.critical_points, b.critical_points, strict=True):
+        assert np.isclose(pb.energy / ck, pa.energy, rtol=1e-9)
+        same_equilibrium(pa.equilibrium, pb.equilibrium, ck, cl, rtol=1e-7)
+    chain = bent_chain(2, 3)
+    big = scaled(chain, ck, cl)
+    a = energy_map(chain, dx=(0.1, 0.8), coordinates="dx-phi", grid=(15, 61))
+    b = energy_map(big, dx=(0.1 * cl, 0.8 * cl), coordinates="dx-phi", grid=(15, 61))
+    assert [p.kind for p in a.critical_points] == [p.kind for p in b.critical_points]
+    assert np.allclose(np.array([p.coordinates[0] for p in b.critical_points]) / cl,
+                       [p.coordinates[0] for p in a.critical_points], rtol=1e-9)

@@ -413,22 +413,26 @@ def _descend(case: _Case, theta: FloatArray, nu: FloatArray, from_equilibrium: b
             return None
         starts = [theta + DESCENT_OFFSET * v / big, theta - DESCENT_OFFSET * v / big]
 
+    # the minimisers' tolerances are absolute: work with the potential over a torque unit
+    # and the constraint gaps over the length
+    unit, length = _torque_unit(case), chain.total_length
+
     def potential(t: FloatArray) -> float:
         p = tip_position(chain.link_lengths, relative_angles(t))
-        return chain.strain_energy(relative_angles(t)) - float(load @ p)
+        return (chain.strain_energy(relative_angles(t)) - float(load @ p)) / unit
 
     def gradient(t: FloatArray) -> FloatArray:
-        return equilibrium_residual(chain, t, load)
+        return equilibrium_residual(chain, t, load) / unit
 
     def hessp(t: FloatArray, x: FloatArray) -> FloatArray:
         d, e = lagrangian_hessian(chain, t, load)
         y: FloatArray = d * x
         y[:-1] += e * x[1:]
         y[1:] += e * x[:-1]
-        return y
+        return y / unit
 
     def gap(t: FloatArray) -> FloatArray:
-        return case.residual(t, np.zeros(case.m))[1]
+        return case.residual(t, np.zeros(case.m))[1] / length
 
     best: tuple[float, tuple[FloatArray, FloatArray, float]] | None = None
     for t0 in starts:
@@ -436,12 +440,12 @@ def _descend(case: _Case, theta: FloatArray, nu: FloatArray, from_equilibrium: b
             warnings.simplefilter("ignore")
             if case.m == 0:
                 out = minimize(potential, t0, jac=gradient, hessp=hessp, method="trust-krylov",
-                               options={"gtol": 1e-10 * _torque_unit(case), "maxiter": 500})
+                               options={"gtol": 1e-10, "maxiter": 500})
             else:
                 out = minimize(potential, t0, jac=gradient, method="SLSQP",
-                               constraints=[{"type": "eq", "fun": gap,
-                                             "jac": lambda t: constraint_rows(chain, t, case.loading)}],
-                               options={"ftol": 1e-15 * _torque_unit(case), "maxiter": 500})
+                               constraints=[{"type": "eq", "fun": gap, "jac": lambda t: constraint_rows(
+                                   chain, t, case.loading) / length}],
+                               options={"ftol": 1e-15, "maxiter": 500})
         t1 = np.asarray(out.x, dtype=np.float64)
         if not np.all(np.isfinite(t1)):
             continue

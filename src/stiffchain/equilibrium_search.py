@@ -85,6 +85,9 @@ EIG_TOL = 1e-9  # relative: eigenvalues below -EIG_TOL * max(k) count as unstabl
 class EquilibriumSet:
     """All equilibria found at one tip position, sorted by increasing strain energy.
 
+    Energies equal to ``1e-10`` of the largest joint stiffness (mirror images) are
+    ordered by their joint angles, so the order does not depend on rounding.
+
     Attributes
     ----------
     equilibria : tuple of Equilibrium
@@ -659,7 +662,9 @@ def all_equilibria(
             continue
         solve = _Solve(qn, solve.force, _residual(chain, qn, solve.force, target)[1], True, solve.iterations)
         found.append((strain_energy(chain, qn), _equilibrium(chain, solve, target)))
-    found.sort(key=lambda item: item[0])
+    # by energy; equal energies (mirror images, to 1e-10 of max k) in a fixed order of the angles
+    escale = float(max(np.max(chain.joint_stiffness), 1e-300))
+    found.sort(key=lambda item: (round(item[0] / escale, 10), tuple(np.round(item[1].joint_angles, 6))))
     message = f"{len(found)} equilibria by {how}; {len(seeds)} seeds, {failed} did not converge"
     return EquilibriumSet(
         equilibria=tuple(e for _, e in found),

@@ -194,7 +194,7 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
                 if en <= low + TIE_TOL * max(abs(low), float(np.max(chain.joint_stiffness)))]
         if points and len(ties) > 1:  # mirror-image minima: stay on the one continuing the path
             prev = points[-1]
-            ties.sort(key=lambda e: _distance(chain, e.joint_angles, prev.joint_angles))
+            ties.sort(key=lambda e: _nearest_first(chain, e, prev))
         points.append(ties[0])
     events: list[Event] = []
 
@@ -334,7 +334,10 @@ def _descend(chain: Chain, start: Equilibrium, dx: float, dy: float) -> Equilibr
                 results.append(eq)
     if not results:
         return None
-    return min(results, key=lambda e: strain_energy(chain, e.joint_angles))
+    # the lowest; mirror images (equal energies past a pitchfork) in a fixed order of the angles
+    kscale = float(max(np.max(chain.joint_stiffness), 1e-300))
+    return min(results, key=lambda e: (round(strain_energy(chain, e.joint_angles) / kscale, 10),
+                                       tuple(np.round(e.joint_angles, 6))))
 
 
 
@@ -429,7 +432,7 @@ def followed_path(
             # this point to follow; take the nearest stable equilibrium at the next value
             nxt = all_equilibria(chain, dx=float(d), dy=dy, method=method if chain.n <= 5 else "multistart")
             if nxt.stable:
-                chosen = min(nxt.stable, key=lambda e: _distance(chain, e.joint_angles, current.joint_angles))
+                chosen = min(nxt.stable, key=lambda e: _nearest_first(chain, e, current))
                 events.append(Event("bifurcation", dx=current.dx, fx=current.fx, point=current, target=chosen,
                                     detail=f"constraint singular at the start; leaves on {chosen.shape}"))
                 current = chosen
@@ -463,6 +466,12 @@ def _singular(chain: Chain, point: Equilibrium) -> bool:
     s = np.linalg.svd(tip_jacobian(chain.link_lengths, point.joint_angles), compute_uv=False)
     return bool(s[-1] < 1e-9 * float(np.max(chain.link_lengths)))
 
+
+
+def _nearest_first(chain: Chain, e: Equilibrium, ref: Equilibrium) -> tuple[float, tuple[float, ...]]:
+    """Sort key: distance from ``ref``; equally distant states (mirror images) in a fixed
+    order of their joint angles, not in the order rounding happens to give."""
+    return round(_distance(chain, e.joint_angles, ref.joint_angles), 6), tuple(np.round(e.joint_angles, 6))
 
 
 def _landed(events: Sequence[Event], point: Equilibrium) -> bool:
