@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from .errors import InputError
 from .flexibility import FlexibilityOperator, flexibility_operator, suffix_sums
-from .lanczos import largest_eigenpairs
+from .lanczos import inner, largest_eigenpairs
 from .limits import DENSE_MAX_LINKS, MEMORY_LIMIT
 from .model import Chain
 from .shapes import half_wave_runs, label_of_runs, sign_pattern
@@ -406,18 +406,20 @@ def _describe_modes(
         q = _normalised(angles[:, i])
         theta = np.cumsum(q)
         weighted = lengths * theta
-        mtheta = float(weighted @ theta)
+        mtheta = inner(weighted, theta)
         if chain.tip == "roller":
             # least-squares reaction from K q = P C^T M C q + f_y S0
-            tip_reaction = float(s0 @ (k * q - force * suffix_sums(weighted)) / (s0 @ s0))
+            tip_reaction = inner(s0, k * q - force * suffix_sums(weighted)) / inner(s0, s0)
             lateral = np.cumsum(weighted)[:-1]
         else:
             tip_reaction = 0.0
             lateral = np.cumsum(weighted)
         # fourth-order coefficient of the energy along the mode (symmetric bifurcation)
-        quartic = tip_reaction * float(weighted @ theta**2) / 6.0 + force * float(weighted @ theta**3) / 24.0
+        theta2 = theta * theta
+        quartic = (tip_reaction * inner(weighted, theta2) / 6.0
+                   + force * inner(weighted * theta, theta2) / 24.0)
         with np.errstate(divide="ignore", invalid="ignore"):  # an unresolved mode gives nan, not a warning
-            energy_factor = float(k @ q**2) / mtheta if mtheta else np.nan
+            energy_factor = inner(k * q, q) / mtheta if mtheta else np.nan
             slope = 8.0 * quartic / mtheta**2 if mtheta else np.nan
         lower = int(np.sum(forces[:i] < force * (1.0 - 1e-9)))
         runs = half_wave_runs(lateral)
@@ -438,7 +440,7 @@ def _describe_modes(
 
 
 def _normalised(q: FloatArray) -> FloatArray:
-    norm = np.linalg.norm(q)
+    norm = np.sqrt(inner(q, q))
     if not norm > 0:  # a spurious mode of the dense method: no joint angles at all
         return np.zeros_like(q)
     q = q / norm

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .lanczos import inner
 from .model import Chain
 
 __all__ = ["FlexibilityOperator", "flexibility_operator", "suffix_sums"]
@@ -67,7 +68,7 @@ class FlexibilityOperator:
         if self.normal is None:
             return z
         c = self.normal
-        return z - c * (c @ z) if z.ndim == 1 else z - np.outer(c, c @ z)
+        return z - c * inner(c, z) if z.ndim == 1 else z - np.outer(c, c @ z)
 
     def to_joint_angles(self, z: FloatArray) -> FloatArray:
         """``q = R z``."""
@@ -80,7 +81,8 @@ class FlexibilityOperator:
         q = np.empty((z.shape[0] + 1, *z.shape[1:]))  # filled by slices: no np.insert, no temporaries
         np.multiply(z[:p], s[:p], out=q[:p])
         np.multiply(z[p:], s[p:], out=q[p + 1:])
-        q[p] = -(w[:p] @ q[:p] + w[p:] @ q[p + 1:])
+        q[p] = -(inner(w[:p], q[:p]) + inner(w[p:], q[p + 1:])) if z.ndim == 1 else \
+            -(w[:p] @ q[:p] + w[p:] @ q[p + 1:])
         return q
 
     def from_joint_angles_transposed(self, q: FloatArray) -> FloatArray:
