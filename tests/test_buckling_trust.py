@@ -93,6 +93,8 @@ def test_dense_never_returns_minus_inf_or_negative_forces() -> None:
     result = buckling(F3_CHAINS[0], method="dense")
     assert result.status == 1 and "mode 2 of 2 not resolved" in result.message
     assert np.isnan(result.forces[1]) and result.forces[0] == pytest.approx(1e-8, rel=1e-12)
+    unresolved = result.modes[1]
+    assert not unresolved.stable and unresolved.stability_index == -1 and unresolved.shape == "unresolved"
     assert "dense" not in buckling(F3_CHAINS[2]).message  # structured flags; no advice to use dense
 
 
@@ -155,7 +157,7 @@ def test_dense_cli_reports_unresolved_modes_without_a_traceback(capsys: pytest.C
             "--stiffness", *map(repr, chain.joint_stiffness.tolist()), "--method", "dense"]
     assert main(argv) == 1
     out, err = capsys.readouterr()
-    assert "not resolved" in out and "Traceback" not in err
+    assert "not resolved" in out and out.count("unresolved") >= 3 and "Traceback" not in err
     assert main([*argv, "--json"]) == 1
     data = json.loads(capsys.readouterr().out)
     assert data["status"] == 1 and "not resolved" in data["message"]

@@ -66,7 +66,7 @@ class BucklingMode:
     stability_index : int
         Unstable directions of the post-buckling equilibrium near the bifurcation
         under a dead tip load (0 = stable): the modes below it plus its own direction
-        when the bifurcation is subcritical.
+        when the bifurcation is subcritical; -1 (unknown) when ``force`` is ``nan``.
     postbuckling_slope : float
         Initial slope ``dP/d(delta_x)`` of the post-buckling branch (shortening
         ``delta_x``); positive = stable-symmetric (supercritical) bifurcation.
@@ -429,9 +429,9 @@ def _describe_modes(
                 joint_angles=q,
                 tip_reaction=tip_reaction,
                 energy_factor=energy_factor,
-                shape=label_of_runs(runs),
+                shape=label_of_runs(runs) if np.isfinite(force) else "unresolved",
                 half_waves=len(runs),
-                stability_index=lower + (1 if quartic < 0 else 0),
+                stability_index=lower + (1 if quartic < 0 else 0) if np.isfinite(force) else -1,
                 postbuckling_slope=slope,
                 residual=float(residuals[i]),
             )

@@ -8,7 +8,7 @@ import math
 from dataclasses import asdict
 from typing import Any
 
-from ..buckling import buckling, check_request, mode_count
+from ..buckling import RESIDUAL_LIMIT, buckling, check_request, mode_count
 from ..errors import InputError
 from ..limits import check_links
 from ..sensitivity import force_sensitivities, tolerance_band
@@ -125,6 +125,7 @@ def _table(name: str, result: Any, sens: Any) -> str:
         lines.append(
             f"{i:>4}  {m.force:>16.10g}  {m.energy_factor:>16.10g}  {shape:<10} {signs:<10} "
             f"{'yes' if m.stable else 'no':<6} {m.stability_index:>5}  {m.postbuckling_slope:>10.4g}"
+            + ("" if m.residual <= RESIDUAL_LIMIT else "  unresolved")
         )
     lines.append("")
     lines.append(f"critical force: {result.critical_force:.12g} (compressive tip load)")
