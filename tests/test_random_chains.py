@@ -296,6 +296,27 @@ def compare(chains: list[Chain], steps: int | None = None) -> dict[str, float]:
             "angle": worst_q}
 
 
+FINDINGS = {  # numerical-verification.md: F1 (wrong start), F2 (knee jump), F2b (mirror buckle), F2c (false snap)
+    "F1": ([1.0514, 1.1397, 1.581], [4.568, 1.9333, 4.7823], [-0.7496, 0.0856, -0.0268]),
+    "F2": ([1.0593779220229178, 0.7605691007150222, 1.9720139908814263, 1.9846893887442054],
+           [1.5764884664466512, 2.5911177165764006, 3.0949947006248935, 1.515090918130264],
+           [0.15602987927601147, 0.05849148445325009, 0.12773422107839183, -0.09553559078015536]),
+    "F2b": ([1.3873699921359908, 1.9589790348892668, 0.7968160131112606, 1.6932327704233079],
+            [0.0, 3.8285471518386616, 2.0984351533807026, 4.252487818343782],
+            [0.017427974807719446, -0.04801251636427948, 0.03815734742384572, -0.014523485911596315]),
+    "F2c": ([0.5971388482965292, 0.6497551540465281, 1.5040607007961524, 0.7969673535042074],
+            [3.835806693401434, 1.1813432279318599, 4.303868743301001, 0.23623515625347322],
+            [0.02414340967107667, 0.0003425333555024529, 0.025801347649755113, -0.04824899289635004]),
+}
+
+
+@pytest.mark.parametrize("steps", [None, 8])
+def test_the_reported_chains_follow_their_own_path(steps: int | None) -> None:
+    chains = [Chain(lengths, k, initial_angles=q0) for lengths, k, q0 in FINDINGS.values()]
+    stats = compare(chains, steps=steps)
+    assert stats["points"] == 4 * len(chains)
+
+
 def test_random_bent_chains_follow_their_own_path() -> None:
     """500 chains, 4 points each, few steps (long predictor steps are the hard case)."""
     stats = compare(random_chains(500, seed=20261215), steps=8)
