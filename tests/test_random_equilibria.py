@@ -166,3 +166,20 @@ def test_guess_on_an_unstable_dead_load_state_is_flagged() -> None:
     chain = Chain.uniform(3, stiffness=1.0, tip="free")
     eq = sc.solve_equilibrium(chain, force=(-5.0, 0.0), initial_guess=[0.0, 0.0, 0.0])
     assert eq.index >= 1 and eq.status == 1 and "unstable" in eq.message
+
+
+def test_passive_joints_at_tiny_loads_converge() -> None:
+    """Per-joint residuals: a passive joint is measured against |F| R alone, so its torque
+    must carry only its own rounding, also when the load is tiny."""
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        n = int(rng.integers(3, 7))
+        k = rng.uniform(1, 25, n)
+        k[rng.integers(0, n)] = 0.0  # one passive joint (two make a mechanism)
+        chain = Chain(rng.uniform(1, 10, n), k, initial_angles=rng.uniform(-0.8, 0.8, n))
+        x0, y0 = unloaded_tip(chain)
+        for step in (1e-9, 1e-5, 1e-2):
+            tip = np.array([x0, y0]) * (1 - step)
+            eq = sc.solve_equilibrium(chain, tip=tip)
+            assert eq.residual <= 1e-12 and eq.index == 0
+            assert dense_check(chain, eq)[0] < 1e-12

@@ -118,14 +118,17 @@ class _Case:
         in a stiff chain is held to the same angle accuracy as the others; constraint
         gaps are divided by the total length.
         """
-        g, c = self.residual(theta, nu)
-        imbalance = np.cumsum(g[::-1])[::-1]
-        f = float(np.hypot(*self.force(nu)))
-        lever = np.cumsum(self.chain.link_lengths[::-1])[::-1]
-        stiff = self.chain.joint_stiffness + f * lever
+        chain, force = self.chain, self.force(nu)
+        lengths = chain.link_lengths
+        # joint torques summed directly (not from the link-angle residual), so that each
+        # carries only its own rounding
+        load = np.cumsum((lengths * (np.cos(theta) * force[1] - np.sin(theta) * force[0]))[::-1])[::-1]
+        imbalance = chain.joint_stiffness * (relative_angles(theta) - chain.initial_angles) - load
+        stiff = chain.joint_stiffness + float(np.hypot(*force)) * np.cumsum(lengths[::-1])[::-1]
         angle = np.divide(np.abs(imbalance), stiff, out=np.zeros_like(imbalance), where=stiff > 0)
         angle[(stiff <= 0) & (imbalance != 0)] = np.inf
-        rc = float(np.max(np.abs(c), initial=0.0)) / self.chain.total_length
+        _, c = self.residual(theta, nu)
+        rc = float(np.max(np.abs(c), initial=0.0)) / chain.total_length
         return max(float(np.max(angle)), rc)
 
 

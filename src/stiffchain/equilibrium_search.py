@@ -171,9 +171,11 @@ def _residual(chain: Chain, q: FloatArray, force: FloatArray, target: FloatArray
     jac = tip_jacobian(chain.link_lengths, q)
     torque = chain.joint_stiffness * (q - chain.initial_angles) - jac.T @ force
     gap = tip_position(chain.link_lengths, q) - target
-    kscale, lscale = _scales(chain)
-    tscale = max(kscale, float(np.max(np.abs(chain.joint_stiffness * (q - chain.initial_angles)))))
-    scaled = max(float(np.max(np.abs(torque))) / tscale, float(np.max(np.abs(gap))) / lscale)
+    # each joint's imbalance over its own rotational stiffness k_i + |F| R_i (an angle), so a
+    # soft joint in a stiff chain is held to the same accuracy; the gap over the length
+    lever = np.cumsum(chain.link_lengths[::-1])[::-1]
+    stiff = np.maximum(chain.joint_stiffness + float(np.hypot(*force)) * lever, 1e-300)
+    scaled = max(float(np.max(np.abs(torque) / stiff)), float(np.max(np.abs(gap))) / chain.total_length)
     return np.concatenate([torque, gap]), scaled
 
 
@@ -219,7 +221,11 @@ def _newton(
     chain: Chain, target: FloatArray, q_start: FloatArray, force_start: FloatArray | None = None,
     *, max_iter: int = 60, max_step: float = 0.5,
 ) -> _Solve:
-    """Damped Newton on the KKT system with a backtracking line search on ``|R|^2``."""
+    """Damped Newton on the KKT system with a backtracking line search on ``|R|^2``.
+
+    Stops after one full correction past the first residual under :data:`NEWTON_TOL`
+    (the residual alone is a step short of the accuracy Newton can give).
+    """
     q = np.asarray(q_start, dtype=float).copy()
     force = _multiplier(chain, q) if force_start is None else np.asarray(force_start, dtype=float).copy()
     n = q.size
@@ -228,8 +234,6 @@ def _newton(
     weights = np.concatenate([np.full(n, 1.0 / kscale), np.full(2, 1.0 / lscale)])
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007 - the count is reported
-        if scaled < NEWTON_TOL:
-            break
         jac = tip_jacobian(chain.link_lengths, q)
         kkt = np.zeros((n + 2, n + 2))
         kkt[:n, :n] = _hessian(chain, q, force)
@@ -240,6 +244,11 @@ def _newton(
         except np.linalg.LinAlgError:
             step = np.linalg.lstsq(kkt, -r, rcond=None)[0]
         if not np.all(np.isfinite(step)):
+            break
+        if scaled < NEWTON_TOL:  # converged: one last full correction, kept unless it hurts
+            r_new, s_new = _residual(chain, q + step[:n], force + step[n:], target)
+            if s_new <= max(scaled, NEWTON_TOL):
+                q, force, r, scaled = q + step[:n], force + step[n:], r_new, s_new
             break
         big = float(np.max(np.abs(step[:n])))
         t = min(1.0, max_step / big) if big > 0 else 1.0
