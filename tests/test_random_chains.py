@@ -296,7 +296,8 @@ def compare(chains: list[Chain], steps: int | None = None) -> dict[str, float]:
             "angle": worst_q}
 
 
-FINDINGS = {  # numerical-verification.md: F1 (wrong start), F2 (knee jump), F2b (mirror buckle), F2c (false snap)
+# numerical-verification.md: F1 (wrong start), F2 (knee jump), F2b (mirror buckle), F2c (false snap)
+FINDINGS = {
     "F1": ([1.0514, 1.1397, 1.581], [4.568, 1.9333, 4.7823], [-0.7496, 0.0856, -0.0268]),
     "F2": ([1.0593779220229178, 0.7605691007150222, 1.9720139908814263, 1.9846893887442054],
            [1.5764884664466512, 2.5911177165764006, 3.0949947006248935, 1.515090918130264],
