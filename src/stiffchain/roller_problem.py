@@ -83,20 +83,23 @@ class RollerProblem:
 
         ``r`` is in link angles; the imbalance at joint ``i`` is its tail sum
         ``sum_{j >= i} r_j``.  Joint ``i`` is measured against the moment of the tip
-        force about it (``|F| sum_{j >= i} L_j``) plus its spring torque at the size of
-        its angles (``k_i (|theta_i| + |theta_{i-1}| + |q0_i|)``, the rounding of the spring
-        term): a soft joint is not judged by the stiffest one.  The roller row is
-        relative to the total length.
+        force about it (``|F| sum_{j >= i} L_j``), its spring torque at the size of its
+        angles (``k_i (|theta_i| + |theta_{i-1}| + |q0_i|)``, the rounding of the spring
+        term) and the spring torques the tail sum adds up: a soft joint is not judged by
+        the stiffest one.  The roller row is relative to the total length.
         """
         if r is None:
             r = self.residual(u, lam)
         chain = self.chain
-        theta = np.abs(u[:-1])
+        theta = u[:-1]
         imbalance = np.abs(np.cumsum(r[-2::-1])[::-1])
         arm = np.cumsum(chain.link_lengths[::-1])[::-1]
-        angles = theta + np.abs(chain.initial_angles)
-        angles[1:] += theta[:-1]
-        scale = float(np.hypot(lam, u[-1])) * arm + chain.joint_stiffness * angles
+        angles = np.abs(theta) + np.abs(chain.initial_angles)
+        angles[1:] += np.abs(theta[:-1])
+        springs = np.abs(chain.joint_stiffness * (np.diff(theta, prepend=0.0) - chain.initial_angles))
+        # the tail sum carries the rounding of the spring torques it adds up (a passive joint at no load)
+        scale = (float(np.hypot(lam, u[-1])) * arm + chain.joint_stiffness * angles
+                 + np.cumsum(springs[::-1])[::-1])
         ratio = np.divide(imbalance, scale, out=np.where(imbalance > 0, np.inf, 0.0), where=scale > 0)
         return max(float(ratio.max()), abs(float(r[-1])) / chain.total_length)
 
