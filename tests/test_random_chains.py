@@ -130,7 +130,7 @@ def _newton(lengths: FloatArray, k: FloatArray, q0: FloatArray, target: FloatArr
             step = np.array([np.linalg.lstsq(a, -b, rcond=None)[0] for a, b in zip(kkt, r, strict=True)])
         step[~np.isfinite(step).all(axis=1)] = np.nan
         q, force = q + step[:, :n], force + step[:, n:]
-        small = np.abs(step[:, :n]).max(axis=1) <= 1e-11 * (1 + np.abs(q).max(axis=1))  # then the error is ~eps
+        small = np.abs(step[:, :n]).max(axis=1) <= 1e-11 * (1 + np.abs(q).max(axis=1))  # then error ~ eps
         done = done | (small & (it > 0))
         if done.all():
             break
