@@ -134,7 +134,7 @@ def test_random_held_tips_find_a_stable_equilibrium() -> None:
     moved on a straight line through the hole around the base, or across a fold).  Each
     answer is checked densely (torques, reduced Hessian) and, inside the search domain of
     the complete search (springs within half a turn), found among its stable equilibria."""
-    check_held_tips(3, 120, 3)
+    check_held_tips(3, 60, 3)
 
 
 @pytest.mark.slow

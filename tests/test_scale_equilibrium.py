@@ -25,6 +25,14 @@ PAIRS = [(ck, cl) for ck, cl in itertools.product(FACTORS, FACTORS) if (ck, cl) 
 SOME_PAIRS = [(1e-6, 1e6), (1e6, 1e-6), (1e6, 1e6), (1e-6, 1e-6), (1e3, 1.0), (1.0, 1e-3)]
 
 
+def quick(pairs: list[tuple[float, float]], keep: int) -> list[object]:
+    """The first ``keep`` pairs in the default run, the others in the slow run."""
+    return [p if i < keep else pytest.param(*p, marks=pytest.mark.slow) for i, p in enumerate(pairs)]
+
+
+CORNERS_FIRST = SOME_PAIRS + [p for p in PAIRS if p not in SOME_PAIRS]
+
+
 def scaled(chain: Chain, ck: float, cl: float) -> Chain:
     return Chain(chain.link_lengths * cl, chain.joint_stiffness * ck, initial_angles=chain.initial_angles,
                  tip=chain.tip)
@@ -86,7 +94,7 @@ def bent_chain(seed: int, n: int) -> Chain:
     return Chain(rng.uniform(0.5, 2.0, n), rng.uniform(0.5, 5.0, n), initial_angles=rng.uniform(-0.6, 0.6, n))
 
 
-@pytest.mark.parametrize("ck,cl", PAIRS)
+@pytest.mark.parametrize("ck,cl", quick(CORNERS_FIRST, 6))
 def test_solve_equilibrium_is_scale_invariant(ck: float, cl: float) -> None:
     for seed in range(3):
         chain = bent_chain(seed, 4)
@@ -117,7 +125,7 @@ def test_solve_equilibrium_is_scale_invariant(ck: float, cl: float) -> None:
     same_equilibrium(a, b, ck, cl, rtol=1e-6)
 
 
-@pytest.mark.parametrize("ck,cl", SOME_PAIRS)
+@pytest.mark.parametrize("ck,cl", quick(SOME_PAIRS, 3))
 def test_all_equilibria_is_scale_invariant(ck: float, cl: float) -> None:
     chain = bent_chain(5, 3)
     big = scaled(chain, ck, cl)
@@ -143,7 +151,7 @@ def same_branch(a: sc.Branch, b: sc.Branch, ck: float, cl: float) -> None:
         assert np.isclose(eb.fx * cl / ck, ea.fx, rtol=1e-4)
 
 
-@pytest.mark.parametrize("ck,cl", SOME_PAIRS)
+@pytest.mark.parametrize("ck,cl", quick(SOME_PAIRS, 2))
 def test_global_and_followed_paths_are_scale_invariant(ck: float, cl: float) -> None:
     from stiffchain.io import load_model
 
@@ -167,7 +175,7 @@ def test_global_and_followed_paths_are_scale_invariant(ck: float, cl: float) -> 
     assert len(a.intervals) == len(b.intervals)
 
 
-@pytest.mark.parametrize("ck,cl", SOME_PAIRS)
+@pytest.mark.parametrize("ck,cl", quick(SOME_PAIRS, 3))
 def test_energy_map_is_scale_invariant(ck: float, cl: float) -> None:
     chain = bent_chain(2, 4)
     big = scaled(chain, ck, cl)
