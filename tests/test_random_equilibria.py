@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.special import ellipe, ellipk
 
 import stiffchain as sc
 from stiffchain.model import Chain
@@ -154,6 +155,15 @@ def test_cantilever_past_buckling_is_buckled_not_straight() -> None:
         assert eq.index == 0 and abs(eq.tip[1]) > 0.1, (ratio, eq.tip, eq.message)
         ref = reference_free(chain, np.array([-ratio * pcr, 0.0]), eq.joint_angles)
         assert np.max(np.abs(eq.tip - ref)) < 1e-12
+    # a long cantilever (the minimiser must cope with k ~ n): the elastica, alpha = 100 deg
+    n = 1000
+    a = 1.0 / n
+    chain = Chain.uniform(n, length=a, stiffness=1 / a, base_stiffness=2 / a, tip="free")
+    p = np.sin(np.radians(50.0))  # tip rotation 100 deg: P = K(p)^2 EI / l^2
+    big_k, big_e = ellipk(p * p), ellipe(p * p)
+    eq = sc.solve_equilibrium(chain, force=(-big_k ** 2, 0.0))
+    assert eq.index == 0
+    assert abs(eq.tip[0] - (2 * big_e / big_k - 1)) < 2e-6 and abs(abs(eq.tip[1]) - 2 * p / big_k) < 2e-6
     # an imperfect cantilever loaded past buckling (D4) and a warm start that lands straight
     chain = Chain.uniform(50, length=0.02, stiffness=50, tip="free")
     eq = sc.solve_equilibrium(chain, force=(-3.0, -0.001))

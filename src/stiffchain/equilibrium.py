@@ -395,7 +395,8 @@ def _descend(case: _Case, theta: FloatArray, nu: FloatArray, from_equilibrium: b
     From an unstable equilibrium the descent starts a little to both sides along its
     most unstable mode (a buckling mode past a bifurcation).  The potential is
     ``E - F . p`` with the dead load; the held coordinates are constraints.  A free tip
-    is minimised by a trust-region Newton-Krylov method (tridiagonal Hessian, any size),
+    is minimised by a trust-region Newton-Krylov method in relative angles (O(n) Hessian
+    products, any size),
     the constrained loadings by SLSQP (dense, up to :data:`DESCENT_MAX_LINKS` links).
     Each minimum is polished by :func:`_newton` and must be stable; the lowest is kept.
     """
@@ -421,8 +422,14 @@ def _descend(case: _Case, theta: FloatArray, nu: FloatArray, from_equilibrium: b
     unit, length = _torque_unit(case), chain.total_length
 
     def potential(t: FloatArray) -> float:
-        p = tip_position(chain.link_lengths, relative_angles(t))
-        return (chain.strain_energy(relative_angles(t)) - float(load @ p)) / unit
+        # measured from ``theta`` with differences formed without cancellation: the
+        # minimiser compares values that differ in their last digits on long chains
+        q, q_ref = relative_angles(t), relative_angles(theta)
+        dq = q - q_ref
+        strain = 0.5 * float(np.sum(chain.joint_stiffness * dq * (q + q_ref - 2 * chain.initial_angles)))
+        half, mean = 0.5 * (t - theta), 0.5 * (t + theta)
+        dp = 2.0 * np.sin(half) * np.array([-np.sin(mean), np.cos(mean)])
+        return (strain - float(load @ (dp @ chain.link_lengths))) / unit
 
     def gradient(t: FloatArray) -> FloatArray:
         return equilibrium_residual(chain, t, load) / unit
@@ -441,9 +448,12 @@ def _descend(case: _Case, theta: FloatArray, nu: FloatArray, from_equilibrium: b
     for t0 in starts:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            if case.m == 0:
-                out = minimize(potential, t0, jac=gradient, hessp=hessp, method="trust-krylov",
-                               options={"gtol": 1e-10, "maxiter": 500})
+            if case.m == 0:  # in relative angles: the Hessian is k plus a small load term there
+                out = minimize(lambda q: potential(np.cumsum(q)), relative_angles(t0),
+                               jac=lambda q: _reverse_cumsum(gradient(np.cumsum(q))),
+                               hessp=lambda q, x: _reverse_cumsum(hessp(np.cumsum(q), np.cumsum(x))),
+                               method="trust-krylov", options={"gtol": 1e-10, "maxiter": 500})
+                out.x = np.cumsum(out.x)
             else:
                 out = minimize(potential, t0, jac=gradient, method="SLSQP",
                                constraints=[{"type": "eq", "fun": gap, "jac": lambda t: constraint_rows(
@@ -463,6 +473,12 @@ def _descend(case: _Case, theta: FloatArray, nu: FloatArray, from_equilibrium: b
         if best is None or value < best[0]:
             best = (value, (t2, n2, res))
     return None if best is None else best[1]
+
+
+def _reverse_cumsum(x: FloatArray) -> FloatArray:
+    """``C^T x`` for ``theta = C q`` (``C`` the cumulative sum): link-angle to joint torques."""
+    out: FloatArray = np.cumsum(x[::-1])[::-1]
+    return out
 
 
 def _torque_unit(case: _Case) -> float:
