@@ -24,11 +24,16 @@ Each Newton step solves the KKT matrix ``[[H, B^T], [B, 0]]`` (``H`` tridiagonal
 the ``m x n`` constraint rows) by :func:`stiffchain.stability.bordered_solve`: one
 tridiagonal factorisation and an ``m x m`` Schur complement, O(n).  The step is damped:
 the largest change of a link angle is limited and a backtracking line search on the
-scaled KKT residual accepts it.  Without a starting guess the load (or the tip position)
-is applied in increments from the unloaded state, so the solution found is the one
-connected to the unloaded chain; a converged point far from its guess (more than
-``JUMP_RATIO`` full Newton steps, or beyond the step limit after damped steps) is
-flagged (``status = 1``) because it may sit on another branch.
+dimensionless KKT residual (each joint's torque imbalance over its own stiffness
+``k_i + |F| R_i``, tip gaps over the length) accepts it; Newton stops once that residual
+meets ``tol`` and a last full correction has been applied.  Without a starting guess the
+load (or the tip position, in polar coordinates about the base) is applied in increments
+from the unloaded state, so the solution found is the one connected to the unloaded
+chain; a converged point far from its guess (more than ``JUMP_RATIO`` full Newton steps,
+or beyond the step limit after damped steps) is flagged (``status = 1``) because it may
+sit on another branch.  Where loading ends unstable or fails (a bifurcation or a fold on
+the way), the potential is minimised from there and the stable state reached is
+returned, flagged.
 """
 
 from __future__ import annotations
