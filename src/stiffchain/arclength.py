@@ -29,6 +29,7 @@ __all__ = ["trace_path"]
 FloatArray = NDArray[np.float64]
 FORCE_LIMIT = 1e4  # stop when the tip force exceeds this many force scales (a locked chain)
 STALL_STEPS = 40  # stop when the control moved less than 1e-3 of what was asked in this many steps
+STALL_FORCE = 10.0  # ... while the tip force, above this many force scales, at least doubled
 MAX_TURN = 0.35  # largest angle (rad, in the scaled metric) between successive tangents
 MAX_CORRECTION = 0.5  # largest corrector distance from the predicted point, as a fraction of the step
 MAX_EIGEN_CHANGE = 0.05  # largest change of the smallest reduced eigenvalue in one step, relative to |H|
@@ -59,8 +60,11 @@ def _run(tr: _Tracer, first: _Node, end: float, targets: Sequence[float], steps:
     unit = tr.unit
     c_first = tr.value(first.u, first.lam)
     direction = 1.0 if end >= c_first else -1.0
-    pending = sorted((t for t in targets if direction * (t - c_first) > 1e-14 * unit),
-                     key=lambda t: direction * t)
+    pending: list[float] = []
+    ahead = (t for t in targets if direction * (t - c_first) > 1e-14 * unit)
+    for t in sorted(ahead, key=lambda t: direction * t):
+        if not pending or abs(t - pending[-1]) > 1e-14 * max(unit, abs(t)):
+            pending.append(t)  # repeated targets are one point (else a zero step, a duplicate point)
     if not pending or abs(pending[-1] - end) > 1e-14 * max(unit, abs(end)):
         pending.append(end)
     span = abs(end - c_first)
@@ -99,6 +103,14 @@ def _run(tr: _Tracer, first: _Node, end: float, targets: Sequence[float], steps:
         gun, gln = tr.gradient(new.u, new.lam)
         folded = slope * float(np.dot(gun, new.tangent[:-1]) + gln * new.tangent[-1]) < 0
         index_a, index_b = node.point.index, new.point.index
+        if folded and index_a == index_b >= 0:
+            # at a real fold of the control the reduced Hessian is singular, so the index
+            # changes: a turn without one is a jump onto a nearby branch (the predictor
+            # overshot a knee sharper than the step, near an imperfect bifurcation)
+            ds = 0.5 * step
+            if ds < ds_min:
+                return nodes, 1, f"step size fell below {ds_min:g} at {tr.control}={c_now:.6g}"
+            continue
         changed = folded or (index_a != index_b and min(index_a, index_b) >= 0)
         if changed and (suspect is None or step > min(suspect / FOLD_CONFIRM * (1 + 1e-9), CROSSING_STEP)):
             # unconfirmed fold or index change: home in on it (each sighting by a step longer
@@ -162,14 +174,23 @@ def _checked(tr: _Tracer, node: _Node, solved: tuple[FloatArray, float], up: Flo
 
 
 def _stalled(tr: _Tracer, nodes: list[_Node], end: float, dc_max: float) -> bool:
-    """The control moved less than 1e-3 of what was asked over the last ``STALL_STEPS`` steps.
+    """A lock-up: the control stalls while the tip force grows far past the force scale.
 
-    What was asked is the way left, or ``STALL_STEPS`` steps of the largest control step
-    ``dc_max`` if that is shorter (dense targets ask for short steps).
+    Stalled: the control moved less than 1e-3 of what was asked over the last
+    ``STALL_STEPS`` steps (the way left, or ``STALL_STEPS`` steps of the largest control
+    step ``dc_max`` if that is shorter: dense targets ask for short steps).  A locked
+    chain resists with an unbounded force, so the stall counts only if the force is
+    above ``STALL_FORCE`` force scales and at least doubled over those steps; a nearly
+    straight chain that sits at its buckling load while dx barely moves is not locked.
     """
-    now = tr.value(nodes[-1].u, nodes[-1].lam)
-    before = tr.value(nodes[-STALL_STEPS].u, nodes[-STALL_STEPS].lam)
-    return abs(now - before) < 1e-3 * min(abs(end - now), STALL_STEPS * dc_max)
+    old, last = nodes[-STALL_STEPS], nodes[-1]
+    now = tr.value(last.u, last.lam)
+    before = tr.value(old.u, old.lam)
+    if abs(now - before) >= 1e-3 * min(abs(end - now), STALL_STEPS * dc_max):
+        return False
+    f_now = float(np.hypot(last.lam, last.u[-1]))
+    f_before = float(np.hypot(old.lam, old.u[-1]))
+    return f_now > STALL_FORCE * tr.force_scale and f_now >= 2.0 * f_before
 
 
 
@@ -197,7 +218,14 @@ def _start_node(tr: _Tracer, u: FloatArray, lam: float, guess: FloatArray, direc
     the sign of the weighted product with ``guess`` can differ and send the trace the
     wrong way (into tension instead of shortening).
     """
-    t = tr.tangent(u, lam, guess / np.sqrt(tr.dot(guess, guess)))
+    try:
+        t = tr.tangent(u, lam, guess / np.sqrt(tr.dot(guess, guess)))
+    except ConvergenceError:
+        # a nearly straight chain: the control's gradient is almost orthogonal to the path
+        # (which starts along the force), so it makes a singular row; use the force instead
+        along = np.zeros(u.size + 1)
+        along[-1] = 1.0
+        t = tr.tangent(u, lam, along / np.sqrt(tr.dot(along, along)))
     gu, gl = tr.gradient(u, lam)
     rate = float(np.dot(gu, t[:-1]) + gl * t[-1])
     if direction * rate < 0:

@@ -135,7 +135,13 @@ def _event(kind: str, tr: _Tracer, point: Equilibrium, detail: str) -> Event:
 
 
 def _quasi_buckling(tr: _Tracer, nodes: list[_Node]) -> list[Event]:
-    """Sharp positive local minima of the smallest eigenvalue on stable stretches."""
+    """Sharp positive local minima of the smallest eigenvalue on stable stretches.
+
+    A minimum seen on the points is believed only if refinement between its neighbours
+    finds it strictly inside (not at a neighbour: coincident or badly placed points are no
+    minimum); the peaks it is compared with are refined too where they lie between points,
+    so that neither depends on where the requested points fall.
+    """
     out: list[Event] = []
     mu = np.array([nd.point.min_eigenvalue for nd in nodes])
     stable = np.array([nd.point.index == 0 for nd in nodes])
@@ -144,16 +150,18 @@ def _quasi_buckling(tr: _Tracer, nodes: list[_Node]) -> list[Event]:
             continue
         if not (mu[i] < mu[i - 1] and mu[i] <= mu[i + 1] and mu[i] > 0):
             continue
+        point = _extremum(tr, nodes[i - 1], nodes[i], nodes[i + 1], 1.0)
+        if point is None or not 0 < point.min_eigenvalue <= mu[i]:
+            continue
         lo = i
         while lo > 0 and stable[lo - 1]:
             lo -= 1
         hi = i
         while hi < len(nodes) - 1 and stable[hi + 1]:
             hi += 1
-        left, right = float(np.max(mu[lo:i + 1])), float(np.max(mu[i:hi + 1]))
-        if mu[i] > QUASI_BUCKLING_FRACTION * min(left, right):
+        left, right = (_peak(tr, nodes, mu, a, b) for a, b in ((lo, i), (i, hi)))
+        if point.min_eigenvalue > QUASI_BUCKLING_FRACTION * min(left, right):
             continue
-        point = _minimise_eigenvalue(tr, nodes[i - 1], nodes[i], nodes[i + 1])
         out.append(_event("quasi_buckling", tr, point,
                           f"smallest eigenvalue {point.min_eigenvalue:.4g} (left peak {left:.4g}, "
                           f"right peak {right:.4g}); tangent stiffness {point.tangent_stiffness:.4g}"))
@@ -161,10 +169,27 @@ def _quasi_buckling(tr: _Tracer, nodes: list[_Node]) -> list[Event]:
 
 
 
-def _minimise_eigenvalue(tr: _Tracer, a: _Node, m: _Node, b: _Node) -> Equilibrium:
+def _peak(tr: _Tracer, nodes: list[_Node], mu: FloatArray, lo: int, hi: int) -> float:
+    """The largest smallest-eigenvalue on nodes ``lo..hi``, refined if it lies between nodes."""
+    j = lo + int(np.argmax(mu[lo:hi + 1]))
+    if lo < j < hi:
+        point = _extremum(tr, nodes[j - 1], nodes[j], nodes[j + 1], -1.0)
+        if point is not None:
+            return max(float(mu[j]), point.min_eigenvalue)
+    return float(mu[j])
+
+
+
+def _extremum(tr: _Tracer, a: _Node, m: _Node, b: _Node, sign: float) -> Equilibrium | None:
+    """The minimum (``sign = 1``) or maximum (-1) of the smallest eigenvalue between ``a`` and ``b``.
+
+    None unless the control at ``m`` lies strictly between those at ``a`` and ``b`` and
+    the extremum found lies strictly inside (a minimum at an end is not a local one).
+    """
     ca, cm, cb = (tr.value(nd.u, nd.lam) for nd in (a, m, b))
-    if not (min(ca, cb) < cm < max(ca, cb)):
-        return m.point
+    tol = 1e-10 * max(tr.unit, abs(cm))
+    if not (min(ca, cb) + tol < cm < max(ca, cb) - tol):
+        return None
     cache: dict[float, tuple[FloatArray, float]] = {}
 
     def solve_at(c: float) -> tuple[FloatArray, float] | None:
@@ -185,9 +210,12 @@ def _minimise_eigenvalue(tr: _Tracer, a: _Node, m: _Node, b: _Node) -> Equilibri
         solved = solve_at(c)
         if solved is None:
             return float("inf")
-        return _reduced(tr, solved[0], solved[1], 1)
+        return sign * _reduced(tr, solved[0], solved[1], 1)
 
-    res = minimize_scalar(f, bounds=(min(ca, cb), max(ca, cb)), method="bounded",
-                          options={"xatol": 1e-10 * max(tr.unit, abs(cm))})
-    best = cache.get(float(res.x)) or solve_at(float(res.x))
-    return m.point if best is None else tr.equilibrium(*best)
+    lo, hi = min(ca, cb), max(ca, cb)
+    res = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": tol})
+    x = float(res.x)
+    if not (lo + 10 * tol < x < hi - 10 * tol) or f(x) > f(cm):
+        return None
+    best = cache.get(x) or solve_at(x)
+    return None if best is None else tr.equilibrium(*best)

@@ -91,6 +91,7 @@ def curve(
         raise InputError("chain", chain, "must be a stiffchain.Chain")
     if dx_values is None:
         end = default_dx_max(chain) if dx_max is None else as_scalar("dx_max", dx_max)
+        check_shortening(chain, end, "dx_max")
         points = _check_steps(points, "points")
         values = np.linspace(0.0, end, points) if points > 1 else np.array([end])
     else:

@@ -32,7 +32,8 @@ def check_shortening(chain: Chain, dx: float, name: str) -> None:
     """Raise :class:`InputError` naming ``name`` unless the tip can be held at shortening ``dx``.
 
     Refused: beyond the reach of the rigid links, lengthening a straight chain, the edge
-    of the reach (fully stretched: an infinite force) and the tip on a pinned base.
+    of the reach (fully stretched: an infinite force; only for tips further from the base
+    than at rest, so ``dx = 0`` always passes) and the tip on a pinned base.
     """
     x0, y0 = unloaded_tip(chain)
     x = x0 - dx
@@ -42,7 +43,9 @@ def check_shortening(chain: Chain, dx: float, name: str) -> None:
                          "of the chain (links are rigid)")
     if chain.is_straight and dx < 0:
         raise InputError(name, dx, "a straight chain of rigid links cannot lengthen")
-    if chain.total_length - reach <= _edge(chain) and not (chain.is_straight and dx == 0):
+    # only a state stretched beyond the unloaded one can sit at the edge: the unloaded tip
+    # of a nearly straight chain is at full stretch in floating point, and still valid
+    if chain.total_length - reach <= _edge(chain) and reach > float(np.hypot(x0, y0)):
         raise InputError(name, dx, f"puts the tip at x={x:.6g}, the edge of the reach "
                          f"{chain.total_length:g}: the chain would be fully stretched, which takes an "
                          "infinite force")
