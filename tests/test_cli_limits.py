@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from stiffchain.cli import main
-from stiffchain.limits import DENSE_MAX_LINKS, MAX_LINKS, MAX_MODEL_FILE_BYTES, MAX_POINTS
+from stiffchain.limits import DENSE_MAX_LINKS, MAX_LINKS, MAX_MODEL_FILE_BYTES, MAX_PATH_LINKS, MAX_POINTS
 
 
 def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
@@ -68,15 +68,15 @@ def test_the_ends_of_the_range_give_finite_forces_and_standard_json(
 
 @pytest.mark.parametrize("links", ["1000000000000", "1000000000", "100000000", str(MAX_LINKS + 1)])
 def test_chains_too_long_are_refused_from_the_number(capsys: pytest.CaptureFixture[str], links: str) -> None:
-    for name in ("critical", "curve"):
+    for name, limit in (("critical", MAX_LINKS), ("curve", MAX_PATH_LINKS)):
         code, _, err = run(capsys, name, "--links", links, "--stiffness", "1")
-        assert code == 2 and f"--links={links}" in err and "at most 10,000,000" in err
+        assert code == 2 and f"--links={links}" in err and f"at most {limit:,}" in err
 
 
 def test_dense_method_is_limited_in_links(capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = run(capsys, "critical", "--links", str(DENSE_MAX_LINKS + 1), "--stiffness", "1",
                        "--method", "dense")
-    assert code == 2 and "O(n^3)" in err and "method='structured'" in err
+    assert code == 2 and "O(n^3)" in err and "--method dense:" in err and "use --method structured" in err
 
 
 def test_memory_is_checked_before_the_chain_is_built(capsys: pytest.CaptureFixture[str]) -> None:

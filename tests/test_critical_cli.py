@@ -109,7 +109,7 @@ def test_console_entry_point_runs() -> None:
     ("argv", "words"),
     [
         (["critical", "--links", "100000", "--stiffness", "1", "--modes", "60000"], "GB of memory"),
-        (["critical", "--links", "30000", "--stiffness", "1", "--method", "dense"], "method='dense'"),
+        (["critical", "--links", "30000", "--stiffness", "1", "--method", "dense"], "--method dense:"),
     ],
 )
 def test_requests_too_large_are_refused_before_allocating(

@@ -16,7 +16,7 @@ class InputError(StiffchainError, ValueError):
         self.argument = argument
         self.value = value
         self.why = why
-        super().__init__(f"{argument}={_short(value)}: {why}")
+        super().__init__(f"{argument}: {why}" if value is None else f"{argument}={_short(value)}: {why}")
 
 
 class ModelFileError(InputError):

@@ -85,20 +85,29 @@ def build_chain(
         other = "links" if links is not None else "length"
         bare = named(other).rsplit(": ", 1)[-1]  # the key or flag alone, without the file name
         raise InputError(named("lengths"), lengths, f"give either it or {bare}, not both")
+    uniform = lengths is None
     if lengths is None:
         if links is None:
+            bare = named("lengths").rsplit(": ", 1)[-1]
             raise InputError(named("links"), None,
-                             f"give the number of links, or the list {named('lengths')}")
+                             f"is missing: give the number of links, or the list {bare}")
         if isinstance(links, bool) or not isinstance(links, (int, np.integer)) or links < 1:
             raise InputError(named("links"), links, "must be a positive whole number")
         if length is not None and not _is_number(length):
             raise InputError(named("length"), length, "must be a number")
         size = check_count(named("links"), links, MAX_LINKS, "see stiffchain.limits.MAX_LINKS")
+        if length is not None:  # a single value is checked as the user wrote it, not as n copies
+            _vector(named("length"), length, 1, positive=True)
         lengths = np.full(size, 1.0 if length is None else _float(named("length"), length))
     lengths_v = _vector(named("lengths"), lengths, None, positive=True)
     n = lengths_v.size
+    if tip == "roller" and n < 2:
+        raise InputError(named("links"), links, "a chain with its tip on a roller needs at least two links") \
+            if uniform else InputError(named("lengths"), lengths, "a chain with its tip on a roller needs at "
+                                       "least two links")
     if stiffness is None:
-        raise InputError(named("stiffness"), None, "give the joint stiffness (one number or one per joint)")
+        raise InputError(named("stiffness"), None, "is missing: give the joint stiffness (one number or one "
+                         "per joint)")
     k = _vector(named("stiffness"), stiffness, n, nonnegative=True).copy()
     if base_stiffness is not None:
         finite = _is_number(base_stiffness) and math.isfinite(_float(named("base_stiffness"), base_stiffness))
@@ -112,8 +121,12 @@ def build_chain(
     try:
         return Chain(lengths_v, k, q0, tip)  # type: ignore[arg-type]
     except InputError as exc:
-        spelled = {"link_lengths": "lengths", "joint_stiffness": "stiffness"}
-        raise InputError(named(spelled.get(exc.argument, exc.argument)), exc.value, exc.why) from None
+        key = {"link_lengths": "length" if uniform else "lengths", "joint_stiffness": "stiffness"}.get(
+            exc.argument, exc.argument)
+        given = {"length": length, "stiffness": stiffness}.get(key)  # one number: shown as written
+        value = given if _is_number(given) else exc.value
+        why = one_value_reason(exc.why) if _is_number(given) else exc.why
+        raise InputError(named(key), value, why) from None
 
 
 def chain_from_mapping(data: Mapping[str, Any], where: str = "model") -> ModelFile:
@@ -258,6 +271,16 @@ def _check_text(name: str, value: str, *, name_field: bool = False) -> None:
         raise ModelFileError(name, value, "must be a non-empty name without / or \\ (it names output files)")
 
 
+def one_value_reason(why: str) -> str:
+    """The vector check's reason said of one number (drops "entry 1 is -1; it")."""
+    if why.startswith("entry 1 is not finite"):
+        return "must be finite"
+    if not why.startswith("entry 1 is ") or "; " not in why:
+        return why
+    rest = why.split("; ", 1)[1]
+    return rest[3:] if rest.startswith("it ") else rest
+
+
 def _float(name: str, value: Any) -> float:
     """``value`` as a float; an integer too large for one is an :class:`InputError` naming ``name``."""
     try:
@@ -281,8 +304,13 @@ def _vector(
     name: str, value: Any, n: int | None, *, positive: bool = False, nonnegative: bool = False
 ) -> np.ndarray:
     """A vector of ``n`` entries (``None``: any length); one number stands for every entry."""
-    if _is_number(value):
-        value = np.full(n or 1, _float(name, value))
+    if _is_number(value):  # one number: checked and named as the user wrote it, then repeated
+        number = _float(name, value)
+        if not math.isfinite(number):
+            raise InputError(name, value, "must be finite (a number beyond about 1.8e308 reads as inf)")
+        if (positive and number <= 0) or (nonnegative and number < 0):
+            raise InputError(name, value, "must be positive" if positive else "must be zero or positive")
+        value = np.full(n or 1, number)
     if isinstance(value, np.ndarray) and value.dtype.kind == "f":
         return as_vector(name, value, n, positive=positive, nonnegative=nonnegative)
     if not isinstance(value, (list, tuple, np.ndarray)) or any(not _is_number(v) for v in value):

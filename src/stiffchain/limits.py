@@ -11,8 +11,8 @@ import numpy as np
 from .errors import InputError
 
 __all__ = [
-    "DENSE_MAX_LINKS", "MAGNITUDE_RANGE", "MAX_LINKS", "MAX_MODEL_FILE_BYTES", "MAX_POINTS",
-    "MEMORY_LIMIT", "check_count", "check_links", "check_points",
+    "DENSE_MAX_LINKS", "MAGNITUDE_RANGE", "MAX_LINKS", "MAX_MODEL_FILE_BYTES", "MAX_PATH_LINKS", "MAX_POINTS",
+    "MEMORY_LIMIT", "check_count", "check_links", "check_path_links", "check_points",
 ]
 
 MEMORY_LIMIT = 4e9
@@ -26,6 +26,13 @@ DENSE_MAX_LINKS = 1000
 """Links for ``method="dense"``: a non-symmetric eigen-solve, O(n^3) time and O(n^2) memory,
 takes about 1 s at 1000 links on a laptop core and grows eightfold per doubling; the
 structured method serves any size in O(n) per mode."""
+
+MAX_PATH_LINKS = 10_000
+"""Links of a followed path (``curve``, ``plot``): every point is a Newton solve and every step
+a stability check, so the cost grows with n times the points.  Measured on one laptop core:
+``curve --links 10000`` (21 points) 7 s, ``curve --links 100000 --points 5`` 26 s,
+``plot --links 20000`` 65 s and ``--links 100000`` several minutes; 1e7 links would run for hours.
+Buckling forces (``critical``) are served up to :data:`MAX_LINKS`."""
 
 MAX_POINTS = 100_000
 """Shortenings of one ``curve`` request: each is an equilibrium solve kept in memory with its
@@ -57,6 +64,12 @@ def check_count(name: str, value: object, limit: int, why: str, *, smallest: int
 def check_links(name: str, value: object) -> int:
     """A number of links within :data:`MAX_LINKS`, checked before any array is built."""
     return check_count(name, value, MAX_LINKS, "longer chains need gigabytes of working memory")
+
+
+def check_path_links(name: str, value: object) -> int:
+    """A number of links within :data:`MAX_PATH_LINKS`, for commands that follow a path."""
+    return check_count(name, value, MAX_PATH_LINKS, "following a path costs about a second per thousand "
+                       "links; stiffchain critical serves longer chains")
 
 
 def check_points(name: str, value: object) -> int:

@@ -179,6 +179,28 @@ def _branch_values(branch: Branch, component: Component, units: ChainUnits) -> t
     return x, y / units.force
 
 
+def _frame(ax: Any, branches: list[Branch], ys: list[FloatArray], refs: list[float], factor: float) -> None:
+    """Clip the force axis at ``factor`` times the reference force; name in the legend what leaves it."""
+    finite = np.concatenate([y[np.isfinite(y)] for y in ys])
+    if not finite.size:
+        return
+    ref = max(refs) if refs and max(refs) > 0 else float(np.percentile(np.abs(finite), 90))
+    limit = factor * ref
+    if not limit > 0 or float(np.max(np.abs(finite))) <= limit:
+        return
+    low, high = float(np.min(finite)), float(np.max(finite))
+    pad = 0.05 * limit
+    ax.set_ylim(max(low, -limit) - pad, min(high, limit) + pad)
+    out: dict[str, float] = {}
+    for branch, y in zip(branches, ys, strict=True):
+        y = y[np.isfinite(y)]
+        if y.size and float(np.max(np.abs(y))) > limit:
+            name = branch.label or "path"
+            out[name] = max(out.get(name, 0.0), float(y[np.argmax(np.abs(y))]), key=abs)
+    for name, extreme in out.items():
+        ax.plot([], [], linestyle="none", label=f"{name} leaves the frame (to {extreme:.3g})")
+
+
 def plot_force_deflection(
     branches: Branch | Iterable[Branch],
     ax: Any = None,
@@ -187,6 +209,7 @@ def plot_force_deflection(
     events: bool = True,
     labels: bool = True,
     color_by: Literal["auto", "stability", "branch"] = "auto",
+    frame: float | None = None,
 ) -> Any:
     """Force against tip shortening for one or more paths.
 
@@ -213,6 +236,12 @@ def plot_force_deflection(
         label share the colour and the entry), line style still by stability, and the
         legend says which style is which; ``"auto"`` (default): ``"branch"`` when the
         branches carry two or more distinct labels, else ``"stability"``.
+    frame
+        If given, the force axis ends at ``frame`` times the largest force at an event
+        (the critical forces of a straight chain), or without one ``frame`` times the 90th
+        percentile of the forces drawn, when the data go further: a branch that locks up near full
+        shortening then does not squash the others flat.  The legend says which branch
+        leaves the frame and how far it goes.  Default: the axis holds all the data.
 
     Returns
     -------
@@ -237,8 +266,11 @@ def plot_force_deflection(
     seen_stability: set[bool] = set()
     seen_labels: set[str] = set()
     seen_events: set[str] = set()
+    ys: list[FloatArray] = []
+    refs: list[float] = []
     for b_index, branch in enumerate(drawn):
         x, y = _branch_values(branch, component, units)
+        ys.append(y)
         flags = [p.stable for p in branch.points]
         colour = colours.get(branch.label, cycle[b_index % len(cycle)])
         for start, stop, stable in _runs(flags):
@@ -266,6 +298,7 @@ def plot_force_deflection(
                     ex, ey = event.dx / units.length, -event.fx / units.force
                 label = spec["label"] if event.kind not in seen_events else None
                 seen_events.add(event.kind)
+                refs.append(abs(float(ey)))
                 ax.plot([ex], [ey], linestyle="none", marker=spec["marker"], color=spec["color"],
                         markersize=8, markeredgecolor="black", markeredgewidth=0.6, label=label, zorder=5)
     if mode == "branch":  # which line style means what: grey proxies, no data
@@ -273,6 +306,8 @@ def plot_force_deflection(
             style = stability_style(stable)
             style["color"] = "0.35"
             ax.plot([], [], label="stable (solid)" if stable else "unstable (dashed)", **style)
+    if frame is not None:
+        _frame(ax, drawn, ys, refs, frame)
     ls, fs = units.length_symbol, units.force_symbol
     ax.set_xlabel(rf"tip shortening $\delta_x / {ls}$")
     ax.set_ylabel(rf"compression $-f_x / ({fs})$" if component == "fx" else rf"lateral force $f_y / ({fs})$")

@@ -200,7 +200,6 @@ def reproduce(
     _check_out(target)
     chosen = tuple(STEPS if steps is None else steps)
     say = progress or (lambda _line: None)
-    target.parent.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     with _locked(target):
         _clean_leftovers(target)
@@ -268,6 +267,8 @@ def _check_out(out: Path) -> None:
         raise InputError("--out", str(out), "exists and is not a folder")
     if kind == "foreign":
         raise InputError("--out", str(out), "exists and is not a stiffchain report; choose another folder")
+    if not out.parent.is_dir():  # as for every other output: the folder is made, its parent is not
+        raise InputError("--out", str(out), f"folder {str(out.parent)!r} does not exist")
 
 
 def _kind(path: Path) -> str:

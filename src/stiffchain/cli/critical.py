@@ -48,6 +48,20 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Solve and print; return the exit code (1 if a residual check failed)."""
+    try:
+        return _run(args)
+    except InputError as exc:  # the library's keyword spelled as the command-line flag
+        if exc.argument not in ("method", "modes"):
+            raise
+        why = exc.why.replace("use method='structured'", "use --method structured")
+        if exc.argument == "method":  # shown as typed: --method dense
+            raise InputError(f"--method {exc.value}", None, why) from None
+        raise InputError(f"--{exc.argument}", exc.value, why) from None
+
+
+def _run(args: argparse.Namespace) -> int:
+    if args.per_joint and not args.json:
+        raise InputError("--per-joint", None, "goes with --json (the table has no per-joint arrays)")
     links = _links_asked(args)
     if links is not None:  # refuse from the sizes alone, before the chain is built
         check_request(links, args.modes or min(links, 10), args.method)
@@ -112,7 +126,8 @@ def _finite(value: Any) -> Any:
 def _table(name: str, result: Any, sens: Any) -> str:
     chain = result.chain
     lines = [
-        f"{name}: {chain.n} links, total length {chain.total_length:g}, tip {chain.tip}",
+        f"{name}: {chain.n} link{'s' if chain.n != 1 else ''}, total length {chain.total_length:g}, "
+        f"tip {chain.tip}",
         f"method {result.method} ({result.solver}), {len(result.modes)} of {result.total_modes} modes, "
         f"max residual {result.max_residual:.1e}",
         "",

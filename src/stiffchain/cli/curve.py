@@ -25,7 +25,7 @@ from ..observed import global_path
 from ..output import branch_rows, check_target, write_csv
 from ..path import Branch
 from ..reach import at_pinned_base, check_shortening
-from .options import add_chain_options, chain_from_args
+from .options import add_chain_options, chain_from_args, check_dx_max
 
 __all__ = ["register", "run"]
 
@@ -67,8 +67,11 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Compute, print, and write the CSV if asked; return the exit code."""
-    name, chain = chain_from_args(args)
+    name, chain = chain_from_args(args, path=True)
     inputs = [args.model] if args.model is not None and Path(args.model).is_file() else []
+    if args.csv == "-":
+        raise InputError("--csv", "-", "give a file name (standard output already gets the table, or the "
+                         "points with --json)")
     if args.csv is not None:
         check_target(args.csv, "--csv", inputs=inputs)  # refuse a bad target before computing
     if chain.tip != "roller":
@@ -83,8 +86,7 @@ def run(args: argparse.Namespace) -> int:
         values = np.asarray(args.at, dtype=float)
     else:
         dx_max = default_dx_max(chain) if args.dx_max is None else float(args.dx_max)
-        if not math.isfinite(dx_max) or dx_max == 0:
-            raise InputError("--dx-max", dx_max, "must be finite and nonzero")
+        check_dx_max(chain, dx_max)
         values = np.linspace(0.0, dx_max, args.points) if args.points > 1 else np.array([dx_max])
     flag = "--at" if args.at is not None else "--dx-max"
     if not np.all(np.isfinite(values)):
@@ -219,7 +221,7 @@ def _table(name: str, chain: Chain, branch: Branch, path: str) -> str:
         f"{name}: {chain.n} links, total length {chain.total_length:g}, tip on its roller; path {path}",
         "forces applied to the tip (compression: fx < 0); dx = x0 - x shortening",
         "",
-        f"{'dx':>10} {'fx':>13} {'fy':>11} {'index':>5} {'stable':<6} {'dfx/dx':>11} {'shape':<8} "
+        f"{'dx':>10} {'fx':>13} {'fy':>11} {'index':>5} {'stable':<6} {'d(-fx)/ddx':>11} {'shape':<8} "
         f"{'signs':<8}",
     ]
     for p in branch.points:

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 from ..errors import InputError
-from ..io import build_chain, load_model
-from ..limits import check_links
+from ..io import build_chain, load_model, one_value_reason
+from ..limits import check_links, check_path_links
 from ..model import TIP_CONDITIONS, Chain
+from ..reach import at_pinned_base, check_shortening
 
-__all__ = ["add_chain_options", "chain_from_args"]
+__all__ = ["add_chain_options", "chain_from_args", "check_dx_max"]
 
 FLAG_NAMES = {
     "lengths": "--lengths", "links": "--links", "length": "--length",
@@ -41,8 +43,12 @@ def add_chain_options(parser: argparse.ArgumentParser, *, initial_angles: bool =
                        help="tip condition (default roller; overrides the model file)")
 
 
-def chain_from_args(args: argparse.Namespace) -> tuple[str, Chain]:
-    """The chain the user asked for and a name for it; errors name the flag."""
+def chain_from_args(args: argparse.Namespace, *, path: bool = False) -> tuple[str, Chain]:
+    """The chain the user asked for and a name for it; errors name the flag.
+
+    ``path``: the command follows a path, so the chain must lie within
+    :data:`~stiffchain.limits.MAX_PATH_LINKS` (checked from the flags before anything is built).
+    """
     flags = [f for f in ("lengths", "links", "length", "stiffness", "base_stiffness", "initial_angles")
              if getattr(args, f, None) is not None]
     if args.model is not None:
@@ -51,6 +57,8 @@ def chain_from_args(args: argparse.Namespace) -> tuple[str, Chain]:
                              "give a model file or chain flags, not both")
         model = load_model(args.model)
         chain = model.chain
+        if path:
+            check_path_links(f"{model.source}: links", chain.n)
         if args.tip is not None and args.tip != chain.tip:
             from dataclasses import replace
 
@@ -68,10 +76,16 @@ def chain_from_args(args: argparse.Namespace) -> tuple[str, Chain]:
         raise InputError("--links", None, "give the number of links, or --lengths for each link")
     stiffness: list[float] | None = args.stiffness
     if stiffness is None:
-        raise InputError("--stiffness", None, "give the joint stiffness (one value or one per joint)")
+        raise InputError("--stiffness", None,
+                         "is required: give the joint stiffness (one value or one per joint)")
     angles: list[float] | None = getattr(args, "initial_angles", None)
+    check = check_path_links if path else check_links
     if links is not None:  # refused from the number alone, before any list is built
-        check_links("--links", links)
+        check("--links", links)
+        if links < 2 and (args.tip or "roller") == "roller":
+            raise InputError("--links", links, "a chain with its tip on a roller needs at least two links")
+    elif lengths is not None:
+        check("--lengths", len(lengths))
     if lengths is None and len(stiffness) == 1 and (angles is None or len(angles) == 1):
         chain = _uniform(links, length, stiffness[0], args.base_stiffness, angles, args.tip or "roller")
     else:
@@ -82,7 +96,7 @@ def chain_from_args(args: argparse.Namespace) -> tuple[str, Chain]:
             initial_angles=angles[0] if angles is not None and len(angles) == 1 else angles,
             tip=args.tip or "roller", names=FLAG_NAMES,
         )
-    return f"chain of {chain.n} links", chain
+    return f"chain of {chain.n} link{'s' if chain.n != 1 else ''}", chain
 
 
 def _uniform(links: int | None, length: float | None, stiffness: float, base_stiffness: float | None,
@@ -97,5 +111,18 @@ def _uniform(links: int | None, length: float | None, stiffness: float, base_sti
             base_stiffness=base_stiffness, initial_angles=None if angles is None else angles[0],
             tip=tip,  # type: ignore[arg-type]
         )
-    except InputError as exc:
-        raise InputError(flags.get(exc.argument, exc.argument), exc.value, exc.why) from None
+    except InputError as exc:  # every value here is one number: shown as typed, without "entry 1 is"
+        why = one_value_reason(exc.why)
+        value = {"--length": length, "--stiffness": stiffness}.get(flags.get(exc.argument, ""), exc.value)
+        raise InputError(flags.get(exc.argument, exc.argument), value, why) from None
+
+
+def check_dx_max(chain: Chain, dx_max: float) -> float:
+    """``--dx-max`` checked the same way by every command that follows a path: finite, nonzero and
+    within the chain's reach (:func:`~stiffchain.reach.check_shortening`); the pinned base is allowed
+    here, commands leave that one point out."""
+    if not math.isfinite(dx_max) or dx_max == 0:
+        raise InputError("--dx-max", dx_max, "must be finite and nonzero")
+    if not at_pinned_base(chain, dx_max):
+        check_shortening(chain, dx_max, "--dx-max")
+    return float(dx_max)

@@ -31,7 +31,7 @@ from ..plotting import (
     units_caption,
 )
 from ..recorder import new_figure
-from .options import add_chain_options, chain_from_args
+from .options import add_chain_options, chain_from_args, check_dx_max
 
 __all__ = ["register", "run"]
 
@@ -63,10 +63,7 @@ def register(sub: Any) -> None:
 
 
 def _check(args: argparse.Namespace, chain: Chain) -> tuple[float, float]:
-    dx_max = args.dx_max if args.dx_max is not None else default_dx_max(chain)
-    if not math.isfinite(dx_max) or dx_max == 0 or abs(dx_max) >= chain.total_length:
-        raise InputError("--dx-max", args.dx_max,
-                         f"must be finite, nonzero and less than the chain length {chain.total_length:g}")
+    dx_max = check_dx_max(chain, args.dx_max if args.dx_max is not None else default_dx_max(chain))
     map_dx = args.map_dx if args.map_dx is not None else 0.5 * dx_max
     if not math.isfinite(map_dx) or abs(map_dx) > chain.total_length:
         raise InputError("--map-dx", args.map_dx, "must be finite and within the chain length")
@@ -77,6 +74,8 @@ def _check(args: argparse.Namespace, chain: Chain) -> tuple[float, float]:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError("--out", args.out, "exists and is not a folder")
+    if args.out and not out.absolute().parent.is_dir():  # the folder is made, its parent is not
+        raise InputError("--out", args.out, f"folder {str(out.absolute().parent)!r} does not exist")
     return float(dx_max), float(map_dx)
 
 
@@ -85,6 +84,7 @@ def _figure() -> tuple[Any, Any]:
     return fig, axes[0, 0]
 
 
+FRAME = 3.0  # the force axis ends at 3x the largest critical force (the report's Fig. 7: 8 k/L at 2.3x)
 PLOTTED_MODES = 3  # buckled branches drawn for a straight chain (both signs of each)
 
 
@@ -98,7 +98,7 @@ def _paths(chain: Chain, dx_max: float, points: int) -> list[Branch]:
 
 def run(args: argparse.Namespace) -> int:
     """Compute and draw everything, then write the images; print their paths."""
-    name, chain = chain_from_args(args)
+    name, chain = chain_from_args(args, path=True)
     dx_max, map_dx = _check(args, chain)
     stem = Path(name).stem.replace(" ", "-")
     figures: dict[str, Any] = {}
@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
             raise ConvergenceError("no force-deflection curve to draw: "
                                    + "; ".join(dict.fromkeys(b.message for b in branches)))
         fig, ax = _figure()
-        plot_force_deflection(branches, ax=ax)
+        plot_force_deflection(branches, ax=ax, frame=FRAME)
         ax.set_title(f"{name}: force-deflection (continuation)", fontsize=10)
         figures["force-deflection"] = fig
         fy = max((abs(p.fy) for b in branches for p in b.points), default=0.0)
@@ -119,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
             skipped.append(f"lateral force: it is zero along the whole path{why}")
         else:
             fig, ax = _figure()
-            plot_force_deflection(branches, ax=ax, component="fy")
+            plot_force_deflection(branches, ax=ax, component="fy", frame=FRAME)
             ax.set_title(f"{name}: lateral force (continuation)", fontsize=10)
             figures["lateral-force"] = fig
         main = next((b for b in branches if b.points and b.points[-1].stable), branches[0])
@@ -168,7 +168,7 @@ def _write(out: Path, stem: str, figures: dict[str, Any], fmt: str, dpi: int) ->
         fig.savefig(image, format=fmt, dpi=dpi)
         rendered[f"{stem}-{kind}.{fmt}"] = image.getvalue()
     out = out.absolute()
-    out.mkdir(parents=True, exist_ok=True)
+    out.mkdir(exist_ok=True)
     for name in rendered:  # every target checked before the first is written
         check_target(out / name, "--out")
     return [write_file(out / name, data, argument="--out") for name, data in rendered.items()]
