@@ -311,12 +311,16 @@ def _sensitivity(
 def _equilibrium(chain: Chain, solve: _Solve, target: FloatArray) -> Equilibrium:
     index, min_eig, _ = _stability(chain, solve.q, solve.force)
     _, dforce = _sensitivity(chain, solve.q, solve.force, np.array([1.0, 0.0]))
+    stiffness = float(dforce[0])
+    if float(np.max(np.abs(tip_jacobian(chain.link_lengths, solve.q)[0]))) <= 1e-13 * float(
+            np.max(chain.link_lengths)):
+        stiffness = math.inf  # dx/dq = 0: a chain straight along x does not shorten to first order
     q = solve.q.copy()
     q.setflags(write=False)
     return Equilibrium(
         chain=chain, joint_angles=q, tip=target.copy(), force=solve.force.copy(), loading="position",
         residual=float(solve.residual), index=index, min_eigenvalue=min_eig,
-        tangent_stiffness=float(dforce[0]),
+        tangent_stiffness=stiffness,
     )
 
 
@@ -360,6 +364,12 @@ def _target(chain: Chain, dx: object, dy: object) -> FloatArray:
         )
     return target
 
+
+
+def _at_full_reach(chain: Chain, target: FloatArray) -> bool:
+    """True if ``target`` is as far from the base as the chain reaches, to rounding."""
+    gap = chain.total_length - float(np.hypot(*target))
+    return bool(gap <= 8 * chain.n * np.finfo(float).eps * chain.total_length)
 
 
 def equilibrium_near(chain: Chain, q: ArrayLike, *, dx: float, dy: float = 0.0) -> Equilibrium:
@@ -659,6 +669,13 @@ def all_equilibria(
         complete = False
         how = (f"multistart Newton from {len(seeds)} starts (unloaded shape, half-wave shapes, "
                f"{starts} random with seed {seed}): may be incomplete")
+    if _at_full_reach(chain, target):
+        # the only configuration there is the straight chain pointing at the tip; the scans
+        # above give it bent by the rounding of their inverse kinematics (angles ~ sqrt(eps)),
+        # where Newton can land on a buckled branch at the critical force: seed it exactly
+        straight = np.zeros(chain.n)
+        straight[0] = math.atan2(float(target[1]), float(target[0]))
+        seeds.insert(0, straight)
     found: list[tuple[float, Equilibrium]] = []
     failed = 0
     for q in seeds:

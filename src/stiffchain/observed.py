@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize
 
+from .buckling import critical_force
 from .equilibrium_search import (
     Method,
     _distance,
@@ -71,7 +72,8 @@ class Hysteresis:
         Work done on the chain over the cycle, ``oint (-fx) d(dx)``: the area between
         the loading and unloading curves of ``-fx`` against ``dx`` (trapezoids on the
         points, with both ends of every jump inserted).  Equals the sum of the energy
-        drops at the jumps; never negative up to the discretisation.
+        drops at the jumps; never negative up to the discretisation (a negative within
+        rounding of the sum of the trapezoids is reported as 0).
     jump_energy : float
         Sum of the strain-energy drops at the jumps of both paths (the exact value the
         area approximates).
@@ -212,7 +214,7 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
             # the tip at the edge of reach (a straight chain at dx = 0): no branch passes
             # through this point; the minimum leaves it on the branch of b (followed back)
             near, _ = _track(chain, b, a.dx + 1e-3 * (b.dx - a.dx), dy, require_stable=True)
-            events.append(_branching_event(a, near or b))
+            events.append(_branching_event(_at_critical_force(chain, a), near or b))
             continue
         current = a
         reached, last = _track(chain, current, b.dx, dy, require_stable=True)
@@ -277,6 +279,16 @@ def _stable_end(chain: Chain, last: Equilibrium, dx_to: float, dy: float) -> tup
             good = got
     return good, bad
 
+
+
+def _at_critical_force(chain: Chain, point: Equilibrium) -> Equilibrium:
+    """The straight chain of ``point`` (at full reach) under its buckling load, where a branch
+    leaves it; ``point`` itself if it is not the unloaded straight chain."""
+    if not chain.is_straight or np.any(point.joint_angles != 0):
+        return point
+    force = np.array([-critical_force(chain), 0.0])
+    residual = _residual(chain, point.joint_angles, force, point.tip)[1]
+    return _equilibrium(chain, _Solve(point.joint_angles, force, residual, True, 0), point.tip)
 
 
 def _branching_event(good: Equilibrium, target: Equilibrium) -> Event:
@@ -433,7 +445,8 @@ def followed_path(
             nxt = all_equilibria(chain, dx=float(d), dy=dy, method=method if chain.n <= 5 else "multistart")
             if nxt.stable:
                 chosen = min(nxt.stable, key=lambda e: _nearest_first(chain, e, current))
-                events.append(Event("bifurcation", dx=current.dx, fx=current.fx, point=current, target=chosen,
+                at = _at_critical_force(chain, current)
+                events.append(Event("bifurcation", dx=at.dx, fx=at.fx, point=at, target=chosen,
                                     detail=f"constraint singular at the start; leaves on {chosen.shape}"))
                 current = chosen
                 points.append(current)
@@ -481,10 +494,11 @@ def _landed(events: Sequence[Event], point: Equilibrium) -> bool:
 
 
 def _curve(branch: Branch) -> tuple[FloatArray, FloatArray]:
-    """``dx`` and ``-fx`` along a followed path with both ends of each jump inserted."""
+    """``dx`` and ``-fx`` along a followed path with both ends of each jump inserted, and of
+    each bifurcation (the straight start leaves at its buckling load: a vertical step)."""
     xs: list[float] = []
     fs: list[float] = []
-    jumps = [e for e in branch.events if e.kind == "jump"]
+    jumps = [e for e in branch.events if e.kind in ("jump", "bifurcation")]
     pts = list(branch.points)
     for i, p in enumerate(pts):
         if i > 0:
@@ -548,6 +562,11 @@ def hysteresis(chain: Chain, dx_max: float, points: int = 81, *, dy: float = 0.0
     x1, f1 = _curve(load)
     x2, f2 = _curve(back)
     work = _trapezoid(f1, x1) + _trapezoid(f2, x2)
+    # a reversible cycle cancels to rounding: the sum of |terms| times eps per term bounds it
+    bound = 8 * (x1.size + x2.size) * np.finfo(float).eps * sum(
+        float(np.sum(np.abs(0.5 * (f[1:] + f[:-1]) * np.diff(x)))) for x, f in ((x1, f1), (x2, f2)))
+    if -bound <= work < 0:  # a rounding-level negative is 0, not an energy gained
+        work = 0.0
     drops = sum(strain_energy(chain, e.point.joint_angles) - strain_energy(chain, e.target.joint_angles)
                 for e in (*load.events, *back.events) if e.kind == "jump" and e.point and e.target)
     return Hysteresis(loading=load, unloading=back, intervals=tuple(intervals),
