@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stiffchain import Chain
+from stiffchain import Chain, InputError
 from stiffchain.cli import main
 from stiffchain.continuation import buckled_branches, curve, trace_path
 from stiffchain.reach import check_shortening
@@ -87,3 +87,13 @@ def test_cli_serves_nearly_straight_chains(argv: list[str], capsys: pytest.Captu
     assert main(["curve", "--links", "4", "--stiffness", "1", *argv]) == 0
     out = capsys.readouterr()
     assert "fold" not in out.out and "locks up" not in out.err and "error" not in out.err
+
+
+@pytest.mark.parametrize("q0", [[1e-3, 0, 0, 0], [1e-9, 0, 0], [0.2, 0.0]])
+def test_a_tilted_straight_chain_is_refused(q0: list[float]) -> None:
+    """Only the base joint bent: the roller reaction lines the force up with the chain, so it
+    is a perfect column; tracing it from rest gave status 0 with a string of false events."""
+    for k1 in (1.0, 0.0):
+        chain = Chain(np.ones(len(q0)), np.r_[k1, np.ones(len(q0) - 1)], initial_angles=q0)
+        with pytest.raises(InputError, match=r"initial_angles.*base joint"):
+            curve(chain, [0.1])

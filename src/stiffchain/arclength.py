@@ -194,6 +194,20 @@ def _stalled(tr: _Tracer, nodes: list[_Node], end: float, dc_max: float) -> bool
 
 
 
+def _check_not_tilted(chain: Chain) -> None:
+    """Refuse a chain bent only at the base joint: a tilted straight chain, not an imperfect one.
+
+    The roller reaction lines the tip force up with the chain, so it stays straight up to its
+    buckling load like a perfect column, and cannot be traced from rest under ``dx``.
+    """
+    q0 = chain.initial_angles
+    if q0[0] != 0.0 and not np.any(q0[1:]):
+        raise InputError("initial_angles", q0.tolist(), "bends only the base joint, which just tilts a "
+                         "straight chain (a perfect column, which cannot shorten before it buckles): "
+                         "give the base joint 0, or bend another joint for an imperfect chain")
+
+
+
 def _check_steps(steps: int, name: str = "steps") -> int:
     if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
         raise InputError(name, steps, "must be a positive whole number")
@@ -295,6 +309,8 @@ def trace_path(
         if chain.is_straight and start is None:
             raise InputError("control", control, "a straight chain cannot shorten before it buckles: "
                              "use curve() or buckled_branches(), or control='force'")
+        if start is None:
+            _check_not_tilted(chain)
     else:
         if force_max is None:
             raise InputError("force_max", None, "control='force' needs force_max")

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .arclength import _check_steps, trace_path
+from .arclength import _check_not_tilted, _check_steps, trace_path
 from .branching import _critical_direction, _switch_at, buckled_branches
 from .buckling import buckling
 from .equilibrium import energy, equilibrium_residual, solve_equilibrium
@@ -105,6 +105,7 @@ def curve(
             raise InputError("dx_values", values.tolist(), "must be finite")
     for v in values:
         check_shortening(chain, float(v), "dx_values")
+    _check_not_tilted(chain)
     # dense targets bound the step themselves (each is solved exactly): no more than 1000 steps asked
     steps = max(50, min(2 * values.size, 1000)) if steps is None else _check_steps(steps)
     positive = values[values > 0]
