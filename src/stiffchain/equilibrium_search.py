@@ -678,16 +678,27 @@ def all_equilibria(
         seeds.insert(0, straight)
     found: list[tuple[float, Equilibrium]] = []
     failed = 0
-    for q in seeds:
+
+    def settle(q: FloatArray) -> None:
+        nonlocal failed
         solve = _newton(chain, target, q)
         if not solve.converged:
             failed += 1
-            continue
+            return
         qn = _normalised(chain, solve.q)
         if qn is None or any(_distance(chain, qn, e.joint_angles) < SAME_TOL for _, e in found):
-            continue
+            return
         solve = _Solve(qn, solve.force, _residual(chain, qn, solve.force, target)[1], True, solve.iterations)
         found.append((strain_energy(chain, qn), _equilibrium(chain, solve, target)))
+
+    for q in seeds:
+        settle(q)
+    if chain.is_straight and float(target[1]) == 0.0:
+        # a straight chain held on its axis is mirror-symmetric: q -> -q maps equilibria to
+        # equilibria, so the mirror image of each one found belongs to the set (a grid can
+        # catch one of a pair and miss the other, in a valley narrower than its cells)
+        for _, e in list(found):
+            settle(-e.joint_angles)
     # by energy; equal energies (mirror images, to 1e-10 of max k) in a fixed order of the angles
     escale = float(max(np.max(chain.joint_stiffness), 1e-300))
     found.sort(key=lambda item: (round(item[0] / escale, 10), tuple(np.round(item[1].joint_angles, 6))))
