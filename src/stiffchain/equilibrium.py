@@ -49,6 +49,7 @@ from scipy.optimize import minimize
 
 from .buckling import buckling
 from .errors import ConvergenceError, InputError
+from .flexibility import suffix_sums
 from .kinematics import absolute_angles, relative_angles, tip_position
 from .model import Chain, as_vector
 from .path import Equilibrium, unloaded_tip
@@ -455,8 +456,8 @@ def _descend(case: _Case, theta: FloatArray, nu: FloatArray, from_equilibrium: b
             warnings.simplefilter("ignore")
             if case.m == 0:  # in relative angles: the Hessian is k plus a small load term there
                 out = minimize(lambda q: potential(np.cumsum(q)), relative_angles(t0),
-                               jac=lambda q: _reverse_cumsum(gradient(np.cumsum(q))),
-                               hessp=lambda q, x: _reverse_cumsum(hessp(np.cumsum(q), np.cumsum(x))),
+                               jac=lambda q: suffix_sums(gradient(np.cumsum(q))),
+                               hessp=lambda q, x: suffix_sums(hessp(np.cumsum(q), np.cumsum(x))),
                                method="trust-krylov", options={"gtol": 1e-10, "maxiter": 500})
                 out.x = np.cumsum(out.x)
             else:
@@ -478,12 +479,6 @@ def _descend(case: _Case, theta: FloatArray, nu: FloatArray, from_equilibrium: b
         if best is None or value < best[0]:
             best = (value, (t2, n2, res))
     return None if best is None else best[1]
-
-
-def _reverse_cumsum(x: FloatArray) -> FloatArray:
-    """``C^T x`` for ``theta = C q`` (``C`` the cumulative sum): link-angle to joint torques."""
-    out: FloatArray = np.cumsum(x[::-1])[::-1]
-    return out
 
 
 def _torque_unit(case: _Case) -> float:
