@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from stiffchain import Chain, buckling
-from stiffchain.limits import DENSE_MAX_LINKS
+from stiffchain.model.limits import DENSE_MAX_LINKS
 
 
 def chain(n: int) -> Chain:

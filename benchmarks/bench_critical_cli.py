@@ -22,8 +22,16 @@ def main() -> None:
     args = parser.parse_args()
     n = args.links
     cases = {
-        "pinned-pinned, 1 mode": ["--length", repr(1 / n), "--stiffness", repr(float(n)),
-                                  "--base-stiffness", "0", "--modes", "1"],
+        "pinned-pinned, 1 mode": [
+            "--length",
+            repr(1 / n),
+            "--stiffness",
+            repr(float(n)),
+            "--base-stiffness",
+            "0",
+            "--modes",
+            "1",
+        ],
         "uniform, 10 modes": ["--stiffness", "1"],
         "uniform, 1 mode, --per-joint": ["--stiffness", "1", "--modes", "1", "--per-joint"],
     }

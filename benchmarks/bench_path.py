@@ -35,7 +35,7 @@ from scipy.optimize import brentq  # noqa: E402
 from scipy.special import ellipe, ellipk  # noqa: E402
 
 from stiffchain.continuation import buckled_branches  # noqa: E402
-from stiffchain.model import Chain  # noqa: E402
+from stiffchain.model.chain import Chain  # noqa: E402
 
 SIZES = (4, 40, 400, 4000, 100_000)
 SHORTENING = 0.5
@@ -58,8 +58,9 @@ def run(n: int, repeats: int = 1) -> tuple[float, int, int, float, float, str]:
     elapsed = np.inf
     for _ in range(repeats):
         start = time.perf_counter()
-        branch = buckled_branches(chain, modes=1, dx_max=SHORTENING, steps=STEPS, targets=targets,
-                                  signs=(1,))[0]
+        branch = buckled_branches(
+            chain, modes=1, dx_max=SHORTENING, steps=STEPS, targets=targets, signs=(1,)
+        )[0]
         elapsed = min(elapsed, time.perf_counter() - start)
     end = branch.points[-1]
     error = abs(-end.fx - elastica_force(SHORTENING)) / elastica_force(SHORTENING)
@@ -69,14 +70,18 @@ def run(n: int, repeats: int = 1) -> tuple[float, int, int, float, float, str]:
 def main(argv: list[str]) -> int:
     sizes = tuple(int(float(a)) for a in argv) or SIZES
     print(f"post-buckling path to dx = {SHORTENING} L in {STEPS} steps (pinned-pinned, EI = 1, L = 1)")
-    print(f"{'n':>8} {'time (s)':>10} {'steps':>6} {'Newton':>7} {'max residual':>13} "
-          f"{'|P/P_elastica - 1|':>19}  status")
+    print(
+        f"{'n':>8} {'time (s)':>10} {'steps':>6} {'Newton':>7} {'max residual':>13} "
+        f"{'|P/P_elastica - 1|':>19}  status"
+    )
     for n in sizes:
         elapsed, steps, newton, residual, error, message = run(n, 5 if n <= 4000 else 1)
         print(f"{n:>8} {elapsed:>10.4f} {steps:>6} {newton:>7} {residual:>13.2e} {error:>19.3e}  {message}")
         if n == 400:
-            print(f"{'':>8} vs OpenSeesPy at n = 400: {OPENSEES_SECONDS_400 / elapsed:.0f} times faster; "
-                  f"force error {error:.1e} against the elastica vs {OPENSEES_ERROR_400:.0e}")
+            print(
+                f"{'':>8} vs OpenSeesPy at n = 400: {OPENSEES_SECONDS_400 / elapsed:.0f} times faster; "
+                f"force error {error:.1e} against the elastica vs {OPENSEES_ERROR_400:.0e}"
+            )
     return 0
 
 

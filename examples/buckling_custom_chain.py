@@ -39,8 +39,10 @@ if __name__ == "__main__":
     chain = build_chain()
     result = sc.buckling(chain, modes=4)
     for i, mode in enumerate(result.modes, 1):
-        print(f"mode {i}: P = {mode.force:10.4f} N, shape {mode.shape:<6} "
-              f"{'stable' if mode.stable else 'unstable'}")
+        print(
+            f"mode {i}: P = {mode.force:10.4f} N, shape {mode.shape:<6} "
+            f"{'stable' if mode.stable else 'unstable'}"
+        )
     print(f"critical force {main():.6f} N")
     plot_mode_shapes(result)
     plt.show()

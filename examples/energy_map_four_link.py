@@ -12,7 +12,7 @@ Run it with ``python examples/energy_map_four_link.py``.
 from __future__ import annotations
 
 import stiffchain as sc
-from stiffchain.energy_map import energy_map
+from stiffchain.search.energy_map import energy_map
 
 
 def main() -> float:
@@ -33,8 +33,10 @@ if __name__ == "__main__":
     landscape = energy_map(chain, dx=0.5, elbow=-1)
     for p in landscape.critical_points:
         e = p.equilibrium
-        print(f"{p.kind:>8} at (q1, q2) = ({p.coordinates[0]:+.4f}, {p.coordinates[1]:+.4f}): "
-              f"E = {p.energy:.5f} k, shape {e.shape}, -fx = {-e.fx:.5f} k/L")
+        print(
+            f"{p.kind:>8} at (q1, q2) = ({p.coordinates[0]:+.4f}, {p.coordinates[1]:+.4f}): "
+            f"E = {p.energy:.5f} k, shape {e.shape}, -fx = {-e.fx:.5f} k/L"
+        )
     print(f"force at the minimum: {main():.8f} k/L")
     plot_energy_map(landscape)
     plt.show()

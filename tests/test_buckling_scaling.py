@@ -13,7 +13,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from stiffchain import Chain, buckling, critical_force
-from stiffchain.sensitivity import force_sensitivities, tolerance_band
+from stiffchain.critical.sensitivity import force_sensitivities, tolerance_band
 
 RTOL = 1e-10
 
@@ -49,12 +49,20 @@ def test_buckling_scales_with_k_over_l(method: str) -> None:
             assert_allclose(other.forces, base.forces * f, rtol=RTOL)
             for a, b in zip(base.modes, other.modes, strict=True):
                 assert (b.shape, b.half_waves, b.stability_index, b.sign_pattern) == (
-                    a.shape, a.half_waves, a.stability_index, a.sign_pattern)
+                    a.shape,
+                    a.half_waves,
+                    a.stability_index,
+                    a.sign_pattern,
+                )
                 assert_allclose(b.joint_angles, a.joint_angles, atol=1e-9)
                 assert_allclose(b.energy_factor, a.energy_factor * f, rtol=RTOL)
                 assert_allclose(b.tip_reaction, a.tip_reaction * f, rtol=1e-8, atol=1e-9 * a.force * f)
-                assert_allclose(b.postbuckling_slope, a.postbuckling_slope * f / cl, rtol=1e-8,
-                                atol=1e-9 * abs(a.force) * f / cl)
+                assert_allclose(
+                    b.postbuckling_slope,
+                    a.postbuckling_slope * f / cl,
+                    rtol=1e-8,
+                    atol=1e-9 * abs(a.force) * f / cl,
+                )
 
 
 def test_sensitivities_and_tolerance_band_scale() -> None:
@@ -69,14 +77,24 @@ def test_sensitivities_and_tolerance_band_scale() -> None:
             f = ck / cl
             assert other.repeated == base.repeated
             assert_allclose(other.force, base.force * f, rtol=RTOL)
-            assert_allclose(other.d_stiffness, base.d_stiffness / cl, rtol=1e-8,
-                            atol=1e-10 * np.abs(base.d_stiffness).max() / cl)
-            assert_allclose(other.d_length, base.d_length * f / cl, rtol=1e-8,
-                            atol=1e-10 * np.abs(base.d_length).max() * f / cl)
+            assert_allclose(
+                other.d_stiffness,
+                base.d_stiffness / cl,
+                rtol=1e-8,
+                atol=1e-10 * np.abs(base.d_stiffness).max() / cl,
+            )
+            assert_allclose(
+                other.d_length,
+                base.d_length * f / cl,
+                rtol=1e-8,
+                atol=1e-10 * np.abs(base.d_length).max() * f / cl,
+            )
             moved = tolerance_band(other_chain, stiffness_tolerance=0.03, length_tolerance=0.01)
-            assert_allclose([moved.nominal, moved.worst_low, moved.worst_high, moved.std],
-                            np.array([band.nominal, band.worst_low, band.worst_high, band.std]) * f,
-                            rtol=1e-9)
+            assert_allclose(
+                [moved.nominal, moved.worst_low, moved.worst_high, moved.std],
+                np.array([band.nominal, band.worst_low, band.worst_high, band.std]) * f,
+                rtol=1e-9,
+            )
             assert_allclose(critical_force(other_chain), critical_force(chain) * f, rtol=RTOL)
 
 
@@ -105,11 +123,16 @@ def test_the_whole_accepted_magnitude_range_is_served(ck: float, cl: float) -> N
 
 @pytest.mark.parametrize(
     ("lengths", "stiffness", "argument"),
-    [([1e-300, 1.0], [1.0, 1.0], "link_lengths"), ([1e300, 1.0], [1.0, 1.0], "link_lengths"),
-     ([1.0, 1.0], [1e308, 1.0], "joint_stiffness"), ([1.0, 1.0], [5e-324, 1.0], "joint_stiffness")],
+    [
+        ([1e-300, 1.0], [1.0, 1.0], "link_lengths"),
+        ([1e300, 1.0], [1.0, 1.0], "link_lengths"),
+        ([1.0, 1.0], [1e308, 1.0], "joint_stiffness"),
+        ([1.0, 1.0], [5e-324, 1.0], "joint_stiffness"),
+    ],
 )
-def test_magnitudes_beyond_the_range_are_refused(lengths: list[float], stiffness: list[float],
-                                                 argument: str) -> None:
+def test_magnitudes_beyond_the_range_are_refused(
+    lengths: list[float], stiffness: list[float], argument: str
+) -> None:
     from stiffchain.errors import InputError
 
     with pytest.raises(InputError, match=f"^{argument}=.*within 1e-50 to 1e\\+50"):

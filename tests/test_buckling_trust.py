@@ -16,7 +16,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from stiffchain import Chain, buckling
-from stiffchain.buckling import RESIDUAL_LIMIT
+from stiffchain.critical.modes import RESIDUAL_LIMIT
 
 CLAIM = RESIDUAL_LIMIT  # a resolved mode must be within its error bound of the truth
 
@@ -32,10 +32,14 @@ def exact_count_below(chain: Chain, force: float) -> int:
     if chain.tip == "roller":  # q_n = -sum_i s0_i q_i / s0_n: reduce to the constraint's null space
         basis = [[Fraction(int(i == j)) for j in range(n - 1)] for i in range(n - 1)]
         basis.append([-s0[j] / s0[n - 1] for j in range(n - 1)])
-        an = [[sum((a[i][r] * basis[r][j] for r in range(n)), Fraction(0)) for j in range(n - 1)]
-              for i in range(n)]
-        a = [[sum((basis[r][i] * an[r][j] for r in range(n)), Fraction(0)) for j in range(n - 1)]
-             for i in range(n - 1)]
+        an = [
+            [sum((a[i][r] * basis[r][j] for r in range(n)), Fraction(0)) for j in range(n - 1)]
+            for i in range(n)
+        ]
+        a = [
+            [sum((basis[r][i] * an[r][j] for r in range(n)), Fraction(0)) for j in range(n - 1)]
+            for i in range(n - 1)
+        ]
     negative = 0
     for i in range(len(a)):  # LDL^T without pivoting: the signs of the pivots give the inertia
         pivot = a[i][i]
@@ -76,9 +80,16 @@ F3_CHAINS = [
     Chain([1, 1, 1], [1e8, 1e-8, 1e-8], tip="free"),
     Chain([1, 1, 1, 1], [1e-8, 1e-8, 1e8, 1e-8]),
     Chain([1e-6, 1e3], [1e-8, 1e8], tip="free"),  # F7: structured mode 2 off by 1.65e-8 at status 0
-    Chain([0.31355072269287526, 836.5039455585472, 0.01444591255135411, 3.509677561422211e-05,
-           3.1999263738293455e-06],
-          [2.0911503758931068e-05, 0.056262571661276926, 155.58055216431993, 97503918.43929206, 0.0]),
+    Chain(
+        [
+            0.31355072269287526,
+            836.5039455585472,
+            0.01444591255135411,
+            3.509677561422211e-05,
+            3.1999263738293455e-06,
+        ],
+        [2.0911503758931068e-05, 0.056262571661276926, 155.58055216431993, 97503918.43929206, 0.0],
+    ),
     Chain([1.0, 1e-6, 1e-6, 1.0], [1e-3, 1e3, 1e3, 1e-3]),
 ]
 
@@ -138,8 +149,11 @@ def test_dense_agrees_with_structured_on_moderate_random_chains() -> None:
     rng = np.random.default_rng(3)
     for _ in range(200):
         n = int(rng.integers(2, 9))
-        chain = Chain(rng.uniform(0.1, 1.0, n), rng.uniform(0.04, 1.0, n),
-                      tip="free" if rng.random() < 0.4 else "roller")
+        chain = Chain(
+            rng.uniform(0.1, 1.0, n),
+            rng.uniform(0.04, 1.0, n),
+            tip="free" if rng.random() < 0.4 else "roller",
+        )
         dense, structured = buckling(chain, method="dense"), buckling(chain)
         assert dense.status == structured.status == 0
         assert_allclose(dense.forces, structured.forces, rtol=1e-10)
@@ -153,8 +167,15 @@ def test_dense_cli_reports_unresolved_modes_without_a_traceback(capsys: pytest.C
     from stiffchain.cli import main
 
     chain = F3_CHAINS[5]
-    argv = ["critical", "--lengths", *map(repr, chain.link_lengths.tolist()),
-            "--stiffness", *map(repr, chain.joint_stiffness.tolist()), "--method", "dense"]
+    argv = [
+        "critical",
+        "--lengths",
+        *map(repr, chain.link_lengths.tolist()),
+        "--stiffness",
+        *map(repr, chain.joint_stiffness.tolist()),
+        "--method",
+        "dense",
+    ]
     assert main(argv) == 1
     out, err = capsys.readouterr()
     assert "not resolved" in out and out.count("unresolved") >= 3 and "Traceback" not in err

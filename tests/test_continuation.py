@@ -16,8 +16,8 @@ from stiffchain.continuation import (
     curve,
     trace_path,
 )
-from stiffchain.equilibrium import energy, solve_equilibrium
-from stiffchain.path import Branch, Event, unloaded_tip
+from stiffchain.mechanics.equilibrium import energy, solve_equilibrium
+from stiffchain.results import Branch, Event, unloaded_tip
 
 
 def _kinds(branch: Branch, kind: str) -> list[Event]:
@@ -75,12 +75,16 @@ def test_three_link_force_control_bifurcations() -> None:
     assert len(_kinds(branch, "stability_change")) == 1
 
 
-@pytest.mark.parametrize("model,forces,paper,indices", [
-    ("paper-three-link", [1.0, 3.0], [1.0, 3.0], [0, 1]),
-    ("paper-four-link", None, [0.9240, 2.3057, 3.5203], [0, 1, 2]),
-])
-def test_critical_loads_reached_by_the_branches(model: str, forces: list[float] | None,
-                                                paper: list[float], indices: list[int]) -> None:
+@pytest.mark.parametrize(
+    "model,forces,paper,indices",
+    [
+        ("paper-three-link", [1.0, 3.0], [1.0, 3.0], [0, 1]),
+        ("paper-four-link", None, [0.9240, 2.3057, 3.5203], [0, 1, 2]),
+    ],
+)
+def test_critical_loads_reached_by_the_branches(
+    model: str, forces: list[float] | None, paper: list[float], indices: list[int]
+) -> None:
     chain = load_model(model).chain
     branches = buckled_branches(chain, dx_max=0.2, steps=20)
     exact = buckling(chain).forces if forces is None else np.array(forces)
@@ -110,8 +114,9 @@ def test_hencky_chain_tends_to_the_elastica() -> None:
     for n in sizes:
         chain = Chain.uniform(int(n), length=1.0 / n, stiffness=float(n), base_stiffness=0.0)
         branch = curve(chain, shortening)
-        errors.append([abs(-p.fx / _elastica_force(s) - 1.0) for p, s in zip(branch.points, shortening,
-                                                                               strict=True)])
+        errors.append(
+            [abs(-p.fx / _elastica_force(s) - 1.0) for p, s in zip(branch.points, shortening, strict=True)]
+        )
     errors_arr = np.array(errors)
     for column in errors_arr.T:
         slope = np.polyfit(np.log(sizes), np.log(column), 1)[0]
@@ -217,19 +222,22 @@ def test_large_chain_is_fast_and_accurate() -> None:
 # ---------------------------------------------------------------- bad input
 
 
-@pytest.mark.parametrize("call,argument", [
-    (lambda c: curve(c, [7.0]), "dx_values"),  # the tip would be 4 from the base; the chain is 3 long
-    (lambda c: curve(c, [-0.1]), "dx_values"),  # a straight chain of rigid links cannot lengthen
-    (lambda c: curve(c, [np.nan]), "dx_values"),
-    (lambda c: trace_path(c, dx_max=0.5), "control"),  # straight chain under dx control
-    (lambda c: trace_path(c, control="force"), "force_max"),
-    (lambda c: trace_path(c, control="torque", force_max=1.0), "control"),  # type: ignore[arg-type]
-    (lambda c: trace_path(c, control="force", force_max=np.inf), "force_max"),
-    (lambda c: buckled_branches(c, dx_max=-0.1), "dx_max"),
-    (lambda c: buckled_branches(c, dx_max=0.1, modes=3), "modes"),
-    (lambda c: buckled_branches(c, dx_max=0.1, signs=(2,)), "signs"),
-    (lambda c: trace_path(c, control="force", force_max=-1.0, steps=0), "steps"),
-])
+@pytest.mark.parametrize(
+    "call,argument",
+    [
+        (lambda c: curve(c, [7.0]), "dx_values"),  # the tip would be 4 from the base; the chain is 3 long
+        (lambda c: curve(c, [-0.1]), "dx_values"),  # a straight chain of rigid links cannot lengthen
+        (lambda c: curve(c, [np.nan]), "dx_values"),
+        (lambda c: trace_path(c, dx_max=0.5), "control"),  # straight chain under dx control
+        (lambda c: trace_path(c, control="force"), "force_max"),
+        (lambda c: trace_path(c, control="torque", force_max=1.0), "control"),  # type: ignore[arg-type]
+        (lambda c: trace_path(c, control="force", force_max=np.inf), "force_max"),
+        (lambda c: buckled_branches(c, dx_max=-0.1), "dx_max"),
+        (lambda c: buckled_branches(c, dx_max=0.1, modes=3), "modes"),
+        (lambda c: buckled_branches(c, dx_max=0.1, signs=(2,)), "signs"),
+        (lambda c: trace_path(c, control="force", force_max=-1.0, steps=0), "steps"),
+    ],
+)
 def test_bad_input_names_the_argument(call: object, argument: str) -> None:
     chain = load_model("paper-three-link").chain
     with pytest.raises(InputError) as info:
@@ -260,8 +268,12 @@ def test_roller_problem_derivatives_and_extended_solve() -> None:
     problem: ContinuationProblem = RollerProblem(chain, 0.0)
     u, lam = rng.normal(0.0, 0.5, problem.size), -0.7
     h = 1e-6
-    jac = np.column_stack([(problem.residual(u + h * ei, lam) - problem.residual(u - h * ei, lam)) / (2 * h)
-                           for ei in np.eye(problem.size)])
+    jac = np.column_stack(
+        [
+            (problem.residual(u + h * ei, lam) - problem.residual(u - h * ei, lam)) / (2 * h)
+            for ei in np.eye(problem.size)
+        ]
+    )
     dlam = (problem.residual(u, lam + h) - problem.residual(u, lam - h)) / (2 * h)
     assert_allclose(problem.parameter_derivative(u, lam), dlam, atol=1e-8)
     row_u, row_lam = rng.normal(size=problem.size), 0.3
@@ -304,7 +316,7 @@ def test_followed_curve_switches_to_the_stable_branch() -> None:
 
 
 def test_followed_curve_agrees_with_the_global_minimum_after_switching() -> None:
-    equilibria = pytest.importorskip("stiffchain.equilibria")
+    equilibria = pytest.importorskip("stiffchain.search")
     chain = load_model("paper-three-link-z").chain
     mine = curve(chain, [0.1, 0.3])
     other = equilibria.global_path(chain, [0.1, 0.3])
@@ -313,12 +325,15 @@ def test_followed_curve_agrees_with_the_global_minimum_after_switching() -> None
 
 # --- hardening (issue 3): snaps under displacement control, the pinned-base point ----------
 
-SNAPPING = Chain(link_lengths=np.ones(3), joint_stiffness=np.array([3.794, 0.258, 0.301]),
-                 initial_angles=np.array([0.637, -0.504, -0.161]))
+SNAPPING = Chain(
+    link_lengths=np.ones(3),
+    joint_stiffness=np.array([3.794, 0.258, 0.301]),
+    initial_angles=np.array([0.637, -0.504, -0.161]),
+)
 
 
 def test_followed_curve_snaps_at_folds_like_the_reduced_search() -> None:
-    from stiffchain.equilibria import followed_path
+    from stiffchain.search import followed_path
 
     grid = np.linspace(0.0, 3.6, 11)
     branch = curve(SNAPPING, grid)
@@ -330,12 +345,13 @@ def test_followed_curve_snaps_at_folds_like_the_reduced_search() -> None:
     assert_allclose([j.dx for j in jumps], [f.dx for f in folds], rtol=0, atol=1e-12)
     reference = followed_path(SNAPPING, grid)
     assert_allclose(branch.array("fx"), reference.array("fx"), rtol=0, atol=1e-9)
-    assert_allclose([j.dx for j in jumps], [e.dx for e in reference.events if e.kind == "jump"],
-                    rtol=0, atol=1e-5)
+    assert_allclose(
+        [j.dx for j in jumps], [e.dx for e in reference.events if e.kind == "jump"], rtol=0, atol=1e-5
+    )
 
 
 def test_damped_descent_lands_where_the_reduced_search_does() -> None:
-    from stiffchain.followed import SNAP_STEP, _descent
+    from stiffchain.continuation.followed_curve import SNAP_STEP, _descent
 
     for jump in _kinds(curve(SNAPPING, [3.0]), "jump"):
         assert jump.point is not None and jump.target is not None
@@ -389,8 +405,9 @@ def test_imperfect_column_knee_is_not_jumped() -> None:
     n = 2000
     a = 1.0 / n
     rng = np.random.default_rng(0)
-    chain = Chain.uniform(n, length=a, stiffness=1 / a, base_stiffness=0.0,
-                          initial_angles=rng.normal(0.0, 1e-4, n))
+    chain = Chain.uniform(
+        n, length=a, stiffness=1 / a, base_stiffness=0.0, initial_angles=rng.normal(0.0, 1e-4, n)
+    )
     branch = curve(chain, dx_max=0.3, points=11)
     dxs = np.linspace(0.0, 0.3, 11)[1:]
     assert branch.status == 0, branch.message
@@ -422,8 +439,13 @@ def test_small_requested_shortenings_after_buckling_are_solved() -> None:
     phi = np.arccos(1 - np.array([0.001, 0.01, 0.1]) / 2)
     assert_allclose([-p.fx for p in branch.points], phi / np.sin(phi), rtol=1e-9)
     n = 50
-    (u_plus,) = buckled_branches(Chain.uniform(n, length=1 / n, stiffness=n, base_stiffness=0.0),
-                                 modes=1, dx_max=0.1, targets=[1e-4, 1e-3], signs=(1,))
+    (u_plus,) = buckled_branches(
+        Chain.uniform(n, length=1 / n, stiffness=n, base_stiffness=0.0),
+        modes=1,
+        dx_max=0.1,
+        targets=[1e-4, 1e-3],
+        signs=(1,),
+    )
     dxs = [p.dx for p in u_plus.points]
     for target in (1e-4, 1e-3, 0.1):
         assert min(abs(d - target) for d in dxs) < 1e-12
@@ -433,8 +455,9 @@ def test_dense_targets_do_not_look_like_a_lock_up() -> None:
     """fault-and-input-testing M6: with many steps asked for, each step moves the control little,
     and the stall test (less than 1e-3 of the way left in 40 steps) called it a lock-up.  The
     test is now relative to the step asked for: here the trace just runs out of max_steps."""
-    (branch,) = buckled_branches(Chain.uniform(4), modes=1, dx_max=0.5, steps=100_000, max_steps=120,
-                                 signs=(1,))
+    (branch,) = buckled_branches(
+        Chain.uniform(4), modes=1, dx_max=0.5, steps=100_000, max_steps=120, signs=(1,)
+    )
     assert branch.status == 1 and "locks up" not in branch.message, branch.message
     bent = Chain.uniform(4, initial_angles=[0.1, -0.2, 0.1, 0.05])
     path = trace_path(bent, dx_max=1.0, steps=100_000, max_steps=120)

@@ -45,16 +45,42 @@ def test_json_schema_matches_api(capsys: pytest.CaptureFixture[str]) -> None:
 
 @pytest.mark.parametrize("method", ["dense", "structured"])
 def test_uniform_flags_pinned_base(capsys: pytest.CaptureFixture[str], method: str) -> None:
-    code, out, _ = run(capsys, "critical", "--links", "3", "--length", "2", "--stiffness", "4",
-                       "--base-stiffness", "0", "--method", method, "--json")
+    code, out, _ = run(
+        capsys,
+        "critical",
+        "--links",
+        "3",
+        "--length",
+        "2",
+        "--stiffness",
+        "4",
+        "--base-stiffness",
+        "0",
+        "--method",
+        method,
+        "--json",
+    )
     data = json.loads(out)
     assert code == 0
     assert_allclose([m["force"] for m in data["modes"]], [2.0, 6.0], rtol=1e-13)  # k/L, 3k/L
 
 
 def test_per_link_flags_and_free_tip(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run(capsys, "critical", "--lengths", "1", "1", "--stiffness", "1", "1",
-                       "--tip", "free", "--modes", "1", "--json")
+    code, out, _ = run(
+        capsys,
+        "critical",
+        "--lengths",
+        "1",
+        "1",
+        "--stiffness",
+        "1",
+        "1",
+        "--tip",
+        "free",
+        "--modes",
+        "1",
+        "--json",
+    )
     data = json.loads(out)
     assert code == 0 and len(data["modes"]) == 1
     assert_allclose(data["critical_force"], (3 - 5**0.5) / 2, rtol=1e-13)  # 2-link cantilever
@@ -98,9 +124,24 @@ def test_bad_input_one_line_exit_2(capsys: pytest.CaptureFixture[str], argv: lis
 
 
 def test_console_entry_point_runs() -> None:
-    done = subprocess.run([sys.executable, "-m", "stiffchain", "critical", "--links", "3",
-                           "--stiffness", "1", "--base-stiffness", "0", "--json"],
-                          capture_output=True, text=True, check=False)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "stiffchain",
+            "critical",
+            "--links",
+            "3",
+            "--stiffness",
+            "1",
+            "--base-stiffness",
+            "0",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["critical_force"] == pytest.approx(1.0, rel=1e-13)
 
@@ -131,8 +172,9 @@ def test_tolerance_band_in_json_equals_the_api(capsys: pytest.CaptureFixture[str
 
     code, out, _ = run(capsys, "critical", "paper-four-link", "--tolerance", "0.05", "0.01", "--json")
     band = json.loads(out)["tolerance_band"]
-    expected = tolerance_band(load_model("paper-four-link").chain, stiffness_tolerance=0.05,
-                              length_tolerance=0.01)
+    expected = tolerance_band(
+        load_model("paper-four-link").chain, stiffness_tolerance=0.05, length_tolerance=0.01
+    )
     assert code == 0
     assert band["worst_low"] == expected.worst_low < expected.nominal < band["worst_high"]
     assert band["std"] == expected.std

@@ -59,8 +59,21 @@ def test_tension_on_a_bent_chain(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_flags_instead_of_a_model_file(capsys: pytest.CaptureFixture[str]) -> None:
-    data = _json(capsys, "--links", "3", "--stiffness", "1", "--base-stiffness", "0",
-                 "--initial-angles", "0.1", "-0.2", "0.1", "--at", "0.1")
+    data = _json(
+        capsys,
+        "--links",
+        "3",
+        "--stiffness",
+        "1",
+        "--base-stiffness",
+        "0",
+        "--initial-angles",
+        "0.1",
+        "-0.2",
+        "0.1",
+        "--at",
+        "0.1",
+    )
     point = data["points"][0]  # type: ignore[index]
     assert_allclose(point["dx"], 0.1, atol=1e-12)
     assert point["fx"] < 0
@@ -102,54 +115,70 @@ def test_csv_untouched_on_error(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert not missing.exists()
 
 
-@pytest.mark.parametrize("argv,needle", [
-    (["paper-three-link", "--at", "7"], "--at"),
-    (["paper-three-link", "--at", "-0.1"], "beyond the reach"),
-    (["paper-three-link", "--at", "nan"], "--at"),
-    (["paper-three-link", "--dx-max", "inf"], "--dx-max"),
-    (["paper-three-link", "--points", "0"], "--points"),
-    (["paper-three-link", "--at", "0.1", "--dx-max", "0.2"], "--at"),
-    (["paper-four-link", "--tip", "free"], "--tip"),
-    (["no-such-model"], "no-such-model"),
-    (["paper-three-link", "--at", "abc"], "invalid float"),
-    (["--links", "3", "--stiffness", "1", "--initial-angles", "0.1", "0.2", "--at", "0.1"],
-     "--initial-angles"),
-    (["paper-three-link", "--csv", "/no/such/folder/x.csv", "--at", "0.1"], "--csv"),
-])
-def test_bad_input_is_one_line_and_exit_2(argv: list[str], needle: str,
-                                          capsys: pytest.CaptureFixture[str]) -> None:
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (["paper-three-link", "--at", "7"], "--at"),
+        (["paper-three-link", "--at", "-0.1"], "beyond the reach"),
+        (["paper-three-link", "--at", "nan"], "--at"),
+        (["paper-three-link", "--dx-max", "inf"], "--dx-max"),
+        (["paper-three-link", "--points", "0"], "--points"),
+        (["paper-three-link", "--at", "0.1", "--dx-max", "0.2"], "--at"),
+        (["paper-four-link", "--tip", "free"], "--tip"),
+        (["no-such-model"], "no-such-model"),
+        (["paper-three-link", "--at", "abc"], "invalid float"),
+        (
+            ["--links", "3", "--stiffness", "1", "--initial-angles", "0.1", "0.2", "--at", "0.1"],
+            "--initial-angles",
+        ),
+        (["paper-three-link", "--csv", "/no/such/folder/x.csv", "--at", "0.1"], "--csv"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(
+    argv: list[str], needle: str, capsys: pytest.CaptureFixture[str]
+) -> None:
     assert main(["curve", *argv]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and needle in err
 
 
-@pytest.mark.skipif(importlib.util.find_spec("stiffchain.equilibria") is None,
-                    reason="the global-minimum path module is not in this build")
+@pytest.mark.skipif(
+    importlib.util.find_spec("stiffchain.search") is None,
+    reason="the global-minimum path module is not in this build",
+)
 def test_global_path_agrees_where_there_is_no_jump(capsys: pytest.CaptureFixture[str]) -> None:
     followed = _json(capsys, "paper-four-link-u", "--at", "0.2", "0.4")
     found = _json(capsys, "paper-four-link-u", "--at", "0.2", "0.4", "--path", "global")
     assert found["path"] == "global"
-    assert_allclose([p["fx"] for p in found["points"]], [p["fx"] for p in followed["points"]],  # type: ignore[attr-defined]
-                    rtol=1e-8)
+    assert_allclose(
+        [p["fx"] for p in found["points"]],
+        [p["fx"] for p in followed["points"]],  # type: ignore[attr-defined]
+        rtol=1e-8,
+    )
 
 
 # --- hardening (issue 3) ---------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("at, why", [
-    ("-0.3", "beyond the reach"),                      # past full extension
-    ("-0.2679491924311228", "fully stretched"),        # exactly full extension: infinite force
-    ("-0.5", "beyond the reach"),
-])
+@pytest.mark.parametrize(
+    "at, why",
+    [
+        ("-0.3", "beyond the reach"),  # past full extension
+        ("-0.2679491924311228", "fully stretched"),  # exactly full extension: infinite force
+        ("-0.5", "beyond the reach"),
+    ],
+)
 def test_tension_past_or_at_full_extension_is_one_clear_line(
-        capsys: pytest.CaptureFixture[str], at: str, why: str) -> None:
+    capsys: pytest.CaptureFixture[str], at: str, why: str
+) -> None:
     assert main(["curve", "paper-two-link-bent", "--at", at]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--at" in err and at in err and why in err
 
 
 def test_at_the_pinned_base_is_refused_and_a_grid_point_there_is_left_out(
-        capsys: pytest.CaptureFixture[str]) -> None:
+    capsys: pytest.CaptureFixture[str],
+) -> None:
     assert main(["curve", "paper-three-link", "--at", "3"]) == 2
     assert "pinned base" in capsys.readouterr().err
     data = _json(capsys, "paper-three-link", "--dx-max", "3.9", "--points", "14")
@@ -161,8 +190,25 @@ def test_at_the_pinned_base_is_refused_and_a_grid_point_there_is_left_out(
 
 
 def test_followed_json_records_the_fold_and_the_jump(capsys: pytest.CaptureFixture[str]) -> None:
-    data = _json(capsys, "--lengths", "1", "1", "1", "--stiffness", "3.794", "0.258", "0.301",
-                 "--initial-angles", "0.637", "-0.504", "-0.161", "--dx-max", "2.5", "--points", "6")
+    data = _json(
+        capsys,
+        "--lengths",
+        "1",
+        "1",
+        "1",
+        "--stiffness",
+        "3.794",
+        "0.258",
+        "0.301",
+        "--initial-angles",
+        "0.637",
+        "-0.504",
+        "-0.161",
+        "--dx-max",
+        "2.5",
+        "--points",
+        "6",
+    )
     kinds = [e["kind"] for e in data["events"]]  # type: ignore[union-attr]
     assert "fold" in kinds and "jump" in kinds
     points = data["points"]
@@ -173,8 +219,9 @@ def test_global_path_for_larger_chains(capsys: pytest.CaptureFixture[str]) -> No
     assert main(["curve", "--links", "30", "--stiffness", "1", "--path", "global"]) == 2
     err = capsys.readouterr().err
     assert "--path" in err and "at most 20" in err
-    data = _json(capsys, "--links", "6", "--stiffness", "1", "--base-stiffness", "0", "--path", "global",
-                 "--at", "0.5")
+    data = _json(
+        capsys, "--links", "6", "--stiffness", "1", "--base-stiffness", "0", "--path", "global", "--at", "0.5"
+    )
     assert "incomplete" in str(data["message"])
     points = data["points"]
     assert isinstance(points, list) and points[0]["stable"]
@@ -187,8 +234,9 @@ def test_global_path_for_larger_chains(capsys: pytest.CaptureFixture[str]) -> No
         (["curve", "paper-four-link", "--branches", "--path", "global"], "--path='global'"),
     ],
 )
-def test_meaningless_combinations_are_refused(capsys: pytest.CaptureFixture[str], argv: list[str],
-                                              words: str) -> None:
+def test_meaningless_combinations_are_refused(
+    capsys: pytest.CaptureFixture[str], argv: list[str], words: str
+) -> None:
     assert main(argv) == 2
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err.count("\n") == 1 and words in captured.err
@@ -220,6 +268,5 @@ def test_json_has_no_negative_zeros(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_one_initial_angle_stands_for_every_joint(capsys: pytest.CaptureFixture[str]) -> None:
     one = _json(capsys, "--links", "5", "--stiffness", "1", "--initial-angles", "0.05", "--at", "0.2")
-    five = _json(capsys, "--links", "5", "--stiffness", "1", "--initial-angles", *["0.05"] * 5,
-                 "--at", "0.2")
+    five = _json(capsys, "--links", "5", "--stiffness", "1", "--initial-angles", *["0.05"] * 5, "--at", "0.2")
     assert one["points"] == five["points"]

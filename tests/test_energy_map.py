@@ -1,4 +1,4 @@
-"""Energy landscapes and their critical points (stiffchain.energy_map)."""
+"""Energy landscapes and their critical points (stiffchain.search.energy_map)."""
 
 from __future__ import annotations
 
@@ -7,12 +7,12 @@ import pytest
 from numpy.testing import assert_allclose
 
 from stiffchain import Chain, InputError
-from stiffchain.energy_map import energy_map, energy_map_3link, relaxed_slice
-from stiffchain.equilibria import all_equilibria, strain_energy
-from stiffchain.equilibrium_search import _distance
-from stiffchain.io import load_model
-from stiffchain.kinematics import tip_position
-from stiffchain.path import Equilibrium, unloaded_tip
+from stiffchain.model.files import load_model
+from stiffchain.model.kinematics import tip_position
+from stiffchain.results import Equilibrium, unloaded_tip
+from stiffchain.search import all_equilibria, strain_energy
+from stiffchain.search.energy_map import energy_map, energy_map_3link, relaxed_slice
+from stiffchain.search.equilibria import _distance
 
 
 def _model(name: str) -> Chain:
@@ -76,8 +76,9 @@ def test_four_link_map_values_and_unreachable_nodes() -> None:
     for j in range(0, 41, 5):
         for i in range(0, 41, 5):
             q1, q2 = emap.x[i], emap.y[j]
-            joint3 = lengths[0] * np.array([np.cos(q1), np.sin(q1)]) + \
-                lengths[1] * np.array([np.cos(q1 + q2), np.sin(q1 + q2)])
+            joint3 = lengths[0] * np.array([np.cos(q1), np.sin(q1)]) + lengths[1] * np.array(
+                [np.cos(q1 + q2), np.sin(q1 + q2)]
+            )
             reach = np.hypot(*(target - joint3))
             reachable = abs(lengths[2] - lengths[3]) <= reach <= lengths[2] + lengths[3]
             assert np.isfinite(emap.energy[j, i]) == reachable
@@ -142,23 +143,27 @@ def test_relaxed_slice_of_four_links_agrees_with_the_ik_map() -> None:
     maps = [energy_map(chain, dx=0.4, grid=61, elbow=e) for e in (1, -1)]
     finite = np.isfinite(sliced.energy)
     assert finite.sum() > 100
-    either = np.isclose(sliced.energy, maps[0].energy, rtol=1e-9) | np.isclose(sliced.energy, maps[1].energy,
-                                                                               rtol=1e-9)
+    either = np.isclose(sliced.energy, maps[0].energy, rtol=1e-9) | np.isclose(
+        sliced.energy, maps[1].energy, rtol=1e-9
+    )
     assert either[finite].all()
 
 
-@pytest.mark.parametrize("call,argument", [
-    (lambda: energy_map(_model("paper-three-link-u"), dx=0.4), "coordinates"),
-    (lambda: energy_map(_model("paper-four-link-u"), dx=0.4, grid=3), "grid"),
-    (lambda: energy_map(_model("paper-four-link-u"), dx=9.0), "dx"),
-    (lambda: energy_map(_model("paper-four-link-u"), dx=float("nan")), "dx"),
-    (lambda: energy_map(_model("paper-four-link-u"), dx=0.4, elbow=0), "elbow"),
-    (lambda: energy_map(_model("paper-four-link-u"), dx=0.4, coordinates="polar"), "coordinates"),
-    (lambda: energy_map_3link(_model("paper-three-link-u"), (0.5, 0.1)), "dx_range"),
-    (lambda: energy_map_3link(_model("paper-three-link-u"), (0.1, 9.0)), "dx"),
-    (lambda: relaxed_slice(_model("paper-four-link-u"), dx=0.4, coords=(1, 1)), "coords"),
-    (lambda: relaxed_slice(_model("paper-three-link-u"), dx=0.4), "chain"),
-])
+@pytest.mark.parametrize(
+    "call,argument",
+    [
+        (lambda: energy_map(_model("paper-three-link-u"), dx=0.4), "coordinates"),
+        (lambda: energy_map(_model("paper-four-link-u"), dx=0.4, grid=3), "grid"),
+        (lambda: energy_map(_model("paper-four-link-u"), dx=9.0), "dx"),
+        (lambda: energy_map(_model("paper-four-link-u"), dx=float("nan")), "dx"),
+        (lambda: energy_map(_model("paper-four-link-u"), dx=0.4, elbow=0), "elbow"),
+        (lambda: energy_map(_model("paper-four-link-u"), dx=0.4, coordinates="polar"), "coordinates"),
+        (lambda: energy_map_3link(_model("paper-three-link-u"), (0.5, 0.1)), "dx_range"),
+        (lambda: energy_map_3link(_model("paper-three-link-u"), (0.1, 9.0)), "dx"),
+        (lambda: relaxed_slice(_model("paper-four-link-u"), dx=0.4, coords=(1, 1)), "coords"),
+        (lambda: relaxed_slice(_model("paper-three-link-u"), dx=0.4), "chain"),
+    ],
+)
 def test_bad_input_names_the_argument(call: object, argument: str) -> None:
     with pytest.raises(InputError) as info:
         call()  # type: ignore[operator]
@@ -171,7 +176,13 @@ def test_paper_fig16_straight_four_link_six_equilibria() -> None:
     chain = _model("paper-four-link")
     found = all_equilibria(chain, dx=0.5)
     assert [(e.shape, e.index) for e in found.equilibria] == [
-        ("U", 0), ("U", 0), ("ZU", 1), ("ZU", 1), ("Z", 2), ("Z", 2)]
+        ("U", 0),
+        ("U", 0),
+        ("ZU", 1),
+        ("ZU", 1),
+        ("Z", 2),
+        ("Z", 2),
+    ]
     for elbow in (1, -1):
         emap = energy_map(chain, dx=0.5, grid=121, elbow=elbow)
         assert [c.kind for c in emap.critical_points] == ["minimum", "saddle", "maximum"]

@@ -1,4 +1,4 @@
-"""All equilibria at a tip position, global/followed paths and hysteresis (stiffchain.equilibria)."""
+"""All equilibria at a tip position, global/followed paths and hysteresis (stiffchain.search)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,10 @@ import pytest
 from numpy.testing import assert_allclose
 
 from stiffchain import Chain, InputError
-from stiffchain.equilibria import (
+from stiffchain.model.files import load_model
+from stiffchain.model.kinematics import tip_jacobian, tip_position
+from stiffchain.results import unloaded_tip
+from stiffchain.search import (
     all_equilibria,
     equilibrium_near,
     followed_path,
@@ -15,11 +18,8 @@ from stiffchain.equilibria import (
     hysteresis,
     strain_energy,
 )
-from stiffchain.equilibrium_search import _hessian
-from stiffchain.io import load_model
-from stiffchain.kinematics import tip_jacobian, tip_position
-from stiffchain.observed import _track
-from stiffchain.path import unloaded_tip
+from stiffchain.search.equilibria import _hessian
+from stiffchain.search.paths import _track
 
 STRAIGHT3 = Chain.from_lists([1, 1, 1], [0, 1, 1])
 # found by a random scan: a bent three-link chain whose axial loading snaps (loading and
@@ -119,6 +119,7 @@ def test_hessian_of_lagrangian_by_finite_differences(name: str) -> None:
     q = chain.initial_angles + rng.normal(0, 0.4, chain.n)
     force = rng.normal(0, 1, 2)
     h = 1e-6
+
     def grad(x: np.ndarray) -> np.ndarray:
         return _lagrangian_gradient(chain, x, force)
 
@@ -126,8 +127,15 @@ def test_hessian_of_lagrangian_by_finite_differences(name: str) -> None:
     assert_allclose(_hessian(chain, q, force), numeric, atol=1e-8)
 
 
-@pytest.mark.parametrize("name,dx", [("paper-three-link-u", 0.5), ("paper-four-link-z", 0.3),
-                                     ("paper-four-link-u", 0.8), ("paper-three-link", 0.2)])
+@pytest.mark.parametrize(
+    "name,dx",
+    [
+        ("paper-three-link-u", 0.5),
+        ("paper-four-link-z", 0.3),
+        ("paper-four-link-u", 0.8),
+        ("paper-three-link", 0.2),
+    ],
+)
 def test_energy_slope_and_tangent_stiffness_by_finite_differences(name: str, dx: float) -> None:
     chain = _model(name)
     for e in all_equilibria(chain, dx=dx).equilibria:
@@ -231,8 +239,9 @@ def test_paper_four_link_z_quasi_buckling_and_global_switch() -> None:
     j = jumps[0]
     assert j.point is not None and j.target is not None
     assert_allclose(j.dx, 0.77346, atol=1e-4)
-    assert_allclose(strain_energy(chain, j.point.joint_angles), strain_energy(chain, j.target.joint_angles),
-                    rtol=1e-5)  # Maxwell point: equal energies
+    assert_allclose(
+        strain_energy(chain, j.point.joint_angles), strain_energy(chain, j.target.joint_angles), rtol=1e-5
+    )  # Maxwell point: equal energies
     assert j.point.stable and j.target.stable
     assert abs(j.point.fx - j.target.fx) > 0.02
 
@@ -250,7 +259,7 @@ def test_hysteresis_loop_area_equals_the_energy_dropped_at_the_jumps() -> None:
     assert unloading[0].dx < loading[0].dx
     assert cycle.dissipated_energy > 0 and cycle.jump_energy > 0
     assert_allclose(cycle.dissipated_energy, cycle.jump_energy, rtol=2e-3)
-    (lo, hi), = cycle.intervals
+    ((lo, hi),) = cycle.intervals
     assert lo <= unloading[0].dx + 0.02 and hi >= loading[0].dx - 0.02
     for e in (*loading, *unloading):
         assert e.point is not None and e.target is not None
@@ -286,12 +295,13 @@ def test_no_hysteresis_without_jumps() -> None:
 
 
 def test_agrees_with_solve_equilibrium() -> None:
-    equilibrium = pytest.importorskip("stiffchain.equilibrium")
+    equilibrium = pytest.importorskip("stiffchain.mechanics.equilibrium")
     for name, dx in [("paper-four-link-u", 0.4), ("paper-four-link-z", 0.4), ("paper-three-link-u", 0.5)]:
         chain = _model(name)
         for e in all_equilibria(chain, dx=dx).equilibria:
-            other = equilibrium.solve_equilibrium(chain, tip=e.tip, loading="position",
-                                                  initial_guess=e.joint_angles)
+            other = equilibrium.solve_equilibrium(
+                chain, tip=e.tip, loading="position", initial_guess=e.joint_angles
+            )
             assert_allclose(other.joint_angles, e.joint_angles, atol=1e-9)
             assert_allclose(other.force, e.force, rtol=1e-8, atol=1e-10)
             assert other.index == e.index
@@ -301,16 +311,19 @@ def test_agrees_with_solve_equilibrium() -> None:
 # ----------------------------------------------------------------- bad input
 
 
-@pytest.mark.parametrize("kwargs,argument", [
-    ({"dx": 6.5}, "dx"),  # tip 3.5 behind the base: beyond reach of three unit links
-    ({"dx": -0.1}, "dx"),  # a straight chain cannot be stretched
-    ({"dx": float("nan")}, "dx"),
-    ({"dx": 0.1, "dy": float("inf")}, "dy"),
-    ({"dx": 0.1, "dy": 5.0}, "dy"),
-    ({"dx": "abc"}, "dx"),
-    ({"dx": 0.1, "method": "brute"}, "method"),
-    ({"dx": 0.1, "samples": 3}, "samples"),
-])
+@pytest.mark.parametrize(
+    "kwargs,argument",
+    [
+        ({"dx": 6.5}, "dx"),  # tip 3.5 behind the base: beyond reach of three unit links
+        ({"dx": -0.1}, "dx"),  # a straight chain cannot be stretched
+        ({"dx": float("nan")}, "dx"),
+        ({"dx": 0.1, "dy": float("inf")}, "dy"),
+        ({"dx": 0.1, "dy": 5.0}, "dy"),
+        ({"dx": "abc"}, "dx"),
+        ({"dx": 0.1, "method": "brute"}, "method"),
+        ({"dx": 0.1, "samples": 3}, "samples"),
+    ],
+)
 def test_bad_input_names_the_argument(kwargs: dict[str, object], argument: str) -> None:
     with pytest.raises(InputError) as info:
         all_equilibria(STRAIGHT3, **kwargs)  # type: ignore[arg-type]

@@ -9,9 +9,8 @@ from scipy.linalg import null_space
 from scipy.optimize import root
 
 from stiffchain import Chain, ConvergenceError, InputError, load_model
-from stiffchain.equilibrium import energy, equilibrium_residual, solve_equilibrium
-from stiffchain.kinematics import absolute_angles, tip_position
-from stiffchain.stability import (
+from stiffchain.mechanics.equilibrium import energy, equilibrium_residual, solve_equilibrium
+from stiffchain.mechanics.stability import (
     bordered_solve,
     constraint_rows,
     lagrangian_hessian,
@@ -21,6 +20,7 @@ from stiffchain.stability import (
     stability,
     tangent_stiffness,
 )
+from stiffchain.model.kinematics import absolute_angles, tip_position
 
 
 def _dense(d: np.ndarray, e: np.ndarray) -> np.ndarray:
@@ -130,8 +130,15 @@ def test_kkt_jacobian_finite_differences(seed: int) -> None:
     assert_allclose(jac, fd, atol=1e-8)
 
 
-@pytest.mark.parametrize("model,dx", [("paper-four-link-u", 0.4), ("paper-four-link-z", 0.1),
-                                      ("paper-three-link-u", 0.5), ("paper-two-link-bent", 0.3)])
+@pytest.mark.parametrize(
+    "model,dx",
+    [
+        ("paper-four-link-u", 0.4),
+        ("paper-four-link-z", 0.1),
+        ("paper-three-link-u", 0.5),
+        ("paper-two-link-bent", 0.3),
+    ],
+)
 def test_tangent_stiffness_finite_differences(model: str, dx: float) -> None:
     chain = load_model(model).chain
     x0, y0 = tip_position(chain.link_lengths, chain.initial_angles)
@@ -226,20 +233,23 @@ def test_three_link_straight_index_under_dead_load(force: float, index: int) -> 
 # ---------------------------------------------------------------- bad input and failures
 
 
-@pytest.mark.parametrize("kwargs,argument", [
-    ({"tip": (3.5, 0.0)}, "tip"),
-    ({"tip": (np.nan, 0.0)}, "tip"),
-    ({"tip": (1.0,)}, "tip"),
-    ({"axial_force": np.inf}, "axial_force"),
-    ({"force": (0.1, 0.2)}, "loading"),  # free tip needs an elastic base: joint 1 is passive
-    ({"tip": (2.0, 0.0), "axial_force": -1.0}, "loading"),
-    ({}, "loading"),
-    ({"tip": (2.0, 0.0), "loading": "roller"}, "axial_force"),
-    ({"tip": (2.0, 0.0), "initial_guess": [0.1, 0.2]}, "initial_guess"),
-    ({"tip": (2.0, 0.0), "initial_guess": [0.1, np.nan, 0.0]}, "initial_guess"),
-    ({"tip": (2.0, 0.0), "max_iter": 0}, "max_iter"),
-    ({"tip": (2.0, 0.0), "loading": "sideways"}, "loading"),
-])
+@pytest.mark.parametrize(
+    "kwargs,argument",
+    [
+        ({"tip": (3.5, 0.0)}, "tip"),
+        ({"tip": (np.nan, 0.0)}, "tip"),
+        ({"tip": (1.0,)}, "tip"),
+        ({"axial_force": np.inf}, "axial_force"),
+        ({"force": (0.1, 0.2)}, "loading"),  # free tip needs an elastic base: joint 1 is passive
+        ({"tip": (2.0, 0.0), "axial_force": -1.0}, "loading"),
+        ({}, "loading"),
+        ({"tip": (2.0, 0.0), "loading": "roller"}, "axial_force"),
+        ({"tip": (2.0, 0.0), "initial_guess": [0.1, 0.2]}, "initial_guess"),
+        ({"tip": (2.0, 0.0), "initial_guess": [0.1, np.nan, 0.0]}, "initial_guess"),
+        ({"tip": (2.0, 0.0), "max_iter": 0}, "max_iter"),
+        ({"tip": (2.0, 0.0), "loading": "sideways"}, "loading"),
+    ],
+)
 def test_bad_input_names_the_argument(kwargs: dict[str, object], argument: str) -> None:
     chain = load_model("paper-three-link").chain
     with pytest.raises(InputError) as info:
@@ -276,7 +286,7 @@ def test_without_a_guess_the_stable_loaded_state_is_found() -> None:
     """Loading the four-link Z chain to dx = 0.4 in one step lands on an unstable state
     (fx = -1.629, index 1); finer load steps reach the stable one the followed path has."""
     from stiffchain.continuation import curve
-    from stiffchain.path import unloaded_tip
+    from stiffchain.results import unloaded_tip
 
     chain = load_model("paper-four-link-z").chain
     x0, y0 = unloaded_tip(chain)

@@ -12,8 +12,8 @@ from numpy.testing import assert_allclose
 
 import stiffchain as sc
 from stiffchain.continuation import curve
-from stiffchain.equilibria import global_path
-from stiffchain.report import constrained_index
+from stiffchain.paper.report import constrained_index
+from stiffchain.search import global_path
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 

@@ -10,7 +10,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from stiffchain import Chain, InputError, ModelFileError, bundled_models, load_model
-from stiffchain.kinematics import tip_position
+from stiffchain.model.kinematics import tip_position
 
 
 @pytest.mark.parametrize(
@@ -54,8 +54,9 @@ def test_bundled_models_are_the_papers_examples() -> None:
         model = load_model(name)
         _x, y = tip_position(model.chain.link_lengths, model.chain.initial_angles)
         assert abs(y) < 2e-4  # every example starts with its tip on the axis (Table 1: 4 digits)
-    assert_allclose(tip_position([1.0] * 4, load_model("paper-four-link-u").chain.initial_angles)[0],
-                    3.8, atol=1e-4)
+    assert_allclose(
+        tip_position([1.0] * 4, load_model("paper-four-link-u").chain.initial_angles)[0], 3.8, atol=1e-4
+    )
 
 
 def write(tmp_path: Path, name: str, text: str) -> Path:
@@ -65,7 +66,7 @@ def write(tmp_path: Path, name: str, text: str) -> Path:
 
 
 def test_toml_and_json_model_files_agree(tmp_path: Path) -> None:
-    toml = write(tmp_path, "a.toml", 'links = 3\nlength = 0.5\nstiffness = 2.0\nbase_stiffness = 0\n')
+    toml = write(tmp_path, "a.toml", "links = 3\nlength = 0.5\nstiffness = 2.0\nbase_stiffness = 0\n")
     data = {"link_lengths": [0.5, 0.5, 0.5], "joint_stiffness": [0, 2, 2], "name": "b"}
     js = write(tmp_path, "b.json", json.dumps(data))
     a, b = load_model(toml), load_model(js)
@@ -120,22 +121,37 @@ def test_both_lengths_and_links_message_names_the_keys(tmp_path: Path) -> None:
 # --- hostile model files: one ModelFileError naming the key, never a crash -------------------
 
 
-@pytest.mark.parametrize(("name", "text", "words"), [
-    ("deep.json", "[" * 100_000 + "]" * 100_000, "nested too deeply"),
-    ("deep2.json", '{"links": ' + "[" * 5000 + "]" * 5000 + "}", "nested too deeply"),
-    ("deep.toml", "links = " + "[" * 5000 + "]" * 5000, "nested too deeply"),
-    ("deep2.toml", "links = " + "{a=" * 3000 + "1" + "}" * 3000, "nested too deeply"),
-    ("digits.json", '{"links": ' + "1" * 5000 + ', "stiffness": 1}', "4300 digits"),
-    ("digits.toml", "links = " + "1" * 5000 + "\nstiffness = 1\n", "4300 digits"),
-    ("big_k.json", '{"links": 4, "stiffness": ' + "1" * 400 + "}", "stiffness"),
-    ("big_lengths.json", '{"link_lengths": [1, ' + "1" * 400 + '], "stiffness": 1}', "link_lengths"),
-    ("big_q0.json", '{"links": 2, "stiffness": 1, "initial_angles": ' + "1" * 400 + "}", "initial_angles"),
-    ("big_base.json", '{"links": 4, "stiffness": 1, "base_stiffness": ' + "1" * 400 + "}", "base_stiffness"),
-    ("big_links.json", '{"links": 1' + "0" * 30 + ', "stiffness": 1}', "links"),
-    ("big_links.toml", "links = 0x7fffffffffffffff\nstiffness = 1\n", "links"),
-    ("twice.json", '{"links": 4, "links": 3, "stiffness": 1}', "links=3: is given twice"),
-    ("twice_name.json", '{"links": 4, "stiffness": 1, "name": "a", "name": "b"}', "name='b': is given twice"),
-])
+@pytest.mark.parametrize(
+    ("name", "text", "words"),
+    [
+        ("deep.json", "[" * 100_000 + "]" * 100_000, "nested too deeply"),
+        ("deep2.json", '{"links": ' + "[" * 5000 + "]" * 5000 + "}", "nested too deeply"),
+        ("deep.toml", "links = " + "[" * 5000 + "]" * 5000, "nested too deeply"),
+        ("deep2.toml", "links = " + "{a=" * 3000 + "1" + "}" * 3000, "nested too deeply"),
+        ("digits.json", '{"links": ' + "1" * 5000 + ', "stiffness": 1}', "4300 digits"),
+        ("digits.toml", "links = " + "1" * 5000 + "\nstiffness = 1\n", "4300 digits"),
+        ("big_k.json", '{"links": 4, "stiffness": ' + "1" * 400 + "}", "stiffness"),
+        ("big_lengths.json", '{"link_lengths": [1, ' + "1" * 400 + '], "stiffness": 1}', "link_lengths"),
+        (
+            "big_q0.json",
+            '{"links": 2, "stiffness": 1, "initial_angles": ' + "1" * 400 + "}",
+            "initial_angles",
+        ),
+        (
+            "big_base.json",
+            '{"links": 4, "stiffness": 1, "base_stiffness": ' + "1" * 400 + "}",
+            "base_stiffness",
+        ),
+        ("big_links.json", '{"links": 1' + "0" * 30 + ', "stiffness": 1}', "links"),
+        ("big_links.toml", "links = 0x7fffffffffffffff\nstiffness = 1\n", "links"),
+        ("twice.json", '{"links": 4, "links": 3, "stiffness": 1}', "links=3: is given twice"),
+        (
+            "twice_name.json",
+            '{"links": 4, "stiffness": 1, "name": "a", "name": "b"}',
+            "name='b': is given twice",
+        ),
+    ],
+)
 def test_hostile_model_files_are_one_clear_error(tmp_path: Path, name: str, text: str, words: str) -> None:
     path = tmp_path / name
     path.write_text(text, encoding="utf-8")
@@ -145,8 +161,10 @@ def test_hostile_model_files_are_one_clear_error(tmp_path: Path, name: str, text
     assert "\n" not in str(info.value)
 
 
-@pytest.mark.parametrize("bad", ["a\nb", "\x1b[31mRED\x1b[0m", "a\x00b", "a\ud800b", "a\rb", "\x7f", "../x",
-                                 "a/b", "a\\b", "", "  "])
+@pytest.mark.parametrize(
+    "bad",
+    ["a\nb", "\x1b[31mRED\x1b[0m", "a\x00b", "a\ud800b", "a\rb", "\x7f", "../x", "a/b", "a\\b", "", "  "],
+)
 def test_names_from_files_are_plain_text(tmp_path: Path, bad: str) -> None:
     path = tmp_path / "m.json"
     path.write_text(json.dumps({"name": bad, "links": 3, "stiffness": 1}), encoding="utf-8")
@@ -180,10 +198,40 @@ def test_keys_are_escaped_in_messages(tmp_path: Path) -> None:
 def test_random_structures_never_crash_the_loader(tmp_path: Path) -> None:
     """300 files of random nested values under random keys: a ModelFile or a ModelFileError, nothing else."""
     rng = np.random.default_rng(7)
-    leaves: list[object] = [0, 1, -1, 3, 2**70, -(2**70), 10**400, 1.5, -0.0, 1e308, float("nan"), True, None,
-                            "", "x", "\x00", "\ud800", "a\nb", [], {}]
-    keys = ["links", "length", "link_lengths", "stiffness", "joint_stiffness", "base_stiffness",
-            "initial_angles", "tip", "name", "description"]
+    leaves: list[object] = [
+        0,
+        1,
+        -1,
+        3,
+        2**70,
+        -(2**70),
+        10**400,
+        1.5,
+        -0.0,
+        1e308,
+        float("nan"),
+        True,
+        None,
+        "",
+        "x",
+        "\x00",
+        "\ud800",
+        "a\nb",
+        [],
+        {},
+    ]
+    keys = [
+        "links",
+        "length",
+        "link_lengths",
+        "stiffness",
+        "joint_stiffness",
+        "base_stiffness",
+        "initial_angles",
+        "tip",
+        "name",
+        "description",
+    ]
 
     def value(depth: int) -> object:
         kind = rng.integers(0, 4 if depth < 4 else 1)
@@ -209,10 +257,20 @@ def test_random_structures_never_crash_the_loader(tmp_path: Path) -> None:
     assert outcomes["refused"] > 200  # most random files are bad, and every one said so cleanly
 
 
-@pytest.mark.parametrize("given", ["/no/such/dir/paper-four-link", "../paper-four-link", "paper-four-link/.",
-                                   "./paper-four-link", "paper-four-link.toml", "paper-four-link.json"])
-def test_a_path_is_never_taken_for_a_bundled_name(given: str, tmp_path: Path,
-                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize(
+    "given",
+    [
+        "/no/such/dir/paper-four-link",
+        "../paper-four-link",
+        "paper-four-link/.",
+        "./paper-four-link",
+        "paper-four-link.toml",
+        "paper-four-link.json",
+    ],
+)
+def test_a_path_is_never_taken_for_a_bundled_name(
+    given: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.chdir(tmp_path)
     with pytest.raises(ModelFileError, match="no such file") as info:
         load_model(given)

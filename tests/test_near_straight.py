@@ -15,7 +15,7 @@ import pytest
 from stiffchain import Chain, InputError
 from stiffchain.cli import main
 from stiffchain.continuation import buckled_branches, curve, trace_path
-from stiffchain.reach import check_shortening
+from stiffchain.model.reach import check_shortening
 
 EPSILONS = [1e-12, 1e-9, 1e-7, 1e-5, 1e-3]
 
@@ -33,18 +33,21 @@ def _cases(seed: int, count: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarr
             pattern = np.zeros(n)
             # (not the base joint alone: that only tilts a straight chain, a perfect one)
             pattern[int(rng.integers(1, n))] = 1.0
-        cases.append((rng.uniform(0.1, 1.0, n), k, pattern, 10.0 ** rng.uniform(-6, 6),
-                      10.0 ** rng.uniform(-6, 6)))
+        cases.append(
+            (rng.uniform(0.1, 1.0, n), k, pattern, 10.0 ** rng.uniform(-6, 6), 10.0 ** rng.uniform(-6, 6))
+        )
     return cases
 
 
 @pytest.mark.parametrize("lengths,k,pattern,ck,cl", _cases(11, 6))
-def test_imperfect_path_tends_to_the_perfect_branch(lengths: np.ndarray, k: np.ndarray,
-                                                    pattern: np.ndarray, ck: float, cl: float) -> None:
+def test_imperfect_path_tends_to_the_perfect_branch(
+    lengths: np.ndarray, k: np.ndarray, pattern: np.ndarray, ck: float, cl: float
+) -> None:
     total = float(lengths.sum()) * cl
     targets = np.array([0.0, 0.02, 0.1]) * total
-    (perfect,) = buckled_branches(Chain(lengths * cl, k * ck), modes=1, dx_max=targets[-1],
-                                  targets=targets[1:], signs=(1,))
+    (perfect,) = buckled_branches(
+        Chain(lengths * cl, k * ck), modes=1, dx_max=targets[-1], targets=targets[1:], signs=(1,)
+    )
     expected = np.array([min(perfect.points, key=lambda p: abs(p.dx - t)).fx for t in targets[1:]])
     for eps in EPSILONS:
         chain = Chain(lengths * cl, k * ck, initial_angles=eps * pattern)
@@ -69,20 +72,26 @@ def test_the_unloaded_state_is_never_the_edge(eps: float) -> None:
     for _ in range(20):
         n = int(rng.integers(2, 9))
         scale = 10.0 ** rng.uniform(-6, 6)
-        chain = Chain(rng.uniform(0.1, 1.0, n) * scale, rng.uniform(0.04, 1.0, n),
-                      initial_angles=eps * rng.normal(size=n))
+        chain = Chain(
+            rng.uniform(0.1, 1.0, n) * scale,
+            rng.uniform(0.04, 1.0, n),
+            initial_angles=eps * rng.normal(size=n),
+        )
         for dx in (0.0, 1e-12 * chain.total_length, 0.5 * chain.total_length):
             check_shortening(chain, dx, "dx")
         with pytest.raises(Exception, match="dx"):
             check_shortening(chain, -1e-6 * chain.total_length, "dx")
 
 
-@pytest.mark.parametrize("argv", [
-    ["--initial-angles", "1e-9", "--dx-max", "1"],
-    ["--initial-angles", "1e-9", "--at", "0.3", "0.5"],
-    ["--initial-angles", "0", "0", "1e-9", "0", "--at", "0.3"],
-    ["--initial-angles", "1e-12", "--dx-max", "2"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--initial-angles", "1e-9", "--dx-max", "1"],
+        ["--initial-angles", "1e-9", "--at", "0.3", "0.5"],
+        ["--initial-angles", "0", "0", "1e-9", "0", "--at", "0.3"],
+        ["--initial-angles", "1e-12", "--dx-max", "2"],
+    ],
+)
 def test_cli_serves_nearly_straight_chains(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["curve", "--links", "4", "--stiffness", "1", *argv]) == 0
     out = capsys.readouterr()

@@ -19,13 +19,13 @@ import pytest
 
 import stiffchain.cli.curve as curve_cli
 import stiffchain.output as output_module
-import stiffchain.recorder as recorder_module
-import stiffchain.reproduce as reproduce_module
+import stiffchain.paper.recorder as recorder_module
+import stiffchain.paper.runner as reproduce_module
 from stiffchain import InputError
 from stiffchain.cli import build_parser, main
 from stiffchain.output import branch_rows, cell, check_target, csv_text
-from stiffchain.recorder import Recorder
-from stiffchain.reproduce import BUILDING, MARKER, STEPS, Step, reproduce
+from stiffchain.paper.recorder import Recorder
+from stiffchain.paper.runner import BUILDING, MARKER, STEPS, Step, reproduce
 
 # --- reproduce: fast steps -----------------------------------------------------------------
 
@@ -49,6 +49,7 @@ def _siblings(folder: Path) -> list[str]:
 def swap(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
     """Run each test with the atomic exchange (Linux) and with the two-rename fallback."""
     if request.param == "renames":
+
         def no_renameat2(src: Path, dst: Path, flags: int) -> None:
             raise OSError(errno.ENOSYS, "not here")
 
@@ -86,8 +87,9 @@ def test_an_empty_folder_or_a_report_is_replaced_only_by_a_complete_report(tmp_p
     assert _siblings(out) == ["X"]
 
 
-def test_disk_full_keeps_the_previous_report(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, swap: str,
-                                             capsys: pytest.CaptureFixture[str]) -> None:
+def test_disk_full_keeps_the_previous_report(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, swap: str, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "X"
     assert main(["reproduce", "--out", str(out), "--only", "table2", "--quiet"]) == 0
     before = _snapshot(out)
@@ -97,8 +99,9 @@ def test_disk_full_keeps_the_previous_report(tmp_path: Path, monkeypatch: pytest
     def full_disk(path: Any, data: Any, **kwargs: Any) -> Path:
         calls["n"] += 1
         if calls["n"] > 2:  # a few files fit, then the disk is full (half a file written)
-            Path(path).write_bytes(bytes(data[: len(data) // 2], "utf-8") if isinstance(data, str)
-                                   else data[: len(data) // 2])
+            Path(path).write_bytes(
+                bytes(data[: len(data) // 2], "utf-8") if isinstance(data, str) else data[: len(data) // 2]
+            )
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
         return real(path, data, **kwargs)
 
@@ -140,8 +143,9 @@ def test_a_kill_between_the_fallback_renames_is_repaired(tmp_path: Path) -> None
     assert _snapshot(out) == before and _siblings(out) == ["X"]
 
 
-def test_a_second_run_on_the_same_folder_is_refused(tmp_path: Path,
-                                                    capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_second_run_on_the_same_folder_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "X"
     started, release = threading.Event(), threading.Event()
 
@@ -182,9 +186,14 @@ def test_symlinks_the_working_folder_and_foreign_folders_are_refused(
     afile = tmp_path / "afile"
     afile.write_text("a file")
     monkeypatch.chdir(work)
-    for out, words in [(str(link), "symbolic link"), (".", "current folder"), ("..", "current folder"),
-                       (str(work), "current folder"), (str(afile), "not a folder"),
-                       (str(tmp_path / "dangling"), "symbolic link")]:
+    for out, words in [
+        (str(link), "symbolic link"),
+        (".", "current folder"),
+        ("..", "current folder"),
+        (str(work), "current folder"),
+        (str(afile), "not a folder"),
+        (str(tmp_path / "dangling"), "symbolic link"),
+    ]:
         if out.endswith("dangling"):
             Path(out).symlink_to(tmp_path / "nowhere")
         assert main(["reproduce", "--out", out, "--only", "table2", "--quiet"]) == 2, out
@@ -196,9 +205,9 @@ def test_symlinks_the_working_folder_and_foreign_folders_are_refused(
 
 
 @pytest.mark.parametrize("out", ["afile/X", "x" * 300, "/proc/no/X"])
-def test_operating_system_errors_at_out_are_one_line(out: str, tmp_path: Path,
-                                                     monkeypatch: pytest.MonkeyPatch,
-                                                     capsys: pytest.CaptureFixture[str]) -> None:
+def test_operating_system_errors_at_out_are_one_line(
+    out: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     monkeypatch.chdir(tmp_path)
     (tmp_path / "afile").write_text("a file")
     code = main(["reproduce", "--out", out, "--only", "table2", "--quiet"])
@@ -216,8 +225,9 @@ def test_read_only_folder_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixt
     assert main(["curve", "paper-three-link", "--at", "0.1", "--csv", str(locked / "c.csv")]) == 1
 
 
-def test_reproduce_cli_without_partial_keeps_the_old_report(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                                            capsys: pytest.CaptureFixture[str]) -> None:
+def test_reproduce_cli_without_partial_keeps_the_old_report(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "X"
     assert main(["reproduce", "--out", str(out), "--only", "table2", "--quiet"]) == 0
     before = _snapshot(out)
@@ -243,11 +253,15 @@ def _curve(*extra: str) -> list[str]:
     return ["curve", "paper-three-link", "--at", "0.1", "0.3", *extra]
 
 
-def test_csv_is_not_written_when_the_command_fails(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                                   capsys: pytest.CaptureFixture[str]) -> None:
+def test_csv_is_not_written_when_the_command_fails(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     real = curve_cli._followed
-    monkeypatch.setattr(curve_cli, "_followed", lambda chain, values: replace(real(chain, values), status=1,
-                                                                              message="did not finish"))
+    monkeypatch.setattr(
+        curve_cli,
+        "_followed",
+        lambda chain, values: replace(real(chain, values), status=1, message="did not finish"),
+    )
     target = tmp_path / "c.csv"
     assert main(_curve("--csv", str(target))) == 1
     assert not target.exists()
@@ -256,8 +270,9 @@ def test_csv_is_not_written_when_the_command_fails(tmp_path: Path, monkeypatch: 
     assert target.read_text() == "old\n" and sorted(p.name for p in tmp_path.iterdir()) == ["c.csv"]
 
 
-def test_csv_goes_only_to_regular_files_and_never_over_an_input(tmp_path: Path,
-                                                                capsys: pytest.CaptureFixture[str]) -> None:
+def test_csv_goes_only_to_regular_files_and_never_over_an_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     real = tmp_path / "real.csv"
     real.write_text("keep\n")
     link = tmp_path / "link.csv"
@@ -268,10 +283,13 @@ def test_csv_goes_only_to_regular_files_and_never_over_an_input(tmp_path: Path,
     model.write_text("links = 3\nstiffness = 1\n")
     hard = tmp_path / "hard.toml"
     os.link(model, hard)
-    for target, words, argv in [(link, "symbolic link", _curve()), (fifo, "not a regular file", _curve()),
-                                (model, "input", ["curve", str(model), "--at", "0.1"]),
-                                (hard, "input", ["curve", str(model), "--at", "0.1"]),
-                                ("", "file name", _curve())]:
+    for target, words, argv in [
+        (link, "symbolic link", _curve()),
+        (fifo, "not a regular file", _curve()),
+        (model, "input", ["curve", str(model), "--at", "0.1"]),
+        (hard, "input", ["curve", str(model), "--at", "0.1"]),
+        ("", "file name", _curve()),
+    ]:
         assert main([*argv, "--csv", str(target)]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and words in err, (target, err)
@@ -281,11 +299,13 @@ def test_csv_goes_only_to_regular_files_and_never_over_an_input(tmp_path: Path,
         check_target("/dev/null", "--csv")  # a device is refused before anything is written
 
 
-def test_csv_write_failure_keeps_the_old_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                              capsys: pytest.CaptureFixture[str]) -> None:
+def test_csv_write_failure_keeps_the_old_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     target = tmp_path / "c.csv"
     target.write_text("old\n")
     for code in (errno.ENOSPC, errno.EFBIG):
+
         def fail(fd: int, code: int = code) -> None:
             raise OSError(code, os.strerror(code))
 
@@ -300,9 +320,23 @@ def test_csv_write_failure_keeps_the_old_file(tmp_path: Path, monkeypatch: pytes
 
 
 def test_one_spelling_for_every_value() -> None:
-    assert [cell(v) for v in (True, np.bool_(False), np.float64(0.1), np.int64(3), -0.0, math.inf, -math.inf,
-                              math.nan, np.float32(0.5), None, [1.0, np.float64(2.5)], "U")] == [
-        "true", "false", "0.1", "3", "0.0", "inf", "-inf", "nan", "0.5", "", "1.0 2.5", "U"]
+    assert [
+        cell(v)
+        for v in (
+            True,
+            np.bool_(False),
+            np.float64(0.1),
+            np.int64(3),
+            -0.0,
+            math.inf,
+            -math.inf,
+            math.nan,
+            np.float32(0.5),
+            None,
+            [1.0, np.float64(2.5)],
+            "U",
+        )
+    ] == ["true", "false", "0.1", "3", "0.0", "inf", "-inf", "nan", "0.5", "", "1.0 2.5", "U"]
     rng = np.random.default_rng(3)
     for x in rng.normal(size=200) * 10.0 ** rng.integers(-300, 300, size=200):
         assert float(cell(np.float64(x))) == x  # every float reads back exactly
@@ -314,8 +348,24 @@ def test_report_and_curve_csv_share_the_columns(tmp_path: Path, capsys: pytest.C
     target = tmp_path / "c.csv"
     assert main(["curve", "paper-four-link-z", "--dx-max", "0.4", "--points", "5", "--csv", str(target)]) == 0
     header = target.read_text(encoding="utf-8").splitlines()[0].split(",")
-    assert header == ["branch", "dx", "dy", "fx", "fy", "index", "stable", "tangent_stiffness",
-                      "min_eigenvalue", "shape", "sign_pattern", "residual", "q1", "q2", "q3", "q4"]
+    assert header == [
+        "branch",
+        "dx",
+        "dy",
+        "fx",
+        "fy",
+        "index",
+        "stable",
+        "tangent_stiffness",
+        "min_eigenvalue",
+        "shape",
+        "sign_pattern",
+        "residual",
+        "q1",
+        "q2",
+        "q3",
+        "q4",
+    ]
     from stiffchain import curve, load_model
 
     branch = curve(load_model("paper-four-link-z").chain, np.linspace(0, 0.4, 5))
@@ -361,8 +411,13 @@ def _float_flags() -> list[tuple[str, str, int]]:
 
 def test_every_float_flag_is_found() -> None:
     flags = {(c, f) for c, f, _ in _float_flags()}
-    assert {("curve", "--initial-angles"), ("curve", "--at"), ("curve", "--dx-max"),
-            ("critical", "--stiffness"), ("plot", "--length")} <= flags
+    assert {
+        ("curve", "--initial-angles"),
+        ("curve", "--at"),
+        ("curve", "--dx-max"),
+        ("critical", "--stiffness"),
+        ("plot", "--length"),
+    } <= flags
 
 
 @pytest.mark.parametrize(("command", "flag", "count"), _float_flags())
@@ -377,8 +432,23 @@ def test_every_float_flag_takes_any_float(command: str, flag: str, count: int) -
 
 
 def test_negative_scientific_values_reach_the_solver(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["curve", "--links", "3", "--stiffness", "1", "--initial-angles", "-7.7e-05", "--at",
-                 "1e-2", "--json"]) == 0
+    assert (
+        main(
+            [
+                "curve",
+                "--links",
+                "3",
+                "--stiffness",
+                "1",
+                "--initial-angles",
+                "-7.7e-05",
+                "--at",
+                "1e-2",
+                "--json",
+            ]
+        )
+        == 0
+    )
     assert main(["critical", "--links", "3", "--stiffness", "1", "--base-stiffness", "-1e3"]) == 2
     err = capsys.readouterr().err
     assert "--base-stiffness" in err and "unrecognized" not in err
@@ -388,17 +458,25 @@ def _fake_handler(monkeypatch: pytest.MonkeyPatch, action: Any) -> None:
     monkeypatch.setattr(curve_cli, "run", action)
 
 
-@pytest.mark.parametrize(("error", "code", "words"), [
-    (OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), "out.csv"), 1, "out.csv: No space left on device"),
-    (OSError(errno.EFBIG, os.strerror(errno.EFBIG)), 1, "File too large"),
-    (PermissionError(errno.EACCES, os.strerror(errno.EACCES), "/ro/x"), 1, "/ro/x: Permission denied"),
-    (OSError(errno.ENAMETOOLONG, os.strerror(errno.ENAMETOOLONG), "x" * 300), 1, "File name too long"),
-    (MemoryError(), 1, "out of memory"),
-    (KeyboardInterrupt(), 130, "interrupted"),
-    (InputError("--x", "a\x1b[2Jb\nc", "bad"), 2, "--x="),
-])
-def test_failures_are_one_line(error: BaseException, code: int, words: str, monkeypatch: pytest.MonkeyPatch,
-                               capsys: pytest.CaptureFixture[str]) -> None:
+@pytest.mark.parametrize(
+    ("error", "code", "words"),
+    [
+        (OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), "out.csv"), 1, "out.csv: No space left on device"),
+        (OSError(errno.EFBIG, os.strerror(errno.EFBIG)), 1, "File too large"),
+        (PermissionError(errno.EACCES, os.strerror(errno.EACCES), "/ro/x"), 1, "/ro/x: Permission denied"),
+        (OSError(errno.ENAMETOOLONG, os.strerror(errno.ENAMETOOLONG), "x" * 300), 1, "File name too long"),
+        (MemoryError(), 1, "out of memory"),
+        (KeyboardInterrupt(), 130, "interrupted"),
+        (InputError("--x", "a\x1b[2Jb\nc", "bad"), 2, "--x="),
+    ],
+)
+def test_failures_are_one_line(
+    error: BaseException,
+    code: int,
+    words: str,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
     def handler(args: argparse.Namespace) -> int:
         raise error
 
@@ -408,8 +486,9 @@ def test_failures_are_one_line(error: BaseException, code: int, words: str, monk
     assert err.count("\n") == 1 and words in err and "\x1b" not in err
 
 
-def test_runtime_warnings_never_reach_stderr(monkeypatch: pytest.MonkeyPatch,
-                                             capsys: pytest.CaptureFixture[str]) -> None:
+def test_runtime_warnings_never_reach_stderr(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     def noisy(args: argparse.Namespace) -> int:
         with np.errstate(all="warn"):  # what the solvers would do at the edge of the float range
             np.float64(1e308) * 10
@@ -418,8 +497,10 @@ def test_runtime_warnings_never_reach_stderr(monkeypatch: pytest.MonkeyPatch,
         return 0
 
     _fake_handler(monkeypatch, noisy)
-    def to_stderr(message: Any, category: Any, filename: str, lineno: int, file: Any = None,
-                  line: Any = None) -> None:
+
+    def to_stderr(
+        message: Any, category: Any, filename: str, lineno: int, file: Any = None, line: Any = None
+    ) -> None:
         sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
     with warnings.catch_warnings():  # as outside pytest: warnings printed on stderr
@@ -470,8 +551,9 @@ def test_reproduce_closes_only_the_figures_it_made(tmp_path: Path) -> None:
         plt.close(mine)
 
 
-def test_a_full_standard_output_is_one_line(monkeypatch: pytest.MonkeyPatch,
-                                            capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_full_standard_output_is_one_line(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     import io
 
     class Full(io.StringIO):

@@ -7,7 +7,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from stiffchain import Chain, buckling, load_model
-from stiffchain.buckling import paper_matrices
+from stiffchain.critical.modes import paper_matrices
 
 METHODS = ["structured", "dense"]
 

@@ -18,9 +18,8 @@ from numpy.testing import assert_allclose
 from scipy.optimize import brentq
 
 from stiffchain import Chain, InputError, buckling, load_model
-from stiffchain.energy_map import energy_map
-from stiffchain.paper_branches import straight_branch
-from stiffchain.path import Branch, Event
+from stiffchain.paper.branches import straight_branch
+from stiffchain.paper.report import three_link_u_branch, two_link_branch, two_link_energy
 from stiffchain.plotting import (
     EVENT_MARKERS,
     STABLE,
@@ -35,7 +34,8 @@ from stiffchain.plotting import (
     stability_style,
     thin,
 )
-from stiffchain.report import three_link_u_branch, two_link_branch, two_link_energy
+from stiffchain.results import Branch, Event
+from stiffchain.search.energy_map import energy_map
 
 
 def _axes() -> object:
@@ -85,8 +85,10 @@ def test_force_deflection_plots_compression_in_units() -> None:
 
 def test_events_get_their_markers_and_legend() -> None:
     base = three_link_u_branch(np.linspace(0.05, 1.0, 12))
-    events = (Event("bifurcation", dx=0.0, fx=-1.0), Event("fold", dx=base.points[5].dx, fx=base.points[5].fx,
-                                                            point=base.points[5]))
+    events = (
+        Event("bifurcation", dx=0.0, fx=-1.0),
+        Event("fold", dx=base.points[5].dx, fx=base.points[5].fx, point=base.points[5]),
+    )
     branch = Branch(points=base.points, events=events, label="U")
     ax = _axes()
     plot_force_deflection(branch, ax=ax)
@@ -230,12 +232,21 @@ def test_shapes_legend_says_which_style_is_which() -> None:
     ax = _axes()
     plot_shapes(_straight_then_buckled().points, ax=ax)
     assert {t.get_text() for t in ax.get_legend().get_texts()} == {
-        "base (pinned)", "stable (solid)", "unstable (dashed)"}
+        "base (pinned)",
+        "stable (solid)",
+        "unstable (dashed)",
+    }
 
 
-@pytest.mark.parametrize(("size", "count", "expected"), [
-    (10, 4, [0, 3, 6, 9]), (3, 5, [0, 1, 2]), (5, 2, [0, 4]), (7, 7, list(range(7))),
-])
+@pytest.mark.parametrize(
+    ("size", "count", "expected"),
+    [
+        (10, 4, [0, 3, 6, 9]),
+        (3, 5, [0, 1, 2]),
+        (5, 2, [0, 4]),
+        (7, 7, list(range(7))),
+    ],
+)
 def test_thin_keeps_the_ends(size: int, count: int, expected: list[int]) -> None:
     assert thin(list(range(size)), count) == expected
 

@@ -111,8 +111,9 @@ def _min_eig(lengths: FloatArray, k: FloatArray, q: FloatArray, force: FloatArra
     return _reduced_min_eig(jac, _hessian(lengths, k, theta, force)) / k.max(axis=1)
 
 
-def _newton(lengths: FloatArray, k: FloatArray, q0: FloatArray, target: FloatArray, q: FloatArray,
-            force: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+def _newton(
+    lengths: FloatArray, k: FloatArray, q0: FloatArray, target: FloatArray, q: FloatArray, force: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Newton on ``K (q - q0) - J^T F = 0, p(q) = target`` to rounding; returns q, F, converged."""
     n = q.shape[1]
     done = np.zeros(q.shape[0], dtype=bool)
@@ -164,8 +165,13 @@ def _reference_group(chains: list[Chain], steps: int) -> list[Reference]:
     min_eig = np.full(m, np.inf)
     at_q = np.full((m, FRACTIONS.size, q.shape[1]), np.nan)
     at_f = np.full((m, FRACTIONS.size, 2), np.nan)
-    grid = np.concatenate([[0.0], FRACTIONS[-1] * np.geomspace(1e-9, 1.0 / steps, 30)[:-1],
-                           np.linspace(0.0, FRACTIONS[-1], steps + 1)[1:]])
+    grid = np.concatenate(
+        [
+            [0.0],
+            FRACTIONS[-1] * np.geomspace(1e-9, 1.0 / steps, 30)[:-1],
+            np.linspace(0.0, FRACTIONS[-1], steps + 1)[1:],
+        ]
+    )
     marks = np.searchsorted(grid, FRACTIONS[-1] * np.rint(FRACTIONS / FRACTIONS[-1] * steps) / steps)
     for i in range(1, grid.size):
         ds = grid[i] - grid[i - 1]
@@ -178,11 +184,16 @@ def _reference_group(chains: list[Chain], steps: int) -> list[Reference]:
         eig = _min_eig(lengths, k, q_new, f_new)
         # a long step, a large correction of the secant predictor or a jump of the smallest
         # eigenvalue may have left the path (a sharp knee): refine the step for these chains
-        bad = (~ok | (np.abs(q_new - q).max(axis=1) > MAX_DQ)
-               | (np.abs(q_new - guess_q).max(axis=1) > 0.2 * MAX_DQ) | (np.abs(eig - eig_prev) > MAX_DEIG))
+        bad = (
+            ~ok
+            | (np.abs(q_new - q).max(axis=1) > MAX_DQ)
+            | (np.abs(q_new - guess_q).max(axis=1) > 0.2 * MAX_DQ)
+            | (np.abs(eig - eig_prev) > MAX_DEIG)
+        )
         for j in np.flatnonzero(bad & alive):
-            q_new[j], f_new[j], ok[j], eig[j] = _fine_step(lengths[j], k[j], q0[j], tip0[j], total[j],
-                                                           grid[i - 1], ds, q[j], force[j], eig_prev[j])
+            q_new[j], f_new[j], ok[j], eig[j] = _fine_step(
+                lengths[j], k[j], q0[j], tip0[j], total[j], grid[i - 1], ds, q[j], force[j], eig_prev[j]
+            )
         for j in np.flatnonzero(alive & ok & (eig < 0)):  # Newton may have crossed to a near branch
             found = _stable_near(lengths[j], k[j], q0[j], target[j], q[j], force[j])
             if found is not None:
@@ -199,8 +210,15 @@ def _reference_group(chains: list[Chain], steps: int) -> list[Reference]:
     return [Reference(at_q[j], at_f[j], float(stable_until[j]), float(min_eig[j])) for j in range(m)]
 
 
-def _stable_near(lengths: FloatArray, k: FloatArray, q0: FloatArray, target: FloatArray, q: FloatArray,
-                 force: FloatArray, parts: int = 64) -> tuple[FloatArray, FloatArray, float] | None:
+def _stable_near(
+    lengths: FloatArray,
+    k: FloatArray,
+    q0: FloatArray,
+    target: FloatArray,
+    q: FloatArray,
+    force: FloatArray,
+    parts: int = 64,
+) -> tuple[FloatArray, FloatArray, float] | None:
     """The stable state reached from the stable state ``q`` by constrained energy descent
     (SLSQP, polished by Newton) as the tip moves to ``target`` in ``parts`` substeps; None
     unless every substep ends stable and near the one before.
@@ -215,9 +233,14 @@ def _stable_near(lengths: FloatArray, k: FloatArray, q0: FloatArray, target: Flo
         def gap(x: FloatArray, goal: FloatArray = goal) -> FloatArray:
             return np.asarray(_kinematics(lengths[None], x[None])[0][0] - goal)
 
-        res = minimize(lambda x: 0.5 * float(np.sum(k * (x - q0) ** 2)), q, jac=lambda x: k * (x - q0),
-                       constraints=[{"type": "eq", "fun": gap}], method="SLSQP",
-                       options={"ftol": 1e-15, "maxiter": 500})
+        res = minimize(
+            lambda x: 0.5 * float(np.sum(k * (x - q0) ** 2)),
+            q,
+            jac=lambda x: k * (x - q0),
+            constraints=[{"type": "eq", "fun": gap}],
+            method="SLSQP",
+            options={"ftol": 1e-15, "maxiter": 500},
+        )
         qn, fn, ok = _newton(lengths[None], k[None], q0[None], goal[None], res.x[None], force[None])
         if not ok[0] or not np.isfinite(qn).all() or np.abs(qn[0] - q).max() > MAX_DQ:
             return None
@@ -228,9 +251,18 @@ def _stable_near(lengths: FloatArray, k: FloatArray, q0: FloatArray, target: Flo
     return q, force, eig
 
 
-def _fine_step(lengths: FloatArray, k: FloatArray, q0: FloatArray, tip0: FloatArray, unit: float,
-               start: float, ds: float, q: FloatArray, force: FloatArray,
-               eig: float) -> tuple[FloatArray, FloatArray, bool, float]:
+def _fine_step(
+    lengths: FloatArray,
+    k: FloatArray,
+    q0: FloatArray,
+    tip0: FloatArray,
+    unit: float,
+    start: float,
+    ds: float,
+    q: FloatArray,
+    force: FloatArray,
+    eig: float,
+) -> tuple[FloatArray, FloatArray, bool, float]:
     """One reference step of one chain in adaptive substeps (a sharp knee): halved until the
     change, the correction of the secant predictor and the change of the smallest eigenvalue
     are small, down to 1e-12 of the step."""
@@ -244,8 +276,12 @@ def _fine_step(lengths: FloatArray, k: FloatArray, q0: FloatArray, tip0: FloatAr
         guess_q, guess_f = qq + w * (qq - q_prev), ff + w * (ff - f_prev)
         target = (tip0 - np.array([(start + done + h) * unit, 0.0]))[None]
         q_new, f_new, conv = _newton(*args, target, guess_q, guess_f)
-        good = bool(conv[0] and np.isfinite(q_new).all() and np.abs(q_new - qq).max() <= MAX_DQ
-                    and np.abs(q_new - guess_q).max() <= 0.2 * MAX_DQ)
+        good = bool(
+            conv[0]
+            and np.isfinite(q_new).all()
+            and np.abs(q_new - qq).max() <= MAX_DQ
+            and np.abs(q_new - guess_q).max() <= 0.2 * MAX_DQ
+        )
         eig_new = float(_min_eig(*args[:2], q_new, f_new)[0]) if good else np.nan
         if good and abs(eig_new - eig) <= 0.25 * MAX_DEIG:
             q_prev, f_prev, qq, ff, h_prev, eig = qq, ff, q_new, f_new, h, eig_new
@@ -272,42 +308,60 @@ def compare(chains: list[Chain], steps: int | None = None) -> dict[str, float]:
         if not stable.all():
             truncated += 1
             if not any(e.kind in ("fold", "bifurcation", "stability_change") for e in branch.events):
-                problems.append(f"chain {idx}: the reference loses stability at dx/l={ref.stable_until:.4g}, "
-                                f"the curve reports no event ({branch.message})")
+                problems.append(
+                    f"chain {idx}: the reference loses stability at dx/l={ref.stable_until:.4g}, "
+                    f"the curve reports no event ({branch.message})"
+                )
         elif branch.status != 0 or any(e.kind in ("bifurcation", "jump", "fold") for e in branch.events):
-            problems.append(f"chain {idx}: stable reference, but status {branch.status} ({branch.message}), "
-                            f"events {[e.kind for e in branch.events]}")
+            problems.append(
+                f"chain {idx}: stable reference, but status {branch.status} ({branch.message}), "
+                f"events {[e.kind for e in branch.events]}"
+            )
         for j in np.flatnonzero(stable):
             p = got.get(round(float(FRACTIONS[j]), 9))
             if p is None:
                 problems.append(f"chain {idx}: no point at dx/l={FRACTIONS[j]} ({branch.message})")
                 continue
             compared += 1
-            scale = max(float(np.abs(ref.force[j]).max()),
-                        float(chain.joint_stiffness.max()) / chain.total_length)
+            scale = max(
+                float(np.abs(ref.force[j]).max()), float(chain.joint_stiffness.max()) / chain.total_length
+            )
             ef = float(np.abs(p.force - ref.force[j]).max()) / scale
             eq = float(np.abs(p.joint_angles - ref.q[j]).max())
             worst_f, worst_q = max(worst_f, ef), max(worst_q, eq)
             if ef > 1e-8 or eq > 1e-8 or not p.stable:
-                problems.append(f"chain {idx} at dx/l={FRACTIONS[j]}: force error {ef:.3g}, "
-                                f"angle error {eq:.3g}, index {p.index}")
+                problems.append(
+                    f"chain {idx} at dx/l={FRACTIONS[j]}: force error {ef:.3g}, "
+                    f"angle error {eq:.3g}, index {p.index}"
+                )
     assert not problems, "\n".join(problems[:20]) + f"\n({len(problems)} problems)"
-    return {"chains": len(chains), "points": compared, "truncated": truncated, "force": worst_f,
-            "angle": worst_q}
+    return {
+        "chains": len(chains),
+        "points": compared,
+        "truncated": truncated,
+        "force": worst_f,
+        "angle": worst_q,
+    }
 
 
 # numerical-verification.md: F1 (wrong start), F2 (knee jump), F2b (mirror buckle), F2c (false snap)
 FINDINGS = {
     "F1": ([1.0514, 1.1397, 1.581], [4.568, 1.9333, 4.7823], [-0.7496, 0.0856, -0.0268]),
-    "F2": ([1.0593779220229178, 0.7605691007150222, 1.9720139908814263, 1.9846893887442054],
-           [1.5764884664466512, 2.5911177165764006, 3.0949947006248935, 1.515090918130264],
-           [0.15602987927601147, 0.05849148445325009, 0.12773422107839183, -0.09553559078015536]),
-    "F2b": ([1.3873699921359908, 1.9589790348892668, 0.7968160131112606, 1.6932327704233079],
-            [0.0, 3.8285471518386616, 2.0984351533807026, 4.252487818343782],
-            [0.017427974807719446, -0.04801251636427948, 0.03815734742384572, -0.014523485911596315]),
-    "F2c": ([0.5971388482965292, 0.6497551540465281, 1.5040607007961524, 0.7969673535042074],
-            [3.835806693401434, 1.1813432279318599, 4.303868743301001, 0.23623515625347322],
-            [0.02414340967107667, 0.0003425333555024529, 0.025801347649755113, -0.04824899289635004]),
+    "F2": (
+        [1.0593779220229178, 0.7605691007150222, 1.9720139908814263, 1.9846893887442054],
+        [1.5764884664466512, 2.5911177165764006, 3.0949947006248935, 1.515090918130264],
+        [0.15602987927601147, 0.05849148445325009, 0.12773422107839183, -0.09553559078015536],
+    ),
+    "F2b": (
+        [1.3873699921359908, 1.9589790348892668, 0.7968160131112606, 1.6932327704233079],
+        [0.0, 3.8285471518386616, 2.0984351533807026, 4.252487818343782],
+        [0.017427974807719446, -0.04801251636427948, 0.03815734742384572, -0.014523485911596315],
+    ),
+    "F2c": (
+        [0.5971388482965292, 0.6497551540465281, 1.5040607007961524, 0.7969673535042074],
+        [3.835806693401434, 1.1813432279318599, 4.303868743301001, 0.23623515625347322],
+        [0.02414340967107667, 0.0003425333555024529, 0.025801347649755113, -0.04824899289635004],
+    ),
 }
 
 
@@ -343,8 +397,14 @@ def test_corrector_converges_to_rounding_with_soft_and_stiff_joints() -> None:
         branch = curve(chain, [0.05 * stroke(chain), 0.2 * stroke(chain)])
         assert branch.status == 0, branch.message
         for p in branch.points:
-            q, _, ok = _newton(lengths[None], k[None], q0[None], p.tip[None], p.joint_angles[None].copy(),
-                               p.force[None].copy())
+            q, _, ok = _newton(
+                lengths[None],
+                k[None],
+                q0[None],
+                p.tip[None],
+                p.joint_angles[None].copy(),
+                p.force[None].copy(),
+            )
             assert ok[0]
             worst = max(worst, float(np.abs(q[0] - p.joint_angles).max()))
             assert p.residual <= 1e-13

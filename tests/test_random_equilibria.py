@@ -16,8 +16,8 @@ import pytest
 from scipy.special import ellipe, ellipk
 
 import stiffchain as sc
-from stiffchain.model import Chain
-from stiffchain.path import unloaded_tip
+from stiffchain.model.chain import Chain
+from stiffchain.results import unloaded_tip
 
 
 def reference_free(chain: Chain, force: np.ndarray, q: np.ndarray, steps: int = 8) -> np.ndarray:
@@ -161,7 +161,7 @@ def test_cantilever_past_buckling_is_buckled_not_straight() -> None:
     chain = Chain.uniform(n, length=a, stiffness=1 / a, base_stiffness=2 / a, tip="free")
     p = np.sin(np.radians(50.0))  # tip rotation 100 deg: P = K(p)^2 EI / l^2
     big_k, big_e = ellipk(p * p), ellipe(p * p)
-    eq = sc.solve_equilibrium(chain, force=(-big_k ** 2, 0.0))
+    eq = sc.solve_equilibrium(chain, force=(-(big_k**2), 0.0))
     assert eq.index == 0
     assert abs(eq.tip[0] - (2 * big_e / big_k - 1)) < 2e-6 and abs(abs(eq.tip[1]) - 2 * p / big_k) < 2e-6
     # an imperfect cantilever loaded past buckling (D4) and a warm start that lands straight

@@ -8,7 +8,7 @@ import pytest
 
 from stiffchain import Chain, load_model
 from stiffchain.continuation import curve, trace_path
-from stiffchain.path import Branch
+from stiffchain.results import Branch
 
 
 def _events(branch: Branch) -> list[tuple[str, float, str]]:
@@ -21,8 +21,13 @@ def _chains() -> list[Chain]:
     for _ in range(3):
         n = int(rng.integers(3, 7))
         scale = 10.0 ** rng.uniform(-6, 6)
-        chains.append(Chain(rng.uniform(0.3, 1.0, n) * scale, rng.uniform(0.2, 1.0, n) * scale ** 2,
-                            initial_angles=rng.normal(0.0, 0.3, n)))
+        chains.append(
+            Chain(
+                rng.uniform(0.3, 1.0, n) * scale,
+                rng.uniform(0.2, 1.0, n) * scale**2,
+                initial_angles=rng.normal(0.0, 0.3, n),
+            )
+        )
     return chains
 
 

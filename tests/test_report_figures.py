@@ -23,17 +23,17 @@ import pytest
 from stiffchain import Chain, buckling, load_model
 from stiffchain.cli import main
 from stiffchain.continuation import trace_path
-from stiffchain.energy_map import energy_map
-from stiffchain.equilibria import all_equilibria
-from stiffchain.followed import curve, default_dx_max
-from stiffchain.observed import hysteresis
-from stiffchain.paper_figures import quasi_buckling_note, reach_limits, stiffness_drop
-from stiffchain.path import Branch, Equilibrium, Event
+from stiffchain.continuation.followed_curve import curve, default_dx_max
+from stiffchain.critical.sensitivity import force_sensitivities
+from stiffchain.paper.figures import quasi_buckling_note, reach_limits, stiffness_drop
+from stiffchain.paper.recorder import Recorder
+from stiffchain.paper.report import Comparison, FigureReport, comparison_summary, reduced_energy, write_html
+from stiffchain.paper.runner import STEPS, Step, reproduce
 from stiffchain.plotting import chain_units, plot_energy_map, plot_mode_shapes, reachable_extent
-from stiffchain.recorder import Recorder
-from stiffchain.report import Comparison, FigureReport, comparison_summary, reduced_energy, write_html
-from stiffchain.reproduce import STEPS, Step, reproduce
-from stiffchain.sensitivity import force_sensitivities
+from stiffchain.results import Branch, Equilibrium, Event
+from stiffchain.search import all_equilibria
+from stiffchain.search.energy_map import energy_map
+from stiffchain.search.paths import hysteresis
 
 # every kind of figure once (the slow run takes every step)
 FAST = ("fig03", "fig09", "fig11", "fig12", "fig14", "fig15", "table1", "table3")
@@ -74,8 +74,9 @@ FAILED: dict[str, str] = {}
 
 
 @pytest.fixture(scope="module", params=["fast", pytest.param("all", marks=pytest.mark.slow)])
-def steps(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
-          ) -> dict[str, KeepingRecorder]:
+def steps(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> dict[str, KeepingRecorder]:
     keys = FAST if request.param == "fast" else tuple(s.key for s in STEPS)
     FAILED.clear()
     ran = _run(keys, tmp_path_factory.mktemp("steps"))
@@ -90,8 +91,12 @@ def test_the_steps_run(steps: dict[str, Any]) -> None:
 
 
 def _figures(steps: dict[str, KeepingRecorder]) -> list[tuple[str, Any]]:
-    return [(name, fig) for rec in steps.values() if isinstance(rec, KeepingRecorder)
-            for name, fig in rec.kept.items()]
+    return [
+        (name, fig)
+        for rec in steps.values()
+        if isinstance(rec, KeepingRecorder)
+        for name, fig in rec.kept.items()
+    ]
 
 
 def _panels(fig: Any) -> list[Any]:
@@ -133,8 +138,10 @@ def test_force_symbol_of_a_title_is_the_one_its_axis_plots(steps: dict[str, Keep
 def test_mode_shapes_use_the_units_of_the_other_plots_of_the_chain() -> None:
     from matplotlib.figure import Figure
 
-    for chain in (Chain.uniform(50, length=0.02, stiffness=50.0, base_stiffness=0.0),
-                  Chain([1.0, 1.0, 1.0], [0.0, 2.0, 1.0])):
+    for chain in (
+        Chain.uniform(50, length=0.02, stiffness=50.0, base_stiffness=0.0),
+        Chain([1.0, 1.0, 1.0], [0.0, 2.0, 1.0]),
+    ):
         result = buckling(chain, modes=2)
         units = chain_units(chain)
         ax = plot_mode_shapes(result, ax=Figure().add_subplot())
@@ -188,10 +195,20 @@ def test_quasi_buckling_note_follows_the_data_when_the_stiffness_has_a_minimum()
     chain = Chain([1.0, 1.0, 1.0], [0.0, 1.0, 1.0])
     dx = np.linspace(0.0, 1.0, 21)
     dip = 1.0 - 0.9 * np.exp(-(((dx - 0.5) / 0.08) ** 2))
-    points = tuple(Equilibrium(chain=chain, joint_angles=np.zeros(3), tip=np.array([3.0 - d, 0.0]),
-                               force=np.array([-1.0, 0.0]), loading="roller", residual=0.0, index=0,
-                               min_eigenvalue=float(v), tangent_stiffness=float(2 * v))
-                   for d, v in zip(dx, dip, strict=True))
+    points = tuple(
+        Equilibrium(
+            chain=chain,
+            joint_angles=np.zeros(3),
+            tip=np.array([3.0 - d, 0.0]),
+            force=np.array([-1.0, 0.0]),
+            loading="roller",
+            residual=0.0,
+            index=0,
+            min_eigenvalue=float(v),
+            tangent_stiffness=float(2 * v),
+        )
+        for d, v in zip(dx, dip, strict=True)
+    )
     drop = stiffness_drop(Branch(points=points))
     assert not drop.falls_through and drop.eigen_dx == pytest.approx(0.5)
     note = quasi_buckling_note(drop, Event("quasi_buckling", 0.5, -1.0, points[10]))
@@ -236,8 +253,9 @@ def test_fig8_has_a_zoom_on_where_z_gives_way_to_u(steps: dict[str, KeepingRecor
     assert low == 0.0 and high <= 0.25 * full.get_xlim()[1]
     events = [line for line in zoom.lines if line.get_marker() in ("o", "D") and len(line.get_xdata()) == 1]
     assert events and all(low <= float(line.get_xdata()[0]) <= high for line in events)
-    assert full.get_ylim()[1] < 1.15 * max(float(np.nanmax(line.get_ydata())) for line in full.lines
-                                           if len(line.get_ydata()) > 1)
+    assert full.get_ylim()[1] < 1.15 * max(
+        float(np.nanmax(line.get_ydata())) for line in full.lines if len(line.get_ydata()) > 1
+    )
 
 
 def _reach_by_bisection(chain: Chain, d: float, inside: float, outside: float) -> float:
@@ -271,8 +289,11 @@ def test_fig9_elbow_curves_reach_the_reach_limit_and_meet(steps: dict[str, Keepi
 
 
 def test_energy_maps_span_the_reachable_band(steps: dict[str, KeepingRecorder]) -> None:
-    cases = {"fig11.png": ("paper-four-link-u", 0.4), "fig13.png": ("paper-four-link-z", 0.4),
-             "fig16.png": ("paper-four-link", 0.5)}
+    cases = {
+        "fig11.png": ("paper-four-link-u", 0.4),
+        "fig13.png": ("paper-four-link-z", 0.4),
+        "fig16.png": ("paper-four-link", 0.5),
+    }
     for name, (model, dx) in cases.items():
         if name[:5] not in steps:
             continue
@@ -301,8 +322,9 @@ def test_plot_energy_map_limits_are_the_finite_cells_and_the_critical_points() -
     energy = np.where(np.abs(xx + yy) < 0.3, xx**2 + yy**2, np.nan)  # a thin diagonal band
     energy[np.abs(xx) > 1.0] = np.nan
     point = SimpleNamespace(kind="minimum", x=0.0, y=0.0)
-    ax = plot_energy_map(SimpleNamespace(x=x, y=y, energy=energy, critical_points=(point,)),
-                         ax=Figure().add_subplot())
+    ax = plot_energy_map(
+        SimpleNamespace(x=x, y=y, energy=energy, critical_points=(point,)), ax=Figure().add_subplot()
+    )
     assert ax.get_xlim() == pytest.approx((-1.1, 1.1)) and ax.get_ylim() == pytest.approx((-1.4, 1.4))
 
 
@@ -313,12 +335,20 @@ def test_results_print_as_one_short_line() -> None:
     column = Chain.uniform(60, length=1 / 60, stiffness=60.0, base_stiffness=0.0)
     z3 = load_model("paper-three-link-z").chain
     four = load_model("paper-four-link-z").chain
-    followed = curve(Chain.uniform(12, length=1 / 12, stiffness=12.0, initial_angles=[0.01] * 12),
-                     dx_max=0.05, points=3)
+    followed = curve(
+        Chain.uniform(12, length=1 / 12, stiffness=12.0, initial_angles=[0.01] * 12), dx_max=0.05, points=3
+    )
     modes = buckling(column, modes=3)
-    results = [followed, followed.points[-1], modes, modes.modes[0],
-               all_equilibria(four, dx=0.4, dy=0.0), energy_map(four, dx=0.4, grid=41),
-               hysteresis(z3, dx_max=0.3, points=5), force_sensitivities(column)[0]]
+    results = [
+        followed,
+        followed.points[-1],
+        modes,
+        modes.modes[0],
+        all_equilibria(four, dx=0.4, dy=0.0),
+        energy_map(four, dx=0.4, grid=41),
+        hysteresis(z3, dx_max=0.3, points=5),
+        force_sensitivities(column)[0],
+    ]
     results += list(followed.events)
     for result in results:
         text = repr(result)
@@ -333,8 +363,29 @@ def test_curve_and_the_cli_share_one_default_range(capsys: pytest.CaptureFixture
     chain = Chain([1.0, 0.7, 1.3], [1.0, 2.0, 0.5], [0.2, -0.3, 0.25])
     branch = curve(chain, points=5)
     assert branch.points[-1].dx == pytest.approx(default_dx_max(chain), rel=1e-12)
-    assert main(["curve", "--lengths", "1", "0.7", "1.3", "--stiffness", "1", "2", "0.5", "--initial-angles",
-                 "0.2", "-0.3", "0.25", "--points", "5", "--json"]) == 0
+    assert (
+        main(
+            [
+                "curve",
+                "--lengths",
+                "1",
+                "0.7",
+                "1.3",
+                "--stiffness",
+                "1",
+                "2",
+                "0.5",
+                "--initial-angles",
+                "0.2",
+                "-0.3",
+                "0.25",
+                "--points",
+                "5",
+                "--json",
+            ]
+        )
+        == 0
+    )
     printed = json.loads(capsys.readouterr().out)
     assert [p["dx"] for p in printed["points"]] == pytest.approx([p.dx for p in branch.points], rel=1e-12)
 
@@ -344,8 +395,22 @@ def test_at_reports_the_shortening_asked_for(scale: float, capsys: pytest.Captur
     rng = np.random.default_rng(7)
     lengths = rng.uniform(0.5, 2.0, 3) * scale
     asked = sorted(float(v) for v in np.round(rng.uniform(0.01, 0.3, 3) * lengths.sum(), 6))
-    argv = ["curve", "--lengths", *map(repr, lengths.tolist()), "--stiffness", "1", "2", "1.5",
-            "--initial-angles", "0.3", "-0.2", "0.1", "--at", *map(repr, asked), "--json"]
+    argv = [
+        "curve",
+        "--lengths",
+        *map(repr, lengths.tolist()),
+        "--stiffness",
+        "1",
+        "2",
+        "1.5",
+        "--initial-angles",
+        "0.3",
+        "-0.2",
+        "0.1",
+        "--at",
+        *map(repr, asked),
+        "--json",
+    ]
     assert main(argv) == 0
     printed = json.loads(capsys.readouterr().out)
     assert [p["dx"] for p in printed["points"]] == asked  # exactly, not 0.20000000000000107
@@ -361,10 +426,14 @@ def test_summary_counts_add_up() -> None:
 
 
 def test_html_summary_counts_add_up(tmp_path: Path) -> None:
-    rows = (Comparison("a", 1.0, 1.0, True), Comparison("b", 2.0, 1.0, False),
-            Comparison("c", None, 1.0, None))
-    write_html(tmp_path / "r.html", [FigureReport("x", "Fig. X: test", "ok", comparisons=rows)],
-               folder=tmp_path)
+    rows = (
+        Comparison("a", 1.0, 1.0, True),
+        Comparison("b", 2.0, 1.0, False),
+        Comparison("c", None, 1.0, None),
+    )
+    write_html(
+        tmp_path / "r.html", [FigureReport("x", "Fig. X: test", "ok", comparisons=rows)], folder=tmp_path
+    )
     page = (tmp_path / "r.html").read_text(encoding="utf-8")
     assert comparison_summary(rows) in page
     assert page.index("Contents") < page.index("<h2 id='summary'>")

@@ -18,16 +18,13 @@ from matplotlib.figure import Figure
 from numpy.testing import assert_allclose
 
 import stiffchain
-import stiffchain.reproduce as reproduce_module
+import stiffchain.paper.runner as reproduce_module
 from stiffchain import Chain, InputError, buckling, load_model
 from stiffchain.cli import main
 from stiffchain.continuation import buckled_branches
-from stiffchain.equilibria import strain_energy
-from stiffchain.kinematics import tip_jacobian, tip_position
-from stiffchain.paper_branches import continued_branches, merge_mirror_pairs
-from stiffchain.path import Branch
-from stiffchain.plotting import plot_force_deflection
-from stiffchain.report import (
+from stiffchain.model.kinematics import tip_jacobian, tip_position
+from stiffchain.paper.branches import continued_branches, merge_mirror_pairs
+from stiffchain.paper.report import (
     PAPER,
     TABLE3_SIGNS,
     compare,
@@ -38,7 +35,10 @@ from stiffchain.report import (
     two_link_branch,
     two_link_energy,
 )
-from stiffchain.reproduce import MARKER, STEPS, Step, reproduce
+from stiffchain.paper.runner import MARKER, STEPS, Step, reproduce
+from stiffchain.plotting import plot_force_deflection
+from stiffchain.results import Branch
+from stiffchain.search import strain_energy
 
 # --- closed forms -----------------------------------------------------------------------
 
@@ -131,11 +131,18 @@ def test_two_link_energy_eq3() -> None:
     assert_allclose(v, 2 * 0.09 - 1.5 * delta, rtol=1e-14)
 
 
-@pytest.mark.parametrize(("key", "value", "agree"), [
-    ("table3_force_U", 0.92404, True), ("table3_force_U", 0.92406, False),
-    ("table2_lambda_1", -1.08222, True), ("three_link_u", 1.0 + 1e-12, True), ("three_link_u", 1.0001, False),
-    ("table3_stable_U", "stable", True), ("table3_stable_U", "unstable", False),
-])
+@pytest.mark.parametrize(
+    ("key", "value", "agree"),
+    [
+        ("table3_force_U", 0.92404, True),
+        ("table3_force_U", 0.92406, False),
+        ("table2_lambda_1", -1.08222, True),
+        ("three_link_u", 1.0 + 1e-12, True),
+        ("three_link_u", 1.0001, False),
+        ("table3_stable_U", "stable", True),
+        ("table3_stable_U", "unstable", False),
+    ],
+)
 def test_compare_rounds_to_the_printed_digits(key: str, value: float | str, agree: bool) -> None:
     assert compare("x", key, value).agree is agree
     assert compare("x", key, None).agree is None
@@ -267,14 +274,17 @@ def test_plot_cli_writes_images(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert sorted(Path(p).name for p in printed) == names
 
 
-@pytest.mark.parametrize("argv", [
-    ["plot", "no-such-model"],
-    ["plot", "paper-two-link", "--dx-max", "5"],
-    ["plot", "paper-two-link", "--dx-max", "nan"],
-    ["plot", "--links", "3"],
-    ["plot", "paper-two-link", "--points", "1"],
-    ["plot", "paper-two-link", "--lengths", "1", "1", "--stiffness", "1"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["plot", "no-such-model"],
+        ["plot", "paper-two-link", "--dx-max", "5"],
+        ["plot", "paper-two-link", "--dx-max", "nan"],
+        ["plot", "--links", "3"],
+        ["plot", "paper-two-link", "--points", "1"],
+        ["plot", "paper-two-link", "--lengths", "1", "1", "--stiffness", "1"],
+    ],
+)
 def test_plot_cli_bad_input(argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "plots"
     assert main([*argv, "--out", str(out)]) == 2
@@ -286,12 +296,24 @@ def test_plot_cli_bad_input(argv: list[str], tmp_path: Path, capsys: pytest.Capt
 # --- shape names, Fig. 7 by continuation, the paper's names in the report --------------
 
 
-@pytest.mark.parametrize(("pattern", "name"), [
-    ("+--", "U+"), ("-++", "U-"), ("+-+", "Z+"), ("-+-", "Z-"),  # Fig. 7-9 (three links)
-    ("-+++", "U-"), ("+-+-", "Z+"), ("-++-", "ZU-"), ("+--+", "ZU+"),  # Table 3 (four links)
-    ("+-", "U+"),  # the two-link chain
-    ("++-", "++-"), ("-+--", "-+--"), ("0+-", "0+-"), ("", ""),  # no name: returned as given
-])
+@pytest.mark.parametrize(
+    ("pattern", "name"),
+    [
+        ("+--", "U+"),
+        ("-++", "U-"),
+        ("+-+", "Z+"),
+        ("-+-", "Z-"),  # Fig. 7-9 (three links)
+        ("-+++", "U-"),
+        ("+-+-", "Z+"),
+        ("-++-", "ZU-"),
+        ("+--+", "ZU+"),  # Table 3 (four links)
+        ("+-", "U+"),  # the two-link chain
+        ("++-", "++-"),
+        ("-+--", "-+--"),
+        ("0+-", "0+-"),
+        ("", ""),  # no name: returned as given
+    ],
+)
 def test_paper_shape_name(pattern: str, name: str) -> None:
     assert paper_shape_name(pattern) == name
 
@@ -326,15 +348,17 @@ def test_fig7_has_the_four_branches_of_the_paper(fig7_branches: list[object]) ->
         assert not any(p.stable for p in b.points) == b.label.startswith("Z")
     # U+ is the one observed: the least energy and the least force at every shortening
     grid = np.linspace(0.05, 1.15, 12)
-    energy = {b.label: np.interp(grid, b.array("dx"),
-                                 [strain_energy(p.chain, p.joint_angles) for p in b.points])
-              for b in branches}
+    energy = {
+        b.label: np.interp(grid, b.array("dx"), [strain_energy(p.chain, p.joint_angles) for p in b.points])
+        for b in branches
+    }
     force = {b.label: np.interp(grid, b.array("dx"), -b.array("fx")) for b in branches}
     for other in ("U-", "Z+", "Z-"):
         assert np.all(energy["U+"] < energy[other]) and np.all(force["U+"] < force[other])
     # the unloaded chain sits on U+ (our q0 = the paper's negative (alpha1, alpha2))
-    assert_allclose(branches[0].points[0].joint_angles, load_model("paper-three-link-u").chain.initial_angles,
-                    atol=1e-9)
+    assert_allclose(
+        branches[0].points[0].joint_angles, load_model("paper-three-link-u").chain.initial_angles, atol=1e-9
+    )
 
 
 def test_fig7_figure_draws_four_named_curves(tmp_path: Path) -> None:
@@ -370,12 +394,26 @@ def test_report_gives_the_paper_shape_names(full_report: tuple[Path, object, lis
 def test_no_private_imports_across_modules() -> None:
     """The report's modules and the plot/reproduce commands use only public names of each other."""
     root = Path(stiffchain.__file__).parent
-    for name in ("reproduce.py", "recorder.py", "paper_branches.py", "paper_figures.py", "paper_tables.py",
-                 "report.py", "plotting.py", "cli/plot.py", "cli/reproduce.py"):
+    for name in (
+        "paper/runner.py",
+        "paper/recorder.py",
+        "paper/branches.py",
+        "paper/figures.py",
+        "paper/tables.py",
+        "paper/report.py",
+        "plotting.py",
+        "cli/plot.py",
+        "cli/reproduce.py",
+    ):
         tree = ast.parse((root / name).read_text(encoding="utf-8"))
-        private = [(node.module, alias.name) for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
-                   and node.level > 0 for alias in node.names
-                   if alias.name.startswith("_") and not alias.name.endswith("__")]
+        private = [
+            (node.module, alias.name)
+            for node in ast.walk(tree)
+            if isinstance(node, ast.ImportFrom)
+            and (node.level > 0 or (node.module or "").startswith("stiffchain"))
+            for alias in node.names
+            if alias.name.startswith("_") and not alias.name.endswith("__")
+        ]
         assert private == [], (name, private)
 
 

@@ -9,14 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stiffchain.buckling import buckling
 from stiffchain.cli import main
 from stiffchain.cli.plot import FRAME, _paths
-from stiffchain.followed import default_dx_max
-from stiffchain.limits import MAX_PATH_LINKS
-from stiffchain.model import Chain
+from stiffchain.continuation.followed_curve import default_dx_max
+from stiffchain.critical.modes import buckling
+from stiffchain.model.chain import Chain
+from stiffchain.model.limits import MAX_PATH_LINKS
+from stiffchain.paper.recorder import new_figure
 from stiffchain.plotting import chain_units, plot_force_deflection
-from stiffchain.recorder import new_figure
 
 
 def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
@@ -34,6 +34,7 @@ def refused(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
 
 
 # --- 1. the force axis of `plot` --------------------------------------------------------------
+
 
 @pytest.mark.parametrize(("k", "length"), [(1.0, 1.0), (500.0, 0.3), (1e-6, 1e6), (1e6, 1e-6)])
 def test_plot_force_axis_ends_near_the_critical_forces(k: float, length: float) -> None:
@@ -70,6 +71,7 @@ def test_plot_force_axis_holds_data_that_fit() -> None:
 
 # --- 2. the link limit of path following ------------------------------------------------------
 
+
 @pytest.mark.parametrize("command", ["curve", "plot"])
 @pytest.mark.parametrize("links", [MAX_PATH_LINKS + 1, 100_000, 10_000_000])
 def test_path_following_refuses_long_chains_at_once(
@@ -94,23 +96,30 @@ def test_path_limit_covers_lengths_and_model_files(
 
 
 def test_critical_keeps_its_limit(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run(capsys, "critical", "--links", str(4 * MAX_PATH_LINKS), "--stiffness", "1",
-                       "--modes", "1")
+    code, out, _ = run(
+        capsys, "critical", "--links", str(4 * MAX_PATH_LINKS), "--stiffness", "1", "--modes", "1"
+    )
     assert code == 0 and "critical force" in out
 
 
 # --- 3. error messages name what the user wrote --------------------------------------------
+
 
 def test_one_link_names_links(capsys: pytest.CaptureFixture[str]) -> None:
     err = refused(capsys, "critical", "--links", "1", "--stiffness", "1")
     assert "--links=1:" in err and "two links" in err
 
 
-@pytest.mark.parametrize(("text", "shown"), [
-    ("length = -1.0", "length=-1.0: must be positive"), ("length = 1e400", "length=inf: must be finite"),
-    ("length = nan", "length=nan: must be finite"), ("stiffness = -2.0", "stiffness=-2.0: must be zero"),
-    ("length = 1e60", "length=1e+60: non-zero values"),
-])
+@pytest.mark.parametrize(
+    ("text", "shown"),
+    [
+        ("length = -1.0", "length=-1.0: must be positive"),
+        ("length = 1e400", "length=inf: must be finite"),
+        ("length = nan", "length=nan: must be finite"),
+        ("stiffness = -2.0", "stiffness=-2.0: must be zero"),
+        ("length = 1e60", "length=1e+60: non-zero values"),
+    ],
+)
 def test_model_file_scalars_are_named_as_written(
     capsys: pytest.CaptureFixture[str], tmp_path: Path, text: str, shown: str
 ) -> None:
@@ -152,6 +161,7 @@ def test_missing_stiffness_is_required(capsys: pytest.CaptureFixture[str]) -> No
 
 # --- 4. output folders and --dx-max ------------------------------------------------------------
 
+
 def test_reproduce_refuses_a_missing_parent(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     out = tmp_path / "missing" / "r"
     err = refused(capsys, "reproduce", "--only", "table3", "--out", str(out), "--quiet")
@@ -164,8 +174,9 @@ def test_plot_refuses_a_missing_parent(capsys: pytest.CaptureFixture[str], tmp_p
     assert not (tmp_path / "missing").exists()
 
 
-@pytest.mark.parametrize(("dx_max", "ok"), [("9", False), ("-1", False), ("0", False), ("nan", False),
-                                             ("inf", False), ("5", True)])
+@pytest.mark.parametrize(
+    ("dx_max", "ok"), [("9", False), ("-1", False), ("0", False), ("nan", False), ("inf", False), ("5", True)]
+)
 def test_curve_and_plot_check_dx_max_alike(
     capsys: pytest.CaptureFixture[str], tmp_path: Path, dx_max: str, ok: bool
 ) -> None:
@@ -174,7 +185,8 @@ def test_curve_and_plot_check_dx_max_alike(
         code, _, err = run(capsys, "curve", "paper-four-link", "--dx-max", dx_max, "--points", "3")
         assert code == 0, err
         from stiffchain.cli.options import check_dx_max
-        from stiffchain.io import load_model
+        from stiffchain.model.files import load_model
+
         assert check_dx_max(load_model("paper-four-link").chain, float(dx_max)) == float(dx_max)
         return
     a = refused(capsys, "curve", "paper-four-link", "--dx-max", dx_max, "--points", "3")
@@ -183,6 +195,7 @@ def test_curve_and_plot_check_dx_max_alike(
 
 
 # --- 6. small things -----------------------------------------------------------------------
+
 
 def test_one_link_is_singular(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = run(capsys, "critical", "--links", "1", "--stiffness", "1", "--tip", "free")

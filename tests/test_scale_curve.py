@@ -17,7 +17,7 @@ from numpy.testing import assert_allclose
 
 from stiffchain import Chain
 from stiffchain.continuation import buckled_branches, curve, trace_path
-from stiffchain.path import Branch
+from stiffchain.results import Branch
 
 SCALES = [(1e-6, 1e-6), (1e-6, 1e6), (1e6, 1e-6), (1e6, 1e6), (1e3, 1e-3)]
 BENT = Chain([1.0, 0.6, 1.4, 0.9], [1.0, 2.5, 0.7, 1.8], initial_angles=[0.3, -0.5, 0.2, 0.4])
@@ -26,8 +26,12 @@ TAPERED = Chain([0.30, 0.28, 0.25, 0.22, 0.18, 0.15], [500.0, 400.0, 300.0, 200.
 
 
 def _scaled(chain: Chain, c_k: float, c_l: float) -> Chain:
-    return Chain((chain.link_lengths * c_l).tolist(), (chain.joint_stiffness * c_k).tolist(),
-                 initial_angles=chain.initial_angles.tolist(), tip=chain.tip)
+    return Chain(
+        (chain.link_lengths * c_l).tolist(),
+        (chain.joint_stiffness * c_k).tolist(),
+        initial_angles=chain.initial_angles.tolist(),
+        tip=chain.tip,
+    )
 
 
 def _same(a: Branch, b: Branch, c_k: float, c_l: float) -> None:

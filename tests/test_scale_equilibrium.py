@@ -15,10 +15,10 @@ import pytest
 from scipy.optimize import brentq
 
 import stiffchain as sc
-from stiffchain.energy_map import energy_map
-from stiffchain.model import Chain
-from stiffchain.path import unloaded_tip
-from stiffchain.reach import check_shortening
+from stiffchain.model.chain import Chain
+from stiffchain.model.reach import check_shortening
+from stiffchain.results import unloaded_tip
+from stiffchain.search.energy_map import energy_map
 
 FACTORS = (1e-6, 1e-3, 1.0, 1e3, 1e6)
 PAIRS = [(ck, cl) for ck, cl in itertools.product(FACTORS, FACTORS) if (ck, cl) != (1.0, 1.0)]
@@ -34,8 +34,12 @@ CORNERS_FIRST = SOME_PAIRS + [p for p in PAIRS if p not in SOME_PAIRS]
 
 
 def scaled(chain: Chain, ck: float, cl: float) -> Chain:
-    return Chain(chain.link_lengths * cl, chain.joint_stiffness * ck, initial_angles=chain.initial_angles,
-                 tip=chain.tip)
+    return Chain(
+        chain.link_lengths * cl,
+        chain.joint_stiffness * ck,
+        initial_angles=chain.initial_angles,
+        tip=chain.tip,
+    )
 
 
 def same_equilibrium(a: sc.Equilibrium, b: sc.Equilibrium, ck: float, cl: float, rtol: float = 1e-8) -> None:
@@ -60,8 +64,12 @@ def test_tension_of_a_chain_with_a_tiny_stroke_is_served() -> None:
         x0, y0 = unloaded_tip(chain)
         # an exact tension state: the elbow opened to 0.25 with the tip on the roller line
         q2 = 0.25
-        q1 = brentq(lambda a, ls=lengths, y=y0: ls[0] * np.sin(a) + ls[1] * np.sin(a + 0.25) - y, 0.0, 0.5,
-                    xtol=1e-300)
+        q1 = brentq(
+            lambda a, ls=lengths, y=y0: ls[0] * np.sin(a) + ls[1] * np.sin(a + 0.25) - y,
+            0.0,
+            0.5,
+            xtol=1e-300,
+        )
         q = np.array([q1, q2])
         theta = np.cumsum(q)
         tip = np.array([np.dot(lengths, np.cos(theta)), np.dot(lengths, np.sin(theta))])
@@ -81,7 +89,7 @@ def test_full_stretch_is_still_refused() -> None:
     for ck, cl in [(1.0, 1.0), *SOME_PAIRS]:
         chain = Chain(np.array([1e-8, 1.0]) * cl, [ck, ck], initial_angles=[0.0, 0.5])
         x0, y0 = unloaded_tip(chain)
-        x_full = float(np.sqrt(chain.total_length ** 2 - y0 ** 2))
+        x_full = float(np.sqrt(chain.total_length**2 - y0**2))
         with pytest.raises(sc.InputError, match="infinite force"):
             check_shortening(chain, float(x0 - x_full), "dx")
 
@@ -102,20 +110,23 @@ def test_solve_equilibrium_is_scale_invariant(ck: float, cl: float) -> None:
         k_over_l = float(np.mean(chain.joint_stiffness) / chain.total_length)
         tip = np.array(unloaded_tip(chain)) * rng.uniform(0.6, 0.95)
         force = k_over_l * rng.uniform(-1, 1, 2)
-        free = Chain(chain.link_lengths, chain.joint_stiffness, initial_angles=chain.initial_angles,
-                     tip="free")
+        free = Chain(
+            chain.link_lengths, chain.joint_stiffness, initial_angles=chain.initial_angles, tip="free"
+        )
         big = scaled(chain, ck, cl)
         big_free = scaled(free, ck, cl)
         cases = [
             (sc.solve_equilibrium(chain, tip=tip), sc.solve_equilibrium(big, tip=tip * cl)),
             (sc.solve_equilibrium(free, force=force), sc.solve_equilibrium(big_free, force=force * ck / cl)),
-            (sc.solve_equilibrium(chain, axial_force=-0.3 * k_over_l),
-             sc.solve_equilibrium(big, axial_force=-0.3 * k_over_l * ck / cl)),
+            (
+                sc.solve_equilibrium(chain, axial_force=-0.3 * k_over_l),
+                sc.solve_equilibrium(big, axial_force=-0.3 * k_over_l * ck / cl),
+            ),
         ]
         for a, b in cases:
             same_equilibrium(a, b, ck, cl)
             assert b.residual <= 1e-12
-            assert np.isclose(b.tangent_stiffness * cl ** 2 / ck, a.tangent_stiffness, rtol=1e-7)
+            assert np.isclose(b.tangent_stiffness * cl**2 / ck, a.tangent_stiffness, rtol=1e-7)
     # a cantilever past buckling, found by descent (status 1): the same buckled state
     cantilever = Chain.uniform(8, stiffness=1.0, base_stiffness=2.0, tip="free")
     pcr = sc.critical_force(cantilever)
@@ -153,7 +164,7 @@ def same_branch(a: sc.Branch, b: sc.Branch, ck: float, cl: float) -> None:
 
 @pytest.mark.parametrize("ck,cl", quick(SOME_PAIRS, 2))
 def test_global_and_followed_paths_are_scale_invariant(ck: float, cl: float) -> None:
-    from stiffchain.io import load_model
+    from stiffchain.model.files import load_model
 
     for name, top in [("paper-three-link-z", 0.5), ("paper-three-link", 0.6)]:
         chain = load_model(name).chain
@@ -181,10 +192,12 @@ def test_energy_map_is_scale_invariant(ck: float, cl: float) -> None:
     big = scaled(chain, ck, cl)
     a = energy_map(chain, dx=0.4, dy=0.1, grid=61)
     b = energy_map(big, dx=0.4 * cl, dy=0.1 * cl, grid=61)
-    assert np.allclose(b.energy / ck, a.energy, rtol=1e-9, atol=1e-12 * float(np.nanmax(a.energy)),
-                       equal_nan=True)
-    assert [(p.kind, p.equilibrium.index) for p in a.critical_points] == \
-        [(p.kind, p.equilibrium.index) for p in b.critical_points]
+    assert np.allclose(
+        b.energy / ck, a.energy, rtol=1e-9, atol=1e-12 * float(np.nanmax(a.energy)), equal_nan=True
+    )
+    assert [(p.kind, p.equilibrium.index) for p in a.critical_points] == [
+        (p.kind, p.equilibrium.index) for p in b.critical_points
+    ]
     for pa, pb in zip(a.critical_points, b.critical_points, strict=True):
         assert np.isclose(pb.energy / ck, pa.energy, rtol=1e-9)
         same_equilibrium(pa.equilibrium, pb.equilibrium, ck, cl, rtol=1e-7)
@@ -193,5 +206,8 @@ def test_energy_map_is_scale_invariant(ck: float, cl: float) -> None:
     a = energy_map(chain, dx=(0.1, 0.8), coordinates="dx-phi", grid=(15, 61))
     b = energy_map(big, dx=(0.1 * cl, 0.8 * cl), coordinates="dx-phi", grid=(15, 61))
     assert [p.kind for p in a.critical_points] == [p.kind for p in b.critical_points]
-    assert np.allclose(np.array([p.coordinates[0] for p in b.critical_points]) / cl,
-                       [p.coordinates[0] for p in a.critical_points], rtol=1e-9)
+    assert np.allclose(
+        np.array([p.coordinates[0] for p in b.critical_points]) / cl,
+        [p.coordinates[0] for p in a.critical_points],
+        rtol=1e-9,
+    )

@@ -14,10 +14,10 @@ import math
 import numpy as np
 import pytest
 
-from stiffchain.buckling import critical_force
-from stiffchain.equilibria import all_equilibria, followed_path, global_path, hysteresis
-from stiffchain.model import Chain
-from stiffchain.path import Branch
+from stiffchain.critical.modes import critical_force
+from stiffchain.model.chain import Chain
+from stiffchain.results import Branch
+from stiffchain.search import all_equilibria, followed_path, global_path, hysteresis
 
 STRAIGHT = Chain.uniform(4)
 BENT = Chain.from_lists([1.0, 1.3, 0.8, 1.1], [1.0, 0.7, 1.4, 1.0], initial_angles=[0.05, -0.1, 0.08, 0.02])
@@ -27,8 +27,12 @@ RANDOM = [(float(10 ** _rng.uniform(-6, 6)), float(10 ** _rng.uniform(-6, 6))) f
 
 
 def scaled(chain: Chain, ck: float, cl: float) -> Chain:
-    return Chain(chain.link_lengths * cl, chain.joint_stiffness * ck, initial_angles=chain.initial_angles,
-                 tip=chain.tip)
+    return Chain(
+        chain.link_lengths * cl,
+        chain.joint_stiffness * ck,
+        initial_angles=chain.initial_angles,
+        tip=chain.tip,
+    )
 
 
 def same_stiffness(a: float, b: float) -> bool:
@@ -52,10 +56,14 @@ def assert_scaled(ref: Branch, got: Branch, ck: float, cl: float) -> None:
 
 
 DX = np.linspace(0.0, 1.0, 6)
-REFERENCE = {(path.__name__, name): path(chain, DX) for path in (global_path, followed_path)
-             for name, chain in (("straight", STRAIGHT), ("bent", BENT))}
+REFERENCE = {
+    (path.__name__, name): path(chain, DX)
+    for path in (global_path, followed_path)
+    for name, chain in (("straight", STRAIGHT), ("bent", BENT))
+}
 CASES = [pytest.param(ck, cl, id=f"{ck:.3g}-{cl:.3g}") for ck, cl in AWKWARD] + [
-    pytest.param(ck, cl, id=f"{ck:.3g}-{cl:.3g}", marks=pytest.mark.slow) for ck, cl in RANDOM]
+    pytest.param(ck, cl, id=f"{ck:.3g}-{cl:.3g}", marks=pytest.mark.slow) for ck, cl in RANDOM
+]
 
 
 @pytest.mark.parametrize("path", [global_path, followed_path], ids=["global", "followed"])

@@ -39,14 +39,18 @@ def test_sensitivities_match_finite_differences(case: str) -> None:
             up, down = chain.joint_stiffness.copy(), chain.joint_stiffness.copy()
             up[i] += h
             down[i] -= h
-            fd = (buckling(Chain(lengths, up, tip=tip), modes=3).forces  # type: ignore[arg-type]
-                  - buckling(Chain(lengths, down, tip=tip), modes=3).forces) / (2 * h)  # type: ignore[arg-type]
+            fd = (
+                buckling(Chain(lengths, up, tip=tip), modes=3).forces  # type: ignore[arg-type]
+                - buckling(Chain(lengths, down, tip=tip), modes=3).forces
+            ) / (2 * h)  # type: ignore[arg-type]
             assert_allclose([s.d_stiffness[i] for s in analytic], fd, rtol=1e-6, atol=1e-8)
         up_l, down_l = lengths.copy(), lengths.copy()
         up_l[i] += h
         down_l[i] -= h
-        fd_l = (buckling(make_chain(tip, base, up_l, k), modes=3).forces
-                - buckling(make_chain(tip, base, down_l, k), modes=3).forces) / (2 * h)
+        fd_l = (
+            buckling(make_chain(tip, base, up_l, k), modes=3).forces
+            - buckling(make_chain(tip, base, down_l, k), modes=3).forces
+        ) / (2 * h)
         assert_allclose([s.d_length[i] for s in analytic], fd_l, rtol=1e-6, atol=1e-8)
     assert not any(s.repeated for s in analytic)
 

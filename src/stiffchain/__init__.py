@@ -5,21 +5,28 @@ loaded at its tip.  Start from :class:`Chain`; :func:`buckling` gives the critic
 forces of a straight chain, :func:`curve` its force-deflection path, and
 :func:`all_equilibria` every equilibrium of a short chain at one tip position.
 Plots and the paper's report live in :mod:`stiffchain.plotting` and
-:mod:`stiffchain.reproduce` (they need matplotlib, imported only there).
+:mod:`stiffchain.paper.runner` (they need matplotlib, imported only there).
 """
 
 from __future__ import annotations
 
-from .buckling import BucklingMode, BucklingResult, buckling, critical_force
-from .continuation import buckled_branches, curve, trace_path
-from .energy_map import CriticalPoint, EnergyMap, energy_map, relaxed_slice
-from .equilibria import EquilibriumSet, Hysteresis, all_equilibria, followed_path, global_path, hysteresis
-from .equilibrium import solve_equilibrium
-from .errors import ConvergenceError, InputError, ModelFileError, StiffchainError
-from .io import ModelFile, bundled_models, load_model
-from .model import Chain
-from .path import Branch, Equilibrium, Event
-from .sensitivity import ModeSensitivity, force_sensitivities, tolerance_band
+from stiffchain.continuation import buckled_branches, curve, trace_path
+from stiffchain.critical.modes import BucklingMode, BucklingResult, buckling, critical_force
+from stiffchain.critical.sensitivity import ModeSensitivity, force_sensitivities, tolerance_band
+from stiffchain.errors import ConvergenceError, InputError, ModelFileError, StiffchainError
+from stiffchain.mechanics.equilibrium import solve_equilibrium
+from stiffchain.model.chain import Chain
+from stiffchain.model.files import ModelFile, bundled_models, load_model
+from stiffchain.results import Branch, Equilibrium, Event
+from stiffchain.search import (
+    EquilibriumSet,
+    Hysteresis,
+    all_equilibria,
+    followed_path,
+    global_path,
+    hysteresis,
+)
+from stiffchain.search.energy_map import CriticalPoint, EnergyMap, energy_map, relaxed_slice
 
 __version__ = "0.1.0"
 

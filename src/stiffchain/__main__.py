@@ -1,5 +1,5 @@
 """``python -m stiffchain``: the command line."""
 
-from .cli import main
+from stiffchain.cli import main
 
 raise SystemExit(main())

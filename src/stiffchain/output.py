@@ -29,14 +29,33 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
-from .path import Branch
+from stiffchain.errors import InputError
+from stiffchain.results import Branch
 
-__all__ = ["POINT_FIELDS", "branch_rows", "cell", "check_target", "csv_text", "umask", "write_csv",
-           "write_file"]
+__all__ = [
+    "POINT_FIELDS",
+    "branch_rows",
+    "cell",
+    "check_target",
+    "csv_text",
+    "umask",
+    "write_csv",
+    "write_file",
+]
 
-POINT_FIELDS = ("dx", "dy", "fx", "fy", "index", "stable", "tangent_stiffness", "min_eigenvalue", "shape",
-                "sign_pattern", "residual")  # then q1 .. qn, the joint angles
+POINT_FIELDS = (
+    "dx",
+    "dy",
+    "fx",
+    "fy",
+    "index",
+    "stable",
+    "tangent_stiffness",
+    "min_eigenvalue",
+    "shape",
+    "sign_pattern",
+    "residual",
+)  # then q1 .. qn, the joint angles
 
 
 def cell(value: object) -> str:
@@ -116,8 +135,9 @@ def check_target(path: str | Path, argument: str, *, inputs: Iterable[str | Path
     return target
 
 
-def write_file(path: str | Path, data: str | bytes, *, argument: str = "file",
-               inputs: Iterable[str | Path] = ()) -> Path:
+def write_file(
+    path: str | Path, data: str | bytes, *, argument: str = "file", inputs: Iterable[str | Path] = ()
+) -> Path:
     """Write ``data`` to ``path`` atomically (a temporary sibling renamed over it).
 
     The target is checked with :func:`check_target` before and again just before the
@@ -145,8 +165,13 @@ def write_file(path: str | Path, data: str | bytes, *, argument: str = "file",
     return target
 
 
-def write_csv(path: str | Path, rows: Sequence[Mapping[str, object]], *, argument: str = "file",
-              inputs: Iterable[str | Path] = ()) -> Path:
+def write_csv(
+    path: str | Path,
+    rows: Sequence[Mapping[str, object]],
+    *,
+    argument: str = "file",
+    inputs: Iterable[str | Path] = (),
+) -> Path:
     """Write ``rows`` (see :func:`csv_text`) to ``path`` with :func:`write_file`."""
     return write_file(path, csv_text(rows), argument=argument, inputs=inputs)
 

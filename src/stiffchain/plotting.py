@@ -23,11 +23,11 @@ from typing import Any, Literal, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .buckling import BucklingResult
-from .errors import InputError
-from .kinematics import joint_positions
-from .model import Chain
-from .path import Branch, Equilibrium
+from stiffchain.critical.modes import BucklingResult
+from stiffchain.errors import InputError
+from stiffchain.model.chain import Chain
+from stiffchain.model.kinematics import joint_positions
+from stiffchain.results import Branch, Equilibrium
 
 __all__ = [
     "COLUMN_LINKS",
@@ -143,11 +143,15 @@ def units_caption(chain: Chain) -> str:
     units = chain_units(chain)
     if units.length_symbol == "L":
         k = units.force * units.length
-        return (f"units: L = {units.length:.6g} (mean link length), k = {k:.6g} (largest joint stiffness); "
-                "forces in k/L, energies in k")
+        return (
+            f"units: L = {units.length:.6g} (mean link length), k = {k:.6g} (largest joint stiffness); "
+            "forces in k/L, energies in k"
+        )
     ei = units.force * units.length**2
-    return (f"units: l = {units.length:.6g} (total length), EI = {ei:.6g} (median joint stiffness x mean "
-            "link length); forces in EI/l^2")
+    return (
+        f"units: l = {units.length:.6g} (total length), EI = {ei:.6g} (median joint stiffness x mean "
+        "link length); forces in EI/l^2"
+    )
 
 
 def _axes(ax: Any) -> Any:
@@ -170,9 +174,7 @@ def _runs(flags: Sequence[bool]) -> list[tuple[int, int, bool]]:
     return runs
 
 
-def _branch_values(branch: Branch, component: Component, units: ChainUnits) -> tuple[
-    FloatArray, FloatArray
-]:
+def _branch_values(branch: Branch, component: Component, units: ChainUnits) -> tuple[FloatArray, FloatArray]:
     """``(dx, F)`` of a branch in ``units``, ``F`` the compression ``-fx`` or the lateral ``fy``."""
     x = branch.array("dx") / units.length
     y = -branch.array("fx") if component == "fx" else branch.array("fy")
@@ -221,7 +223,7 @@ def plot_force_deflection(
     Parameters
     ----------
     branches
-        A :class:`~stiffchain.path.Branch` or several (all of the same chain scale).
+        A :class:`~stiffchain.results.Branch` or several (all of the same chain scale).
     ax
         Axes to draw on; default a new figure.
     component
@@ -299,8 +301,18 @@ def plot_force_deflection(
                 label = spec["label"] if event.kind not in seen_events else None
                 seen_events.add(event.kind)
                 refs.append(abs(float(ey)))
-                ax.plot([ex], [ey], linestyle="none", marker=spec["marker"], color=spec["color"],
-                        markersize=8, markeredgecolor="black", markeredgewidth=0.6, label=label, zorder=5)
+                ax.plot(
+                    [ex],
+                    [ey],
+                    linestyle="none",
+                    marker=spec["marker"],
+                    color=spec["color"],
+                    markersize=8,
+                    markeredgecolor="black",
+                    markeredgewidth=0.6,
+                    label=label,
+                    zorder=5,
+                )
     if mode == "branch":  # which line style means what: grey proxies, no data
         for stable in sorted(seen_stability, reverse=True):
             style = stability_style(stable)
@@ -368,8 +380,15 @@ def plot_tangent_stiffness(
             if event.point is None:
                 continue
             spec = EVENT_MARKERS.get(event.kind, {"marker": "x", "color": "gray", "label": event.kind})
-            style = {"linestyle": "none", "marker": spec["marker"], "color": spec["color"], "markersize": 8,
-                     "markeredgecolor": "black", "markeredgewidth": 0.6, "zorder": 5}
+            style = {
+                "linestyle": "none",
+                "marker": spec["marker"],
+                "color": spec["color"],
+                "markersize": 8,
+                "markeredgecolor": "black",
+                "markeredgewidth": 0.6,
+                "zorder": 5,
+            }
             ex = event.point.dx / units.length
             if math.isfinite(event.point.tangent_stiffness):
                 ax.plot([ex], [event.point.tangent_stiffness / per_length], label=spec["label"], **style)
@@ -450,14 +469,26 @@ def plot_shapes(
     colormap = mpl.colormaps[cmap]
     for p, dx in zip(items, dxs, strict=True):
         xy = joint_positions(p.chain.link_lengths, p.joint_angles) / length
-        ax.plot(xy[:, 0], xy[:, 1], marker="o" if p.chain.n <= 30 else None, markersize=3.5,
-                color=colormap(norm(dx)),
-                linestyle="-" if p.stable else "--", linewidth=1.4)
+        ax.plot(
+            xy[:, 0],
+            xy[:, 1],
+            marker="o" if p.chain.n <= 30 else None,
+            markersize=3.5,
+            color=colormap(norm(dx)),
+            linestyle="-" if p.stable else "--",
+            linewidth=1.4,
+        )
     base = "base (pinned)" if items[0].chain.joint_stiffness[0] == 0 else "base (elastic)"
     ax.plot([0], [0], marker="^", markersize=10, color="black", linestyle="none", label=base)
     for stable in sorted({p.stable for p in items}, reverse=True):
-        ax.plot([], [], color="0.35", linestyle="-" if stable else "--", linewidth=1.4,
-                label="stable (solid)" if stable else "unstable (dashed)")
+        ax.plot(
+            [],
+            [],
+            color="0.35",
+            linestyle="-" if stable else "--",
+            linewidth=1.4,
+            label="stable (solid)" if stable else "unstable (dashed)",
+        )
     if legend:
         ax.legend(fontsize=8, loc="best", framealpha=0.85)
     ax.set_aspect("equal", adjustable="datalim")
@@ -481,12 +512,12 @@ def plot_mode_shapes(
     Each mode ``q`` is drawn linearised, as the buckling analysis sees it: joint ``i`` at
     ``(sum_{j<=i} L_j, mu sum_{j<=i} L_j theta_j)``, ``mu`` chosen so that the largest
     lateral deflection is ``amplitude`` times the chain length (the mode's sign is the
-    one :mod:`stiffchain.buckling` fixes).
+    one :mod:`stiffchain.critical.modes` fixes).
 
     Parameters
     ----------
     result
-        Output of :func:`stiffchain.buckling`.
+        Output of :func:`stiffchain.critical.modes`.
     ax
         Axes to draw on; default a new figure.
     amplitude
@@ -515,10 +546,15 @@ def plot_mode_shapes(
         style = stability_style(mode.stable)
         ax.plot([0, total], [offset, offset], color="0.75", linewidth=0.8)
         ax.plot(xy[:, 0], xy[:, 1] + offset, marker="o", markersize=4, **style)
-        ax.text(total * 1.06, offset,
-                f"mode {i + 1}: {mode.shape}\nP = {mode.force / force:.4f} ${units.force_symbol}$\n"
-                f"{'stable' if mode.stable else 'unstable'}",
-                va="center", fontsize=8, color=style["color"])
+        ax.text(
+            total * 1.06,
+            offset,
+            f"mode {i + 1}: {mode.shape}\nP = {mode.force / force:.4f} ${units.force_symbol}$\n"
+            f"{'stable' if mode.stable else 'unstable'}",
+            va="center",
+            fontsize=8,
+            color=style["color"],
+        )
     ax.set_xlim(-0.05 * total, total * 1.45)
     ax.set_ylim(-(len(result.modes) - 1) * gap - 2 * amplitude * total, 2 * amplitude * total)
     ax.set_aspect("equal", adjustable="box")
@@ -583,13 +619,29 @@ def plot_energy_curves(
             continue
         minima, maxima = _interior_extrema(v)
         if minima.size:
-            ax.plot(x[minima], v[minima], linestyle="none", marker="o", color=STABLE["color"],
-                    markersize=6, label=None if marked["min"] else "minimum (stable)", zorder=5)
+            ax.plot(
+                x[minima],
+                v[minima],
+                linestyle="none",
+                marker="o",
+                color=STABLE["color"],
+                markersize=6,
+                label=None if marked["min"] else "minimum (stable)",
+                zorder=5,
+            )
             marked["min"] = True
         if maxima.size:
-            ax.plot(x[maxima], v[maxima], linestyle="none", marker="^", markerfacecolor="none",
-                    markeredgecolor=UNSTABLE["color"], markersize=7,
-                    label=None if marked["max"] else "maximum (unstable)", zorder=5)
+            ax.plot(
+                x[maxima],
+                v[maxima],
+                linestyle="none",
+                marker="^",
+                markerfacecolor="none",
+                markeredgecolor=UNSTABLE["color"],
+                markersize=7,
+                label=None if marked["max"] else "maximum (unstable)",
+                zorder=5,
+            )
             marked["max"] = True
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -610,7 +662,7 @@ def plot_energy_map(
 ) -> Any:
     """Contour map of an energy landscape with its critical points marked.
 
-    ``energy_map`` is a :class:`stiffchain.energy_map.EnergyMap` or any object with
+    ``energy_map`` is a :class:`stiffchain.search.energy_map.EnergyMap` or any object with
     grid axes ``x : (nx,)`` and ``y : (ny,)``, values ``energy : (ny, nx)`` (``nan``
     where the coordinates are unreachable), optional ``x_label``/``y_label``, and
     ``critical_points``: items with ``kind`` in {"minimum", "maximum", "saddle"} and
@@ -640,9 +692,18 @@ def plot_energy_map(
         kind = str(getattr(point, "kind", ""))
         spec = CRITICAL_MARKERS.get(kind, {"marker": "x", "color": "gray", "label": kind})
         px, py = critical_point_xy(point)
-        ax.plot([px], [py], linestyle="none", marker=spec["marker"], color=spec["color"], markersize=size,
-                markeredgecolor="white", markeredgewidth=edge,
-                label=spec["label"] if kind not in seen else None, zorder=5)
+        ax.plot(
+            [px],
+            [py],
+            linestyle="none",
+            marker=spec["marker"],
+            color=spec["color"],
+            markersize=size,
+            markeredgecolor="white",
+            markeredgewidth=edge,
+            label=spec["label"] if kind not in seen else None,
+            zorder=5,
+        )
         seen.add(kind)
     (x_low, x_high), (y_low, y_high) = reachable_extent(x, y, energy)
     xs, ys = zip(*(critical_point_xy(p) for p in points), strict=True) if points else ((), ())
@@ -653,16 +714,18 @@ def plot_energy_map(
     if seen:
         handles, names = ax.get_legend_handles_labels()
         rank = [spec["label"] for spec in CRITICAL_MARKERS.values()]  # minimum, maximum, saddle
-        order = sorted(range(len(names)),
-                       key=lambda i: rank.index(names[i]) if names[i] in rank else len(rank))
-        ax.legend([handles[i] for i in order], [names[i] for i in order], fontsize=8, loc="best",
-                  framealpha=0.85)
+        order = sorted(
+            range(len(names)), key=lambda i: rank.index(names[i]) if names[i] in rank else len(rank)
+        )
+        ax.legend(
+            [handles[i] for i in order], [names[i] for i in order], fontsize=8, loc="best", framealpha=0.85
+        )
     return ax
 
 
-def reachable_extent(x: FloatArray, y: FloatArray, energy: FloatArray) -> tuple[
-    tuple[float, float], tuple[float, float]
-]:
+def reachable_extent(
+    x: FloatArray, y: FloatArray, energy: FloatArray
+) -> tuple[tuple[float, float], tuple[float, float]]:
     """``((x_low, x_high), (y_low, y_high))``: the box of the finite cells of ``energy : (ny, nx)``,
     widened by one grid step on each side (clipped to the grid).
 
@@ -689,11 +752,13 @@ def _map_arrays(energy_map: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
         y = np.asarray(energy_map.y, dtype=float)
         energy = np.asarray(energy_map.energy, dtype=float)
     except AttributeError as exc:
-        raise InputError("energy_map", type(energy_map).__name__,
-                         "needs grid axes x, y and an energy array") from exc
+        raise InputError(
+            "energy_map", type(energy_map).__name__, "needs grid axes x, y and an energy array"
+        ) from exc
     if energy.shape != (y.size, x.size):
-        raise InputError("energy_map", energy.shape,
-                         f"energy must have shape (ny, nx) = ({y.size}, {x.size})")
+        raise InputError(
+            "energy_map", energy.shape, f"energy must have shape (ny, nx) = ({y.size}, {x.size})"
+        )
     return x, y, energy
 
 

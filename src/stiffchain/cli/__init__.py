@@ -18,7 +18,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from ..errors import StiffchainError
+from stiffchain.errors import StiffchainError
 
 __all__ = ["main"]
 
@@ -45,7 +45,7 @@ class OneLineParser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The full parser, with every subcommand registered."""
-    from .. import __version__
+    from stiffchain import __version__
 
     parser = OneLineParser(
         prog="stiffchain",

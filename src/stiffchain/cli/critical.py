@@ -8,10 +8,11 @@ import math
 from dataclasses import asdict
 from typing import Any
 
-from ..buckling import RESIDUAL_LIMIT, buckling, check_request, mode_count
-from ..errors import InputError
-from ..limits import check_links
-from ..sensitivity import force_sensitivities, tolerance_band
+from stiffchain.critical.modes import RESIDUAL_LIMIT, buckling, check_request, mode_count
+from stiffchain.critical.sensitivity import force_sensitivities, tolerance_band
+from stiffchain.errors import InputError
+from stiffchain.model.limits import check_links
+
 from .options import add_chain_options, chain_from_args
 
 __all__ = ["register", "run"]
@@ -29,20 +30,35 @@ def register(sub: Any) -> None:
         "mode shape, energy factor and post-buckling stability.",
     )
     add_chain_options(parser)
-    parser.add_argument("--modes", type=int, metavar="K",
-                        help="how many of the lowest modes (default: 10 in the table; all in --json "
-                        f"up to {JSON_ALL_MODES} modes, else 10)")
-    parser.add_argument("--method", choices=("structured", "dense"), default="structured",
-                        help="structured: O(n) per mode (default); dense: the paper's Algorithm 1")
-    parser.add_argument("--sensitivity", action="store_true",
-                        help="also report dP/dk and dP/dL of each mode")
-    parser.add_argument("--tolerance", nargs=2, type=float, metavar=("DK", "DL"),
-                        help="relative tolerances of every joint stiffness and link length: "
-                        "report the first-order band of the critical force")
+    parser.add_argument(
+        "--modes",
+        type=int,
+        metavar="K",
+        help="how many of the lowest modes (default: 10 in the table; all in --json "
+        f"up to {JSON_ALL_MODES} modes, else 10)",
+    )
+    parser.add_argument(
+        "--method",
+        choices=("structured", "dense"),
+        default="structured",
+        help="structured: O(n) per mode (default); dense: the paper's Algorithm 1",
+    )
+    parser.add_argument("--sensitivity", action="store_true", help="also report dP/dk and dP/dL of each mode")
+    parser.add_argument(
+        "--tolerance",
+        nargs=2,
+        type=float,
+        metavar=("DK", "DL"),
+        help="relative tolerances of every joint stiffness and link length: "
+        "report the first-order band of the critical force",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object (compact)")
-    parser.add_argument("--per-joint", action="store_true",
-                        help="--json: include the per-joint and per-link arrays (chain lists, joint angles, "
-                        f"sensitivities) for any size; by default only up to {JSON_PER_JOINT_LINKS} links")
+    parser.add_argument(
+        "--per-joint",
+        action="store_true",
+        help="--json: include the per-joint and per-link arrays (chain lists, joint angles, "
+        f"sensitivities) for any size; by default only up to {JSON_PER_JOINT_LINKS} links",
+    )
     parser.set_defaults(handler=run)
 
 
@@ -78,15 +94,27 @@ def _run(args: argparse.Namespace) -> int:
     if args.tolerance is not None:
         if not all(math.isfinite(t) and 0.0 <= t < 1.0 for t in args.tolerance):
             raise InputError("--tolerance", args.tolerance, "both must be relative tolerances in [0, 1)")
-        band = tolerance_band(chain, stiffness_tolerance=args.tolerance[0],
-                              length_tolerance=args.tolerance[1], method=args.method)
+        band = tolerance_band(
+            chain,
+            stiffness_tolerance=args.tolerance[0],
+            length_tolerance=args.tolerance[1],
+            method=args.method,
+        )
     if args.json:
         per_joint = bool(args.per_joint or chain.n <= JSON_PER_JOINT_LINKS)
-        data = {"model": name, **result.to_dict(per_joint=per_joint), "per_joint": per_joint,
-                "status": result.status, "message": result.message}
+        data = {
+            "model": name,
+            **result.to_dict(per_joint=per_joint),
+            "per_joint": per_joint,
+            "status": result.status,
+            "message": result.message,
+        }
         if band is not None:
-            data["tolerance_band"] = {"stiffness_tolerance": args.tolerance[0],
-                                      "length_tolerance": args.tolerance[1], **asdict(band)}
+            data["tolerance_band"] = {
+                "stiffness_tolerance": args.tolerance[0],
+                "length_tolerance": args.tolerance[1],
+                **asdict(band),
+            }
         if sens:
             modes_out = data["modes"]
             assert isinstance(modes_out, list)
@@ -97,9 +125,11 @@ def _run(args: argparse.Namespace) -> int:
     else:
         print(_table(name, result, sens))
         if band is not None:
-            print(f"with k within {args.tolerance[0]:.3g} and L within {args.tolerance[1]:.3g} (relative): "
-                  f"critical force in [{band.worst_low:.6g}, {band.worst_high:.6g}] (linear worst case), "
-                  f"standard deviation {band.std:.3g} (independent errors)")
+            print(
+                f"with k within {args.tolerance[0]:.3g} and L within {args.tolerance[1]:.3g} (relative): "
+                f"critical force in [{band.worst_low:.6g}, {band.worst_high:.6g}] (linear worst case), "
+                f"standard deviation {band.std:.3g} (independent errors)"
+            )
     return 0 if result.status == 0 else 1
 
 

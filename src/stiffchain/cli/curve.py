@@ -16,15 +16,16 @@ from typing import Any
 
 import numpy as np
 
-from ..branching import bifurcation_branches, buckled_branches
-from ..errors import InputError
-from ..followed import curve, default_dx_max
-from ..limits import MAX_POINTS, check_points
-from ..model import Chain
-from ..observed import global_path
-from ..output import branch_rows, check_target, write_csv
-from ..path import Branch
-from ..reach import at_pinned_base, check_shortening
+from stiffchain.continuation.branching import bifurcation_branches, buckled_branches
+from stiffchain.continuation.followed_curve import curve, default_dx_max
+from stiffchain.errors import InputError
+from stiffchain.model.chain import Chain
+from stiffchain.model.limits import MAX_POINTS, check_points
+from stiffchain.model.reach import at_pinned_base, check_shortening
+from stiffchain.output import branch_rows, check_target, write_csv
+from stiffchain.results import Branch
+from stiffchain.search.paths import global_path
+
 from .options import add_chain_options, chain_from_args, check_dx_max
 
 __all__ = ["register", "run"]
@@ -43,25 +44,49 @@ def register(sub: Any) -> None:
         "Forces are applied to the tip in the base frame: compression has fx < 0.",
     )
     add_chain_options(parser, initial_angles=True)
-    parser.add_argument("--dx-max", type=float, metavar="D",
-                        help="largest shortening (negative = tension; default 0.5 of the total length)")
-    parser.add_argument("--points", type=int, default=21, metavar="N",
-                        help="number of evenly spaced points from 0 to --dx-max (default 21)")
-    parser.add_argument("--at", type=float, nargs="+", metavar="D",
-                        help="solve exactly at these shortenings instead of a range")
-    parser.add_argument("--path", choices=("followed", "global"), default="followed",
-                        help="followed: continuation from the unloaded chain (history; where it loses "
-                        "stability with no stable branch to go on, the chain snaps: a jump event); "
-                        "global: the global energy minimum at every dx (the paper's choice): complete "
-                        "search for n <= 5, seeded multistart (may be incomplete) for "
-                        f"n <= {GLOBAL_MAX_LINKS}, refused beyond")
-    parser.add_argument("--branches", action="store_true",
-                        help="list every branch from every bifurcation with its mode, sign and stability")
+    parser.add_argument(
+        "--dx-max",
+        type=float,
+        metavar="D",
+        help="largest shortening (negative = tension; default 0.5 of the total length)",
+    )
+    parser.add_argument(
+        "--points",
+        type=int,
+        default=21,
+        metavar="N",
+        help="number of evenly spaced points from 0 to --dx-max (default 21)",
+    )
+    parser.add_argument(
+        "--at",
+        type=float,
+        nargs="+",
+        metavar="D",
+        help="solve exactly at these shortenings instead of a range",
+    )
+    parser.add_argument(
+        "--path",
+        choices=("followed", "global"),
+        default="followed",
+        help="followed: continuation from the unloaded chain (history; where it loses "
+        "stability with no stable branch to go on, the chain snaps: a jump event); "
+        "global: the global energy minimum at every dx (the paper's choice): complete "
+        "search for n <= 5, seeded multistart (may be incomplete) for "
+        f"n <= {GLOBAL_MAX_LINKS}, refused beyond",
+    )
+    parser.add_argument(
+        "--branches",
+        action="store_true",
+        help="list every branch from every bifurcation with its mode, sign and stability",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("--csv", metavar="FILE",
-                        help="also write the points to FILE (CSV), atomically and only when the command "
-                        "succeeds; FILE must be a regular file (not a link, FIFO or device) other than "
-                        "the model file")
+    parser.add_argument(
+        "--csv",
+        metavar="FILE",
+        help="also write the points to FILE (CSV), atomically and only when the command "
+        "succeeds; FILE must be a regular file (not a link, FIFO or device) other than "
+        "the model file",
+    )
     parser.set_defaults(handler=run)
 
 
@@ -70,8 +95,11 @@ def run(args: argparse.Namespace) -> int:
     name, chain = chain_from_args(args, path=True)
     inputs = [args.model] if args.model is not None and Path(args.model).is_file() else []
     if args.csv == "-":
-        raise InputError("--csv", "-", "give a file name (standard output already gets the table, or the "
-                         "points with --json)")
+        raise InputError(
+            "--csv",
+            "-",
+            "give a file name (standard output already gets the table, or the points with --json)",
+        )
     if args.csv is not None:
         check_target(args.csv, "--csv", inputs=inputs)  # refuse a bad target before computing
     if chain.tip != "roller":
@@ -101,17 +129,25 @@ def run(args: argparse.Namespace) -> int:
     for value in values:
         check_shortening(chain, float(value), flag)
     if args.path == "global" and chain.n > GLOBAL_MAX_LINKS:
-        raise InputError("--path", "global", f"the global-minimum search handles at most {GLOBAL_MAX_LINKS} "
-                         f"links (the chain has {chain.n}); use --path followed")
+        raise InputError(
+            "--path",
+            "global",
+            f"the global-minimum search handles at most {GLOBAL_MAX_LINKS} "
+            f"links (the chain has {chain.n}); use --path followed",
+        )
     if args.branches:
         if args.path == "global":
-            raise InputError("--path", "global", "--branches lists the branches of the traced path; "
-                             "it does not combine with --path global")
+            raise InputError(
+                "--path",
+                "global",
+                "--branches lists the branches of the traced path; it does not combine with --path global",
+            )
         return _run_branches(args, name, chain, values, inputs)
     branch = _followed(chain, values) if args.path == "followed" else _global(chain, values)
     if args.csv is not None and branch.status == 0:  # written only when the command succeeds
-        write_csv(args.csv, _as_requested(branch_rows([branch]), values, chain), argument="--csv",
-                  inputs=inputs)
+        write_csv(
+            args.csv, _as_requested(branch_rows([branch]), values, chain), argument="--csv", inputs=inputs
+        )
     if args.json:
         found = _branch_json(branch)
         found["points"] = _as_requested(found["points"], values, chain)  # type: ignore[arg-type]
@@ -120,8 +156,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(_table(name, chain, branch, args.path))
         for v in skipped:
-            print(f"note: dx = {v:g} left out: it puts the tip on the pinned base, where the closed "
-                  "chain turns freely (no unique equilibrium)")
+            print(
+                f"note: dx = {v:g} left out: it puts the tip on the pinned base, where the closed "
+                "chain turns freely (no unique equilibrium)"
+            )
     return 0 if branch.status == 0 else 1
 
 
@@ -134,12 +172,16 @@ def _global(chain: Chain, values: np.ndarray) -> Branch:
         result: Branch = global_path(chain, values)
         return result
     found: Branch = global_path(chain, values, method="multistart")
-    return replace(found, message=f"{found.message}; n = {chain.n} > 5: seeded multistart search, the "
-                   "global minimum may be missed (incomplete)")
+    return replace(
+        found,
+        message=f"{found.message}; n = {chain.n} > 5: seeded multistart search, the "
+        "global minimum may be missed (incomplete)",
+    )
 
 
-def _run_branches(args: argparse.Namespace, name: str, chain: Chain, values: np.ndarray,
-                  inputs: list[str]) -> int:
+def _run_branches(
+    args: argparse.Namespace, name: str, chain: Chain, values: np.ndarray, inputs: list[str]
+) -> int:
     dx_max = float(np.max(values))
     if dx_max <= 0:
         raise InputError("--dx-max", dx_max, "branches are traced towards positive shortening")
@@ -148,21 +190,30 @@ def _run_branches(args: argparse.Namespace, name: str, chain: Chain, values: np.
     else:
         branches = bifurcation_branches(chain, dx_max=dx_max, steps=max(50, 2 * values.size))
     if args.json:
-        data = {"model": name, "chain": chain.to_dict(),
-                "branches": [dict(_branch_json(b), label=b.label, mode=b.mode, sign=b.sign,
-                                  start=_start(b)) for b in branches]}
+        data = {
+            "model": name,
+            "chain": chain.to_dict(),
+            "branches": [
+                dict(_branch_json(b), label=b.label, mode=b.mode, sign=b.sign, start=_start(b))
+                for b in branches
+            ],
+        }
         print(json.dumps(_clean(data), indent=2, allow_nan=False))
     else:
-        lines = [f"{name}: {chain.n} links, {len(branches)} branches traced to dx = {dx_max:g}", "",
-                 f"{'branch':<10} {'mode':>4} {'sign':>4} {'start dx':>10} {'start fx':>12} "
-                 f"{'stable':<8} {'index':>5} {'end dx':>10} {'end fx':>12}  status"]
+        lines = [
+            f"{name}: {chain.n} links, {len(branches)} branches traced to dx = {dx_max:g}",
+            "",
+            f"{'branch':<10} {'mode':>4} {'sign':>4} {'start dx':>10} {'start fx':>12} "
+            f"{'stable':<8} {'index':>5} {'end dx':>10} {'end fx':>12}  status",
+        ]
         for b in branches:
             first, last = b.points[0], b.points[-1]
             after = b.points[1] if len(b.points) > 1 else first
             lines.append(
                 f"{b.label:<10} {b.mode if b.mode is not None else '-':>4} {b.sign:>+4d} {first.dx:>10.5g} "
                 f"{first.fx:>12.8g} {'yes' if after.stable else 'no':<8} {after.index:>5} {last.dx:>10.5g} "
-                f"{last.fx:>12.8g}  {b.message}")
+                f"{last.fx:>12.8g}  {b.message}"
+            )
         print("\n".join(lines))
     ok = all(b.status == 0 for b in branches)
     if args.csv is not None and ok:
@@ -228,8 +279,10 @@ def _table(name: str, chain: Chain, branch: Branch, path: str) -> str:
         kt = "inf" if math.isinf(p.tangent_stiffness) else f"{p.tangent_stiffness:.5g}"
         signs = p.sign_pattern if chain.n <= 8 else "..."
         # "+ 0.0" turns a negative zero into 0 so the table never prints "-0"
-        lines.append(f"{p.dx + 0.0:>10.5g} {p.fx + 0.0:>13.8g} {p.fy + 0.0:>11.4g} {p.index:>5} "
-                     f"{'yes' if p.stable else 'no':<6} {kt:>11} {p.shape:<8} {signs:<8}")
+        lines.append(
+            f"{p.dx + 0.0:>10.5g} {p.fx + 0.0:>13.8g} {p.fy + 0.0:>11.4g} {p.index:>5} "
+            f"{'yes' if p.stable else 'no':<6} {kt:>11} {p.shape:<8} {signs:<8}"
+        )
     lines.append("")
     if branch.events:
         lines.append("events:")

@@ -5,56 +5,88 @@ from __future__ import annotations
 import argparse
 import math
 
-from ..errors import InputError
-from ..io import build_chain, load_model, one_value_reason
-from ..limits import check_links, check_path_links
-from ..model import TIP_CONDITIONS, Chain
-from ..reach import at_pinned_base, check_shortening
+from stiffchain.errors import InputError
+from stiffchain.model.chain import TIP_CONDITIONS, Chain
+from stiffchain.model.files import build_chain, load_model, one_value_reason
+from stiffchain.model.limits import check_links, check_path_links
+from stiffchain.model.reach import at_pinned_base, check_shortening
 
 __all__ = ["add_chain_options", "chain_from_args", "check_dx_max"]
 
 FLAG_NAMES = {
-    "lengths": "--lengths", "links": "--links", "length": "--length",
-    "stiffness": "--stiffness", "base_stiffness": "--base-stiffness",
-    "initial_angles": "--initial-angles", "tip": "--tip",
+    "lengths": "--lengths",
+    "links": "--links",
+    "length": "--length",
+    "stiffness": "--stiffness",
+    "base_stiffness": "--base-stiffness",
+    "initial_angles": "--initial-angles",
+    "tip": "--tip",
 }
 
 
 def add_chain_options(parser: argparse.ArgumentParser, *, initial_angles: bool = False) -> None:
     """Add the model-file argument and the flags that describe a chain by hand."""
     parser.add_argument(
-        "model", nargs="?",
+        "model",
+        nargs="?",
         help="model file (.toml or .json) or the name of a bundled model, e.g. paper-four-link",
     )
     group = parser.add_argument_group("chain given by flags (instead of a model file)")
-    group.add_argument("--lengths", nargs="+", type=float, metavar="L",
-                       help="link lengths; one value stands for every link (needs --links)")
+    group.add_argument(
+        "--lengths",
+        nargs="+",
+        type=float,
+        metavar="L",
+        help="link lengths; one value stands for every link (needs --links)",
+    )
     group.add_argument("--links", type=int, metavar="N", help="number of links of a uniform chain")
     group.add_argument("--length", type=float, metavar="L", help="length of every link (default 1)")
-    group.add_argument("--stiffness", nargs="+", type=float, metavar="K",
-                       help="joint stiffnesses, base joint first; one value stands for every joint")
-    group.add_argument("--base-stiffness", type=float, metavar="K1",
-                       help="stiffness of the base joint, set apart (0 = pinned base)")
+    group.add_argument(
+        "--stiffness",
+        nargs="+",
+        type=float,
+        metavar="K",
+        help="joint stiffnesses, base joint first; one value stands for every joint",
+    )
+    group.add_argument(
+        "--base-stiffness",
+        type=float,
+        metavar="K1",
+        help="stiffness of the base joint, set apart (0 = pinned base)",
+    )
     if initial_angles:
-        group.add_argument("--initial-angles", nargs="+", type=float, metavar="Q0",
-                           help="unloaded relative joint angles in radians; one value stands for "
-                           "every joint (default straight)")
-    group.add_argument("--tip", choices=TIP_CONDITIONS, default=None,
-                       help="tip condition (default roller; overrides the model file)")
+        group.add_argument(
+            "--initial-angles",
+            nargs="+",
+            type=float,
+            metavar="Q0",
+            help="unloaded relative joint angles in radians; one value stands for "
+            "every joint (default straight)",
+        )
+    group.add_argument(
+        "--tip",
+        choices=TIP_CONDITIONS,
+        default=None,
+        help="tip condition (default roller; overrides the model file)",
+    )
 
 
 def chain_from_args(args: argparse.Namespace, *, path: bool = False) -> tuple[str, Chain]:
     """The chain the user asked for and a name for it; errors name the flag.
 
     ``path``: the command follows a path, so the chain must lie within
-    :data:`~stiffchain.limits.MAX_PATH_LINKS` (checked from the flags before anything is built).
+    :data:`~stiffchain.model.limits.MAX_PATH_LINKS` (checked from the flags before anything is built).
     """
-    flags = [f for f in ("lengths", "links", "length", "stiffness", "base_stiffness", "initial_angles")
-             if getattr(args, f, None) is not None]
+    flags = [
+        f
+        for f in ("lengths", "links", "length", "stiffness", "base_stiffness", "initial_angles")
+        if getattr(args, f, None) is not None
+    ]
     if args.model is not None:
         if flags:
-            raise InputError(FLAG_NAMES[flags[0]], getattr(args, flags[0]),
-                             "give a model file or chain flags, not both")
+            raise InputError(
+                FLAG_NAMES[flags[0]], getattr(args, flags[0]), "give a model file or chain flags, not both"
+            )
         model = load_model(args.model)
         chain = model.chain
         if path:
@@ -76,8 +108,9 @@ def chain_from_args(args: argparse.Namespace, *, path: bool = False) -> tuple[st
         raise InputError("--links", None, "give the number of links, or --lengths for each link")
     stiffness: list[float] | None = args.stiffness
     if stiffness is None:
-        raise InputError("--stiffness", None,
-                         "is required: give the joint stiffness (one value or one per joint)")
+        raise InputError(
+            "--stiffness", None, "is required: give the joint stiffness (one value or one per joint)"
+        )
     angles: list[float] | None = getattr(args, "initial_angles", None)
     check = check_path_links if path else check_links
     if links is not None:  # refused from the number alone, before any list is built
@@ -90,25 +123,41 @@ def chain_from_args(args: argparse.Namespace, *, path: bool = False) -> tuple[st
         chain = _uniform(links, length, stiffness[0], args.base_stiffness, angles, args.tip or "roller")
     else:
         chain = build_chain(
-            lengths=lengths, links=links, length=length,
+            lengths=lengths,
+            links=links,
+            length=length,
             stiffness=stiffness[0] if len(stiffness) == 1 else stiffness,
             base_stiffness=args.base_stiffness,
             initial_angles=angles[0] if angles is not None and len(angles) == 1 else angles,
-            tip=args.tip or "roller", names=FLAG_NAMES,
+            tip=args.tip or "roller",
+            names=FLAG_NAMES,
         )
     return f"chain of {chain.n} link{'s' if chain.n != 1 else ''}", chain
 
 
-def _uniform(links: int | None, length: float | None, stiffness: float, base_stiffness: float | None,
-             angles: list[float] | None, tip: str) -> Chain:
+def _uniform(
+    links: int | None,
+    length: float | None,
+    stiffness: float,
+    base_stiffness: float | None,
+    angles: list[float] | None,
+    tip: str,
+) -> Chain:
     """A uniform chain from flags in O(n) array operations (no Python list of n values)."""
-    flags = {**FLAG_NAMES, "link_lengths": "--length", "joint_stiffness": "--stiffness",
-             "length": "--length", "stiffness": "--stiffness"}
+    flags = {
+        **FLAG_NAMES,
+        "link_lengths": "--length",
+        "joint_stiffness": "--stiffness",
+        "length": "--length",
+        "stiffness": "--stiffness",
+    }
     try:
         return Chain.uniform(
             links,  # type: ignore[arg-type]
-            length=1.0 if length is None else length, stiffness=stiffness,
-            base_stiffness=base_stiffness, initial_angles=None if angles is None else angles[0],
+            length=1.0 if length is None else length,
+            stiffness=stiffness,
+            base_stiffness=base_stiffness,
+            initial_angles=None if angles is None else angles[0],
             tip=tip,  # type: ignore[arg-type]
         )
     except InputError as exc:  # every value here is one number: shown as typed, without "entry 1 is"
@@ -119,7 +168,7 @@ def _uniform(links: int | None, length: float | None, stiffness: float, base_sti
 
 def check_dx_max(chain: Chain, dx_max: float) -> float:
     """``--dx-max`` checked the same way by every command that follows a path: finite, nonzero and
-    within the chain's reach (:func:`~stiffchain.reach.check_shortening`); the pinned base is allowed
+    within the chain's reach (:func:`~stiffchain.model.reach.check_shortening`); the pinned base is allowed
     here, commands leave that one point out."""
     if not math.isfinite(dx_max) or dx_max == 0:
         raise InputError("--dx-max", dx_max, "must be finite and nonzero")

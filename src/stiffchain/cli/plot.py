@@ -13,16 +13,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..buckling import buckling, mode_count
-from ..continuation import buckled_branches, curve
-from ..energy_map import energy_map
-from ..errors import ConvergenceError, InputError
-from ..followed import default_dx_max
-from ..model import Chain
-from ..output import check_target, write_file
-from ..paper_branches import merge_mirror_pairs
-from ..path import Branch
-from ..plotting import (
+from stiffchain.continuation import buckled_branches, curve
+from stiffchain.continuation.followed_curve import default_dx_max
+from stiffchain.critical.modes import buckling, mode_count
+from stiffchain.errors import ConvergenceError, InputError
+from stiffchain.model.chain import Chain
+from stiffchain.output import check_target, write_file
+from stiffchain.paper.branches import merge_mirror_pairs
+from stiffchain.paper.recorder import new_figure
+from stiffchain.plotting import (
     plot_energy_map,
     plot_force_deflection,
     plot_mode_shapes,
@@ -30,7 +29,9 @@ from ..plotting import (
     thin,
     units_caption,
 )
-from ..recorder import new_figure
+from stiffchain.results import Branch
+from stiffchain.search.energy_map import energy_map
+
 from .options import add_chain_options, chain_from_args, check_dx_max
 
 __all__ = ["register", "run"]
@@ -49,14 +50,26 @@ def register(sub: Any) -> None:
     )
     add_chain_options(parser, initial_angles=True)
     parser.add_argument("--out", required=True, metavar="DIR", help="folder for the images (created)")
-    parser.add_argument("--dx-max", type=float, metavar="D",
-                        help="largest tip shortening of the curve (default half the chain length, as "
-                        "for curve)")
-    parser.add_argument("--points", type=int, default=41, metavar="N",
-                        help="points solved exactly along the followed path of a bent chain (default 41); "
-                        "events and the straight chain's branches are traced by continuation")
-    parser.add_argument("--map-dx", type=float, metavar="D",
-                        help="tip shortening of the energy map (default half of --dx-max)")
+    parser.add_argument(
+        "--dx-max",
+        type=float,
+        metavar="D",
+        help="largest tip shortening of the curve (default half the chain length, as for curve)",
+    )
+    parser.add_argument(
+        "--points",
+        type=int,
+        default=41,
+        metavar="N",
+        help="points solved exactly along the followed path of a bent chain (default 41); "
+        "events and the straight chain's branches are traced by continuation",
+    )
+    parser.add_argument(
+        "--map-dx",
+        type=float,
+        metavar="D",
+        help="tip shortening of the energy map (default half of --dx-max)",
+    )
     parser.add_argument("--format", choices=FORMATS, default="png", help="image format (default png)")
     parser.add_argument("--dpi", type=int, default=120, help="resolution of raster images (default 120)")
     parser.set_defaults(handler=run)
@@ -106,8 +119,9 @@ def run(args: argparse.Namespace) -> int:
     if chain.tip == "roller":
         branches = _paths(chain, dx_max, args.points)
         if not any(len(b.points) > 1 for b in branches):  # nothing to draw: say why, never an empty figure
-            raise ConvergenceError("no force-deflection curve to draw: "
-                                   + "; ".join(dict.fromkeys(b.message for b in branches)))
+            raise ConvergenceError(
+                "no force-deflection curve to draw: " + "; ".join(dict.fromkeys(b.message for b in branches))
+            )
         fig, ax = _figure()
         plot_force_deflection(branches, ax=ax, frame=FRAME)
         ax.set_title(f"{name}: force-deflection (continuation)", fontsize=10)

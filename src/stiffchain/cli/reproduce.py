@@ -6,8 +6,8 @@ import argparse
 import sys
 from typing import Any
 
-from ..report import comparison_summary
-from ..reproduce import STEPS, reproduce
+from stiffchain.paper.report import comparison_summary
+from stiffchain.paper.runner import STEPS, reproduce
 
 __all__ = ["register", "run"]
 
@@ -22,15 +22,27 @@ def register(sub: Any) -> None:
         "ones. The folder is written atomically: it appears only when complete, and a previous "
         "report there is replaced only when every step succeeded.",
     )
-    parser.add_argument("--out", default="stiffchain-report", metavar="DIR",
-                        help="output folder (default ./stiffchain-report): new, empty or a previous "
-                        "report, which is replaced when the new one is complete; other folders, symbolic "
-                        "links and the current folder are refused")
-    parser.add_argument("--only", nargs="+", metavar="KEY", choices=[s.key for s in STEPS],
-                        help="run only these steps (" + ", ".join(s.key for s in STEPS) + ")")
-    parser.add_argument("--partial", action="store_true",
-                        help="write the report even when a step failed (by default the previous report "
-                        "is kept and nothing is written)")
+    parser.add_argument(
+        "--out",
+        default="stiffchain-report",
+        metavar="DIR",
+        help="output folder (default ./stiffchain-report): new, empty or a previous "
+        "report, which is replaced when the new one is complete; other folders, symbolic "
+        "links and the current folder are refused",
+    )
+    parser.add_argument(
+        "--only",
+        nargs="+",
+        metavar="KEY",
+        choices=[s.key for s in STEPS],
+        help="run only these steps (" + ", ".join(s.key for s in STEPS) + ")",
+    )
+    parser.add_argument(
+        "--partial",
+        action="store_true",
+        help="write the report even when a step failed (by default the previous report "
+        "is kept and nothing is written)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     parser.set_defaults(handler=run)
 
@@ -49,10 +61,16 @@ def run(args: argparse.Namespace) -> int:
         counts[f.status] = counts.get(f.status, 0) + 1
     if not result.written:
         failed = ", ".join(f.key for f in result.failed)
-        print(f"stiffchain reproduce: error: {len(result.failed)} step(s) failed ({failed}); no report was "
-              f"written and {result.out} is unchanged (--partial writes the report anyway)", file=sys.stderr)
+        print(
+            f"stiffchain reproduce: error: {len(result.failed)} step(s) failed ({failed}); no report was "
+            f"written and {result.out} is unchanged (--partial writes the report anyway)",
+            file=sys.stderr,
+        )
         return 1
     print(f"{result.report}")
-    say(f"{len(result.figures)} figures and tables in {result.seconds:.1f} s ("
-        + ", ".join(f"{n} {s}" for s, n in counts.items()) + f"); {comparison_summary(result.comparisons)}")
+    say(
+        f"{len(result.figures)} figures and tables in {result.seconds:.1f} s ("
+        + ", ".join(f"{n} {s}" for s, n in counts.items())
+        + f"); {comparison_summary(result.comparisons)}"
+    )
     return 1 if result.failed else 0

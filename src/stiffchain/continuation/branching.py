@@ -1,0 +1,342 @@
+"""Branch switching: the branches that leave a path where it bifurcates.
+
+A straight chain bifurcates at each eigen-force of :func:`stiffchain.critical.modes.buckling`;
+:func:`buckled_branches` leaves the straight path along ``+mode`` and ``-mode`` (a
+symmetric pitchfork).  At a bifurcation of a bent chain :func:`bifurcation_branches`
+leaves along the null vector of the reduced Hessian (:func:`_critical_direction`, inverse
+iteration on the bordered matrix), with both signs.  Each branch is then traced by the
+step loop of :mod:`stiffchain.continuation.arclength`; the followed curve
+(:mod:`stiffchain.continuation.followed_curve`) uses the same switch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from stiffchain.continuation.arclength import _branch, _check_steps, _run, _targets, trace_path
+from stiffchain.continuation.tracer import _Node, _Tracer, _tracer
+from stiffchain.critical.modes import BucklingMode, buckling
+from stiffchain.errors import InputError
+from stiffchain.mechanics.stability import bordered_solve, constraint_rows, lagrangian_hessian
+from stiffchain.model.chain import Chain, as_scalar
+from stiffchain.model.kinematics import absolute_angles
+from stiffchain.model.reach import at_pinned_base, check_shortening
+from stiffchain.results import Branch, Event
+
+__all__ = ["bifurcation_branches", "buckled_branches"]
+
+FloatArray = NDArray[np.float64]
+
+
+def buckled_branches(
+    chain: Chain,
+    *,
+    modes: Sequence[int] | int | None = None,
+    dx_max: float,
+    steps: int = 100,
+    targets: ArrayLike | None = None,
+    max_steps: int | None = None,
+    signs: Sequence[int] = (1, -1),
+) -> tuple[Branch, ...]:
+    """Every post-buckling branch of a straight roller chain, both signs of each mode.
+
+    Parameters
+    ----------
+    chain
+        A straight chain with ``tip="roller"``.
+    modes : int or sequence of int, optional
+        1-based mode numbers (default: all ``n - 1``); an int ``m`` means modes ``1..m``.
+    dx_max : float
+        Shortening to trace each branch to (displacement control, ``y`` held).
+    steps, targets, max_steps
+        As for :func:`trace_path`.
+    signs : sequence of {1, -1}
+        Which signs of each mode to follow (default both).
+
+    Returns
+    -------
+    tuple of Branch
+        Labelled ``"<shape><sign>"`` (``"U+"``, ``"U-"``, ``"Z+"``, ...) with ``mode`` and
+        ``sign``; the first point is the bifurcation point on the straight chain, the first
+        event the ``bifurcation`` there.
+
+    Examples
+    --------
+    The exact symmetric 3-link branch ``P = k phi / (L sin phi)``:
+
+    >>> from stiffchain.model.files import load_model
+    >>> u_plus = buckled_branches(load_model("paper-three-link").chain, modes=1, dx_max=0.5)[0]
+    >>> u_plus.label, round(u_plus.points[0].fx, 9), u_plus.points[-1].index
+    ('U+', -1.0, 0)
+    """
+    if not isinstance(chain, Chain):
+        raise InputError("chain", chain, "must be a stiffchain.Chain")
+    if not chain.is_straight:
+        raise InputError(
+            "chain", chain.initial_angles.tolist(), "buckled branches start from a straight chain"
+        )
+    tr0 = _tracer(chain, "dx")
+    total = chain.n - 1
+    if modes is None:
+        wanted = list(range(1, total + 1))
+    elif isinstance(modes, (int, np.integer)) and not isinstance(modes, bool):
+        if not 1 <= modes <= total:
+            raise InputError("modes", modes, f"must be from 1 to {total}")
+        wanted = list(range(1, int(modes) + 1))
+    else:
+        wanted = [int(m) for m in modes]  # type: ignore[union-attr]
+        bad = [m for m in wanted if not 1 <= m <= total]
+        if bad:
+            raise InputError("modes", modes, f"mode numbers must be from 1 to {total}")
+    end = as_scalar("dx_max", dx_max)
+    if end <= 0:
+        raise InputError("dx_max", dx_max, "a buckled branch shortens the chain: dx_max must be positive")
+    check_shortening(chain, end, "dx_max")
+    steps = _check_steps(steps)
+    max_steps = 20 * steps + 200 if max_steps is None else _check_steps(max_steps, "max_steps")
+    goal = _targets(targets)
+    if not signs or any(s not in (1, -1) for s in signs):
+        raise InputError("signs", signs, "must be a non-empty selection of 1 and -1")
+    result = buckling(chain, modes=max(wanted))
+    out: list[Branch] = []
+    for mode_no in wanted:
+        mode = result.modes[mode_no - 1]
+        for sign in signs:
+            tr = _Tracer(tr0.problem, "dx", tr0.weights, "position", x0=tr0.x0, force_scale=tr0.force_scale)
+            out.append(_switch(tr, mode, mode_no, sign, end, goal, steps, max_steps))
+    return tuple(out)
+
+
+def _switch(
+    tr: _Tracer,
+    mode: object,
+    mode_no: int,
+    sign: int,
+    end: float,
+    goal: list[float],
+    steps: int,
+    max_steps: int,
+) -> Branch:
+    assert isinstance(mode, BucklingMode)
+    chain = tr.problem.chain
+    n = chain.n
+    u_b, lam_b = np.zeros(n + 1), -mode.force
+    direction = np.append(sign * absolute_angles(mode.joint_angles), [-sign * mode.tip_reaction, 0.0])
+    direction /= np.sqrt(tr.dot(direction, direction))
+    bif_point = tr.equilibrium(u_b, lam_b)
+    label = f"{mode.shape}{'+' if sign > 0 else '-'}"
+    span = end
+    # first step off the straight path along the mode (a pitchfork leaves it orthogonally)
+    ds = min(0.05, np.sqrt(2.0 * span / max(steps, 1) / chain.total_length) + 1e-3)
+    solved = _leave(tr, u_b, lam_b, direction, ds)
+    # the shortening grows like ds^2 off a pitchfork: a first point past the smallest
+    # requested shortening would skip it, so shorten the first step until it does not
+    nearest = min((t for t in [*goal, end] if t > 0), default=end)
+    for _ in range(8):
+        if solved is None or tr.value(*solved) < nearest:
+            break
+        ds *= float(np.sqrt(0.5 * nearest / tr.value(*solved)))
+        solved = _leave(tr, u_b, lam_b, direction, ds)
+    bif = Event(
+        kind="bifurcation",
+        dx=bif_point.dx,
+        fx=bif_point.fx,
+        point=bif_point,
+        detail=f"mode {mode_no} ({mode.shape}) at P = {mode.force:.10g}",
+    )
+    if solved is None:
+        return Branch(
+            points=(bif_point,),
+            events=(bif,),
+            label=label,
+            mode=mode_no,
+            sign=sign,
+            status=1,
+            message="could not leave the straight path along the mode",
+        )
+    u1, l1 = solved
+    t1 = tr.tangent(u1, l1, direction)
+    first = _Node(u1, l1, t1, tr.equilibrium(u1, l1), vector=tr.last_vector)
+    start = _Node(u_b, lam_b, direction, bif_point)
+    nodes, status, message = _run(tr, first, end, goal, steps, max_steps)
+    branch = _branch(tr, [start, *nodes], status, message, label=label, mode=mode_no, sign=sign)
+    return Branch(
+        points=branch.points,
+        events=(bif, *branch.events),
+        label=label,
+        mode=mode_no,
+        sign=sign,
+        status=status,
+        message=message,
+        steps=branch.steps,
+        newton_iterations=branch.newton_iterations,
+        extra=branch.extra,
+    )
+
+
+def _leave(
+    tr: _Tracer, u_b: FloatArray, lam_b: float, direction: FloatArray, ds: float
+) -> tuple[FloatArray, float] | None:
+    """The first point off a bifurcation at ``(u_b, lam_b)`` along ``direction``, or None.
+
+    The step is halved until the corrector lands off the original path: its link angles
+    (the straight path has none) must keep a tenth of the predicted ones.  Only angles
+    are compared, so the test is dimensionless (the direction's multiplier entries are
+    forces, whose size follows the stiffness scale).
+    """
+    angles = float(np.max(np.abs(direction[:-2])))
+    for _ in range(30):
+        solved = tr.on_plane(u_b + ds * direction[:-1], lam_b + ds * direction[-1], direction)
+        if solved is not None and float(np.max(np.abs(solved[0][:-1] - u_b[:-1]))) > 0.1 * ds * angles:
+            return solved
+        ds *= 0.5
+    return None
+
+
+def bifurcation_branches(
+    chain: Chain,
+    *,
+    dx_max: float,
+    steps: int = 100,
+    max_steps: int | None = None,
+) -> tuple[Branch, ...]:
+    """The followed path of a roller chain and every branch leaving its bifurcations.
+
+    The path from the unloaded state is traced to ``dx_max``; at each ``bifurcation``
+    event the critical direction (the null vector of the reduced Hessian, by inverse
+    iteration on the bordered system) is followed with both signs, towards ``dx_max``.
+    For a straight chain this is :func:`buckled_branches`.
+
+    Returns
+    -------
+    tuple of Branch
+        The followed path first (``label="followed"``), then two branches per
+        bifurcation, labelled by their shape and sign (``mode`` is None, ``sign`` +-1).
+    """
+    if not isinstance(chain, Chain):
+        raise InputError("chain", chain, "must be a stiffchain.Chain")
+    if chain.is_straight:
+        return buckled_branches(chain, dx_max=dx_max, steps=steps, max_steps=max_steps)
+    end = as_scalar("dx_max", dx_max)
+    steps = _check_steps(steps)
+    max_steps = 20 * steps + 200 if max_steps is None else _check_steps(max_steps, "max_steps")
+    main = trace_path(chain, control="dx", dx_max=end, steps=steps, max_steps=max_steps)
+    followed = Branch(
+        points=main.points,
+        events=main.events,
+        label="followed",
+        status=main.status,
+        message=main.message,
+        steps=main.steps,
+        newton_iterations=main.newton_iterations,
+        extra=main.extra,
+    )
+    base = [e for e in main.events if e.kind == "bifurcation" and at_pinned_base(chain, e.dx)]
+    if base:  # not a buckling: the loop closed at a pinned base turns freely (a continuum at one dx)
+        note = (
+            f"; at dx={base[0].dx:.6g} the tip passes the pinned base: the closed chain turns "
+            "freely about it there (a continuum of equilibria at that dx), so no branch is switched to"
+        )
+        events = tuple(
+            Event(e.kind, e.dx, e.fx, e.point, e.detail + "; the tip is on the pinned base", e.target)
+            if e in base
+            else e
+            for e in main.events
+        )
+        followed = Branch(
+            points=main.points,
+            events=events,
+            label="followed",
+            status=main.status,
+            message=main.message + note,
+            steps=main.steps,
+            newton_iterations=main.newton_iterations,
+            extra=main.extra,
+        )
+    out: list[Branch] = [followed]
+    for event in main.events:
+        if event.kind != "bifurcation" or event.point is None or event in base:
+            continue
+        for sign in (1, -1):
+            tr = _tracer(chain, "dx")
+            out.append(_switch_at(tr, event, sign, end, steps, max_steps))
+    return tuple(out)
+
+
+def _critical_direction(tr: _Tracer, u: FloatArray, lam: float) -> FloatArray:
+    """Null direction ``(dtheta, dnu, dfx)`` of the reduced Hessian at a bifurcation point."""
+    chain = tr.problem.chain
+    theta = u[:-1]
+    force = tr.problem.force(u, lam)
+    d, e = lagrangian_hessian(chain, theta, force)
+    b = constraint_rows(chain, theta, "position")
+    scale = float(np.max(np.abs(d))) + 1e-300
+    shift = 1e-7 * scale
+    x = np.cos(np.arange(chain.n) * 0.7) + 0.1
+    zero = np.zeros((2, 2))
+    for _ in range(4):
+        y, _ = bordered_solve(d - shift, e, b.T, b, zero, x, np.zeros(2))
+        x = y / float(np.linalg.norm(y))
+    hx = d * x
+    hx[:-1] += e * x[1:]
+    hx[1:] += e * x[:-1]
+    nu = -np.linalg.solve(b @ b.T, b @ hx)  # H x + B^T nu = 0 (up to the tiny eigenvalue)
+    direction = np.concatenate([x, [nu[1], -nu[0]]])
+    return np.asarray(direction / np.sqrt(tr.dot(direction, direction)))
+
+
+def _switch_at(
+    tr: _Tracer,
+    event: Event,
+    sign: int,
+    end: float,
+    steps: int,
+    max_steps: int,
+    targets: Sequence[float] = (),
+) -> Branch:
+    point = event.point
+    assert point is not None
+    u_b = np.append(absolute_angles(point.joint_angles), -point.fy)
+    lam_b = point.fx
+    direction = sign * _critical_direction(tr, u_b, lam_b)
+    ds = 0.02
+    solved = None
+    for _ in range(20):
+        solved = tr.on_plane(u_b + ds * direction[:-1], lam_b + ds * direction[-1], direction)
+        if solved is not None:
+            step = np.append(*solved) - np.append(u_b, lam_b)
+            if tr.dot(step, direction) > 0.5 * ds:
+                break
+        solved = None
+        ds *= 0.5
+    if solved is None:
+        label = f"from dx={point.dx:.4g}{'+' if sign > 0 else '-'}"
+        return Branch(
+            points=(point,),
+            events=(event,),
+            label=label,
+            sign=sign,
+            status=1,
+            message="could not leave the path along the critical direction",
+        )
+    u1, l1 = solved
+    t1 = tr.tangent(u1, l1, direction)
+    first = _Node(u1, l1, t1, tr.equilibrium(u1, l1), vector=tr.last_vector)
+    start = _Node(u_b, lam_b, direction, point)
+    nodes, status, message = _run(tr, first, end, list(targets), steps, max_steps)
+    label = f"{nodes[-1].shape}{'+' if sign > 0 else '-'}"
+    branch = _branch(tr, [start, *nodes], status, message, label=label, sign=sign)
+    return Branch(
+        points=branch.points,
+        events=(event, *branch.events),
+        label=label,
+        sign=sign,
+        status=status,
+        message=message,
+        steps=branch.steps,
+        newton_iterations=branch.newton_iterations,
+        extra=branch.extra,
+    )

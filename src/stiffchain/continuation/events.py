@@ -1,0 +1,223 @@
+"""Events along a traced path: detection between accepted points, refinement, quasi-buckling.
+
+Between two accepted points of a trace the index, the direction of the control and the
+shape label are compared; a change is located by a bracketing root finder along the path
+(``brentq`` on the control slope for a fold, on the critical reduced-Hessian eigenvalue
+for a bifurcation, bisection for a shape change) and reported as an
+:class:`~stiffchain.results.Event`.  Quasi-buckling is a sharp positive minimum of the
+smallest eigenvalue on a stable stretch (:data:`QUASI_BUCKLING_FRACTION`), refined by
+bounded Brent minimisation over the control.  Kept apart from the step loop so that what
+counts as an event can be read in one place.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import brentq, minimize_scalar
+
+from stiffchain.continuation.tracer import _Node, _Tracer
+from stiffchain.errors import ConvergenceError
+from stiffchain.mechanics.stability import constraint_rows, lagrangian_hessian, reduced_eigenvalue
+from stiffchain.results import Equilibrium, Event
+
+__all__ = ["QUASI_BUCKLING_FRACTION"]
+
+FloatArray = NDArray[np.float64]
+QUASI_BUCKLING_FRACTION = 0.5
+
+
+def _segment(tr: _Tracer, a: _Node, b: _Node, tau: float) -> tuple[FloatArray, float] | None:
+    xa, xb = np.append(a.u, a.lam), np.append(b.u, b.lam)
+    xp = (1 - tau) * xa + tau * xb
+    return tr.on_plane(xp[:-1], float(xp[-1]), xb - xa)
+
+
+def _control_slope(tr: _Tracer, a: _Node, b: _Node, u: FloatArray, lam: float) -> float:
+    secant = np.append(b.u, b.lam) - np.append(a.u, a.lam)
+    t = tr.tangent(u, lam, secant / np.sqrt(tr.dot(secant, secant)))
+    gu, gl = tr.gradient(u, lam)
+    return float(np.dot(gu, t[:-1]) + gl * t[-1])
+
+
+def _reduced(tr: _Tracer, u: FloatArray, lam: float, k: int) -> float:
+    chain = tr.problem.chain
+    theta = u[:-1]
+    d, e = lagrangian_hessian(chain, theta, tr.problem.force(u, lam))
+    b = constraint_rows(chain, theta, tr.loading)
+    if tr.loading == "position" and float(np.max(np.abs(b[0]))) <= 1e-13 * float(np.max(chain.link_lengths)):
+        b = b[1:]
+    return reduced_eigenvalue(d, e, b, k)
+
+
+def _refine(tr: _Tracer, a: _Node, b: _Node, f: Callable[[FloatArray, float], float]) -> Equilibrium:
+    """The point between ``a`` and ``b`` where ``f`` (signs differ at the ends) vanishes."""
+
+    def g(tau: float) -> float:
+        solved = _segment(tr, a, b, tau)
+        if solved is None:
+            raise ConvergenceError("corrector failed while refining an event")
+        return f(*solved)
+
+    try:
+        fa, fb = g(0.0), g(1.0)
+        if fa == 0.0:
+            tau = 0.0
+        elif fb == 0.0 or fa * fb > 0:
+            tau = 1.0 if abs(fb) < abs(fa) else 0.0
+        else:
+            tau = brentq(g, 0.0, 1.0, xtol=1e-13, rtol=1e-13, maxiter=100)
+        solved = _segment(tr, a, b, tau)
+    except (ConvergenceError, ValueError):
+        solved = None
+    if solved is None:
+        return b.point
+    return tr.equilibrium(*solved)
+
+
+def _bisect_shape(tr: _Tracer, a: _Node, b: _Node) -> Equilibrium:
+    lo, hi = 0.0, 1.0
+    shape_a = a.shape
+    best: tuple[FloatArray, float] | None = None
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        solved = _segment(tr, a, b, mid)
+        if solved is None:
+            break
+        if tr.equilibrium(*solved, light=True).shape == shape_a:
+            lo = mid
+        else:
+            hi, best = mid, solved
+        if hi - lo < 1e-8:
+            break
+    return b.point if best is None else tr.equilibrium(*best)
+
+
+def _events(tr: _Tracer, a: _Node, b: _Node) -> None:
+    pa, pb = a.point, b.point
+    gua, gla = tr.gradient(a.u, a.lam)
+    gub, glb = tr.gradient(b.u, b.lam)
+    sa = float(np.dot(gua, a.tangent[:-1]) + gla * a.tangent[-1])
+    sb = float(np.dot(gub, b.tangent[:-1]) + glb * b.tangent[-1])
+    fold = sa * sb < 0
+    where: Equilibrium | None = None
+    if fold:
+        where = _refine(tr, a, b, lambda u, lam: _control_slope(tr, a, b, u, lam))
+        detail = f"{tr.control} turns back; index {pa.index} -> {pb.index}"
+        tr.events.append(_event("fold", tr, where, detail))
+    elif pa.index != pb.index and pa.index >= 0 and pb.index >= 0:
+        k = max(pa.index, pb.index)
+        where = _refine(tr, a, b, lambda u, lam: _reduced(tr, u, lam, k))
+        tr.events.append(_event("bifurcation", tr, where, f"index {pa.index} -> {pb.index}"))
+    if (pa.index == 0) != (pb.index == 0):
+        if where is None:
+            k = max(pa.index, pb.index, 1)
+            where = _refine(tr, a, b, lambda u, lam: _reduced(tr, u, lam, k))
+        tr.events.append(
+            _event(
+                "stability_change",
+                tr,
+                where,
+                f"{'stable' if pa.index == 0 else 'unstable'} -> {'stable' if pb.index == 0 else 'unstable'}",
+            )
+        )
+    if a.shape != b.shape:
+        point = _bisect_shape(tr, a, b)
+        tr.events.append(_event("shape_change", tr, point, f"{a.shape} -> {b.shape}"))
+
+
+def _event(kind: str, tr: _Tracer, point: Equilibrium, detail: str) -> Event:
+    return Event(kind=kind, dx=point.dx, fx=point.fx, point=point, detail=detail)  # type: ignore[arg-type]
+
+
+def _quasi_buckling(tr: _Tracer, nodes: list[_Node]) -> list[Event]:
+    """Sharp positive local minima of the smallest eigenvalue on stable stretches.
+
+    A minimum seen on the points is believed only if refinement between its neighbours
+    finds it strictly inside (not at a neighbour: coincident or badly placed points are no
+    minimum); the peaks it is compared with are refined too where they lie between points,
+    so that neither depends on where the requested points fall.
+    """
+    out: list[Event] = []
+    mu = np.array([nd.point.min_eigenvalue for nd in nodes])
+    stable = np.array([nd.point.index == 0 for nd in nodes])
+    for i in range(1, len(nodes) - 1):
+        if not (stable[i - 1] and stable[i] and stable[i + 1]):
+            continue
+        if not (mu[i] < mu[i - 1] and mu[i] <= mu[i + 1] and mu[i] > 0):
+            continue
+        point = _extremum(tr, nodes[i - 1], nodes[i], nodes[i + 1], 1.0)
+        if point is None or not 0 < point.min_eigenvalue <= mu[i]:
+            continue
+        lo = i
+        while lo > 0 and stable[lo - 1]:
+            lo -= 1
+        hi = i
+        while hi < len(nodes) - 1 and stable[hi + 1]:
+            hi += 1
+        left, right = (_peak(tr, nodes, mu, a, b) for a, b in ((lo, i), (i, hi)))
+        if point.min_eigenvalue > QUASI_BUCKLING_FRACTION * min(left, right):
+            continue
+        out.append(
+            _event(
+                "quasi_buckling",
+                tr,
+                point,
+                f"smallest eigenvalue {point.min_eigenvalue:.4g} (left peak {left:.4g}, "
+                f"right peak {right:.4g}); tangent stiffness {point.tangent_stiffness:.4g}",
+            )
+        )
+    return out
+
+
+def _peak(tr: _Tracer, nodes: list[_Node], mu: FloatArray, lo: int, hi: int) -> float:
+    """The largest smallest-eigenvalue on nodes ``lo..hi``, refined if it lies between nodes."""
+    j = lo + int(np.argmax(mu[lo : hi + 1]))
+    if lo < j < hi:
+        point = _extremum(tr, nodes[j - 1], nodes[j], nodes[j + 1], -1.0)
+        if point is not None:
+            return max(float(mu[j]), point.min_eigenvalue)
+    return float(mu[j])
+
+
+def _extremum(tr: _Tracer, a: _Node, m: _Node, b: _Node, sign: float) -> Equilibrium | None:
+    """The minimum (``sign = 1``) or maximum (-1) of the smallest eigenvalue between ``a`` and ``b``.
+
+    None unless the control at ``m`` lies strictly between those at ``a`` and ``b`` and
+    the extremum found lies strictly inside (a minimum at an end is not a local one).
+    """
+    ca, cm, cb = (tr.value(nd.u, nd.lam) for nd in (a, m, b))
+    tol = 1e-10 * max(tr.unit, abs(cm))
+    if not (min(ca, cb) + tol < cm < max(ca, cb) - tol):
+        return None
+    cache: dict[float, tuple[FloatArray, float]] = {}
+
+    def solve_at(c: float) -> tuple[FloatArray, float] | None:
+        if (c - cm) * (ca - cm) > 0:
+            start = a if abs(c - ca) < abs(c - cm) else m
+        else:
+            start = b if abs(c - cb) < abs(c - cm) else m
+        w = c - tr.value(start.u, start.lam)
+        gu, gl = tr.gradient(start.u, start.lam)
+        slope = float(np.dot(gu, start.tangent[:-1]) + gl * start.tangent[-1])
+        step = w / slope if abs(slope) > 1e-12 * tr.unit else 0.0
+        solved = tr.at_value(start.u + step * start.tangent[:-1], start.lam + step * start.tangent[-1], c)
+        if solved is not None:
+            cache[c] = solved
+        return solved
+
+    def f(c: float) -> float:
+        solved = solve_at(c)
+        if solved is None:
+            return float("inf")
+        return sign * _reduced(tr, solved[0], solved[1], 1)
+
+    lo, hi = min(ca, cb), max(ca, cb)
+    res = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": tol})
+    x = float(res.x)
+    if not (lo + 10 * tol < x < hi - 10 * tol) or f(x) > f(cm):
+        return None
+    best = cache.get(x) or solve_at(x)
+    return None if best is None else tr.equilibrium(*best)

@@ -1,0 +1,469 @@
+"""Linearised buckling of a straight chain: every eigen-force, its mode, shape and stability.
+
+One front door, :func:`buckling`, with two methods:
+
+``"structured"`` (default)
+    the flexibility operator of :mod:`stiffchain.linalg.flexibility` and a Lanczos iteration:
+    O(n) time and memory per requested mode, relative accuracy near machine precision
+    even at millions of links.  All modes of a small chain come from the same operator
+    formed densely.
+``"dense"``
+    the paper's Algorithm 1 as written: the eigenvalues ``lambda`` of ``B^{-1} A``
+    (eq. 33-34), ``P = -1/lambda``; O(n^3) time and O(n^2) memory, kept as the
+    reference.  For a free tip the same recipe is applied with ``B = K`` (no border).
+
+Sign convention: a mode's ``force`` is the magnitude ``P > 0`` of the compressive tip
+load; the tip force applied to the chain is ``(-P, tip_reaction)`` in the base frame,
+so the linearised equilibrium reads ``K q = P C^T M C q + f_y S_0``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from stiffchain.errors import InputError
+from stiffchain.linalg.flexibility import FlexibilityOperator, flexibility_operator, suffix_sums
+from stiffchain.linalg.lanczos import inner, largest_eigenpairs
+from stiffchain.model.chain import Chain
+from stiffchain.model.limits import DENSE_MAX_LINKS, MEMORY_LIMIT
+from stiffchain.model.shapes import half_wave_runs, label_of_runs, sign_pattern
+
+__all__ = [
+    "BucklingMode",
+    "BucklingResult",
+    "Method",
+    "buckling",
+    "check_request",
+    "critical_force",
+    "mode_count",
+]
+
+FloatArray = NDArray[np.float64]
+Method = Literal["structured", "dense"]
+RESIDUAL_LIMIT = 1e-8  # relative error bound above which a mode counts as unresolved (status 1)
+DENSE_LIMIT = 200  # below this many reduced coordinates "structured" forms H densely
+
+
+@dataclass(frozen=True)
+class BucklingMode:
+    """One eigen-force of a straight chain and the equilibrium that branches off there.
+
+    Attributes
+    ----------
+    force : float
+        Magnitude of the compressive tip load at which the mode appears; ``nan`` when the
+        method returned no positive finite value for it (the result's status is then 1).
+    joint_angles : (n,)
+        Mode shape in relative joint angles, unit Euclidean norm, sign fixed so that the
+        first clearly non-zero entry is positive.
+    tip_reaction : float
+        Lateral tip force ``f_y`` of the mode at that scaling (0 for a free tip).
+    energy_factor : float
+        Rayleigh quotient ``sum k q^2 / sum L theta^2`` (eq. 39), computed from
+        ``joint_angles``; it equals ``force`` up to the residual.
+    shape : str
+        Shape label (:mod:`stiffchain.model.shapes`); ``half_waves`` counts the half-waves.
+    stability_index : int
+        Unstable directions of the post-buckling equilibrium near the bifurcation
+        under a dead tip load (0 = stable): the modes below it plus its own direction
+        when the bifurcation is subcritical; -1 (unknown) when ``force`` is ``nan``.
+    postbuckling_slope : float
+        Initial slope ``dP/d(delta_x)`` of the post-buckling branch (shortening
+        ``delta_x``); positive = stable-symmetric (supercritical) bifurcation.
+    residual : float
+        Bound on the relative error of ``force``: the residual of the mode against the
+        symmetric flexibility operator relative to its eigenvalue (for ``"dense"``, at
+        least the eigenvalue's condition estimate too).  Above ``RESIDUAL_LIMIT`` the
+        mode is unresolved.
+    """
+
+    force: float
+    joint_angles: FloatArray
+    tip_reaction: float
+    energy_factor: float
+    shape: str
+    half_waves: int
+    stability_index: int
+    postbuckling_slope: float
+    residual: float
+
+    def __repr__(self) -> str:
+        return (
+            f"BucklingMode(force={self.force:.6g}, shape={self.shape!r}, signs={self.sign_pattern!r}, "
+            f"stable={self.stable}, residual={self.residual:.2g})"
+        )
+
+    @property
+    def stable(self) -> bool:
+        """Whether the equilibrium just after buckling into this mode is stable."""
+        return self.stability_index == 0
+
+    @property
+    def link_angles(self) -> FloatArray:
+        """Mode shape in absolute link angles ``theta = cumsum(q)``."""
+        return np.cumsum(self.joint_angles)
+
+    @property
+    def sign_pattern(self) -> str:
+        """Signs of the joint angles, e.g. ``"+--+"`` (the paper's Table 3 naming, up to sign)."""
+        return sign_pattern(self.joint_angles)
+
+    def to_dict(self, *, per_joint: bool = True) -> dict[str, object]:
+        """Plain-data form for the CLI's JSON output; ``per_joint=False`` leaves out angles and signs."""
+        out: dict[str, object] = {
+            "force": self.force,
+            "energy_factor": self.energy_factor,
+            "shape": self.shape,
+            "half_waves": self.half_waves,
+            "stable": self.stable,
+            "stability_index": self.stability_index,
+            "postbuckling_slope": self.postbuckling_slope,
+            "tip_reaction": self.tip_reaction,
+            "residual": self.residual,
+        }
+        if per_joint:
+            out["sign_pattern"] = self.sign_pattern
+            out["joint_angles"] = self.joint_angles.tolist()
+        return out
+
+
+@dataclass(frozen=True)
+class BucklingResult:
+    """Modes of a straight chain, ordered by force, with the work it took."""
+
+    chain: Chain
+    method: str
+    modes: tuple[BucklingMode, ...]
+    total_modes: int
+    status: int = 0
+    message: str = "converged"
+    operator_products: int = 0
+    solver: str = field(default="")
+
+    def __repr__(self) -> str:
+        """One line: the chain's size, the modes found, the critical force, the status."""
+        critical = f"{self.critical_force:.6g}" if self.modes else "none"
+        return (
+            f"BucklingResult(n={self.chain.n}, method={self.method!r}, modes={len(self.modes)} of "
+            f"{self.total_modes}, critical_force={critical}, status={self.status}, "
+            f"message={self.message[:80]!r})"
+        )
+
+    @property
+    def critical_force(self) -> float:
+        """The smallest eigen-force: the buckling load."""
+        return self.modes[0].force
+
+    @property
+    def forces(self) -> FloatArray:
+        """Eigen-forces ``(modes,)`` in ascending order."""
+        return np.array([m.force for m in self.modes])
+
+    @property
+    def max_residual(self) -> float:
+        """Largest relative residual over the modes returned (``nan`` if any is ``nan``)."""
+        return float(np.max([m.residual for m in self.modes]))
+
+    def to_dict(self, *, include_chain: bool = True, per_joint: bool = True) -> dict[str, object]:
+        """Plain-data form used by the CLI's JSON output.
+
+        ``per_joint=False`` leaves out every per-joint and per-link array (the chain's lists
+        and the modes' joint angles), which for a long chain are nearly all of the output;
+        the chain is then described by its number of links, tip and total length.
+        """
+        out: dict[str, object] = {
+            "critical_force": self.critical_force,
+            "method": self.method,
+            "solver": self.solver,
+            "total_modes": self.total_modes,
+            "max_residual": self.max_residual,
+            "modes": [m.to_dict(per_joint=per_joint) for m in self.modes],
+        }
+        if include_chain:
+            chain = self.chain
+            described = (
+                chain.to_dict()
+                if per_joint
+                else {"links": chain.n, "tip": chain.tip, "total_length": chain.total_length}
+            )
+            out = {"chain": described, **out}
+        return out
+
+
+def mode_count(chain: Chain) -> int:
+    """Number of buckling modes of a straight chain: ``n - 1`` under a roller, ``n`` free."""
+    return chain.n - 1 if chain.tip == "roller" else chain.n
+
+
+def buckling(chain: Chain, *, modes: int | None = None, method: Method = "structured") -> BucklingResult:
+    """Eigen-forces and modes of the straight ``chain`` under an axial tip load.
+
+    Parameters
+    ----------
+    chain
+        A straight chain (all ``initial_angles`` zero).
+    modes
+        How many of the lowest modes to return; default all of them.
+    method
+        ``"structured"`` (O(n) per mode) or ``"dense"`` (the paper's Algorithm 1).
+
+    Examples
+    --------
+    The paper's four-link chain (section 4.2, Table 3):
+
+    >>> result = buckling(Chain.uniform(4, length=1.0, stiffness=1.0))
+    >>> [round(m.force, 4) for m in result.modes]
+    [0.924, 2.3057, 3.5203]
+    >>> [m.shape for m in result.modes]
+    ['U', 'ZU', 'Z']
+    """
+    if not isinstance(chain, Chain):
+        raise InputError("chain", chain, "must be a stiffchain.Chain")
+    if not chain.is_straight:
+        raise InputError(
+            "initial_angles",
+            chain.initial_angles.tolist(),
+            "linearised buckling needs a straight chain; follow the path of a non-straight one instead",
+        )
+    total = mode_count(chain)
+    if modes is None:
+        modes = total
+    if isinstance(modes, bool) or not isinstance(modes, (int, np.integer)) or not 1 <= modes <= total:
+        raise InputError("modes", modes, f"must be a whole number from 1 to {total} for this chain")
+    solvers = _METHODS.get(method)
+    if solvers is None:
+        raise InputError("method", method, f"must be one of {', '.join(_METHODS)}")
+    check_request(chain.n, int(modes), method)
+    # the problem is homogeneous (P scales as k/L, the mode shapes not at all): solve it in
+    # units of the stiffest joint and the mean link, so that no method depends on the units
+    k_ref, l_ref = float(chain.joint_stiffness.max()), chain.total_length / chain.n
+    forces, angles, residuals, products, solver = solvers(chain._in_units(l_ref, k_ref), int(modes))
+    forces = forces * (k_ref / l_ref)
+    resolved = np.isfinite(forces) & (forces > 0)
+    forces = np.where(resolved, forces, np.nan)  # no eigen-force is negative or infinite
+    resolved &= residuals <= RESIDUAL_LIMIT  # False for a nan residual too
+    described = _describe_modes(chain, forces, angles, residuals)
+    status, message = 0, "converged"
+    if not resolved.all():
+        status = 1
+        bad = np.flatnonzero(~resolved) + 1
+        named = f"mode{'s' if bad.size > 1 else ''} {', '.join(map(str, bad))}"
+        message = (
+            f"{named} of {int(modes)} not resolved: relative error bound above {RESIDUAL_LIMIT:g} "
+            f"(largest {np.nanmax(residuals):.3g})"
+        )
+        spread = _force_spread(chain)
+        if spread > 1e8:
+            message += (
+                f"; the joint stiffnesses and link lengths span about {spread:.0e} in k/L, "
+                "beyond what double precision resolves for the modes named"
+            )
+    return BucklingResult(
+        chain=chain,
+        method=method,
+        modes=described,
+        total_modes=total,
+        status=status,
+        message=message,
+        operator_products=products,
+        solver=solver,
+    )
+
+
+def critical_force(chain: Chain, *, method: Method = "structured") -> float:
+    """The buckling load of the straight ``chain`` (smallest eigen-force).
+
+    >>> round(critical_force(Chain.uniform(3, stiffness=1.0, base_stiffness=0.0)), 12)
+    1.0
+    """
+    return buckling(chain, modes=1, method=method).critical_force
+
+
+# --- the two methods -------------------------------------------------------------------
+
+_Solved = tuple[FloatArray, FloatArray, FloatArray, int, str]
+
+
+def _uses_dense_flexibility(dim: int, modes: int) -> bool:
+    return dim <= DENSE_LIMIT or modes > dim // 2
+
+
+def check_request(links: int, modes: int, method: str) -> None:
+    """Refuse, from the sizes alone and before anything is allocated, a request too big to serve.
+
+    ``"dense"`` is limited in ``links`` (O(n^3) time, see :data:`~stiffchain.model.limits.DENSE_MAX_LINKS`);
+    both methods by the memory of their working arrays (:data:`~stiffchain.model.limits.MEMORY_LIMIT`).
+    """
+    if method == "dense" and links > DENSE_MAX_LINKS:
+        raise InputError(
+            "method",
+            method,
+            f"the paper's algorithm solves a non-symmetric eigenproblem in O(n^3) time and O(n^2) memory and "
+            f"serves at most {DENSE_MAX_LINKS} links (this chain has {links}); use method='structured'",
+        )
+    if method == "dense":
+        need = 6.0 * 8 * (links + 1) ** 2
+    elif _uses_dense_flexibility(links, modes):
+        need = 3.0 * 8 * links**2
+    else:
+        need = 8.0 * links * min(links, max(4 * modes + 20, 40))
+    if need > MEMORY_LIMIT:
+        raise InputError(
+            "modes",
+            modes,
+            f"{modes} modes of a {links}-link chain by the {method} method need about "
+            f"{need / 1e9:.0f} GB of memory (limit {MEMORY_LIMIT / 1e9:g} GB); ask for fewer modes",
+        )
+
+
+def _force_spread(chain: Chain) -> float:
+    """Ratio of the largest to the smallest ``k/L`` scale in the chain (1 for a uniform chain)."""
+    k = chain.joint_stiffness[chain.joint_stiffness > 0]
+    lengths = chain.link_lengths
+    return float((k.max() / k.min()) * (lengths.max() / lengths.min()))
+
+
+def _structured(chain: Chain, modes: int) -> _Solved:
+    op = flexibility_operator(chain)
+    dim = op.dim
+    if _uses_dense_flexibility(dim, modes):
+        h = op.dense()
+        values, vectors = np.linalg.eigh(h)
+        order = np.argsort(values)[::-1][:modes]
+        values, vectors = values[order], vectors[:, order]
+        # relative to each mode's own eigenvalue: |d lambda| <= ||r||, so this bounds the
+        # relative error of its force (high modes of chains with a huge force range show it)
+        scale = np.maximum(np.abs(values), np.finfo(float).tiny)
+        residuals = np.linalg.norm(h @ vectors - vectors * values, axis=0) / scale
+        products, solver = dim, "dense symmetric flexibility"
+    else:
+        found = largest_eigenpairs(op.matvec, dim, modes)
+        values, vectors, residuals = found.values, found.vectors, found.residuals
+        products, solver = found.matvecs, f"{found.method} on the flexibility operator"
+    # the rounding floor of any symmetric eigen-solve, |d mu| ~ eps ||H|| = eps mu_max: the
+    # computed residual cannot see it, and it dominates the high modes of huge force ranges
+    with np.errstate(divide="ignore", invalid="ignore"):
+        floor = np.finfo(float).eps * abs(float(values[0])) / np.abs(values)
+        forces = 1.0 / values
+    return forces, op.to_joint_angles(vectors), np.maximum(residuals, floor), products, solver
+
+
+def paper_matrices(chain: Chain) -> tuple[FloatArray, FloatArray]:
+    """The paper's ``A`` and ``B`` (eq. 28 and 33) for a roller tip; ``(S_1, K)`` for a free tip."""
+    lengths = chain.link_lengths
+    s0 = suffix_sums(lengths)
+    idx = np.arange(chain.n)
+    s1 = -s0[np.maximum.outer(idx, idx)]
+    k = np.diag(chain.joint_stiffness)
+    if chain.tip == "free":
+        return s1, k
+    n = chain.n
+    a = np.zeros((n + 1, n + 1))
+    a[:n, :n] = s1
+    b = np.zeros((n + 1, n + 1))
+    b[:n, :n] = k
+    b[:n, n] = s0
+    b[n, :n] = s0
+    return a, b
+
+
+def _dense(chain: Chain, modes: int) -> _Solved:
+    a, b = paper_matrices(chain)
+    m = np.linalg.solve(b, a)
+    lam, left, right = scipy.linalg.eig(m, left=True, right=True)
+    lam_real = lam.real
+    # a roller chain's pencil has exactly two zero eigenvalues (the border): drop the
+    # eigenvalues of smallest magnitude by count, not by a threshold, so that very high
+    # modes (tiny |lambda|) of chains with a huge force range are kept
+    keep = np.argsort(np.abs(lam_real))[lam_real.size - mode_count(chain) :]
+    order = keep[np.argsort(lam_real[keep])][:modes]  # most negative first
+    lam_sel = lam_real[order]
+    v = right[:, order].real
+    with np.errstate(divide="ignore", invalid="ignore"):
+        forces = -1.0 / lam_sel
+        # a priori: |d lambda| <~ eps ||M|| kappa, kappa = 1 / |y^H x| for unit left/right vectors
+        # (||M||_2 <= sqrt(||M||_1 ||M||_inf)); a zero or tiny lambda has no relative accuracy
+        kappa = 1.0 / np.abs(np.sum(left[:, order].conj() * right[:, order], axis=0))
+        norm_m = np.sqrt(np.linalg.norm(m, 1) * np.linalg.norm(m, np.inf))
+        conditioned = np.finfo(float).eps * norm_m * kappa / np.abs(lam_sel)
+        # a posteriori: the mode checked against the symmetric flexibility operator
+        checked = _flexibility_residuals(flexibility_operator(chain), v[: chain.n], 1.0 / forces)
+    residuals = np.where(np.isnan(checked), np.inf, np.maximum(conditioned, checked))
+    return forces, v[: chain.n], residuals, a.shape[0], "numpy eig of B^-1 A"
+
+
+def _flexibility_residuals(op: FlexibilityOperator, angles: FloatArray, values: FloatArray) -> FloatArray:
+    """``||H z - mu z|| / (|mu| ||z||)`` for the modes ``q = R z`` (columns of ``angles``).
+
+    ``H`` is symmetric, so an eigenvalue lies within ``||H z - mu z|| / ||z||`` of ``mu``:
+    the number bounds the relative error of ``mu = 1/P``, hence of ``P``, whatever the
+    method that produced the mode.
+    """
+    z = op.from_joint_angles(angles)
+    norms = np.linalg.norm(z, axis=0)
+    return np.asarray(np.linalg.norm(op.matvec(z) - z * values, axis=0) / (np.abs(values) * norms))
+
+
+_METHODS: dict[str, Callable[[Chain, int], _Solved]] = {"structured": _structured, "dense": _dense}
+
+
+# --- describing a mode -----------------------------------------------------------------
+
+
+def _describe_modes(
+    chain: Chain, forces: FloatArray, angles: FloatArray, residuals: FloatArray
+) -> tuple[BucklingMode, ...]:
+    lengths, k = chain.link_lengths, chain.joint_stiffness
+    s0 = suffix_sums(lengths)
+    out = []
+    for i, force in enumerate(forces):
+        q = _normalised(angles[:, i])
+        theta = np.cumsum(q)
+        weighted = lengths * theta
+        mtheta = inner(weighted, theta)
+        if chain.tip == "roller":
+            # least-squares reaction from K q = P C^T M C q + f_y S0
+            tip_reaction = inner(s0, k * q - force * suffix_sums(weighted)) / inner(s0, s0)
+            lateral = np.cumsum(weighted)[:-1]
+        else:
+            tip_reaction = 0.0
+            lateral = np.cumsum(weighted)
+        # fourth-order coefficient of the energy along the mode (symmetric bifurcation)
+        theta2 = theta * theta
+        quartic = (
+            tip_reaction * inner(weighted, theta2) / 6.0 + force * inner(weighted * theta, theta2) / 24.0
+        )
+        with np.errstate(divide="ignore", invalid="ignore"):  # an unresolved mode gives nan, not a warning
+            energy_factor = inner(k * q, q) / mtheta if mtheta else np.nan
+            slope = 8.0 * quartic / mtheta**2 if mtheta else np.nan
+        lower = int(np.sum(forces[:i] < force * (1.0 - 1e-9)))
+        runs = half_wave_runs(lateral)
+        out.append(
+            BucklingMode(
+                force=float(force),
+                joint_angles=q,
+                tip_reaction=tip_reaction,
+                energy_factor=energy_factor,
+                shape=label_of_runs(runs) if np.isfinite(force) else "unresolved",
+                half_waves=len(runs),
+                stability_index=lower + (1 if quartic < 0 else 0) if np.isfinite(force) else -1,
+                postbuckling_slope=slope,
+                residual=float(residuals[i]),
+            )
+        )
+    return tuple(out)
+
+
+def _normalised(q: FloatArray) -> FloatArray:
+    norm = np.sqrt(inner(q, q))
+    if not norm > 0:  # a spurious mode of the dense method: no joint angles at all
+        return np.zeros_like(q)
+    q = q / norm
+    first = int(np.argmax(np.abs(q) > 1e-8 * np.max(np.abs(q))))
+    return q if q[first] > 0 else -q

@@ -1,0 +1,144 @@
+"""The linearised buckling problem of a straight chain in its well-conditioned form.
+
+In joint angles ``q`` the straight chain's buckling problem (eq. 29-30 of the paper) is
+
+.. math::  K q = P\\, C^T M C\\, q + f_y S_0, \\qquad S_0^T q = 0 \\ (\\text{roller only}),
+
+with ``K = diag(k)``, ``M = diag(L)``, ``C`` the lower-triangular matrix of ones
+(``theta = C q``) and ``S_0 = C^T L``.  ``C^T M C`` is the paper's ``-S_1``.  This
+module writes it as a symmetric *flexibility* operator ``H = R^T C^T M C R`` on reduced
+coordinates ``z`` (``q = R z``) whose eigenvalues are ``1 / P``:
+
+* free tip: ``R = K^{-1/2}``;
+* roller, one passive joint ``p``: the constraint is solved for ``q_p`` and the other
+  angles are scaled by ``K^{-1/2}``;
+* roller, no passive joint: ``R = K^{-1/2} (I - c c^T)`` with ``c`` the unit normal of
+  the constraint in scaled coordinates.
+
+Why this form: the stiffness form ``D^T K D`` has entries of order ``k / L``, which grow
+like ``n^2`` for a chain that approximates a column, while the buckling loads stay of
+order one, so any method that works on it loses ``n^2`` times machine precision.  The
+flexibility operator's *largest* eigenvalues are the ones wanted, and a Lanczos
+iteration finds those with relative accuracy near machine precision.  Applying ``H``
+costs two cumulative sums, O(n).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stiffchain.linalg.lanczos import inner
+from stiffchain.model.chain import Chain
+
+__all__ = ["FlexibilityOperator", "flexibility_operator", "suffix_sums"]
+
+FloatArray = NDArray[np.float64]
+
+
+def suffix_sums(values: FloatArray) -> FloatArray:
+    """``out[i] = sum_{j >= i} values[j]`` along axis 0 (``C^T`` applied to ``values``)."""
+    return np.cumsum(values[::-1], axis=0)[::-1]
+
+
+@dataclass(frozen=True)
+class FlexibilityOperator:
+    """``H = R^T C^T M C R`` and the maps ``R`` (reduced -> joint angles) and ``R^T``.
+
+    Every method accepts a vector ``(dim,)`` or a block of columns ``(dim, m)``.
+    """
+
+    link_lengths: FloatArray
+    inv_sqrt_k: FloatArray  # (dim,) K^{-1/2} on the reduced coordinates
+    passive: int | None  # index of the joint solved from the constraint, if any
+    weights: FloatArray | None  # S0 of the other joints / S0[passive]
+    normal: FloatArray | None  # unit normal of the constraint in z, no-passive roller case
+
+    @property
+    def dim(self) -> int:
+        """Number of reduced coordinates."""
+        return int(self.inv_sqrt_k.size)
+
+    def _scale(self, x: FloatArray) -> FloatArray:
+        return x * (self.inv_sqrt_k if x.ndim == 1 else self.inv_sqrt_k[:, None])
+
+    def _project(self, z: FloatArray) -> FloatArray:
+        if self.normal is None:
+            return z
+        c = self.normal
+        return z - c * inner(c, z) if z.ndim == 1 else z - np.outer(c, c @ z)
+
+    def to_joint_angles(self, z: FloatArray) -> FloatArray:
+        """``q = R z``."""
+        if self.passive is None:
+            return self._scale(self._project(z))
+        assert self.weights is not None
+        p, s, w = self.passive, self.inv_sqrt_k, self.weights
+        if z.ndim == 2:
+            s = s[:, None]
+        q = np.empty((z.shape[0] + 1, *z.shape[1:]))  # filled by slices: no np.insert, no temporaries
+        np.multiply(z[:p], s[:p], out=q[:p])
+        np.multiply(z[p:], s[p:], out=q[p + 1 :])
+        q[p] = (
+            -(inner(w[:p], q[:p]) + inner(w[p:], q[p + 1 :]))
+            if z.ndim == 1
+            else -(w[:p] @ q[:p] + w[p:] @ q[p + 1 :])
+        )
+        return q
+
+    def from_joint_angles_transposed(self, q: FloatArray) -> FloatArray:
+        """``R^T q``."""
+        if self.passive is not None:
+            assert self.weights is not None
+            p = self.passive
+            rest: FloatArray = np.outer(self.weights, -q[p]).reshape(q.shape[0] - 1, *q.shape[1:])
+            rest[:p] += q[:p]
+            rest[p:] += q[p + 1 :]
+            rest *= self.inv_sqrt_k if rest.ndim == 1 else self.inv_sqrt_k[:, None]
+            return rest
+        return self._project(self._scale(q))
+
+    def from_joint_angles(self, q: FloatArray) -> FloatArray:
+        """``z`` with ``R z = q``, for joint angles ``q`` that meet the tip constraint."""
+        if self.passive is not None:
+            q = _without(q, self.passive)
+        return self._project(q / (self.inv_sqrt_k if q.ndim == 1 else self.inv_sqrt_k[:, None]))
+
+    def matvec(self, z: FloatArray) -> FloatArray:
+        """``H z`` in O(n)."""
+        work = self.to_joint_angles(z)  # a fresh array: the sums below run in place in it
+        np.cumsum(work, axis=0, out=work)  # theta = C q
+        work *= self.link_lengths if work.ndim == 1 else self.link_lengths[:, None]
+        backwards = work[::-1]
+        np.cumsum(backwards, axis=0, out=backwards)  # C^T M theta
+        return self.from_joint_angles_transposed(work)
+
+    def dense(self) -> FloatArray:
+        """``H`` as a dense symmetric matrix (for small chains and for all modes at once)."""
+        h = self.matvec(np.eye(self.dim))
+        return np.asarray(0.5 * (h + h.T), dtype=float)
+
+
+def _without(x: FloatArray, p: int) -> FloatArray:
+    """``x`` without row ``p`` (``np.delete`` builds an index mask, several times slower at n = 1e6)."""
+    return np.concatenate([x[:p], x[p + 1 :]])
+
+
+def flexibility_operator(chain: Chain) -> FlexibilityOperator:
+    """The flexibility operator of a straight ``chain`` (see the module docstring)."""
+    lengths = chain.link_lengths
+    k = chain.joint_stiffness
+    if chain.tip == "free":
+        return FlexibilityOperator(lengths, 1.0 / np.sqrt(k), None, None, None)
+    s0 = suffix_sums(lengths)
+    passive = np.flatnonzero(k == 0)
+    if passive.size:
+        p = int(passive[0])
+        weights = np.delete(s0, p) / s0[p]
+        return FlexibilityOperator(lengths, 1.0 / np.sqrt(np.delete(k, p)), p, weights, None)
+    inv_sqrt_k = 1.0 / np.sqrt(k)
+    normal = inv_sqrt_k * s0
+    normal /= np.linalg.norm(normal)
+    return FlexibilityOperator(lengths, inv_sqrt_k, None, None, normal)

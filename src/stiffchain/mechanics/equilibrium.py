@@ -1,0 +1,638 @@
+"""Nonlinear equilibria of a chain under a tip loading: Newton on the KKT system, O(n) a step.
+
+The unknowns are the absolute link angles ``theta = cumsum(q)`` and the multipliers
+``nu = -F`` of the tip constraints (the reaction, with the sign that makes the KKT
+matrix symmetric).  The equations are
+
+.. math::
+
+    D^T K (D\\theta - q_0) - J_\\theta^T F = 0, \\qquad c(\\theta) = 0,
+
+with ``J_theta = dp/dtheta = [-L sin(theta); L cos(theta)]`` (one column per link) and
+``c`` the tip constraints of the loading:
+
+``"position"``
+    ``p(theta) = tip``: both force components are reactions (the paper's energy method,
+    displacement control of both coordinates);
+``"roller"``
+    ``y(theta) = y0`` (the unloaded tip's ``y``) under a given axial force ``fx``;
+    ``fy`` is the reaction (the paper's buckling case);
+``"free"``
+    no constraint, a given force ``(fx, fy)``.
+
+Each Newton step solves the KKT matrix ``[[H, B^T], [B, 0]]`` (``H`` tridiagonal, ``B``
+the ``m x n`` constraint rows) by :func:`stiffchain.mechanics.stability.bordered_solve`: one
+tridiagonal factorisation and an ``m x m`` Schur complement, O(n).  The step is damped:
+the largest change of a link angle is limited and a backtracking line search on the
+dimensionless KKT residual (each joint's torque imbalance over its own stiffness
+``k_i + |F| R_i``, tip gaps over the length) accepts it; Newton stops once that residual
+meets ``tol`` and a last full correction has been applied.  Without a starting guess the
+load (or the tip position, in polar coordinates about the base) is applied in increments
+from the unloaded state, so the solution found is the one connected to the unloaded
+chain; a converged point far from its guess (more than ``JUMP_RATIO`` full Newton steps,
+or beyond the step limit after damped steps) is flagged (``status = 1``) because it may
+sit on another branch.  Where loading ends unstable or fails (a bifurcation or a fold on
+the way), the potential is minimised from there and the stable state reached is
+returned, flagged.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import eigh_tridiagonal
+from scipy.optimize import minimize
+
+from stiffchain.critical.modes import buckling
+from stiffchain.errors import ConvergenceError, InputError
+from stiffchain.linalg.flexibility import suffix_sums
+from stiffchain.mechanics.stability import bordered_solve, constraint_rows, lagrangian_hessian, stability
+from stiffchain.model.chain import Chain, as_vector
+from stiffchain.model.kinematics import absolute_angles, relative_angles, tip_position, unloaded_tip
+from stiffchain.results import Equilibrium
+
+__all__ = ["LOADINGS", "energy", "equilibrium_residual", "solve_equilibrium"]
+
+FloatArray = NDArray[np.float64]
+LoadingName = Literal["position", "roller", "free"]
+LOADINGS: tuple[str, ...] = ("position", "roller", "free")
+MAX_ANGLE_STEP = 0.5  # largest change of a link angle in one Newton step (rad)
+JUMP_RATIO = 4.0  # converged distance / first Newton step above which a point is flagged
+DESCENT_MAX_LINKS = 200  # the constrained descent (SLSQP, dense) is refused beyond this size
+DESCENT_OFFSET = 0.05  # rad: the largest link rotation of the start off an unstable equilibrium
+POLISH_STEP = 1e-8  # a last correction moving link ends by at most this (of the length) is converged
+
+
+def energy(chain: Chain, q: ArrayLike) -> float:
+    """Strain energy ``E = 1/2 sum k (q - q0)^2`` of the relative joint angles ``q``.
+
+    >>> round(energy(Chain.uniform(2, stiffness=2.0), [0.1, -0.2]), 12)
+    0.05
+    """
+    return chain.strain_energy(q)
+
+
+def equilibrium_residual(chain: Chain, theta: FloatArray, force: FloatArray) -> FloatArray:
+    """``dV/dtheta = D^T K (D theta - q0) - J_theta^T F``, ``(n,)``: zero at equilibrium."""
+    q = theta.copy()
+    q[1:] -= theta[:-1]
+    w = chain.joint_stiffness * (q - chain.initial_angles)
+    grad = w.copy()
+    grad[:-1] -= w[1:]
+    lengths = chain.link_lengths
+    out: FloatArray = grad - lengths * (-np.sin(theta) * force[0] + np.cos(theta) * force[1])
+    return out
+
+
+@dataclass(frozen=True)
+class _Case:
+    """One loading case: what is given, what is a reaction, and the targets."""
+
+    chain: Chain
+    loading: LoadingName
+    target: FloatArray  # position: tip (2,); roller: (y,); free: empty
+    given: FloatArray  # roller: (fx,); free: (fx, fy); position: empty
+
+    @property
+    def m(self) -> int:
+        return int(self.target.size)
+
+    def force(self, nu: FloatArray) -> FloatArray:
+        if self.loading == "position":
+            return np.asarray(-nu, dtype=float)
+        if self.loading == "roller":
+            return np.array([self.given[0], -nu[0]], dtype=np.float64)
+        return np.array(self.given, dtype=np.float64)
+
+    def residual(self, theta: FloatArray, nu: FloatArray) -> tuple[FloatArray, FloatArray]:
+        g = equilibrium_residual(self.chain, theta, self.force(nu))
+        p = tip_position(self.chain.link_lengths, relative_angles(theta))
+        c = (
+            p - self.target
+            if self.loading == "position"
+            else (p[1:] - self.target if self.loading == "roller" else np.zeros(0))
+        )
+        return g, c
+
+    def norm(self, theta: FloatArray, nu: FloatArray) -> float:
+        """Dimensionless KKT residual: the largest joint angle error and tip gap.
+
+        Each joint's torque imbalance (in relative angles: a reverse sum of the
+        link-angle residual) is divided by that joint's own stiffness against rotation,
+        ``k_i + |F| R_i`` (``R_i`` the length from joint ``i`` to the tip), so a soft joint
+        in a stiff chain is held to the same angle accuracy as the others; constraint
+        gaps are divided by the total length.
+        """
+        chain, force = self.chain, self.force(nu)
+        lengths = chain.link_lengths
+        # joint torques summed directly (not from the link-angle residual), so that each
+        # carries only its own rounding
+        load = np.cumsum((lengths * (np.cos(theta) * force[1] - np.sin(theta) * force[0]))[::-1])[::-1]
+        imbalance = chain.joint_stiffness * (relative_angles(theta) - chain.initial_angles) - load
+        stiff = chain.joint_stiffness + float(np.hypot(*force)) * np.cumsum(lengths[::-1])[::-1]
+        angle = np.divide(np.abs(imbalance), stiff, out=np.zeros_like(imbalance), where=stiff > 0)
+        angle[(stiff <= 0) & (imbalance != 0)] = np.inf
+        _, c = self.residual(theta, nu)
+        rc = float(np.max(np.abs(c), initial=0.0)) / chain.total_length
+        return max(float(np.max(angle)), rc)
+
+
+def _newton(
+    case: _Case, theta: FloatArray, nu: FloatArray, tol: float, max_iter: int
+) -> tuple[FloatArray, FloatArray, float, int, float, bool]:
+    """Damped Newton; returns theta, nu, residual, iterations, step scale, converged.
+
+    Converged means the residual meets ``tol`` *and* the last Newton correction, which
+    is applied, moved no link end by more than :data:`POLISH_STEP` of the total length
+    (the error after it is of its square): the
+    residual alone under-states the error where the Hessian is nearly singular.  A
+    residual that meets ``tol`` but stalls at rounding level (no step lowers it) also
+    counts as converged; one that stalls above ``tol`` does not.  The step scale is the
+    first full Newton step, or 0 when any step had to be damped (then the distance
+    travelled alone decides whether the point is flagged).
+    """
+    chain = case.chain
+    res = case.norm(theta, nu)
+    first = 0.0
+    damped = False
+    for it in range(max_iter + 1):
+        if it == max_iter or not np.isfinite(res):
+            break
+        g, c = case.residual(theta, nu)
+        d, e = lagrangian_hessian(chain, theta, case.force(nu))
+        b = constraint_rows(chain, theta, case.loading)
+        try:
+            dtheta, dnu = bordered_solve(d, e, b.T, b, np.zeros((case.m, case.m)), -g, -c)
+        except ConvergenceError:
+            break
+        size = float(np.max(np.abs(dtheta)))
+        if it == 0:
+            first = size
+        # the correction as a motion of the links' ends, relative to the length
+        moved = float(np.max(np.abs(dtheta) * chain.link_lengths))
+        if res <= tol and moved <= POLISH_STEP * chain.total_length:
+            t_new, n_new = theta + dtheta, nu + dnu
+            r_new = case.norm(t_new, n_new)
+            if np.isfinite(r_new) and r_new <= max(res, tol):
+                theta, nu, res = t_new, n_new, r_new
+            return theta, nu, res, it, 0.0 if damped else first, True
+        alpha = min(1.0, MAX_ANGLE_STEP / size) if size > 0 else 1.0
+        accepted = False
+        for _ in range(30):
+            t_new, n_new = theta + alpha * dtheta, nu + alpha * dnu
+            r_new = case.norm(t_new, n_new)
+            if np.isfinite(r_new) and r_new <= (1.0 - 1e-4 * alpha) * res:
+                accepted = True
+                break
+            alpha *= 0.5
+        damped = damped or alpha < 1.0
+        if not accepted:
+            if res <= tol:  # stalled at rounding level
+                return theta, nu, res, it, 0.0 if damped else first, True
+            break
+        theta, nu, res = t_new, n_new, r_new
+    return theta, nu, res, max_iter, first, False
+
+
+def _validate(
+    chain: Chain,
+    loading: str | None,
+    tip: ArrayLike | None,
+    axial_force: float | None,
+    force: ArrayLike | None,
+) -> _Case:
+    if not isinstance(chain, Chain):
+        raise InputError("chain", chain, "must be a stiffchain.Chain")
+    given = {"tip": tip, "axial_force": axial_force, "force": force}
+    implied = {"tip": "position", "axial_force": "roller", "force": "free"}
+    present = [name for name, v in given.items() if v is not None]
+    if loading is None:
+        if len(present) != 1:
+            raise InputError("loading", None, "give exactly one of tip=, axial_force= or force=")
+        loading = implied[present[0]]
+    if loading not in LOADINGS:
+        raise InputError("loading", loading, f"must be one of {', '.join(LOADINGS)}")
+    need = {v: k for k, v in implied.items()}[loading]
+    if given[need] is None:
+        raise InputError(need, None, f"loading={loading!r} needs {need}=")
+    for name in present:
+        if name != need:
+            raise InputError(name, given[name], f"is not used by loading={loading!r}")
+    if loading == "position":
+        target = as_vector("tip", tip, 2)  # type: ignore[arg-type]
+        reach = float(np.hypot(*target))
+        if reach > chain.total_length * (1.0 + 1e-12):
+            raise InputError(
+                "tip",
+                target.tolist(),
+                f"is {reach:.6g} from the base, beyond the chain's length {chain.total_length:g}",
+            )
+        # the longest link minus all the others: the tip cannot come closer to the base
+        inner = 2.0 * float(np.max(chain.link_lengths)) - chain.total_length
+        if reach < inner * (1.0 - 1e-12):
+            raise InputError(
+                "tip",
+                target.tolist(),
+                f"is {reach:.6g} from the base, closer than the chain "
+                f"can fold (its longest link exceeds the others by {inner:.6g})",
+            )
+        return _Case(chain, "position", target, np.zeros(0))
+    if loading == "roller":
+        fx = as_vector("axial_force", axial_force, 1)  # type: ignore[arg-type]
+        return _Case(chain, "roller", unloaded_tip(chain)[1:].copy(), fx)
+    if chain.tip != "free" and chain.joint_stiffness[0] == 0.0:
+        raise InputError("loading", loading, "a free tip needs an elastic base (joint 1 is passive)")
+    return _Case(chain, "free", np.zeros(0), as_vector("force", force, 2))  # type: ignore[arg-type]
+
+
+def _start(case: _Case, t: float) -> _Case:
+    """The case with its load or tip displacement scaled to the fraction ``t``.
+
+    The held tip moves from the unloaded tip to the target in polar coordinates about
+    the base (radius and angle in proportion), so every intermediate point lies in the
+    annulus the chain reaches; a straight line could cross the hole a long link leaves
+    around the base, or leave the reach.
+    """
+    if case.loading == "position":
+        start = unloaded_tip(case.chain)
+        r0, r1 = float(np.hypot(*start)), float(np.hypot(*case.target))
+        a0, a1 = float(np.arctan2(start[1], start[0])), float(np.arctan2(case.target[1], case.target[0]))
+        turn = (a1 - a0 + np.pi) % (2.0 * np.pi) - np.pi
+        r, a = r0 + t * (r1 - r0), a0 + t * turn
+        point = case.target if t == 1.0 else np.array([r * np.cos(a), r * np.sin(a)])
+        return _Case(case.chain, "position", point, case.given)
+    return _Case(case.chain, case.loading, case.target, t * case.given)
+
+
+def _mode_guess(case: _Case) -> FloatArray:
+    """A bent first guess for a straight chain held at a point: the first buckling mode."""
+
+    chain = case.chain
+    try:
+        mode = buckling(chain, modes=1).modes[0].joint_angles
+    except InputError:
+        mode = np.ones(chain.n) / np.sqrt(chain.n)
+    theta = absolute_angles(mode)
+    shortening = max(chain.total_length - float(case.target[0]), 1e-6 * chain.total_length)
+    amplitude = np.sqrt(2.0 * shortening / float(np.dot(chain.link_lengths, theta * theta)))
+    return np.asarray(min(amplitude, 1.0 / max(float(np.max(np.abs(theta))), 1e-300)) * theta)
+
+
+def solve_equilibrium(
+    chain: Chain,
+    *,
+    tip: ArrayLike | None = None,
+    axial_force: float | None = None,
+    force: ArrayLike | None = None,
+    loading: LoadingName | None = None,
+    initial_guess: ArrayLike | None = None,
+    tol: float = 1e-12,
+    max_iter: int = 50,
+    analyse: bool = True,
+) -> Equilibrium:
+    """An equilibrium of ``chain`` under one tip loading, checked and classified.
+
+    Parameters
+    ----------
+    chain
+    tip : (2,), optional
+        Tip position ``(x, y)`` (``loading="position"``).
+    axial_force : float, optional
+        ``fx`` with the tip on a roller at the unloaded tip's ``y`` (``loading="roller"``);
+        compression is negative.
+    force : (2,), optional
+        Tip force ``(fx, fy)`` on a free tip (``loading="free"``).
+    loading : {"position", "roller", "free"}, optional
+        Implied by which of the three is given.
+    initial_guess : (n,), optional
+        Relative joint angles to start Newton from.  Without it the load is applied in
+        increments from the unloaded chain (a held tip moves in polar coordinates about
+        the base, so it stays within reach; a straight chain held at a point starts from
+        its first buckling mode).
+    tol : float
+        Tolerance on the dimensionless KKT residual: each joint's torque imbalance over
+        its own rotational stiffness ``k_i + |F| R_i`` (an angle), tip gaps over the total
+        length.  Met, and followed by one last Newton correction below
+        :data:`POLISH_STEP`, for ``status = 0``; the residual is reported.
+    max_iter : int
+        Newton iterations per increment.
+    analyse : bool
+        Compute the stability index, smallest reduced eigenvalue and tangent stiffness.
+
+    Returns
+    -------
+    Equilibrium
+        ``status = 1`` when the point converged far from its guess (maybe another branch),
+        when a guess under a dead load (free tip, roller) converged to an unstable state,
+        or when, without a guess, loading from the unloaded chain does not end stable.
+        Then the energy is lowered from where loading ended (along the unstable mode past
+        a bifurcation, e.g. a cantilever past buckling) and the stable state reached is
+        returned, still at ``status = 1``: the chain buckled or snapped on the way.
+
+    Raises
+    ------
+    InputError
+        Unreachable tip positions, non-finite values, a loading that does not fit.
+    ConvergenceError
+        Newton did not reach ``tol``; the message names the load and the residual.
+
+    Examples
+    --------
+    The two-link chain of the paper (eq. 1) at ``q = 0.5`` of the spring:
+
+    >>> from stiffchain.model.files import load_model
+    >>> chain = load_model("paper-two-link").chain
+    >>> eq = solve_equilibrium(chain, tip=(2 * np.cos(0.5), 0.0), initial_guess=[0.5, -1.0])
+    >>> print(round(-eq.fx, 12), round(float(2 * 0.5 / np.sin(0.5)), 12))
+    2.085829642933 2.085829642933
+    """
+    case = _validate(chain, loading, tip, axial_force, force)
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+        raise InputError("max_iter", max_iter, "must be a positive whole number")
+    if not (isinstance(tol, (int, float)) and np.isfinite(tol) and tol > 0):
+        raise InputError("tol", tol, "must be a positive number")
+    m = case.m
+    if initial_guess is not None:
+        theta0 = absolute_angles(as_vector("initial_guess", initial_guess, chain.n))
+        theta, nu, res, its, first, ok = _newton(case, theta0, np.zeros(m), tol, max_iter)
+        if not ok:
+            raise ConvergenceError(_failure(case, res, its))
+        return _finish(case, theta, nu, res, analyse, theta0, first)
+    theta_start = absolute_angles(chain.initial_angles)
+    straight_held = case.loading == "position" and chain.is_straight
+    unstable: tuple[FloatArray, FloatArray, float] | None = None
+    reached: tuple[FloatArray, FloatArray] = (theta_start, np.zeros(m))
+    for pieces in (1, 4, 16, 64):
+        theta, nu = theta_start.copy(), np.zeros(m)
+        ok, flagged, res, its = True, 0.0, 0.0, 0
+        for i in range(1, pieces + 1):
+            sub = _start(case, i / pieces)
+            guess = _mode_guess(sub) if straight_held and i == 1 else theta
+            before = nu
+            theta, nu, res, its, first, ok = _newton(sub, guess, nu, tol, max_iter)
+            if not ok:
+                reached = (guess, before)
+                break
+            flagged = max(flagged, _jump(theta, guess, first))
+        if ok and flagged == 0.0:
+            # a long load step can land on an unstable equilibrium although the chain, loaded
+            # gradually from rest, stays on a stable one: prefer finer steps that end stable
+            if (
+                stability(chain, theta, case.force(nu), case.loading, eigenvalue=False, stiffness=False).index
+                == 0
+            ):
+                return _finish(case, theta, nu, res, analyse, None, 0.0)
+            unstable = unstable or (theta, nu, res)
+    if ok and flagged != 0.0 and unstable is None:
+        return _finish(case, theta, nu, res, analyse, None, 0.0, note=flagged)
+    # the load path from rest meets a bifurcation or a fold: lower the energy from where it ends
+    start, from_equilibrium = (unstable[:2], True) if unstable is not None else (reached, False)
+    found = _descend(case, start[0], start[1], from_equilibrium, tol, max_iter)
+    if found is not None:
+        theta, nu, res = found
+        return _finish(case, theta, nu, res, analyse, None, 0.0, descended=True)
+    if unstable is not None:
+        theta, nu, res = unstable
+        return _finish(case, theta, nu, res, analyse, None, 0.0, unstable_end=True)
+    raise ConvergenceError(
+        _failure(case, res, its) + "; loading in up to 64 steps from the unloaded chain "
+        "and lowering the energy from where that stops found no equilibrium: "
+        "pass initial_guess= a shape near the one expected"
+    )
+
+
+def _potential_load(case: _Case) -> FloatArray:
+    """The given (dead) part of the tip force: all of it for a free tip, ``fx`` on a roller."""
+    if case.loading == "free":
+        return np.array(case.given, dtype=np.float64)
+    if case.loading == "roller":
+        return np.array([float(case.given[0]), 0.0])
+    return np.zeros(2)
+
+
+def _descend(
+    case: _Case, theta: FloatArray, nu: FloatArray, from_equilibrium: bool, tol: float, max_iter: int
+) -> tuple[FloatArray, FloatArray, float] | None:
+    """A stable equilibrium of ``case`` reached by lowering its potential from ``theta``.
+
+    From an unstable equilibrium the descent starts a little to both sides along its
+    most unstable mode (a buckling mode past a bifurcation).  The potential is
+    ``E - F . p`` with the dead load; the held coordinates are constraints.  A free tip
+    is minimised by a trust-region Newton-Krylov method in relative angles (O(n) Hessian
+    products, any size),
+    the constrained loadings by SLSQP (dense, up to :data:`DESCENT_MAX_LINKS` links).
+    Each minimum is polished by :func:`_newton` and must be stable; the lowest is kept.
+    """
+    chain = case.chain
+    if case.m > 0 and chain.n > DESCENT_MAX_LINKS:
+        return None
+    load = _potential_load(case)
+    starts = [theta]
+    if from_equilibrium:
+        d, e = lagrangian_hessian(chain, theta, case.force(nu))
+        b = constraint_rows(chain, theta, case.loading)
+        _, vec = eigh_tridiagonal(d, e, select="i", select_range=(0, 0))
+        v = vec[:, 0]
+        if b.shape[0]:
+            v = v - b.T @ np.linalg.lstsq(b @ b.T, b @ v, rcond=None)[0]
+        big = float(np.max(np.abs(v)))
+        if big == 0.0:
+            return None
+        starts = [theta + DESCENT_OFFSET * v / big, theta - DESCENT_OFFSET * v / big]
+
+    # the minimisers' tolerances are absolute: work with the potential over a torque unit
+    # and the constraint gaps over the length
+    unit, length = _torque_unit(case), chain.total_length
+
+    def potential(t: FloatArray) -> float:
+        # measured from ``theta`` with differences formed without cancellation: the
+        # minimiser compares values that differ in their last digits on long chains
+        q, q_ref = relative_angles(t), relative_angles(theta)
+        dq = q - q_ref
+        strain = 0.5 * float(np.sum(chain.joint_stiffness * dq * (q + q_ref - 2 * chain.initial_angles)))
+        half, mean = 0.5 * (t - theta), 0.5 * (t + theta)
+        dp = 2.0 * np.sin(half) * np.array([-np.sin(mean), np.cos(mean)])
+        return (strain - float(load @ (dp @ chain.link_lengths))) / unit
+
+    def gradient(t: FloatArray) -> FloatArray:
+        return equilibrium_residual(chain, t, load) / unit
+
+    def hessp(t: FloatArray, x: FloatArray) -> FloatArray:
+        d, e = lagrangian_hessian(chain, t, load)
+        y: FloatArray = d * x
+        y[:-1] += e * x[1:]
+        y[1:] += e * x[:-1]
+        return y / unit
+
+    def gap(t: FloatArray) -> FloatArray:
+        return case.residual(t, np.zeros(case.m))[1] / length
+
+    best: tuple[float, tuple[FloatArray, FloatArray, float]] | None = None
+    for t0 in starts:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            if case.m == 0:  # in relative angles: the Hessian is k plus a small load term there
+                out = minimize(
+                    lambda q: potential(np.cumsum(q)),
+                    relative_angles(t0),
+                    jac=lambda q: suffix_sums(gradient(np.cumsum(q))),
+                    hessp=lambda q, x: suffix_sums(hessp(np.cumsum(q), np.cumsum(x))),
+                    method="trust-krylov",
+                    options={"gtol": 1e-10, "maxiter": 500},
+                )
+                out.x = np.cumsum(out.x)
+            else:
+                out = minimize(
+                    potential,
+                    t0,
+                    jac=gradient,
+                    method="SLSQP",
+                    constraints=[
+                        {
+                            "type": "eq",
+                            "fun": gap,
+                            "jac": lambda t: constraint_rows(chain, t, case.loading) / length,
+                        }
+                    ],
+                    options={"ftol": 1e-15, "maxiter": 500},
+                )
+        t1 = np.asarray(out.x, dtype=np.float64)
+        if not np.all(np.isfinite(t1)):
+            continue
+        g0 = case.residual(t1, np.zeros(case.m))[0]
+        b = constraint_rows(chain, t1, case.loading)
+        n1 = -np.linalg.lstsq(b.T, g0, rcond=None)[0] if case.m else np.zeros(0)
+        t2, n2, res, _, _, ok = _newton(case, t1, n1, tol, max_iter)
+        if (
+            not ok
+            or stability(chain, t2, case.force(n2), case.loading, eigenvalue=False, stiffness=False).index
+            != 0
+        ):
+            continue
+        value = potential(t2)
+        if best is None or value < best[0]:
+            best = (value, (t2, n2, res))
+    return None if best is None else best[1]
+
+
+def _torque_unit(case: _Case) -> float:
+    """A torque scale of the problem (for the minimiser's tolerances): ``max(k, |F| L)``."""
+    chain = case.chain
+    f = float(np.hypot(*_potential_load(case)))
+    return max(float(np.max(chain.joint_stiffness)), f * chain.total_length, np.finfo(float).tiny)
+
+
+def _jump(theta: FloatArray, guess: FloatArray, first: float) -> float:
+    """The distance from the guess if it is suspicious, else 0.
+
+    Suspicious: more than :data:`JUMP_RATIO` full Newton steps, or, when a step had to be
+    damped (``first == 0``), more than the step limit :data:`MAX_ANGLE_STEP`.
+    """
+    distance = float(np.max(np.abs(theta - guess)))
+    limit = MAX_ANGLE_STEP if first == 0.0 else JUMP_RATIO * first
+    if distance > 1e-6 and distance > limit:
+        return distance
+    return 0.0
+
+
+def _failure(case: _Case, res: float, its: int) -> str:
+    if case.loading == "position":
+        what = f"tip={case.target.tolist()}"
+    elif case.loading == "roller":
+        what = f"axial_force={float(case.given[0]):g}"
+    else:
+        what = f"force={case.given.tolist()}"
+    return (
+        f"equilibrium with {what} (loading {case.loading}) not found: residual {res:.3g} "
+        f"after {its} Newton iterations"
+    )
+
+
+def _finish(
+    case: _Case,
+    theta: FloatArray,
+    nu: FloatArray,
+    res: float,
+    analyse: bool,
+    guess: FloatArray | None,
+    first: float,
+    note: float = 0.0,
+    unstable_end: bool = False,
+    descended: bool = False,
+) -> Equilibrium:
+    chain = case.chain
+    f = case.force(nu)
+    distance = _jump(theta, guess, first) if guess is not None else note
+    status, message = (
+        (0, "converged")
+        if distance == 0.0
+        else (
+            1,
+            f"converged {distance:.3g} rad from the guess, after damped steps or more than "
+            f"{JUMP_RATIO:g} full Newton steps: possibly another branch",
+        )
+    )
+    if descended:
+        status, message = (
+            1,
+            (
+                "converged to a stable equilibrium, but not by loading alone: loading from "
+                "the unloaded chain meets a bifurcation or a fold (it ends unstable, or "
+                "Newton fails on the way), and this is the stable state the energy "
+                "descends to from there, where the chain buckles or snaps; other stable "
+                "states (a mirror image) may exist"
+            ),
+        )
+    elif unstable_end:
+        advice = (
+            "follow it with curve() or search all_equilibria()"
+            if case.loading != "free"
+            else "pass initial_guess= a buckled shape, e.g. the first buckling mode of buckling(chain) "
+            "scaled to the expected tip rotation"
+        )
+        status, message = (
+            1,
+            (
+                "converged, but loading in up to 64 steps from the unloaded chain ends on "
+                "an unstable equilibrium, and lowering the energy from it found no stable "
+                f"one: the chain may snap before this load; {advice}"
+            ),
+        )
+    elif (
+        guess is not None
+        and case.loading != "position"
+        and status == 0
+        and stability(chain, theta, f, case.loading, eigenvalue=False, stiffness=False).index > 0
+    ):
+        status, message = (
+            1,
+            (
+                "converged near the guess to an unstable equilibrium: under this dead load "
+                "the chain moves away from it; without initial_guess= the solver looks for "
+                "the stable state it buckles or snaps into"
+            ),
+        )
+    q = relative_angles(theta)
+    tip = tip_position(chain.link_lengths, q)
+    if analyse:
+        rep = stability(chain, theta, f, case.loading)
+        index, mu, kt = rep.index, rep.min_eigenvalue, rep.tangent_stiffness
+    else:
+        index, mu, kt = -1, float("nan"), float("nan")
+    return Equilibrium(
+        chain=chain,
+        joint_angles=q,
+        tip=tip,
+        force=f,
+        loading=case.loading,
+        residual=res,
+        index=index,
+        min_eigenvalue=mu,
+        tangent_stiffness=kt,
+        status=status,
+        message=message,
+    )

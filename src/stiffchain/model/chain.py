@@ -1,0 +1,281 @@
+"""The chain model: a planar Hencky bar-chain of rigid links and elastic revolute joints.
+
+Link ``j`` has length ``L_j``; joint ``i`` sits at the proximal end of link ``i`` and
+carries a rotational spring ``k_i >= 0`` (joint 1 is the base joint; ``k_i = 0`` is a
+passive joint).  The unloaded relative joint angles are ``q0`` (default: straight).
+The tip is a pin; its condition is
+
+``roller``
+    the tip slides on the chain's axis (``y`` held, ``F_y`` is a reaction): the
+    paper's buckling case (section 4);
+``free``
+    the tip is free and carries a dead compressive load: a cantilever column, which
+    needs an elastic base.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Literal, get_args
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from stiffchain.errors import InputError
+from stiffchain.model.limits import MAGNITUDE_RANGE, check_links
+
+__all__ = ["TIP_CONDITIONS", "Chain", "TipCondition", "as_scalar", "as_vector"]
+
+TipCondition = Literal["roller", "free"]
+TIP_CONDITIONS: tuple[str, ...] = get_args(TipCondition)
+
+FloatArray = NDArray[np.float64]
+
+
+def as_scalar(name: str, value: object) -> float:
+    """Validate ``value`` as one finite number; raise :class:`InputError` naming ``name``.
+
+    >>> as_scalar("dx_max", "0.5")
+    0.5
+    """
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise InputError(name, value, "must be a number") from exc
+    if not np.isfinite(number):
+        raise InputError(name, value, "must be finite")
+    return number
+
+
+def as_vector(
+    name: str,
+    value: ArrayLike,
+    size: int | None = None,
+    *,
+    positive: bool = False,
+    nonnegative: bool = False,
+) -> FloatArray:
+    """Validate ``value`` as a finite 1-D float vector; raise :class:`InputError` naming ``name``."""
+    try:
+        array: FloatArray = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(name, value, "must be a list of numbers") from exc
+    if array.ndim == 0:
+        array = array.reshape(1)
+    if array.ndim != 1:
+        raise InputError(name, value, "must be a one-dimensional list of numbers")
+    if size is not None and array.size != size:
+        raise InputError(name, value, f"must have {size} entries, one per link, not {array.size}")
+    bad = ~np.isfinite(array)
+    if bad.any():
+        raise InputError(name, value, f"entry {int(np.argmax(bad)) + 1} is not finite")
+    if positive and (array <= 0).any():
+        i = int(np.argmax(array <= 0))
+        raise InputError(name, value, f"entry {i + 1} is {array[i]:g}; it must be positive")
+    if nonnegative and (array < 0).any():
+        i = int(np.argmax(array < 0))
+        raise InputError(name, value, f"entry {i + 1} is {array[i]:g}; it must be zero or positive")
+    array = array.copy()
+    array.setflags(write=False)
+    return array
+
+
+def _check_magnitudes(name: str, values: FloatArray) -> None:
+    """Refuse non-zero entries outside :data:`~stiffchain.model.limits.MAGNITUDE_RANGE` (see its reason)."""
+    low, high = MAGNITUDE_RANGE
+    magnitude = np.abs(values)
+    bad = (magnitude != 0) & ((magnitude < low) | (magnitude > high))
+    if bad.any():
+        i = int(np.argmax(bad))
+        shown: object = values.tolist() if values.size <= 8 else f"[... {values.size} values]"
+        where = f"entry {i + 1} is {values[i]:g}; " if values.size > 1 else ""
+        raise InputError(
+            name,
+            float(values[0]) if values.size == 1 else shown,
+            f"{where}non-zero values must lie within {low:g} to {high:g} (choose the units) so that "
+            "forces, energies and their squares stay inside the floating-point range",
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Chain:
+    """A serial chain of ``n`` rigid links and ``n`` elastic joints, validated on construction.
+
+    Parameters
+    ----------
+    link_lengths : (n,)
+        Link lengths ``L_j > 0``.
+    joint_stiffness : (n,)
+        Rotational spring rates ``k_i >= 0``; entry 1 is the base joint, 0 a passive joint.
+    initial_angles : (n,), optional
+        Unloaded relative joint angles ``q0`` in radians; default straight (all zero).
+    tip : {"roller", "free"}
+        Tip condition, see the module docstring.
+
+    Examples
+    --------
+    >>> chain = Chain.uniform(4, length=1.0, stiffness=1.0)
+    >>> chain.n, chain.tip
+    (4, 'roller')
+    """
+
+    link_lengths: FloatArray
+    joint_stiffness: FloatArray
+    initial_angles: FloatArray = field(default=None)  # type: ignore[arg-type]
+    tip: TipCondition = "roller"
+
+    def __post_init__(self) -> None:
+        lengths = as_vector("link_lengths", self.link_lengths, positive=True)
+        n = lengths.size
+        if n == 0:
+            raise InputError("link_lengths", self.link_lengths, "a chain needs at least one link")
+        check_links("link_lengths", n)
+        stiffness = as_vector("joint_stiffness", self.joint_stiffness, n, nonnegative=True)
+        _check_magnitudes("link_lengths", lengths)
+        _check_magnitudes("joint_stiffness", stiffness)
+        if self.initial_angles is None:
+            angles = np.zeros(n)  # type: ignore[unreachable]
+            angles.setflags(write=False)
+        else:
+            angles = as_vector("initial_angles", self.initial_angles, n)
+        if self.tip not in TIP_CONDITIONS:
+            raise InputError("tip", self.tip, f"must be one of {', '.join(TIP_CONDITIONS)}")
+        object.__setattr__(self, "link_lengths", lengths)
+        object.__setattr__(self, "joint_stiffness", stiffness)
+        object.__setattr__(self, "initial_angles", angles)
+        self._check_not_a_mechanism()
+
+    def _check_not_a_mechanism(self) -> None:
+        passive = np.flatnonzero(self.joint_stiffness == 0) + 1
+        if self.tip == "roller":
+            if self.n < 2:
+                raise InputError(
+                    "link_lengths",
+                    self.link_lengths.tolist(),
+                    "a chain with its tip on a roller needs at least two links",
+                )
+            if passive.size >= 2:
+                raise InputError(
+                    "joint_stiffness",
+                    self.joint_stiffness.tolist(),
+                    f"joints {', '.join(map(str, passive))} are passive: with the tip on a "
+                    "roller the chain is a mechanism (at most one joint may have zero stiffness)",
+                )
+        elif passive.size:
+            why = (
+                "the base joint is passive: a free-tip chain is a mechanism without an elastic base"
+                if passive[0] == 1
+                else f"joint {passive[0]} is passive: with a free tip the chain is a mechanism"
+            )
+            raise InputError("joint_stiffness", self.joint_stiffness.tolist(), why)
+
+    @classmethod
+    def uniform(
+        cls,
+        links: int,
+        *,
+        length: float = 1.0,
+        stiffness: float = 1.0,
+        base_stiffness: float | None = None,
+        tip: TipCondition = "roller",
+        initial_angles: ArrayLike | None = None,
+    ) -> Chain:
+        """A chain of ``links`` equal links and equal joints; ``base_stiffness`` sets joint 1 apart.
+
+        One number for ``initial_angles`` stands for every joint, as in model files.
+
+        >>> Chain.uniform(3, initial_angles=0.01).initial_angles.tolist()
+        [0.01, 0.01, 0.01]
+        """
+        size = check_links("links", links)
+
+        def one(name: str, value: object, **sign: bool) -> float:
+            checked = as_vector(name, value, 1, **sign)  # type: ignore[arg-type]
+            _check_magnitudes(name, checked)
+            return float(checked[0])
+
+        k = np.full(size, one("stiffness", stiffness, nonnegative=True))
+        if base_stiffness is not None:
+            k[0] = one("base_stiffness", base_stiffness, nonnegative=True)
+        lengths = np.full(size, one("length", length, positive=True))
+        if initial_angles is not None and np.ndim(initial_angles) == 0:
+            initial_angles = np.full(size, as_vector("initial_angles", initial_angles, 1)[0])
+        return cls(lengths, k, initial_angles, tip)  # type: ignore[arg-type]
+
+    @classmethod
+    def from_lists(
+        cls,
+        link_lengths: Sequence[float] | ArrayLike,
+        joint_stiffness: Sequence[float] | ArrayLike,
+        initial_angles: ArrayLike | None = None,
+        tip: TipCondition = "roller",
+    ) -> Chain:
+        """Build a chain from plain sequences (the arrays are validated and copied)."""
+        return cls(link_lengths, joint_stiffness, initial_angles, tip)  # type: ignore[arg-type]
+
+    def _in_units(self, length: float, stiffness: float) -> Chain:
+        """The same chain with lengths in units of ``length`` and stiffnesses in units of ``stiffness``.
+
+        Not validated again on purpose: a positive scaling keeps every property checked at
+        construction, and the scaled values of a chain with a wide spread of its own may fall
+        outside ``MAGNITUDE_RANGE`` (which bounds what a user gives, not what a solver uses).
+        """
+        scaled = object.__new__(Chain)
+        lengths, k = self.link_lengths / length, self.joint_stiffness / stiffness
+        lengths.setflags(write=False)
+        k.setflags(write=False)
+        for name, value in (
+            ("link_lengths", lengths),
+            ("joint_stiffness", k),
+            ("initial_angles", self.initial_angles),
+            ("tip", self.tip),
+        ):
+            object.__setattr__(scaled, name, value)
+        return scaled
+
+    @property
+    def n(self) -> int:
+        """Number of links (and joints)."""
+        return int(self.link_lengths.size)
+
+    @property
+    def total_length(self) -> float:
+        """Sum of the link lengths."""
+        return float(self.link_lengths.sum())
+
+    @property
+    def is_straight(self) -> bool:
+        """True when the unloaded chain is straight (all initial angles zero)."""
+        return not bool(np.any(self.initial_angles))
+
+    def strain_energy(self, joint_angles: ArrayLike) -> float:
+        """Strain energy ``1/2 sum_i k_i (q_i - q0_i)^2`` of relative joint angles ``q : (n,)``.
+
+        >>> round(Chain.uniform(2, stiffness=2.0).strain_energy([0.1, -0.2]), 12)
+        0.05
+        """
+        dq = np.asarray(joint_angles, dtype=float) - self.initial_angles
+        return float(0.5 * np.dot(self.joint_stiffness, dq * dq))
+
+    def to_dict(self) -> dict[str, object]:
+        """Plain-data form, the same keys a model file uses."""
+        return {
+            "link_lengths": self.link_lengths.tolist(),
+            "joint_stiffness": self.joint_stiffness.tolist(),
+            "initial_angles": self.initial_angles.tolist(),
+            "tip": self.tip,
+        }
+
+    def __repr__(self) -> str:
+        def short(values: FloatArray) -> str:
+            if values.size <= 8:
+                return repr(values.tolist())
+            head = ", ".join(f"{v!r}" for v in values[:3].tolist())
+            return f"[{head}, ... ({values.size} values)]"
+
+        return (
+            f"Chain(n={self.n}, link_lengths={short(self.link_lengths)}, "
+            f"joint_stiffness={short(self.joint_stiffness)}, "
+            f"initial_angles={short(self.initial_angles)}, tip={self.tip!r})"
+        )

@@ -1,0 +1,654 @@
+"""The paths a chain is observed on as its tip is moved, built on the equilibrium search.
+
+Under displacement control the chain's state is not a function of the tip position
+alone: :func:`global_path` keeps the global energy minimum at every shortening (the
+paper's observed path, with Maxwell jumps), :func:`followed_path` follows the current
+minimum by Newton and records where it must jump (:func:`jump_target`: the stable state
+the energy descends to past a fold), and :func:`hysteresis` loads and unloads to measure
+the energy a cycle dissipates.  Every candidate state comes from
+:func:`stiffchain.search.equilibria.all_equilibria` and its small dense KKT Newton.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import minimize
+
+from stiffchain.critical.modes import critical_force
+from stiffchain.errors import ConvergenceError, InputError
+from stiffchain.model.chain import Chain, as_scalar, as_vector
+from stiffchain.model.kinematics import tip_jacobian, tip_position
+from stiffchain.model.reach import pinned_base_shortening
+from stiffchain.results import Branch, Equilibrium, Event
+from stiffchain.search.equilibria import (
+    Method,
+    _distance,
+    _equilibrium,
+    _newton,
+    _normalised,
+    _project,
+    _residual,
+    _sensitivity,
+    _Solve,
+    _stability,
+    _target,
+    all_equilibria,
+    strain_energy,
+)
+
+__all__ = [
+    "Hysteresis",
+    "followed_path",
+    "global_path",
+    "hysteresis",
+    "jump_target",
+]
+
+FloatArray = NDArray[np.float64]
+Direction = Literal["loading", "unloading"]
+
+JUMP_TOL = 1e-6  # bisection width of jumps and shape changes, relative to the chain's length
+TIE_TOL = 1e-9  # energy difference (of the larger of |E| and max k) below which minima tie
+BRANCHING_DISTANCE = 0.05  # rad: a "jump" closer than this is a continuous branching
+
+
+@dataclass(frozen=True, eq=False)
+class Hysteresis:
+    """A loading/unloading cycle under displacement control.
+
+    Attributes
+    ----------
+    loading, unloading : Branch
+        Followed paths, ``dx`` increasing then decreasing; their ``events`` hold the jumps.
+    intervals : tuple of (float, float)
+        ``dx`` intervals where the two paths sit in different equilibria.
+    dissipated_energy : float
+        Work done on the chain over the cycle, ``oint (-fx) d(dx)``: the area between
+        the loading and unloading curves of ``-fx`` against ``dx`` (trapezoids on the
+        points, with both ends of every jump inserted).  Equals the sum of the energy
+        drops at the jumps; never negative up to the discretisation (a negative within
+        rounding of the sum of the trapezoids is reported as 0).
+    jump_energy : float
+        Sum of the strain-energy drops at the jumps of both paths (the exact value the
+        area approximates).
+    """
+
+    loading: Branch
+    unloading: Branch
+    intervals: tuple[tuple[float, float], ...]
+    dissipated_energy: float
+    jump_energy: float
+
+    def __repr__(self) -> str:
+        """One line: the two paths, the jumps, the dissipated energy."""
+        return (
+            f"Hysteresis({len(self.loading.points)} loading and {len(self.unloading.points)} unloading "
+            f"points, {len(self.jumps)} jumps, {len(self.intervals)} intervals, "
+            f"dissipated_energy={self.dissipated_energy:.6g})"
+        )
+
+    @property
+    def jumps(self) -> tuple[Event, ...]:
+        """Every jump of the cycle, loading first."""
+        return tuple(e for e in (*self.loading.events, *self.unloading.events) if e.kind == "jump")
+
+
+def _track(
+    chain: Chain,
+    start: Equilibrium,
+    dx_to: float,
+    dy: float,
+    *,
+    require_stable: bool,
+    min_step: float | None = None,
+) -> tuple[Equilibrium | None, Equilibrium]:
+    """Follow the branch of ``start`` to ``dx_to`` in adaptive steps.
+
+    Returns ``(reached, last)``: ``reached`` the equilibrium at ``dx_to`` (None if the
+    branch could not be followed there: a fold, or a loss of stability when
+    ``require_stable``) and ``last`` the farthest point reached.  ``min_step``: the
+    shortest sub-step (default ``1e-7`` of the chain's length).
+    """
+    done = 1e-15 * chain.total_length
+    min_step = 1e-7 * chain.total_length if min_step is None else min_step
+    current = start
+    dx_now = start.dx
+    h = dx_to - dx_now
+    while abs(dx_to - dx_now) > done:
+        h = math.copysign(min(abs(h), abs(dx_to - dx_now)), dx_to - dx_now)
+        dx_new = dx_to if abs(dx_to - dx_now - h) < done else dx_now + h
+        accepted = None
+        try:
+            target = _target(chain, dx_new, dy)
+        except InputError:
+            target = None
+        if target is not None:
+            q, f = current.joint_angles, current.force
+            dq, dfo = _sensitivity(chain, q, f, target - current.tip)
+            if np.all(np.isfinite(dq)) and float(np.max(np.abs(dq))) < 0.5:
+                q_pred, f_pred = q + dq, f + dfo
+            else:
+                q_pred, f_pred = q.copy(), f.copy()
+            solve = _newton(chain, target, q_pred, f_pred, max_iter=25, max_step=0.2)
+            if solve.converged:
+                moved = _distance(chain, solve.q, q_pred)
+                scale = _distance(chain, q_pred, q)
+                if moved <= max(2e-2, 0.5 * scale):
+                    cand = _equilibrium(chain, solve, target)
+                    if not require_stable or cand.stable:
+                        accepted = cand
+        if accepted is None:
+            h *= 0.5
+            if abs(h) < min_step:
+                return None, current
+            continue
+        current, dx_now = accepted, dx_new
+        h *= 2.0
+    return current, current
+
+
+def _same(chain: Chain, a: Equilibrium, b: Equilibrium) -> bool:
+    return _distance(chain, a.joint_angles, b.joint_angles) < 1e-5
+
+
+def _check_values(dx_values: ArrayLike, name: str = "dx_values") -> FloatArray:
+    values = as_vector(name, dx_values)
+    if values.size < 1:
+        raise InputError(name, dx_values, "needs at least one value")
+    return values
+
+
+def _energy_after(chain: Chain, start: Equilibrium, dx: float, dy: float) -> float:
+    reached, _ = _track(chain, start, dx, dy, require_stable=False)
+    return math.inf if reached is None else strain_energy(chain, reached.joint_angles)
+
+
+def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: Method = "reduced") -> Branch:
+    """The paper's observed path: the global energy minimum at every ``dx``.
+
+    At each ``dx`` of ``dx_values : (m,)`` :func:`all_equilibria` is solved and its
+    lowest-energy equilibrium kept.  Where consecutive minima lie on different branches
+    (the first does not continue into the second), a ``"jump"`` event is located by
+    bisection in ``dx`` (to ``1e-6`` of the length) on the energy difference of the two branches,
+    each continued by Newton; ``point`` is the old minimum there, ``target`` the new one
+    (a Maxwell point: equal energies).  Where the minimum loses stability and the path
+    continues on a branch that bifurcates there (a pitchfork, no jump), a
+    ``"bifurcation"`` event is bisected instead.  Where the shape label of the minimum
+    changes along one branch, a ``"shape_change"`` event is bisected the same way.
+    Equal-energy mirror-image minima are resolved by continuity with the previous point.
+
+    Returns
+    -------
+    Branch
+        ``label="global minimum"``; ``points`` at ``dx_values`` exactly.
+    """
+    values = _check_values(dx_values)
+    points: list[Equilibrium] = []
+    for d in values:
+        found = all_equilibria(chain, dx=float(d), dy=dy, method=method)
+        if not found.equilibria:
+            raise ConvergenceError(f"no equilibrium found at dx={d}")
+        low = float(found.energies[0])
+        ties = [
+            e
+            for e, en in zip(found.equilibria, found.energies, strict=True)
+            if en <= low + TIE_TOL * max(abs(low), float(np.max(chain.joint_stiffness)))
+        ]
+        if points and len(ties) > 1:  # mirror-image minima: stay on the one continuing the path
+            prev = points[-1]
+            ties.sort(key=lambda e: _nearest_first(chain, e, prev))
+        points.append(ties[0])
+    events: list[Event] = []
+
+    x_base = pinned_base_shortening(chain)
+    kscale = float(np.max(chain.joint_stiffness))
+    for i in range(len(points) - 1):
+        a, b = points[i], points[i + 1]
+        if x_base is not None and (a.dx - x_base) * (b.dx - x_base) <= 0:
+            # the tip passes (or sits on) the pinned base: the loop turns freely about the
+            # base there and the minimum on the far side is the mirror image (turned by pi)
+            if a.dx != x_base and b.dx != x_base:
+                events.append(_base_event(chain, a, b, x_base, dy))
+            continue
+        if _singular(chain, a):
+            # the tip at the edge of reach (a straight chain at dx = 0): no branch passes
+            # through this point; the minimum leaves it on the branch of b (followed back)
+            near, _ = _track(chain, b, a.dx + 1e-3 * (b.dx - a.dx), dy, require_stable=True)
+            events.append(_branching_event(_at_critical_force(chain, a), near or b))
+            continue
+        current = a
+        reached, last = _track(chain, current, b.dx, dy, require_stable=True)
+        if reached is None:  # the minimum loses stability on the way: branching or a fold?
+            good, bad = _stable_end(chain, last, b.dx, dy)
+            target = jump_target(chain, good, bad, dy, method)
+            if _distance(chain, good.joint_angles, target.joint_angles) < BRANCHING_DISTANCE:
+                events.append(_branching_event(good, target))
+                current = target
+                reached, _ = _track(chain, current, b.dx, dy, require_stable=True)
+        if reached is not None and not _same(chain, reached, b) and reached.stable:
+            e_r, e_b = strain_energy(chain, reached.joint_angles), strain_energy(chain, b.joint_angles)
+            if abs(e_r - e_b) <= TIE_TOL * max(abs(e_b), kscale):
+                points[i + 1] = b = reached  # an equally low minimum (a mirror image) continues the path
+        if reached is not None and _same(chain, reached, b):
+            if current.shape != b.shape:
+                events.append(_shape_event(chain, current, b, dy))
+            continue
+        lo, hi = current.dx, b.dx
+        left, right = current, b
+        while abs(hi - lo) > JUMP_TOL * chain.total_length:
+            mid = 0.5 * (lo + hi)
+            ea, eb = _energy_after(chain, left, mid, dy), _energy_after(chain, right, mid, dy)
+            if ea <= eb:
+                reached_a, _ = _track(chain, left, mid, dy, require_stable=False)
+                left, lo = (reached_a if reached_a is not None else left), mid
+            else:
+                reached_b, _ = _track(chain, right, mid, dy, require_stable=False)
+                right, hi = (reached_b if reached_b is not None else right), mid
+        events.append(
+            Event(
+                "jump",
+                dx=left.dx,
+                fx=left.fx,
+                point=left,
+                target=right,
+                detail=f"global minimum {left.shape} -> {right.shape}",
+            )
+        )
+    return Branch(
+        points=tuple(points),
+        events=tuple(events),
+        label="global minimum",
+        steps=len(points),
+        message=f"global minimum at {len(points)} shortenings",
+    )
+
+
+def _base_event(chain: Chain, a: Equilibrium, b: Equilibrium, x_base: float, dy: float) -> Event:
+    """The ``jump`` of the global minimum where the tip passes a pinned base."""
+    gap = 1e-7 * chain.total_length
+    before, _ = _track(chain, a, x_base - math.copysign(gap, b.dx - a.dx), dy, require_stable=False)
+    after, _ = _track(chain, b, x_base + math.copysign(gap, b.dx - a.dx), dy, require_stable=False)
+    left, right = before or a, after or b
+    return Event(
+        "jump",
+        dx=x_base,
+        fx=left.fx,
+        point=left,
+        target=right,
+        detail=f"the tip passes the pinned base: the chain turns over about it "
+        f"({left.shape} -> {right.shape}, fx {left.fx:.6g} -> {right.fx:.6g})",
+    )
+
+
+def _stable_end(chain: Chain, last: Equilibrium, dx_to: float, dy: float) -> tuple[Equilibrium, float]:
+    """Bisect (to ``JUMP_TOL`` of the length) where the stable branch of ``last`` ends before ``dx_to``.
+
+    Returns the last stable point and the first ``dx`` past it.
+    """
+    good, bad = last, dx_to
+    while abs(bad - good.dx) > JUMP_TOL * chain.total_length:
+        mid = 0.5 * (good.dx + bad)
+        got, _ = _track(
+            chain,
+            good,
+            mid,
+            dy,
+            require_stable=True,
+            min_step=max(1e-9 * chain.total_length, 0.05 * abs(mid - good.dx)),
+        )
+        if got is None:
+            bad = mid
+        else:
+            good = got
+    return good, bad
+
+
+def _at_critical_force(chain: Chain, point: Equilibrium) -> Equilibrium:
+    """The straight chain of ``point`` (at full reach) under its buckling load, where a branch
+    leaves it; ``point`` itself if it is not the unloaded straight chain."""
+    if not chain.is_straight or np.any(point.joint_angles != 0):
+        return point
+    force = np.array([-critical_force(chain), 0.0])
+    residual = _residual(chain, point.joint_angles, force, point.tip)[1]
+    return _equilibrium(chain, _Solve(point.joint_angles, force, residual, True, 0), point.tip)
+
+
+def _branching_event(good: Equilibrium, target: Equilibrium) -> Event:
+    return Event(
+        "bifurcation",
+        dx=good.dx,
+        fx=good.fx,
+        point=good,
+        target=target,
+        detail=f"the minimum loses stability and the path continues on the branch that "
+        f"bifurcates there ({good.shape} -> {target.shape}); no jump",
+    )
+
+
+def _shape_event(chain: Chain, a: Equilibrium, b: Equilibrium, dy: float) -> Event:
+    """Bisect the shape change between two points of one branch."""
+    left, right = a, b
+    while abs(right.dx - left.dx) > JUMP_TOL * chain.total_length:
+        mid, _ = _track(chain, left, 0.5 * (left.dx + right.dx), dy, require_stable=False)
+        if mid is None:
+            break
+        if mid.shape == left.shape:
+            left = mid
+        else:
+            right = mid
+    return Event("shape_change", dx=right.dx, fx=right.fx, point=right, detail=f"{a.shape} -> {b.shape}")
+
+
+def _descend(chain: Chain, start: Equilibrium, dx: float, dy: float) -> Equilibrium | None:
+    """Stable equilibrium reached by lowering the energy from a point past a fold."""
+    target = _target(chain, dx, dy)
+    _, _, vector = _stability(chain, start.joint_angles, start.force)
+    grad = (
+        chain.joint_stiffness * (start.joint_angles - chain.initial_angles)
+        - tip_jacobian(chain.link_lengths, start.joint_angles).T @ start.force
+    )
+    results = []
+    for sign in (1.0, -1.0):
+        if float(np.dot(vector, grad)) * sign > 1e-14 * float(np.max(chain.joint_stiffness)):
+            continue  # this side climbs
+        q_start = _project(chain, start.joint_angles + sign * 0.05 * vector, target)
+        if q_start is None:
+            continue
+
+        def constraint(q: FloatArray) -> FloatArray:
+            return np.asarray(tip_position(chain.link_lengths, q) - target, dtype=float)
+
+        res = minimize(
+            lambda q: strain_energy(chain, q),
+            q_start,
+            jac=lambda q: chain.joint_stiffness * (q - chain.initial_angles),
+            constraints=[
+                {"type": "eq", "fun": constraint, "jac": lambda q: tip_jacobian(chain.link_lengths, q)}
+            ],
+            method="SLSQP",
+            options={"ftol": 1e-14, "maxiter": 500},
+        )
+        solve = _newton(chain, target, np.asarray(res.x, dtype=float))
+        qn = _normalised(chain, solve.q) if solve.converged else None
+        if qn is not None:
+            residual = _residual(chain, qn, solve.force, target)[1]
+            eq = _equilibrium(chain, _Solve(qn, solve.force, residual, True, solve.iterations), target)
+            if eq.stable:
+                results.append(eq)
+    if not results:
+        return None
+    # the lowest; mirror images (equal energies past a pitchfork) in a fixed order of the angles
+    kscale = float(max(np.max(chain.joint_stiffness), 1e-300))
+    return min(
+        results,
+        key=lambda e: (
+            round(strain_energy(chain, e.joint_angles) / kscale, 10),
+            tuple(np.round(e.joint_angles, 6)),
+        ),
+    )
+
+
+def jump_target(chain: Chain, fold: Equilibrium, dx_past: float, dy: float, method: Method) -> Equilibrium:
+    """The stable state a chain held at ``(dx_past, dy)`` lands on after losing ``fold``.
+
+    The energy is descended from ``fold`` at the new tip position and the state reached
+    is identified among :func:`all_equilibria` there; without a descent, the lowest stable
+    equilibrium below the fold's energy is taken.  Used by :func:`followed_path` and by
+    :func:`stiffchain.continuation.snap_target`.
+    """
+    descended = _descend(chain, fold, dx_past, dy)
+    found = all_equilibria(chain, dx=dx_past, dy=dy, method=method if chain.n <= 5 else "multistart")
+    if descended is not None:
+        for e in found.stable:
+            if _same(chain, e, descended):
+                return e
+        return descended
+    e_fold = strain_energy(chain, fold.joint_angles)
+    below = [e for e in found.stable if strain_energy(chain, e.joint_angles) < e_fold]
+    if not below:
+        raise ConvergenceError(f"no stable equilibrium to jump to at dx={dx_past}")
+    return max(below, key=lambda e: strain_energy(chain, e.joint_angles))  # nearest energy below
+
+
+def followed_path(
+    chain: Chain,
+    dx_values: ArrayLike,
+    *,
+    dy: float = 0.0,
+    direction: Direction = "loading",
+    start: Equilibrium | None = None,
+    method: Method = "reduced",
+) -> Branch:
+    """The history-dependent path under displacement control, with its jumps.
+
+    The shortenings ``dx_values : (m,)`` are visited in increasing order for
+    ``"loading"`` and decreasing order for ``"unloading"``.  The path starts from
+    ``start`` if given, otherwise from the stable equilibrium nearest the unloaded shape
+    (loading) or the global minimum (unloading) at the first value.  Each step follows
+    the current minimum by Newton (tangent predictor, adaptive sub-steps).  When the
+    minimum cannot be followed stably (a fold under displacement control: it merges with
+    a saddle, or it loses stability), the last stable ``dx`` is bisected to ``1e-6`` of the length, the
+    chain drops to the stable equilibrium reached by lowering the energy from just past
+    that point (constrained descent, identified among :func:`all_equilibria`; if descent
+    fails, the stable equilibrium nearest in energy below), and a ``"jump"`` event is
+    recorded (``point``: before, ``target``: after).  If the new state is within
+    0.05 rad of the old one the minimum branched continuously (a pitchfork) and the event
+    is a ``"bifurcation"``.  Shape-label changes along the path are ``"shape_change"``
+    events.  A start where the constraint is singular (a straight chain at ``dx = 0``)
+    leaves on the nearest stable equilibrium at the next value (``"bifurcation"``).
+
+    Returns
+    -------
+    Branch
+        ``label`` is ``"loading"`` or ``"unloading"``; ``points`` at the visited ``dx``.
+    """
+    if direction not in ("loading", "unloading"):
+        raise InputError("direction", direction, "must be 'loading' or 'unloading'")
+    values = np.sort(_check_values(dx_values))
+    if direction == "unloading":
+        values = values[::-1]
+    if start is None:
+        found = all_equilibria(
+            chain, dx=float(values[0]), dy=dy, method=method if chain.n <= 5 else "multistart"
+        )
+        if not found.stable:
+            raise ConvergenceError(f"no stable equilibrium at dx={values[0]}")
+        current = found.stable[0]
+        if direction == "loading":
+            # the state reached from the unloaded chain: Newton from the projected unloaded shape
+            current = min(found.stable, key=lambda e: _distance(chain, e.joint_angles, chain.initial_angles))
+            projected = _project(chain, chain.initial_angles.copy(), _target(chain, values[0], dy))
+            if projected is not None:
+                solve = _newton(chain, _target(chain, values[0], dy), projected)
+                qn = _normalised(chain, solve.q) if solve.converged else None
+                if qn is not None:
+                    near = [e for e in found.stable if _distance(chain, e.joint_angles, qn) < 1e-6]
+                    current = near[0] if near else current
+    else:
+        current = start
+        if abs(current.dx - values[0]) > 1e-12 * chain.total_length:
+            reached, _ = _track(chain, current, float(values[0]), dy, require_stable=True)
+            if reached is None:
+                raise InputError("start", start.dx, f"cannot be followed to dx={values[0]}")
+            current = reached
+    points = [current]
+    events: list[Event] = []
+    for d in values[1:]:
+        if _singular(chain, current):
+            # the tip at the edge of reach (a straight chain at dx = 0): no branch through
+            # this point to follow; take the nearest stable equilibrium at the next value
+            nxt = all_equilibria(chain, dx=float(d), dy=dy, method=method if chain.n <= 5 else "multistart")
+            if nxt.stable:
+                chosen = min(nxt.stable, key=lambda e: _nearest_first(chain, e, current))
+                at = _at_critical_force(chain, current)
+                events.append(
+                    Event(
+                        "bifurcation",
+                        dx=at.dx,
+                        fx=at.fx,
+                        point=at,
+                        target=chosen,
+                        detail=f"constraint singular at the start; leaves on {chosen.shape}",
+                    )
+                )
+                current = chosen
+                points.append(current)
+                continue
+        while True:
+            reached, last = _track(chain, current, float(d), dy, require_stable=True)
+            if reached is not None:
+                break
+            good, bad = _stable_end(chain, last, float(d), dy)
+            target = jump_target(chain, good, bad, dy, method)
+            if _distance(chain, good.joint_angles, target.joint_angles) < BRANCHING_DISTANCE:
+                events.append(_branching_event(good, target))
+            else:
+                events.append(
+                    Event(
+                        "jump",
+                        dx=good.dx,
+                        fx=good.fx,
+                        point=good,
+                        target=target,
+                        detail=f"{good.shape} -> {target.shape} ({direction})",
+                    )
+                )
+            current = target
+        if reached.shape != current.shape and not _landed(events, current):
+            events.append(_shape_event(chain, current, reached, dy))
+        current = reached
+        points.append(current)
+    jumps = sum(e.kind == "jump" for e in events)
+    return Branch(
+        points=tuple(points),
+        events=tuple(events),
+        label=direction,
+        steps=len(points),
+        message=f"followed over {len(points)} shortenings, {jumps} jumps",
+    )
+
+
+def _singular(chain: Chain, point: Equilibrium) -> bool:
+    """True where the ``2 x n`` constraint Jacobian loses rank (the chain lies along a line
+    through the base)."""
+    s = np.linalg.svd(tip_jacobian(chain.link_lengths, point.joint_angles), compute_uv=False)
+    return bool(s[-1] < 1e-9 * float(np.max(chain.link_lengths)))
+
+
+def _nearest_first(chain: Chain, e: Equilibrium, ref: Equilibrium) -> tuple[float, tuple[float, ...]]:
+    """Sort key: distance from ``ref``; equally distant states (mirror images) in a fixed
+    order of their joint angles, not in the order rounding happens to give."""
+    return round(_distance(chain, e.joint_angles, ref.joint_angles), 6), tuple(np.round(e.joint_angles, 6))
+
+
+def _landed(events: Sequence[Event], point: Equilibrium) -> bool:
+    """True if a jump in ``events`` landed on ``point`` (no shape change reported for it)."""
+    return any(e.kind == "jump" and e.target is point for e in events)
+
+
+def _curve(branch: Branch) -> tuple[FloatArray, FloatArray]:
+    """``dx`` and ``-fx`` along a followed path with both ends of each jump inserted, and of
+    each bifurcation (the straight start leaves at its buckling load: a vertical step)."""
+    xs: list[float] = []
+    fs: list[float] = []
+    jumps = [e for e in branch.events if e.kind in ("jump", "bifurcation")]
+    pts = list(branch.points)
+    for i, p in enumerate(pts):
+        if i > 0:
+            for e in jumps:
+                assert e.point is not None and e.target is not None
+                lo, hi = sorted((pts[i - 1].dx, p.dx))
+                if lo <= e.dx <= hi and (e.dx - pts[i - 1].dx) * (p.dx - e.dx) >= 0:
+                    xs += [e.point.dx, e.target.dx]
+                    fs += [-e.point.fx, -e.target.fx]
+        xs.append(p.dx)
+        fs.append(-p.fx)
+    return np.array(xs), np.array(fs)
+
+
+def _trapezoid(values: FloatArray, x: FloatArray) -> float:
+    return float(np.sum(0.5 * (values[1:] + values[:-1]) * np.diff(x)))
+
+
+def hysteresis(
+    chain: Chain, dx_max: float, points: int = 81, *, dy: float = 0.0, method: Method = "reduced"
+) -> Hysteresis:
+    """Load from ``dx = 0`` to ``dx_max`` and back, following the chain's history.
+
+    Parameters
+    ----------
+    dx_max : float
+        Largest shortening (nonzero, reachable).
+    points : int
+        Shortenings per direction (``>= 2``), evenly spaced.
+
+    Returns
+    -------
+    Hysteresis
+    """
+    top = as_scalar("dx_max", dx_max)
+    if top == 0:
+        raise InputError("dx_max", dx_max, "must be nonzero")
+    _target(chain, top, dy)
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 2:
+        raise InputError("points", points, "must be a whole number >= 2")
+    grid = np.linspace(0.0, top, int(points))
+    sign = 1.0 if top > 0 else -1.0
+    load = followed_path(
+        chain,
+        sign * grid if sign > 0 else grid,
+        dy=dy,
+        direction="loading" if sign > 0 else "unloading",
+        method=method,
+    )
+    back = followed_path(
+        chain,
+        grid,
+        dy=dy,
+        direction="unloading" if sign > 0 else "loading",
+        start=load.points[-1],
+        method=method,
+    )
+    intervals: list[tuple[float, float]] = []
+    back_at = {round(p.dx / chain.total_length, 12): p for p in back.points}
+    open_lo: float | None = None
+    for p in load.points:
+        other = back_at.get(round(p.dx / chain.total_length, 12))
+        differ = other is not None and not _same(chain, p, other)
+        if differ and open_lo is None:
+            open_lo = p.dx
+        if not differ and open_lo is not None:
+            intervals.append((open_lo, p.dx))
+            open_lo = None
+    if open_lo is not None:
+        intervals.append((open_lo, load.points[-1].dx))
+    x1, f1 = _curve(load)
+    x2, f2 = _curve(back)
+    work = _trapezoid(f1, x1) + _trapezoid(f2, x2)
+    # a reversible cycle cancels to rounding: the sum of |terms| times eps per term bounds it
+    bound = (
+        8
+        * (x1.size + x2.size)
+        * np.finfo(float).eps
+        * sum(float(np.sum(np.abs(0.5 * (f[1:] + f[:-1]) * np.diff(x)))) for x, f in ((x1, f1), (x2, f2)))
+    )
+    if -bound <= work < 0:  # a rounding-level negative is 0, not an energy gained
+        work = 0.0
+    drops = sum(
+        strain_energy(chain, e.point.joint_angles) - strain_energy(chain, e.target.joint_angles)
+        for e in (*load.events, *back.events)
+        if e.kind == "jump" and e.point and e.target
+    )
+    return Hysteresis(
+        loading=load,
+        unloading=back,
+        intervals=tuple(intervals),
+        dissipated_energy=work,
+        jump_energy=float(drops),
+    )
