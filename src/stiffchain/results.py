@@ -19,6 +19,7 @@ Conventions (the README states the same):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import IntEnum
 from typing import Literal
 
 import numpy as np
@@ -28,7 +29,7 @@ from stiffchain.model.chain import Chain
 from stiffchain.model.kinematics import unloaded_tip
 from stiffchain.model.shapes import shape_label, sign_pattern
 
-__all__ = ["EVENT_KINDS", "Branch", "Equilibrium", "Event", "Loading"]
+__all__ = ["EVENT_KINDS", "Branch", "Equilibrium", "Event", "Loading", "Outcome", "Status"]
 
 FloatArray = NDArray[np.float64]
 Loading = Literal["position", "roller", "free"]
@@ -41,6 +42,36 @@ EVENT_KINDS: tuple[str, ...] = (
     "quasi_buckling",
     "jump",
 )
+
+
+class Status(IntEnum):
+    """The status of every result of stiffchain; ``0`` is a promise that every check passed.
+
+    ======  ===========  =================================================================
+    value   name         meaning
+    ======  ===========  =================================================================
+    0       SUCCESS      converged, completed or resolved, and every check passed
+    1       UNCERTAIN    an answer is given but a check did not pass: ``message`` says which
+                         (far from the guess, so possibly another branch; a mode above the
+                         residual limit; a path that stopped short of its end; a search that
+                         may have missed an equilibrium)
+    ======  ===========  =================================================================
+    """
+
+    SUCCESS = 0
+    UNCERTAIN = 1
+
+
+class Outcome:
+    """What every result offers beside its numbers: ``status``, ``message`` and ``success``."""
+
+    status: Status
+    message: str
+
+    @property
+    def success(self) -> bool:
+        """True when ``status`` is :attr:`Status.SUCCESS`."""
+        return self.status == Status.SUCCESS
 
 
 @dataclass(frozen=True, eq=False)
