@@ -24,6 +24,7 @@ __all__ = [
     "tip_jacobian_theta",
     "tip_position",
     "unloaded_tip",
+    "wrap_angle",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -79,3 +80,13 @@ def tip_jacobian(link_lengths: ArrayLike, q: ArrayLike) -> FloatArray:
 def unloaded_tip(chain: Chain) -> FloatArray:
     """The tip ``(x0, y0)`` of the unloaded chain."""
     return tip_position(chain.link_lengths, chain.initial_angles)
+
+
+def wrap_angle(angle: ArrayLike, centre: ArrayLike = 0.0) -> FloatArray:
+    """``angle`` moved by whole turns into ``[centre - pi, centre + pi)``.
+
+    >>> float(wrap_angle(3 * np.pi / 2))
+    -1.5707963267948966
+    """
+    c = np.asarray(centre, dtype=float)
+    return np.asarray(c + (np.asarray(angle, dtype=float) - c + np.pi) % (2.0 * np.pi) - np.pi, dtype=float)
