@@ -8,11 +8,10 @@ from numpy.testing import assert_allclose
 
 from stiffchain import Chain, InputError
 from stiffchain.model.files import load_model
-from stiffchain.model.kinematics import tip_position
+from stiffchain.model.kinematics import joint_distance, tip_position
 from stiffchain.results import Equilibrium, unloaded_tip
-from stiffchain.search import all_equilibria, strain_energy
+from stiffchain.search import all_equilibria
 from stiffchain.search.energy_map import energy_map, energy_map_3link, relaxed_slice
-from stiffchain.search.equilibria import _distance
 
 
 def _model(name: str) -> Chain:
@@ -27,7 +26,7 @@ def _match(chain: Chain, points: list[Equilibrium], reference: list[Equilibrium]
     """Same configurations (to 1e-8) and the same indices, in any order."""
     assert len(points) == len(reference)
     for ref in reference:
-        same = [p for p in points if _distance(chain, p.joint_angles, ref.joint_angles) < 1e-8]
+        same = [p for p in points if joint_distance(chain, p.joint_angles, ref.joint_angles) < 1e-8]
         assert len(same) == 1
         assert same[0].index == ref.index
 
@@ -42,7 +41,7 @@ def test_four_link_map_critical_points_match_all_equilibria(name: str, elbow: in
     for c in emap.critical_points:
         assert c.kind == {0: "minimum", 1: "saddle", 2: "maximum"}[c.equilibrium.index]
         assert_allclose(c.coordinates, c.equilibrium.joint_angles[:2], atol=1e-12)
-        assert_allclose(c.energy, strain_energy(chain, c.equilibrium.joint_angles), rtol=1e-12)
+        assert_allclose(c.energy, chain.strain_energy(c.equilibrium.joint_angles), rtol=1e-12)
         assert c.equilibrium.residual < 1e-11
 
 
@@ -92,7 +91,7 @@ def test_four_link_map_values_and_unreachable_nodes() -> None:
     q = np.array([q1, q2, t3 - q1 - q2, q4])
     q[2:] = chain.initial_angles[2:] + (q[2:] - chain.initial_angles[2:] + np.pi) % (2 * np.pi) - np.pi
     assert_allclose(tip_position(lengths, q), target, atol=1e-12)
-    assert_allclose(emap.energy[j, i], strain_energy(chain, q), rtol=1e-12)
+    assert_allclose(emap.energy[j, i], chain.strain_energy(q), rtol=1e-12)
 
 
 def test_three_link_dx_phi_map_rows_hold_every_equilibrium() -> None:
@@ -125,12 +124,12 @@ def test_relaxed_slice_critical_points_are_equilibria(coords: tuple[int, int]) -
     assert emap.critical_points, emap.message
     for c in emap.critical_points:
         q = c.equilibrium.joint_angles
-        same = [e for e in found.equilibria if _distance(chain, e.joint_angles, q) < 1e-8]
+        same = [e for e in found.equilibria if joint_distance(chain, e.joint_angles, q) < 1e-8]
         assert len(same) == 1 and same[0].index == c.equilibrium.index
     # the global minimum is a minimum of the slice
     lowest = emap.critical_points[0]
     assert lowest.kind == "minimum"
-    assert _distance(chain, lowest.equilibrium.joint_angles, found.global_minimum.joint_angles) < 1e-8
+    assert joint_distance(chain, lowest.equilibrium.joint_angles, found.global_minimum.joint_angles) < 1e-8
     # the relaxed energy never goes below the global minimum on the constraint set
     assert np.nanmin(emap.energy) >= float(found.energies[0]) - 1e-12
     assert np.isfinite(emap.energy).sum() > 20

@@ -16,10 +16,9 @@ from stiffchain.search import (
     followed_path,
     global_path,
     hysteresis,
-    strain_energy,
 )
-from stiffchain.search.equilibria import _hessian
-from stiffchain.search.paths import _track
+from stiffchain.search.paths import track_branch
+from stiffchain.search.reference import hessian
 
 STRAIGHT3 = Chain.from_lists([1, 1, 1], [0, 1, 1])
 # found by a random scan: a bent three-link chain whose axial loading snaps (loading and
@@ -50,7 +49,7 @@ def test_two_link_configurations_and_eq1_force(alpha: float, q: float) -> None:
     assert_allclose(upper.joint_angles, [alpha + q, -2 * (alpha + q)], atol=1e-12)
     assert_allclose(-upper.fx, 2 * q / np.sin(alpha + q), rtol=1e-10)
     assert_allclose(upper.fy, 0.0, atol=1e-10)
-    assert_allclose(strain_energy(chain, upper.joint_angles), 2 * q * q, rtol=1e-12)
+    assert_allclose(chain.strain_energy(upper.joint_angles), 2 * q * q, rtol=1e-12)
     # the mirror image, the other elbow (its spring angle taken within half a turn of q0)
     mirror = by_base[1].joint_angles
     assert_allclose(mirror[0], -(alpha + q), atol=1e-12)
@@ -124,7 +123,7 @@ def test_hessian_of_lagrangian_by_finite_differences(name: str) -> None:
         return _lagrangian_gradient(chain, x, force)
 
     numeric = np.column_stack([(grad(q + h * e) - grad(q - h * e)) / (2 * h) for e in np.eye(chain.n)])
-    assert_allclose(_hessian(chain, q, force), numeric, atol=1e-8)
+    assert_allclose(hessian(chain, q, force), numeric, atol=1e-8)
 
 
 @pytest.mark.parametrize(
@@ -143,7 +142,7 @@ def test_energy_slope_and_tangent_stiffness_by_finite_differences(name: str, dx:
         plus = equilibrium_near(chain, e.joint_angles, dx=dx + h)
         minus = equilibrium_near(chain, e.joint_angles, dx=dx - h)
         # dE/d(dx) = -fx along a branch (the force is the multiplier of the tip constraint)
-        slope = (strain_energy(chain, plus.joint_angles) - strain_energy(chain, minus.joint_angles)) / (2 * h)
+        slope = (chain.strain_energy(plus.joint_angles) - chain.strain_energy(minus.joint_angles)) / (2 * h)
         assert_allclose(slope, -e.fx, rtol=1e-6, atol=1e-8)
         # tangent stiffness d fx / d x = -d fx / d(dx)
         assert_allclose(-(plus.fx - minus.fx) / (2 * h), e.tangent_stiffness, rtol=1e-5, atol=1e-6)
@@ -169,7 +168,7 @@ def test_stability_index_matches_the_reduced_energy_curvature() -> None:
             q0 = chain.initial_angles[1:]
             q[1:] = q0 + (q[1:] - q0 + np.pi) % (2 * np.pi) - np.pi
             assert_allclose(tip_position(chain.link_lengths, q), target, atol=1e-12)
-            return strain_energy(chain, q)
+            return chain.strain_energy(q)
 
         q1, h = e.joint_angles[0], 1e-4
         first = (reduced(q1 + h) - reduced(q1 - h)) / (2 * h)
@@ -210,8 +209,8 @@ def test_paper_three_link_z_symmetric_branch_bifurcates() -> None:
     assert_allclose(bif.fx, -1.01225, atol=1e-4)
     # independent check: the symmetric branch changes index across the located point
     start = equilibrium_near(chain, chain.initial_angles, dx=0.0)
-    before, _ = _track(chain, start, bif.dx - 1e-4, 0.0, require_stable=False)
-    after, _ = _track(chain, before, bif.dx + 1e-4, 0.0, require_stable=False)
+    before, _ = track_branch(chain, start, bif.dx - 1e-4, 0.0, require_stable=False)
+    after, _ = track_branch(chain, before, bif.dx + 1e-4, 0.0, require_stable=False)
     assert before is not None and after is not None
     assert (before.index, after.index) == (0, 1)
     assert abs(before.min_eigenvalue) < 2e-3
@@ -240,7 +239,7 @@ def test_paper_four_link_z_quasi_buckling_and_global_switch() -> None:
     assert j.point is not None and j.target is not None
     assert_allclose(j.dx, 0.77346, atol=1e-4)
     assert_allclose(
-        strain_energy(chain, j.point.joint_angles), strain_energy(chain, j.target.joint_angles), rtol=1e-5
+        chain.strain_energy(j.point.joint_angles), chain.strain_energy(j.target.joint_angles), rtol=1e-5
     )  # Maxwell point: equal energies
     assert j.point.stable and j.target.stable
     assert abs(j.point.fx - j.target.fx) > 0.02
@@ -266,7 +265,7 @@ def test_hysteresis_loop_area_equals_the_energy_dropped_at_the_jumps() -> None:
         assert e.target.stable
         # at a fold under displacement control the reduced Hessian is singular
         assert abs(e.point.min_eigenvalue) < 1e-2
-        assert strain_energy(SNAP, e.target.joint_angles) < strain_energy(SNAP, e.point.joint_angles)
+        assert SNAP.strain_energy(e.target.joint_angles) < SNAP.strain_energy(e.point.joint_angles)
 
 
 def test_hysteresis_area_converges_with_the_grid() -> None:

@@ -38,7 +38,6 @@ from stiffchain.paper.report import (
 from stiffchain.paper.runner import MARKER, STEPS, Step, reproduce
 from stiffchain.plotting import plot_force_deflection
 from stiffchain.results import Branch
-from stiffchain.search import strain_energy
 
 # --- closed forms -----------------------------------------------------------------------
 
@@ -349,7 +348,7 @@ def test_fig7_has_the_four_branches_of_the_paper(fig7_branches: list[object]) ->
     # U+ is the one observed: the least energy and the least force at every shortening
     grid = np.linspace(0.05, 1.15, 12)
     energy = {
-        b.label: np.interp(grid, b.array("dx"), [strain_energy(p.chain, p.joint_angles) for p in b.points])
+        b.label: np.interp(grid, b.array("dx"), [p.chain.strain_energy(p.joint_angles) for p in b.points])
         for b in branches
     }
     force = {b.label: np.interp(grid, b.array("dx"), -b.array("fx")) for b in branches}

@@ -56,7 +56,7 @@ from stiffchain.plotting import (
     units_caption,
 )
 from stiffchain.results import Branch, Equilibrium, Event
-from stiffchain.search import all_equilibria, global_path, strain_energy
+from stiffchain.search import all_equilibria, global_path
 from stiffchain.search.energy_map import CriticalPoint, EnergyMap, energy_map
 
 __all__ = [
@@ -430,7 +430,7 @@ def step_fig6(rec: Recorder) -> None:
 
 def _branch_energy(branch: Branch, grid: np.ndarray) -> np.ndarray:
     dx = branch.array("dx")
-    energy = np.array([strain_energy(p.chain, p.joint_angles) for p in branch.points])
+    energy = np.array([p.chain.strain_energy(p.joint_angles) for p in branch.points])
     if dx.size < 2 or np.any(np.diff(dx) <= 0):  # not a function of dx: no single value to compare
         return np.full(grid.shape, np.nan)
     return np.asarray(np.interp(grid, dx, energy, left=np.nan, right=np.nan), dtype=float)

@@ -1,30 +1,29 @@
-"""Every equilibrium at a tip position and the paths observed through them.
+"""Search: every equilibrium at a tip position and the paths observed through them.
 
-This module gathers the public names of two modules, so ``from stiffchain.search
-import ...`` keeps working:
+===============================  ==========================================================
+:func:`all_equilibria`           every equilibrium with the tip held at a point (reduced
+                                 coordinates or multistart), an :class:`EquilibriumSet`
+:func:`equilibrium_near`         the equilibrium Newton reaches from a given shape
+:func:`global_path`              the global energy minimum along the shortening (with jumps)
+:func:`followed_path`            the chain's history along the shortening, with its jumps
+:func:`hysteresis`               a loading/unloading cycle, a :class:`Hysteresis`
+:func:`jump_target`              the stable state a chain lands on past a fold
+:func:`energy_map` ...           energy landscapes and their critical points
+                                 (:mod:`stiffchain.search.energy_map`)
+===============================  ==========================================================
 
-:mod:`stiffchain.search.equilibria`
-    :func:`all_equilibria` and :class:`EquilibriumSet`: every equilibrium with the tip
-    held at a point (reduced coordinates or multistart), the small dense KKT Newton
-    (:func:`equilibrium_near`), the stability index, :func:`strain_energy`;
-:mod:`stiffchain.search.paths`
-    the paths through them as the tip moves: :func:`global_path` (global minimum),
-    :func:`followed_path` (the chain's history, with jumps, :func:`jump_target`),
-    :func:`hysteresis` and :class:`Hysteresis`.
+Every solve goes through the mechanics core; :mod:`stiffchain.search.reference` holds the
+dense relative-angle Newton and stability that the tests compare the core with.
 """
 
 from __future__ import annotations
 
-from stiffchain.search.equilibria import EIG_TOL as EIG_TOL
-from stiffchain.search.equilibria import NEWTON_TOL as NEWTON_TOL
-from stiffchain.search.equilibria import SAME_TOL as SAME_TOL
-from stiffchain.search.equilibria import EquilibriumSet, all_equilibria, equilibrium_near, strain_energy
-from stiffchain.search.equilibria import FloatArray as FloatArray
-from stiffchain.search.equilibria import Method as Method
-from stiffchain.search.paths import BRANCHING_DISTANCE as BRANCHING_DISTANCE
-from stiffchain.search.paths import JUMP_TOL as JUMP_TOL
-from stiffchain.search.paths import TIE_TOL as TIE_TOL
-from stiffchain.search.paths import Direction as Direction
+import warnings
+
+from numpy.typing import ArrayLike
+
+from stiffchain.model.chain import Chain
+from stiffchain.search.equilibria import EquilibriumSet, all_equilibria, equilibrium_near
 from stiffchain.search.paths import Hysteresis, followed_path, global_path, hysteresis, jump_target
 
 __all__ = [
@@ -36,5 +35,20 @@ __all__ = [
     "global_path",
     "hysteresis",
     "jump_target",
-    "strain_energy",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """``strain_energy`` moved to :meth:`stiffchain.Chain.strain_energy` (deprecated here)."""
+    if name == "strain_energy":
+        warnings.warn(
+            "stiffchain.search.strain_energy(chain, q) is deprecated; use chain.strain_energy(q)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return _strain_energy
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _strain_energy(chain: Chain, q: ArrayLike) -> float:
+    return chain.strain_energy(q)

@@ -42,21 +42,17 @@ from numpy.typing import ArrayLike, NDArray
 
 from stiffchain.errors import InputError
 from stiffchain.model.chain import Chain
-from stiffchain.model.kinematics import tip_jacobian, tip_position, unloaded_tip
-from stiffchain.results import Equilibrium
-from stiffchain.search.equilibria import (
-    SAME_TOL,
-    _distance,
-    _equilibrium,
-    _hessian,
-    _newton,
-    _normalised,
-    _residual,
-    _Solve,
-    _target,
-    all_equilibria,
-    strain_energy,
+from stiffchain.model.kinematics import (
+    inverse_kinematics,
+    joint_distance,
+    tip_jacobian,
+    tip_position,
+    unloaded_tip,
+    wrap_angle,
 )
+from stiffchain.results import Equilibrium
+from stiffchain.search import reference
+from stiffchain.search.equilibria import SAME_TOL, all_equilibria, held_tip, polish
 
 __all__ = ["CriticalPoint", "EnergyMap", "energy_map", "energy_map_3link", "relaxed_slice"]
 
@@ -161,30 +157,10 @@ def _axis(name: str, values: object, centre: float, size: int) -> FloatArray:
     return np.linspace(lo, hi, size)
 
 
-def _ik_grid(
-    chain: Chain, head_x: FloatArray, head_y: FloatArray, target: FloatArray, elbow: int
-) -> tuple[FloatArray, FloatArray]:
-    """Vectorised two-link inverse kinematics for the last two links of a four-link chain.
-
-    ``head_x``, ``head_y`` are same-shaped arrays of ``q1`` and ``q2``; returns
-    ``(q3, q4)`` (``nan`` where unreachable), wrapped to within half a turn of ``q0``.
-    """
-    lengths = chain.link_lengths
-    t1 = head_x
-    t2 = head_x + head_y
-    bx = lengths[0] * np.cos(t1) + lengths[1] * np.cos(t2)
-    by = lengths[0] * np.sin(t1) + lengths[1] * np.sin(t2)
-    dxv, dyv = target[0] - bx, target[1] - by
-    a, b = float(lengths[2]), float(lengths[3])
-    c = (dxv * dxv + dyv * dyv - a * a - b * b) / (2 * a * b)
-    ok = np.abs(c) <= 1 + 1e-12
-    q4 = elbow * np.arccos(np.clip(c, -1.0, 1.0))
-    t3 = np.arctan2(dyv, dxv) - np.arctan2(b * np.sin(q4), a + b * np.cos(q4))
-    q3 = t3 - t2
-    q0 = chain.initial_angles
-    q3 = q0[2] + (q3 - q0[2] + np.pi) % (2 * np.pi) - np.pi
-    q4 = q0[3] + (q4 - q0[3] + np.pi) % (2 * np.pi) - np.pi
-    return np.where(ok, q3, np.nan), np.where(ok, q4, np.nan)
+def _grid_energy(chain: Chain, q: FloatArray) -> FloatArray:
+    """Strain energy ``(...)`` of every configuration of a stack ``q : (..., n)`` (``nan`` stays)."""
+    flat = q.reshape(-1, chain.n)
+    return np.array([chain.strain_energy(row) for row in flat]).reshape(q.shape[:-1])
 
 
 def _gradient(values: FloatArray, h: float, axis: int) -> FloatArray:
@@ -241,25 +217,14 @@ def _candidate_cells(
 def _add_point(
     points: list[CriticalPoint], chain: Chain, coords: tuple[float, float], eq: Equilibrium
 ) -> None:
-    if any(_distance(chain, eq.joint_angles, p.equilibrium.joint_angles) < SAME_TOL for p in points):
+    if any(joint_distance(chain, eq.joint_angles, p.equilibrium.joint_angles) < SAME_TOL for p in points):
         return
     kind = KINDS.get(eq.index, "maximum")
     points.append(
         CriticalPoint(
-            coordinates=coords, energy=strain_energy(chain, eq.joint_angles), kind=kind, equilibrium=eq
+            coordinates=coords, energy=chain.strain_energy(eq.joint_angles), kind=kind, equilibrium=eq
         )
     )
-
-
-def _polish(chain: Chain, q: FloatArray, target: FloatArray) -> Equilibrium | None:
-    solve = _newton(chain, target, q)
-    if not solve.converged:
-        return None
-    qn = _normalised(chain, solve.q)
-    if qn is None:
-        return None
-    solve = _Solve(qn, solve.force, _residual(chain, qn, solve.force, target)[1], True, solve.iterations)
-    return _equilibrium(chain, solve, target)
 
 
 def energy_map(
@@ -325,19 +290,16 @@ def energy_map(
         raise InputError("coordinates", coordinates, f"'q1-q2' needs a four-link chain, not {chain.n} links")
     if elbow not in (1, -1):
         raise InputError("elbow", elbow, "must be 1 or -1")
-    target = _target(chain, dx, dy)
+    target = held_tip(chain, dx, dy)
     nx, ny = _grid_size(grid)
     x = _axis("x_range", x_range, float(chain.initial_angles[0]), nx)
     y = _axis("y_range", y_range, float(chain.initial_angles[1]), ny)
     qx, qy = np.meshgrid(x, y)
-    q3, q4 = _ik_grid(chain, qx, qy, target, elbow)
-    q0, k = chain.initial_angles, chain.joint_stiffness
-    energy = 0.5 * (
-        k[0] * (qx - q0[0]) ** 2
-        + k[1] * (qy - q0[1]) ** 2
-        + k[2] * (q3 - q0[2]) ** 2
-        + k[3] * (q4 - q0[3]) ** 2
+    configs = inverse_kinematics(
+        chain.link_lengths, np.stack([qx, qy], axis=-1), target, elbow, chain.initial_angles
     )
+    q3 = configs[..., 2]
+    energy = _grid_energy(chain, configs)
     # a cell is continuous if q3 does not wrap inside it
     jumpx = np.abs(np.diff(q3, axis=1)) < np.pi
     jumpy = np.abs(np.diff(q3, axis=0)) < np.pi
@@ -355,9 +317,9 @@ def energy_map(
         ]
         eq = None
         for head in starts:
-            tail = _ik_grid(chain, head[:1], head[1:], target, elbow)
-            if np.isfinite(tail[0][0]):
-                eq = _polish(chain, np.array([head[0], head[1], tail[0][0], tail[1][0]]), target)
+            q = inverse_kinematics(chain.link_lengths, head, target, elbow, chain.initial_angles)
+            if np.isfinite(q[2]):
+                eq = polish(chain, target, q)
                 if eq is not None:
                     break
         if eq is None:
@@ -440,27 +402,20 @@ def energy_map_3link(
     if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:
         raise InputError("dx_range", dx_range, "must be finite with low < high")
     for d in (lo, hi):
-        _target(chain, d, dy)
+        held_tip(chain, d, dy)
     x = np.linspace(lo, hi, n_dx)
     y = _axis("phi_range", phi_range, float(chain.initial_angles[0]), n_phi)
     x0, y0 = unloaded_tip(chain)
-    lengths, q0, k = chain.link_lengths, chain.initial_angles, chain.joint_stiffness
-    phi = y[:, None]
-    bx, by = lengths[0] * np.cos(phi), lengths[0] * np.sin(phi)
-    dxv, dyv = (x0 - x)[None, :] - bx, (y0 + dy) - by
-    a, b = float(lengths[1]), float(lengths[2])
-    c = (dxv * dxv + dyv * dyv - a * a - b * b) / (2 * a * b)
-    ok = np.abs(c) <= 1 + 1e-12
-    q3 = elbow * np.arccos(np.clip(c, -1.0, 1.0))
-    t2 = np.arctan2(dyv, dxv) - np.arctan2(b * np.sin(q3), a + b * np.cos(q3))
-    q2 = q0[1] + (t2 - phi - q0[1] + np.pi) % (2 * np.pi) - np.pi
-    q3 = q0[2] + (q3 - q0[2] + np.pi) % (2 * np.pi) - np.pi
-    energy = 0.5 * (k[0] * (phi - q0[0]) ** 2 + k[1] * (q2 - q0[1]) ** 2 + k[2] * (q3 - q0[2]) ** 2)
-    energy = np.where(ok, energy, np.nan)
+    k = chain.joint_stiffness
+    targets = np.stack([x0 - x, np.full(n_dx, y0 + dy)], axis=-1)  # (n_dx, 2): one per column
+    heads = np.broadcast_to(y[:, None, None], (n_phi, n_dx, 1))
+    configs = inverse_kinematics(chain.link_lengths, heads, targets, elbow, chain.initial_angles)
+    q2, q3 = configs[..., 1], configs[..., 2]
+    energy = _grid_energy(chain, configs)
     points: list[CriticalPoint] = []
     h = y[1] - y[0]
     for i, d in enumerate(x):
-        target = _target(chain, float(d), dy)
+        target = held_tip(chain, float(d), dy)
         col = energy[:, i]
         g = _gradient(col, float(h), axis=0)
         finite = np.isfinite(col)
@@ -471,21 +426,21 @@ def energy_map_3link(
             ):
                 continue
             if edge or g[j] == 0 or g[j] * g[j + 1] < 0:
-                eq = _polish(chain, np.array([y[j], q2[j, i], q3[j, i]]), target)
+                eq = polish(chain, target, np.array([y[j], q2[j, i], q3[j, i]]))
                 if eq is None or elbow * math.sin(float(eq.joint_angles[2])) < -1e-9:
                     continue
                 phi_e = float(eq.joint_angles[0])
-                phi_e = float(y[0] + (phi_e - y[0]) % (2 * np.pi)) if k[0] == 0 else phi_e
+                phi_e = float(wrap_angle(phi_e, y[0] + np.pi)) if k[0] == 0 else phi_e
                 if abs(phi_e - y[j]) > 2 * h:
                     continue
                 if any(
                     abs(p.coordinates[0] - d) < 1e-12 * chain.total_length
-                    and _distance(chain, eq.joint_angles, p.equilibrium.joint_angles) < SAME_TOL
+                    and joint_distance(chain, eq.joint_angles, p.equilibrium.joint_angles) < SAME_TOL
                     for p in points
                 ):
                     continue
                 kind: Kind = "minimum" if eq.stable else "maximum"
-                energy_here = strain_energy(chain, eq.joint_angles)
+                energy_here = chain.strain_energy(eq.joint_angles)
                 points.append(CriticalPoint((float(d), phi_e), energy_here, kind, eq))
     message = f"{len(points)} stationary points along phi over {n_dx} shortenings, elbow {elbow:+d}"
     return EnergyMap(
@@ -535,7 +490,7 @@ def _relaxed_newton(
         if max(float(np.max(np.abs(r[:n]))) / kscale, float(np.max(np.abs(r[n:]))) / lscale) < 1e-11:
             return q, force, True
         kkt = np.zeros((n + 4, n + 4))
-        kkt[:n, :n] = _hessian(chain, q, force)
+        kkt[:n, :n] = reference.hessian(chain, q, force)
         kkt[:n, n : n + 2] = -jac.T
         kkt[:n, n + 2 :] = -sel.T
         kkt[n : n + 2, :n] = jac
@@ -561,7 +516,7 @@ def _relaxed_is_min(chain: Chain, q: FloatArray, force: FloatArray, fixed: tuple
     z = vt[rank:].T
     if z.shape[1] == 0:
         return True
-    values = np.linalg.eigvalsh(z.T @ _hessian(chain, q, force) @ z)
+    values = np.linalg.eigvalsh(z.T @ reference.hessian(chain, q, force) @ z)
     return bool(values[0] > -1e-9 * float(max(np.max(chain.joint_stiffness), 1e-300)))
 
 
@@ -600,7 +555,7 @@ def relaxed_slice(
         raise InputError("coords", coords, "must be a pair of joint indices") from exc
     if i == j or not (0 <= i < chain.n and 0 <= j < chain.n):
         raise InputError("coords", coords, f"must be two distinct indices in 0..{chain.n - 1}")
-    target = _target(chain, dx, dy)
+    target = held_tip(chain, dx, dy)
     nx, ny = _grid_size(grid)
     x = _axis("ranges", ranges[0], float(chain.initial_angles[i]), nx)
     y = _axis("ranges", ranges[1], float(chain.initial_angles[j]), ny)
@@ -624,7 +579,7 @@ def relaxed_slice(
         if not ok or not _relaxed_is_min(chain, q, f, (i, j)):
             continue
         configs[(a, b)] = (q, f)
-        energy[b, a] = strain_energy(chain, q)
+        energy[b, a] = chain.strain_energy(q)
         for da, db in ((1, 0), (-1, 0), (0, 1), (0, -1)):
             nb = (a + da, b + db)
             if 0 <= nb[0] < nx and 0 <= nb[1] < ny and nb not in tried:
@@ -635,7 +590,7 @@ def relaxed_slice(
         seed = configs.get((a, b))
         if seed is None:
             continue
-        eq = _polish(chain, seed[0], target)
+        eq = polish(chain, target, seed[0])
         if eq is None:
             continue
         qe = eq.joint_angles

@@ -60,22 +60,38 @@ from numpy.typing import ArrayLike, NDArray
 
 from stiffchain.errors import ConvergenceError, InputError
 from stiffchain.model.chain import Chain, as_scalar, as_vector
-from stiffchain.model.kinematics import tip_jacobian, tip_position, unloaded_tip
+from stiffchain.model.kinematics import (
+    REACH_SLACK,
+    inverse_kinematics,
+    joint_distance,
+    project_to_tip,
+    tip_jacobian,
+    unloaded_tip,
+    wrap_angle,
+)
 from stiffchain.results import Equilibrium
+from stiffchain.search import reference
 
 __all__ = [
     "EquilibriumSet",
     "all_equilibria",
+    "equilibrium_at",
     "equilibrium_near",
-    "strain_energy",
+    "held_tip",
+    "normalised",
+    "polish",
 ]
 
 FloatArray = NDArray[np.float64]
 Method = Literal["reduced", "multistart"]
 
-NEWTON_TOL = 1e-11  # scaled KKT residual accepted as converged
-SAME_TOL = 1e-6  # two configurations closer than this (rad, infinity norm) are one
-EIG_TOL = 1e-9  # relative: eigenvalues below -EIG_TOL * max(k) count as unstable
+SAME_TOL = 1e-6
+"""Two configurations closer than this (rad, :func:`~stiffchain.model.kinematics.joint_distance`) are one."""
+DOMAIN_SLACK = 1e-9
+"""Rad an elastic joint may be wound past half a turn and still be in the search domain."""
+ALONG_X = 1e-13
+"""``|dx/dq|`` below this fraction of the longest link: the chain lies along ``x`` (no
+first-order shortening; the tangent stiffness is infinite)."""
 
 
 # --------------------------------------------------------------------------- results
@@ -135,221 +151,11 @@ class EquilibriumSet:
         return len(self.equilibria)
 
 
-# --------------------------------------------------------------------------- kernels
+# --------------------------------------------------------------------------- shared by the search
 
 
-def strain_energy(chain: Chain, q: ArrayLike) -> float:
-    """Strain energy ``1/2 sum k_i (q_i - q0_i)^2`` of joint angles ``q : (n,)``.
-
-    Examples
-    --------
-    >>> strain_energy(Chain.uniform(2), [0.0, 0.5])
-    0.125
-    """
-    return chain.strain_energy(q)
-
-
-def _hessian(chain: Chain, q: FloatArray, force: FloatArray) -> FloatArray:
-    """Hessian ``(n, n)`` of the Lagrangian ``E - F . (p - p*)`` in relative angles."""
-    theta = np.cumsum(q)
-    w = chain.link_lengths * (force[0] * np.cos(theta) + force[1] * np.sin(theta))
-    tail = np.cumsum(w[::-1])[::-1]  # tail[m] = sum_{j >= m} w_j
-    n = q.size
-    idx = np.arange(n)
-    h = tail[np.maximum.outer(idx, idx)]
-    h[idx, idx] += chain.joint_stiffness
-    return np.asarray(h, dtype=float)
-
-
-def _scales(chain: Chain) -> tuple[float, float]:
-    kscale = float(max(np.max(chain.joint_stiffness), 1e-300))
-    return kscale, float(np.max(chain.link_lengths))
-
-
-def _residual(chain: Chain, q: FloatArray, force: FloatArray, target: FloatArray) -> tuple[FloatArray, float]:
-    jac = tip_jacobian(chain.link_lengths, q)
-    torque = chain.joint_stiffness * (q - chain.initial_angles) - jac.T @ force
-    gap = tip_position(chain.link_lengths, q) - target
-    # each joint's imbalance over its own rotational stiffness k_i + |F| R_i (an angle), so a
-    # soft joint in a stiff chain is held to the same accuracy; the gap over the length
-    lever = np.cumsum(chain.link_lengths[::-1])[::-1]
-    stiff = np.maximum(chain.joint_stiffness + float(np.hypot(*force)) * lever, 1e-300)
-    scaled = max(float(np.max(np.abs(torque) / stiff)), float(np.max(np.abs(gap))) / chain.total_length)
-    return np.concatenate([torque, gap]), scaled
-
-
-def _multiplier(chain: Chain, q: FloatArray) -> FloatArray:
-    """Least-squares tip force ``F`` of ``J^T F = K (q - q0)`` (eq. 8 of the paper)."""
-    jac = tip_jacobian(chain.link_lengths, q)
-    sol = np.linalg.lstsq(jac.T, chain.joint_stiffness * (q - chain.initial_angles), rcond=None)[0]
-    return np.asarray(sol, dtype=float)
-
-
-def _project(chain: Chain, q: FloatArray, target: FloatArray, iters: int = 30) -> FloatArray | None:
-    """Move ``q`` onto ``p(q) = target`` by minimum-norm Gauss-Newton steps."""
-    q = q.copy()
-    lscale = float(np.max(chain.link_lengths))
-    for _ in range(iters):
-        gap = tip_position(chain.link_lengths, q) - target
-        if np.max(np.abs(gap)) < 1e-13 * lscale:
-            return q
-        jac = tip_jacobian(chain.link_lengths, q)
-        step = np.linalg.lstsq(jac, -gap, rcond=None)[0]
-        norm = float(np.max(np.abs(step)))
-        if norm > 0.5:
-            step *= 0.5 / norm
-        q = q + step
-    gap = tip_position(chain.link_lengths, q) - target
-    return q if np.max(np.abs(gap)) < 1e-10 * lscale else None
-
-
-@dataclass(frozen=True)
-class _Solve:
-    q: FloatArray
-    force: FloatArray
-    residual: float
-    converged: bool
-    iterations: int
-
-
-def _newton(
-    chain: Chain,
-    target: FloatArray,
-    q_start: FloatArray,
-    force_start: FloatArray | None = None,
-    *,
-    max_iter: int = 60,
-    max_step: float = 0.5,
-) -> _Solve:
-    """Damped Newton on the KKT system with a backtracking line search on ``|R|^2``.
-
-    Stops after one full correction past the first residual under :data:`NEWTON_TOL`
-    (the residual alone is a step short of the accuracy Newton can give).
-    """
-    q = np.asarray(q_start, dtype=float).copy()
-    force = _multiplier(chain, q) if force_start is None else np.asarray(force_start, dtype=float).copy()
-    n = q.size
-    r, scaled = _residual(chain, q, force, target)
-    kscale, lscale = _scales(chain)
-    weights = np.concatenate([np.full(n, 1.0 / kscale), np.full(2, 1.0 / lscale)])
-    it = 0
-    for it in range(1, max_iter + 1):  # noqa: B007 - the count is reported
-        jac = tip_jacobian(chain.link_lengths, q)
-        kkt = np.zeros((n + 2, n + 2))
-        kkt[:n, :n] = _hessian(chain, q, force)
-        kkt[:n, n:] = -jac.T
-        kkt[n:, :n] = jac
-        try:
-            step = np.linalg.solve(kkt, -r)
-        except np.linalg.LinAlgError:
-            step = np.linalg.lstsq(kkt, -r, rcond=None)[0]
-        if not np.all(np.isfinite(step)):
-            break
-        if scaled < NEWTON_TOL:  # converged: one last full correction, kept unless it hurts
-            r_new, s_new = _residual(chain, q + step[:n], force + step[n:], target)
-            if s_new <= max(scaled, NEWTON_TOL):
-                q, force, r, scaled = q + step[:n], force + step[n:], r_new, s_new
-            break
-        big = float(np.max(np.abs(step[:n])))
-        t = min(1.0, max_step / big) if big > 0 else 1.0
-        merit = float(np.sum((r * weights) ** 2))
-        for _ in range(12):
-            q_new, f_new = q + t * step[:n], force + t * step[n:]
-            r_new, s_new = _residual(chain, q_new, f_new, target)
-            if float(np.sum((r_new * weights) ** 2)) < (1 - 1e-4 * t) * merit or s_new < NEWTON_TOL:
-                break
-            t *= 0.5
-        else:
-            break
-        q, force, r, scaled = q_new, f_new, r_new, s_new
-    else:
-        it = max_iter
-    return _Solve(q, force, scaled, scaled < NEWTON_TOL, it)
-
-
-def _null_space(jac: FloatArray) -> FloatArray:
-    _, s, vt = np.linalg.svd(jac)
-    rank = int(np.sum(s > 1e-10 * max(float(s[0]) if s.size else 0.0, 1e-300)))
-    return np.asarray(vt[rank:].T, dtype=float)
-
-
-def _stability(chain: Chain, q: FloatArray, force: FloatArray) -> tuple[int, float, FloatArray]:
-    """Index, smallest eigenvalue and its eigenvector (in ``q``) of the reduced Hessian."""
-    jac = tip_jacobian(chain.link_lengths, q)
-    z = _null_space(jac)
-    if z.shape[1] == 0:
-        return 0, float("nan"), np.zeros(q.size)
-    reduced = z.T @ _hessian(chain, q, force) @ z
-    values, vectors = np.linalg.eigh(0.5 * (reduced + reduced.T))
-    kscale, _ = _scales(chain)
-    index = int(np.sum(values < -EIG_TOL * kscale))
-    return index, float(values[0]), np.asarray(z @ vectors[:, 0], dtype=float)
-
-
-def _sensitivity(
-    chain: Chain,
-    q: FloatArray,
-    force: FloatArray,
-    dp: FloatArray,
-) -> tuple[FloatArray, FloatArray]:
-    """``(dq, dF)`` per unit tip motion ``dp : (2,)`` from the KKT sensitivity system."""
-    n = q.size
-    jac = tip_jacobian(chain.link_lengths, q)
-    kkt = np.zeros((n + 2, n + 2))
-    kkt[:n, :n] = _hessian(chain, q, force)
-    kkt[:n, n:] = -jac.T
-    kkt[n:, :n] = jac
-    rhs = np.concatenate([np.zeros(n), dp])
-    try:
-        sol = np.linalg.solve(kkt, rhs)
-    except np.linalg.LinAlgError:
-        return np.full(n, np.nan), np.full(2, np.nan)
-    return sol[:n], sol[n:]
-
-
-def _equilibrium(chain: Chain, solve: _Solve, target: FloatArray) -> Equilibrium:
-    index, min_eig, _ = _stability(chain, solve.q, solve.force)
-    _, dforce = _sensitivity(chain, solve.q, solve.force, np.array([1.0, 0.0]))
-    stiffness = float(dforce[0])
-    if float(np.max(np.abs(tip_jacobian(chain.link_lengths, solve.q)[0]))) <= 1e-13 * float(
-        np.max(chain.link_lengths)
-    ):
-        stiffness = math.inf  # dx/dq = 0: a chain straight along x does not shorten to first order
-    q = solve.q.copy()
-    q.setflags(write=False)
-    return Equilibrium(
-        chain=chain,
-        joint_angles=q,
-        tip=target.copy(),
-        force=solve.force.copy(),
-        loading="position",
-        residual=float(solve.residual),
-        index=index,
-        min_eigenvalue=min_eig,
-        tangent_stiffness=stiffness,
-    )
-
-
-def _normalised(chain: Chain, q: FloatArray) -> FloatArray | None:
-    """Wrap passive joints into ``q0 +- pi``; None if an elastic joint is beyond half a turn."""
-    d = q - chain.initial_angles
-    wrapped = (d + np.pi) % (2 * np.pi) - np.pi
-    passive = chain.joint_stiffness == 0
-    if np.any(np.abs(d[~passive]) > np.pi + 1e-9):
-        return None
-    d = np.where(passive, wrapped, d)
-    return np.asarray(chain.initial_angles + d, dtype=float)
-
-
-def _distance(chain: Chain, a: FloatArray, b: FloatArray) -> float:
-    d = a - b
-    passive = chain.joint_stiffness == 0
-    d = np.where(passive, (d + np.pi) % (2 * np.pi) - np.pi, d)
-    return float(np.max(np.abs(d)))
-
-
-def _target(chain: Chain, dx: object, dy: object) -> FloatArray:
-    """The held tip point, validated: finite and reachable."""
+def held_tip(chain: Chain, dx: object, dy: object) -> FloatArray:
+    """The held tip point ``(x0 - dx, y0 + dy)``, validated: finite and reachable."""
     values = []
     for name, value in (("dx", dx), ("dy", dy)):
         values.append(as_scalar(name, value))
@@ -358,7 +164,7 @@ def _target(chain: Chain, dx: object, dy: object) -> FloatArray:
     reach = float(np.hypot(*target))
     lengths = chain.link_lengths
     inner = max(0.0, 2 * float(np.max(lengths)) - float(np.sum(lengths)))
-    if reach > chain.total_length * (1 + 1e-12) or reach < inner * (1 - 1e-12):
+    if reach > chain.total_length * (1 + REACH_SLACK) or reach < inner * (1 - REACH_SLACK):
         name, value = ("dx", values[0]) if values[1] == 0 else ("dy", values[1])
         raise InputError(
             name,
@@ -367,6 +173,58 @@ def _target(chain: Chain, dx: object, dy: object) -> FloatArray:
             f"(the chain reaches distances {inner:.6g} to {chain.total_length:.6g})",
         )
     return target
+
+
+def normalised(chain: Chain, q: FloatArray) -> FloatArray | None:
+    """``q`` in the search domain: passive joints wrapped into ``q0 +- pi``.
+
+    None if an elastic joint is wound more than half a turn (beyond :data:`DOMAIN_SLACK`).
+    """
+    d = q - chain.initial_angles
+    passive = chain.joint_stiffness == 0
+    if np.any(np.abs(d[~passive]) > np.pi + DOMAIN_SLACK):
+        return None
+    d = np.where(passive, wrap_angle(d), d)
+    return np.asarray(chain.initial_angles + d, dtype=float)
+
+
+def equilibrium_at(chain: Chain, q: FloatArray, force: FloatArray, target: FloatArray) -> Equilibrium:
+    """The :class:`~stiffchain.results.Equilibrium` of ``q : (n,)`` under tip force ``(2,)``
+    with the tip held at ``target``: residual, index, smallest reduced eigenvalue and the
+    tangent stiffness ``d fx / d x`` at fixed ``y``."""
+    residual = reference.residual(chain, q, force, target)[1]
+    index, min_eig, _ = reference.stability(chain, q, force)
+    _, dforce = reference.sensitivity(chain, q, force, np.array([1.0, 0.0]))
+    stiffness = float(dforce[0])
+    if float(np.max(np.abs(tip_jacobian(chain.link_lengths, q)[0]))) <= ALONG_X * float(
+        np.max(chain.link_lengths)
+    ):
+        stiffness = math.inf  # dx/dq = 0: a chain straight along x does not shorten to first order
+    angles = q.copy()
+    angles.setflags(write=False)
+    return Equilibrium(
+        chain=chain,
+        joint_angles=angles,
+        tip=target.copy(),
+        force=force.copy(),
+        loading="position",
+        residual=float(residual),
+        index=index,
+        min_eigenvalue=min_eig,
+        tangent_stiffness=stiffness,
+    )
+
+
+def polish(
+    chain: Chain, target: FloatArray, q: FloatArray, force: FloatArray | None = None
+) -> Equilibrium | None:
+    """The equilibrium Newton reaches from ``q`` with the tip at ``target``, in the search
+    domain (:func:`normalised`); None if Newton fails or the state is outside the domain."""
+    solve = reference.newton(chain, target, q, force)
+    if not solve.converged:
+        return None
+    qn = normalised(chain, solve.q)
+    return None if qn is None else equilibrium_at(chain, qn, solve.force, target)
 
 
 def _at_full_reach(chain: Chain, target: FloatArray) -> bool:
@@ -388,35 +246,15 @@ def equilibrium_near(chain: Chain, q: ArrayLike, *, dx: float, dy: float = 0.0) 
     >>> round(-e.fx, 8)  # eq. 1 with k = L = 1: 2 q / sin(q) at q = 0.3
     2.03031802
     """
-    target = _target(chain, dx, dy)
+    target = held_tip(chain, dx, dy)
     start = as_vector("q", q, chain.n)
-    solve = _newton(chain, target, start)
+    solve = reference.newton(chain, target, start)
     if not solve.converged:
         raise ConvergenceError(f"Newton did not converge at dx={dx}, dy={dy}: residual {solve.residual:.3g}")
-    return _equilibrium(chain, solve, target)
+    return equilibrium_at(chain, solve.q, solve.force, target)
 
 
 # --------------------------------------------------------------------------- reduced coordinates
-
-
-def _ik_tail(chain: Chain, head: FloatArray, target: FloatArray, elbow: int) -> FloatArray | None:
-    """Complete ``head`` (the first ``n - 2`` angles) with the two-link inverse kinematics."""
-    lengths = chain.link_lengths
-    n = chain.n
-    theta = np.cumsum(head)
-    base = np.array([np.dot(lengths[: n - 2], np.cos(theta)), np.dot(lengths[: n - 2], np.sin(theta))])
-    last = float(theta[-1]) if head.size else 0.0
-    d = target - base
-    a, b = float(lengths[n - 2]), float(lengths[n - 1])
-    c = (float(d @ d) - a * a - b * b) / (2 * a * b)
-    if abs(c) > 1 + 1e-12:
-        return None
-    qn = elbow * math.acos(min(1.0, max(-1.0, c)))
-    t1 = math.atan2(d[1], d[0]) - math.atan2(b * math.sin(qn), a + b * math.cos(qn))
-    q = np.concatenate([head, [t1 - last, qn]])
-    for i in (n - 2, n - 1):
-        q[i] = chain.initial_angles[i] + (q[i] - chain.initial_angles[i] + np.pi) % (2 * np.pi) - np.pi
-    return q
 
 
 def _loops(chain: Chain, head: FloatArray, target: FloatArray, samples: int) -> list[list[FloatArray]]:
@@ -464,24 +302,24 @@ def _loops(chain: Chain, head: FloatArray, target: FloatArray, samples: int) -> 
     t = np.linspace(-np.pi, np.pi, samples, endpoint=False)
     loops: list[list[FloatArray]] = []
 
-    def config(u: float, elbow: int) -> FloatArray | None:
-        angle = psi + u - before  # relative angle of link m
-        angle = chain.initial_angles[m] + (angle - chain.initial_angles[m] + np.pi) % (2 * np.pi) - np.pi
-        return _ik_tail(chain, np.concatenate([head, [angle]]), target, elbow)
+    def configs(u: FloatArray, elbow: FloatArray | float) -> list[FloatArray]:
+        # link m at angle psi + u (absolute), relative to the link before it; IK for the rest
+        angle = wrap_angle(psi + u - before, chain.initial_angles[m])
+        heads = np.concatenate([np.broadcast_to(head, (u.size, m)), angle[:, None]], axis=1)
+        q = inverse_kinematics(lengths, heads, target, elbow, chain.initial_angles)
+        return list(q[np.isfinite(q[:, -1])])
 
     if full:
         for elbow in (1, -1):
-            pts = [config(float(u), elbow) for u in t]
-            loops.append([p for p in pts if p is not None])
+            loops.append(configs(t, elbow))
     for centre, half in arcs:
-        pts = [config(centre - half * math.cos(float(s)), 1 if math.sin(float(s)) >= 0 else -1) for s in t]
-        loops.append([p for p in pts if p is not None])
+        loops.append(configs(centre - half * np.cos(t), np.where(np.sin(t) >= 0, 1.0, -1.0)))
     return [lp for lp in loops if len(lp) >= 3]
 
 
 def _loop_extrema(chain: Chain, loop: list[FloatArray]) -> list[FloatArray]:
     """Configurations at the discrete local extrema of the energy around a closed loop."""
-    e = np.array([strain_energy(chain, q) for q in loop])
+    e = np.array([chain.strain_energy(q) for q in loop])
     prev, nxt = np.roll(e, 1), np.roll(e, -1)
     spread = float(np.max(e) - np.min(e))
     if spread <= 1e-14 * float(np.max(np.abs(e))):
@@ -545,7 +383,7 @@ def _reduced_seeds(chain: Chain, target: FloatArray, samples: int, outer: int) -
                     continue
                 best, best_d = None, np.inf
                 for q2, g2 in nodes[corner]:
-                    dist = _distance(chain, q, q2)
+                    dist = joint_distance(chain, q, q2)
                     if dist < best_d:
                         best, best_d = g2, dist
                 if best is not None and best_d < 4 * step + 0.5:
@@ -561,12 +399,11 @@ def _reduced_seeds(chain: Chain, target: FloatArray, samples: int, outer: int) -
 
 
 def _two_link(chain: Chain, target: FloatArray) -> list[FloatArray]:
-    out = []
-    for elbow in (1, -1):
-        q = _ik_tail(chain, np.zeros(0), target, elbow)
-        if q is not None:
-            out.append(q)
-    return out
+    """Both elbow solutions of a two-link chain (the reachable ones)."""
+    q = inverse_kinematics(
+        chain.link_lengths, np.zeros((2, 0)), target, np.array([1.0, -1.0]), chain.initial_angles
+    )
+    return list(q[np.isfinite(q[:, -1])])
 
 
 def _multistart_seeds(
@@ -590,7 +427,7 @@ def _multistart_seeds(
     raw.extend(chain.initial_angles + rng.uniform(-np.pi, np.pi, n) for _ in range(starts))
     seeds = []
     for q in raw:
-        proj = _project(chain, q, target)
+        proj = project_to_tip(chain.link_lengths, q, target)
         if proj is not None:
             seeds.append(proj)
     return seeds
@@ -640,7 +477,7 @@ def all_equilibria(
     >>> [(e.shape, e.index, round(-e.fx, 2)) for e in found.equilibria]
     [('U', 0, 1.0), ('U', 0, 1.0), ('Z', 1, 3.0), ('Z', 1, 3.0)]
     """
-    target = _target(chain, dx, dy)
+    target = held_tip(chain, dx, dy)
     if samples is None:
         samples = {4: 360, 5: 180}.get(chain.n, 1440)
     if outer is None:
@@ -689,15 +526,14 @@ def all_equilibria(
 
     def settle(q: FloatArray) -> None:
         nonlocal failed
-        solve = _newton(chain, target, q)
+        solve = reference.newton(chain, target, q)
         if not solve.converged:
             failed += 1
             return
-        qn = _normalised(chain, solve.q)
-        if qn is None or any(_distance(chain, qn, e.joint_angles) < SAME_TOL for _, e in found):
+        qn = normalised(chain, solve.q)
+        if qn is None or any(joint_distance(chain, qn, e.joint_angles) < SAME_TOL for _, e in found):
             return
-        solve = _Solve(qn, solve.force, _residual(chain, qn, solve.force, target)[1], True, solve.iterations)
-        found.append((strain_energy(chain, qn), _equilibrium(chain, solve, target)))
+        found.append((chain.strain_energy(qn), equilibrium_at(chain, qn, solve.force, target)))
 
     for q in seeds:
         settle(q)

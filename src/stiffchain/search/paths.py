@@ -23,23 +23,17 @@ from scipy.optimize import minimize
 from stiffchain.critical.modes import critical_force
 from stiffchain.errors import ConvergenceError, InputError
 from stiffchain.model.chain import Chain, as_scalar, as_vector
-from stiffchain.model.kinematics import tip_jacobian, tip_position
+from stiffchain.model.kinematics import joint_distance, project_to_tip, tip_jacobian, tip_position
 from stiffchain.model.reach import pinned_base_shortening
 from stiffchain.results import Branch, Equilibrium, Event
+from stiffchain.search import reference
 from stiffchain.search.equilibria import (
     Method,
-    _distance,
-    _equilibrium,
-    _newton,
-    _normalised,
-    _project,
-    _residual,
-    _sensitivity,
-    _Solve,
-    _stability,
-    _target,
     all_equilibria,
-    strain_energy,
+    equilibrium_at,
+    held_tip,
+    normalised,
+    polish,
 )
 
 __all__ = [
@@ -99,7 +93,7 @@ class Hysteresis:
         return tuple(e for e in (*self.loading.events, *self.unloading.events) if e.kind == "jump")
 
 
-def _track(
+def track_branch(
     chain: Chain,
     start: Equilibrium,
     dx_to: float,
@@ -125,22 +119,22 @@ def _track(
         dx_new = dx_to if abs(dx_to - dx_now - h) < done else dx_now + h
         accepted = None
         try:
-            target = _target(chain, dx_new, dy)
+            target = held_tip(chain, dx_new, dy)
         except InputError:
             target = None
         if target is not None:
             q, f = current.joint_angles, current.force
-            dq, dfo = _sensitivity(chain, q, f, target - current.tip)
+            dq, dfo = reference.sensitivity(chain, q, f, target - current.tip)
             if np.all(np.isfinite(dq)) and float(np.max(np.abs(dq))) < 0.5:
                 q_pred, f_pred = q + dq, f + dfo
             else:
                 q_pred, f_pred = q.copy(), f.copy()
-            solve = _newton(chain, target, q_pred, f_pred, max_iter=25, max_step=0.2)
+            solve = reference.newton(chain, target, q_pred, f_pred, max_iter=25, max_step=0.2)
             if solve.converged:
-                moved = _distance(chain, solve.q, q_pred)
-                scale = _distance(chain, q_pred, q)
+                moved = joint_distance(chain, solve.q, q_pred)
+                scale = joint_distance(chain, q_pred, q)
                 if moved <= max(2e-2, 0.5 * scale):
-                    cand = _equilibrium(chain, solve, target)
+                    cand = equilibrium_at(chain, solve.q, solve.force, target)
                     if not require_stable or cand.stable:
                         accepted = cand
         if accepted is None:
@@ -154,7 +148,7 @@ def _track(
 
 
 def _same(chain: Chain, a: Equilibrium, b: Equilibrium) -> bool:
-    return _distance(chain, a.joint_angles, b.joint_angles) < 1e-5
+    return joint_distance(chain, a.joint_angles, b.joint_angles) < 1e-5
 
 
 def _check_values(dx_values: ArrayLike, name: str = "dx_values") -> FloatArray:
@@ -165,8 +159,8 @@ def _check_values(dx_values: ArrayLike, name: str = "dx_values") -> FloatArray:
 
 
 def _energy_after(chain: Chain, start: Equilibrium, dx: float, dy: float) -> float:
-    reached, _ = _track(chain, start, dx, dy, require_stable=False)
-    return math.inf if reached is None else strain_energy(chain, reached.joint_angles)
+    reached, _ = track_branch(chain, start, dx, dy, require_stable=False)
+    return math.inf if reached is None else chain.strain_energy(reached.joint_angles)
 
 
 def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: Method = "reduced") -> Branch:
@@ -219,20 +213,20 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
         if _singular(chain, a):
             # the tip at the edge of reach (a straight chain at dx = 0): no branch passes
             # through this point; the minimum leaves it on the branch of b (followed back)
-            near, _ = _track(chain, b, a.dx + 1e-3 * (b.dx - a.dx), dy, require_stable=True)
+            near, _ = track_branch(chain, b, a.dx + 1e-3 * (b.dx - a.dx), dy, require_stable=True)
             events.append(_branching_event(_at_critical_force(chain, a), near or b))
             continue
         current = a
-        reached, last = _track(chain, current, b.dx, dy, require_stable=True)
+        reached, last = track_branch(chain, current, b.dx, dy, require_stable=True)
         if reached is None:  # the minimum loses stability on the way: branching or a fold?
             good, bad = _stable_end(chain, last, b.dx, dy)
             target = jump_target(chain, good, bad, dy, method)
-            if _distance(chain, good.joint_angles, target.joint_angles) < BRANCHING_DISTANCE:
+            if joint_distance(chain, good.joint_angles, target.joint_angles) < BRANCHING_DISTANCE:
                 events.append(_branching_event(good, target))
                 current = target
-                reached, _ = _track(chain, current, b.dx, dy, require_stable=True)
+                reached, _ = track_branch(chain, current, b.dx, dy, require_stable=True)
         if reached is not None and not _same(chain, reached, b) and reached.stable:
-            e_r, e_b = strain_energy(chain, reached.joint_angles), strain_energy(chain, b.joint_angles)
+            e_r, e_b = chain.strain_energy(reached.joint_angles), chain.strain_energy(b.joint_angles)
             if abs(e_r - e_b) <= TIE_TOL * max(abs(e_b), kscale):
                 points[i + 1] = b = reached  # an equally low minimum (a mirror image) continues the path
         if reached is not None and _same(chain, reached, b):
@@ -245,10 +239,10 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
             mid = 0.5 * (lo + hi)
             ea, eb = _energy_after(chain, left, mid, dy), _energy_after(chain, right, mid, dy)
             if ea <= eb:
-                reached_a, _ = _track(chain, left, mid, dy, require_stable=False)
+                reached_a, _ = track_branch(chain, left, mid, dy, require_stable=False)
                 left, lo = (reached_a if reached_a is not None else left), mid
             else:
-                reached_b, _ = _track(chain, right, mid, dy, require_stable=False)
+                reached_b, _ = track_branch(chain, right, mid, dy, require_stable=False)
                 right, hi = (reached_b if reached_b is not None else right), mid
         events.append(
             Event(
@@ -272,8 +266,8 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
 def _base_event(chain: Chain, a: Equilibrium, b: Equilibrium, x_base: float, dy: float) -> Event:
     """The ``jump`` of the global minimum where the tip passes a pinned base."""
     gap = 1e-7 * chain.total_length
-    before, _ = _track(chain, a, x_base - math.copysign(gap, b.dx - a.dx), dy, require_stable=False)
-    after, _ = _track(chain, b, x_base + math.copysign(gap, b.dx - a.dx), dy, require_stable=False)
+    before, _ = track_branch(chain, a, x_base - math.copysign(gap, b.dx - a.dx), dy, require_stable=False)
+    after, _ = track_branch(chain, b, x_base + math.copysign(gap, b.dx - a.dx), dy, require_stable=False)
     left, right = before or a, after or b
     return Event(
         "jump",
@@ -294,7 +288,7 @@ def _stable_end(chain: Chain, last: Equilibrium, dx_to: float, dy: float) -> tup
     good, bad = last, dx_to
     while abs(bad - good.dx) > JUMP_TOL * chain.total_length:
         mid = 0.5 * (good.dx + bad)
-        got, _ = _track(
+        got, _ = track_branch(
             chain,
             good,
             mid,
@@ -315,8 +309,7 @@ def _at_critical_force(chain: Chain, point: Equilibrium) -> Equilibrium:
     if not chain.is_straight or np.any(point.joint_angles != 0):
         return point
     force = np.array([-critical_force(chain), 0.0])
-    residual = _residual(chain, point.joint_angles, force, point.tip)[1]
-    return _equilibrium(chain, _Solve(point.joint_angles, force, residual, True, 0), point.tip)
+    return equilibrium_at(chain, np.asarray(point.joint_angles, dtype=float), force, point.tip)
 
 
 def _branching_event(good: Equilibrium, target: Equilibrium) -> Event:
@@ -335,7 +328,7 @@ def _shape_event(chain: Chain, a: Equilibrium, b: Equilibrium, dy: float) -> Eve
     """Bisect the shape change between two points of one branch."""
     left, right = a, b
     while abs(right.dx - left.dx) > JUMP_TOL * chain.total_length:
-        mid, _ = _track(chain, left, 0.5 * (left.dx + right.dx), dy, require_stable=False)
+        mid, _ = track_branch(chain, left, 0.5 * (left.dx + right.dx), dy, require_stable=False)
         if mid is None:
             break
         if mid.shape == left.shape:
@@ -347,8 +340,8 @@ def _shape_event(chain: Chain, a: Equilibrium, b: Equilibrium, dy: float) -> Eve
 
 def _descend(chain: Chain, start: Equilibrium, dx: float, dy: float) -> Equilibrium | None:
     """Stable equilibrium reached by lowering the energy from a point past a fold."""
-    target = _target(chain, dx, dy)
-    _, _, vector = _stability(chain, start.joint_angles, start.force)
+    target = held_tip(chain, dx, dy)
+    _, _, vector = reference.stability(chain, start.joint_angles, start.force)
     grad = (
         chain.joint_stiffness * (start.joint_angles - chain.initial_angles)
         - tip_jacobian(chain.link_lengths, start.joint_angles).T @ start.force
@@ -357,7 +350,7 @@ def _descend(chain: Chain, start: Equilibrium, dx: float, dy: float) -> Equilibr
     for sign in (1.0, -1.0):
         if float(np.dot(vector, grad)) * sign > 1e-14 * float(np.max(chain.joint_stiffness)):
             continue  # this side climbs
-        q_start = _project(chain, start.joint_angles + sign * 0.05 * vector, target)
+        q_start = project_to_tip(chain.link_lengths, start.joint_angles + sign * 0.05 * vector, target)
         if q_start is None:
             continue
 
@@ -365,7 +358,7 @@ def _descend(chain: Chain, start: Equilibrium, dx: float, dy: float) -> Equilibr
             return np.asarray(tip_position(chain.link_lengths, q) - target, dtype=float)
 
         res = minimize(
-            lambda q: strain_energy(chain, q),
+            chain.strain_energy,
             q_start,
             jac=lambda q: chain.joint_stiffness * (q - chain.initial_angles),
             constraints=[
@@ -374,13 +367,9 @@ def _descend(chain: Chain, start: Equilibrium, dx: float, dy: float) -> Equilibr
             method="SLSQP",
             options={"ftol": 1e-14, "maxiter": 500},
         )
-        solve = _newton(chain, target, np.asarray(res.x, dtype=float))
-        qn = _normalised(chain, solve.q) if solve.converged else None
-        if qn is not None:
-            residual = _residual(chain, qn, solve.force, target)[1]
-            eq = _equilibrium(chain, _Solve(qn, solve.force, residual, True, solve.iterations), target)
-            if eq.stable:
-                results.append(eq)
+        eq = polish(chain, target, np.asarray(res.x, dtype=float))
+        if eq is not None and eq.stable:
+            results.append(eq)
     if not results:
         return None
     # the lowest; mirror images (equal energies past a pitchfork) in a fixed order of the angles
@@ -388,7 +377,7 @@ def _descend(chain: Chain, start: Equilibrium, dx: float, dy: float) -> Equilibr
     return min(
         results,
         key=lambda e: (
-            round(strain_energy(chain, e.joint_angles) / kscale, 10),
+            round(chain.strain_energy(e.joint_angles) / kscale, 10),
             tuple(np.round(e.joint_angles, 6)),
         ),
     )
@@ -409,11 +398,11 @@ def jump_target(chain: Chain, fold: Equilibrium, dx_past: float, dy: float, meth
             if _same(chain, e, descended):
                 return e
         return descended
-    e_fold = strain_energy(chain, fold.joint_angles)
-    below = [e for e in found.stable if strain_energy(chain, e.joint_angles) < e_fold]
+    e_fold = chain.strain_energy(fold.joint_angles)
+    below = [e for e in found.stable if chain.strain_energy(e.joint_angles) < e_fold]
     if not below:
         raise ConvergenceError(f"no stable equilibrium to jump to at dx={dx_past}")
-    return max(below, key=lambda e: strain_energy(chain, e.joint_angles))  # nearest energy below
+    return max(below, key=lambda e: chain.strain_energy(e.joint_angles))  # nearest energy below
 
 
 def followed_path(
@@ -462,18 +451,22 @@ def followed_path(
         current = found.stable[0]
         if direction == "loading":
             # the state reached from the unloaded chain: Newton from the projected unloaded shape
-            current = min(found.stable, key=lambda e: _distance(chain, e.joint_angles, chain.initial_angles))
-            projected = _project(chain, chain.initial_angles.copy(), _target(chain, values[0], dy))
+            current = min(
+                found.stable, key=lambda e: joint_distance(chain, e.joint_angles, chain.initial_angles)
+            )
+            projected = project_to_tip(
+                chain.link_lengths, chain.initial_angles, held_tip(chain, values[0], dy)
+            )
             if projected is not None:
-                solve = _newton(chain, _target(chain, values[0], dy), projected)
-                qn = _normalised(chain, solve.q) if solve.converged else None
+                solve = reference.newton(chain, held_tip(chain, values[0], dy), projected)
+                qn = normalised(chain, solve.q) if solve.converged else None
                 if qn is not None:
-                    near = [e for e in found.stable if _distance(chain, e.joint_angles, qn) < 1e-6]
+                    near = [e for e in found.stable if joint_distance(chain, e.joint_angles, qn) < 1e-6]
                     current = near[0] if near else current
     else:
         current = start
         if abs(current.dx - values[0]) > 1e-12 * chain.total_length:
-            reached, _ = _track(chain, current, float(values[0]), dy, require_stable=True)
+            reached, _ = track_branch(chain, current, float(values[0]), dy, require_stable=True)
             if reached is None:
                 raise InputError("start", start.dx, f"cannot be followed to dx={values[0]}")
             current = reached
@@ -501,12 +494,12 @@ def followed_path(
                 points.append(current)
                 continue
         while True:
-            reached, last = _track(chain, current, float(d), dy, require_stable=True)
+            reached, last = track_branch(chain, current, float(d), dy, require_stable=True)
             if reached is not None:
                 break
             good, bad = _stable_end(chain, last, float(d), dy)
             target = jump_target(chain, good, bad, dy, method)
-            if _distance(chain, good.joint_angles, target.joint_angles) < BRANCHING_DISTANCE:
+            if joint_distance(chain, good.joint_angles, target.joint_angles) < BRANCHING_DISTANCE:
                 events.append(_branching_event(good, target))
             else:
                 events.append(
@@ -544,7 +537,9 @@ def _singular(chain: Chain, point: Equilibrium) -> bool:
 def _nearest_first(chain: Chain, e: Equilibrium, ref: Equilibrium) -> tuple[float, tuple[float, ...]]:
     """Sort key: distance from ``ref``; equally distant states (mirror images) in a fixed
     order of their joint angles, not in the order rounding happens to give."""
-    return round(_distance(chain, e.joint_angles, ref.joint_angles), 6), tuple(np.round(e.joint_angles, 6))
+    return round(joint_distance(chain, e.joint_angles, ref.joint_angles), 6), tuple(
+        np.round(e.joint_angles, 6)
+    )
 
 
 def _landed(events: Sequence[Event], point: Equilibrium) -> bool:
@@ -595,7 +590,7 @@ def hysteresis(
     top = as_scalar("dx_max", dx_max)
     if top == 0:
         raise InputError("dx_max", dx_max, "must be nonzero")
-    _target(chain, top, dy)
+    held_tip(chain, top, dy)
     if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 2:
         raise InputError("points", points, "must be a whole number >= 2")
     grid = np.linspace(0.0, top, int(points))
@@ -641,7 +636,7 @@ def hysteresis(
     if -bound <= work < 0:  # a rounding-level negative is 0, not an energy gained
         work = 0.0
     drops = sum(
-        strain_energy(chain, e.point.joint_angles) - strain_energy(chain, e.target.joint_angles)
+        chain.strain_energy(e.point.joint_angles) - chain.strain_energy(e.target.joint_angles)
         for e in (*load.events, *back.events)
         if e.kind == "jump" and e.point and e.target
     )
