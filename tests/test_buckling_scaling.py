@@ -48,20 +48,20 @@ def test_buckling_scales_with_k_over_l(method: str) -> None:
             assert other.status == base.status
             assert_allclose(other.forces, base.forces * f, rtol=RTOL)
             for a, b in zip(base.modes, other.modes, strict=True):
-                assert (b.shape, b.half_waves, b.stability_index, b.sign_pattern) == (
+                assert (b.shape, b.half_waves, b.index, b.sign_pattern) == (
                     a.shape,
                     a.half_waves,
-                    a.stability_index,
+                    a.index,
                     a.sign_pattern,
                 )
                 assert_allclose(b.joint_angles, a.joint_angles, atol=1e-9)
                 assert_allclose(b.energy_factor, a.energy_factor * f, rtol=RTOL)
-                assert_allclose(b.tip_reaction, a.tip_reaction * f, rtol=1e-8, atol=1e-9 * a.force * f)
+                assert_allclose(b.tip_reaction, a.tip_reaction * f, rtol=1e-8, atol=1e-9 * a.load * f)
                 assert_allclose(
                     b.postbuckling_slope,
                     a.postbuckling_slope * f / cl,
                     rtol=1e-8,
-                    atol=1e-9 * abs(a.force) * f / cl,
+                    atol=1e-9 * abs(a.load) * f / cl,
                 )
 
 
@@ -76,7 +76,7 @@ def test_sensitivities_and_tolerance_band_scale() -> None:
             (other,) = force_sensitivities(other_chain)
             f = ck / cl
             assert other.repeated == base.repeated
-            assert_allclose(other.force, base.force * f, rtol=RTOL)
+            assert_allclose(other.load, base.load * f, rtol=RTOL)
             assert_allclose(
                 other.d_stiffness,
                 base.d_stiffness / cl,

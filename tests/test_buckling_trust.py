@@ -67,10 +67,10 @@ def assert_kept_promise(chain: Chain, method: str) -> tuple[int, int]:
     for i, mode in enumerate(result.modes):
         if i in flagged:
             continue
-        assert np.isfinite(mode.force) and mode.force > 0
-        below = exact_count_below(chain, mode.force * (1 - CLAIM))
-        above = exact_count_below(chain, mode.force * (1 + CLAIM))
-        assert below <= i < above, (chain, method, i, mode.force, mode.residual, below, above)
+        assert np.isfinite(mode.load) and mode.load > 0
+        below = exact_count_below(chain, mode.load * (1 - CLAIM))
+        above = exact_count_below(chain, mode.load * (1 + CLAIM))
+        assert below <= i < above, (chain, method, i, mode.load, mode.residual, below, above)
     return len(result.modes) - len(flagged), len(flagged)
 
 
@@ -105,7 +105,7 @@ def test_dense_never_returns_minus_inf_or_negative_forces() -> None:
     assert result.status == 1 and "mode 2 of 2 not resolved" in result.message
     assert np.isnan(result.forces[1]) and result.forces[0] == pytest.approx(1e-8, rel=1e-12)
     unresolved = result.modes[1]
-    assert not unresolved.stable and unresolved.stability_index == -1 and unresolved.shape == "unresolved"
+    assert not unresolved.stable and unresolved.index == -1 and unresolved.shape == "unresolved"
     assert "dense" not in buckling(F3_CHAINS[2]).message  # structured flags; no advice to use dense
 
 
@@ -158,7 +158,7 @@ def test_dense_agrees_with_structured_on_moderate_random_chains() -> None:
         assert dense.status == structured.status == 0
         assert_allclose(dense.forces, structured.forces, rtol=1e-10)
         for d, s in zip(dense.modes, structured.modes, strict=True):
-            assert d.shape == s.shape and d.stability_index == s.stability_index
+            assert d.shape == s.shape and d.index == s.index
 
 
 def test_dense_cli_reports_unresolved_modes_without_a_traceback(capsys: pytest.CaptureFixture[str]) -> None:

@@ -129,10 +129,10 @@ def test_structured_agrees_with_dense(chain: Chain) -> None:
     dense = buckling(chain, modes=modes, method="dense")
     assert_allclose(structured.forces, dense.forces, rtol=1e-10)
     for s, d in zip(structured.modes, dense.modes, strict=True):
-        gap = np.abs(np.delete(dense.forces, list(dense.forces).index(d.force)) - d.force)
-        if gap.size == 0 or gap.min() > 1e-6 * d.force:  # simple eigenvalue: same vector
+        gap = np.abs(np.delete(dense.forces, list(dense.forces).index(d.load)) - d.load)
+        if gap.size == 0 or gap.min() > 1e-6 * d.load:  # simple eigenvalue: same vector
             assert_allclose(abs(s.joint_angles @ d.joint_angles), 1.0, atol=1e-7)
-        assert_allclose(s.energy_factor, s.force, rtol=1e-10)
+        assert_allclose(s.energy_factor, s.load, rtol=1e-10)
 
 
 @settings(max_examples=20, deadline=None)
@@ -143,7 +143,7 @@ def test_mode_satisfies_equilibrium_and_constraint(chain: Chain) -> None:
     q = mode.joint_angles
     theta = np.cumsum(q)
     lhs = chain.joint_stiffness * q
-    rhs_theta = mode.force * chain.link_lengths * theta + mode.tip_reaction * chain.link_lengths
+    rhs_theta = mode.load * chain.link_lengths * theta + mode.tip_reaction * chain.link_lengths
     rhs = np.cumsum(rhs_theta[::-1])[::-1]
     scale = np.abs(lhs).max()
     assert_allclose(lhs, rhs, atol=1e-9 * scale)

@@ -26,7 +26,7 @@ def test_two_link_critical_force_eq2(method: str, k: float, length: float) -> No
 def test_three_link_u_and_z_forces_eq16_eq20(method: str, k: float, length: float) -> None:
     result = buckling(Chain([length] * 3, [0.0, k, k]), method=method)
     u, z = result.modes
-    assert_allclose([u.force, z.force], [k / length, 3 * k / length], rtol=1e-13)
+    assert_allclose([u.load, z.load], [k / length, 3 * k / length], rtol=1e-13)
     assert (u.shape, z.shape) == ("U", "Z")
     # the paper's configurations (phi, -phi, -phi) and (phi, -3 phi, 3 phi)
     assert_allclose(u.joint_angles / u.joint_angles[0], [1, -1, -1], atol=1e-12)
@@ -45,12 +45,12 @@ TABLE_3 = [  # force, shape, energy factor as printed; the Z force is printed as
 def test_four_link_table_3(method: str) -> None:
     result = buckling(load_model("paper-four-link").chain, method=method)
     for mode, (force, shape, factor) in zip(result.modes, TABLE_3, strict=True):
-        assert_allclose(mode.force, force, atol=5e-5)
+        assert_allclose(mode.load, force, atol=5e-5)
         assert_allclose(mode.energy_factor, factor, atol=5e-5)
         assert mode.shape == shape
     # the printed 3.5199 is off by 4e-4: a misprint, the energy factor is right
-    assert abs(result.modes[2].force - 3.5199) > 3e-4
-    assert [m.stability_index for m in result.modes] == [0, 1, 2]
+    assert abs(result.modes[2].load - 3.5199) > 3e-4
+    assert [m.index for m in result.modes] == [0, 1, 2]
     # Table 3 names the shapes by joint-angle signs (case 2, q1 > 0): U +---, ZU +--+, Z +-+-
     assert [m.sign_pattern for m in result.modes] == ["+---", "+--+", "+-+-"]
 

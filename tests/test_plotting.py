@@ -131,7 +131,7 @@ def test_mode_shapes_label_every_mode() -> None:
     plot_mode_shapes(result, ax=ax)
     texts = " ".join(t.get_text() for t in ax.texts)
     for mode in result.modes:
-        assert f"{mode.force:.4f}" in texts and mode.shape in texts
+        assert f"{mode.load:.4f}" in texts and mode.shape in texts
     drawn = [line for line in ax.get_lines() if line.get_xdata().size == 5]
     assert len(drawn) == 3
     # linearised modes: every tip sits on its axis (the roller)

@@ -147,7 +147,7 @@ def test_mode_shapes_use_the_units_of_the_other_plots_of_the_chain() -> None:
         ax = plot_mode_shapes(result, ax=Figure().add_subplot())
         texts = [t.get_text() for t in ax.texts]
         for mode, text in zip(result.modes, texts, strict=True):
-            assert f"P = {mode.force / units.force:.4f} ${units.force_symbol}$" in text
+            assert f"P = {mode.load / units.force:.4f} ${units.force_symbol}$" in text
         assert units.length_symbol in ax.get_xlabel()
 
 

@@ -189,16 +189,16 @@ def test_report_numbers_equal_the_api(full_report: tuple[Path, object, list[str]
     result = buckling(load_model("paper-four-link").chain)
     for mode in result.modes:
         row = rows[("table3", f"{mode.shape}: axial force F_x L/k")]
-        assert float(row["computed"]) == mode.force
+        assert float(row["computed"]) == mode.load
         assert float(row["paper"]) == PAPER[f"table3_force_{mode.shape}"].value
     dense = buckling(load_model("paper-four-link").chain, method="dense")
     for i, mode in enumerate(dense.modes, 1):
-        assert float(rows[("table2", f"eigenvalue #{i} (dense, B^-1 A)")]["computed"]) == -1.0 / mode.force
+        assert float(rows[("table2", f"eigenvalue #{i} (dense, B^-1 A)")]["computed"]) == -1.0 / mode.load
         assert rows[("table2", f"eigenvalue #{i} (dense, B^-1 A)")]["agree"] == "true"
     assert rows[("table3", "Z: axial force F_x L/k")]["agree"] == "false"  # the misprint
     three = buckling(load_model("paper-three-link").chain)
     row = rows[("fig05", "U critical force F^U L/k (buckling analysis)")]
-    assert float(row["computed"]) == three.modes[0].force
+    assert float(row["computed"]) == three.modes[0].load
     table = _rows(out / "table3.csv")
     assert [r["shape"] for r in table] == ["U", "ZU", "Z"]
     assert [r["sign_pattern"] for r in table] == ["+---", "+--+", "+-+-"]  # Table 3, case 2

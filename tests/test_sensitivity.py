@@ -59,8 +59,8 @@ def test_euler_homogeneity() -> None:
     """P(k, L) is homogeneous of degree 1 in k and -1 in L: sum k dP/dk = P, sum L dP/dL = -P."""
     chain = Chain([1.0, 0.8, 1.2, 0.9, 1.1], [2.0, 1.0, 0.5, 1.5, 1.0])
     for s in force_sensitivities(chain, modes=None):
-        assert_allclose(chain.joint_stiffness @ s.d_stiffness, s.force, rtol=1e-12)
-        assert_allclose(chain.link_lengths @ s.d_length, -s.force, rtol=1e-12)
+        assert_allclose(chain.joint_stiffness @ s.d_stiffness, s.load, rtol=1e-12)
+        assert_allclose(chain.link_lengths @ s.d_length, -s.load, rtol=1e-12)
 
 
 def test_tolerance_band_contains_perturbed_chains() -> None:

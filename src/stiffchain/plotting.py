@@ -549,7 +549,7 @@ def plot_mode_shapes(
         ax.text(
             total * 1.06,
             offset,
-            f"mode {i + 1}: {mode.shape}\nP = {mode.force / force:.4f} ${units.force_symbol}$\n"
+            f"mode {i + 1}: {mode.shape}\nP = {mode.load / force:.4f} ${units.force_symbol}$\n"
             f"{'stable' if mode.stable else 'unstable'}",
             va="center",
             fontsize=8,

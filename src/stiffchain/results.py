@@ -18,7 +18,8 @@ Conventions (the README states the same):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import dataclass
 from enum import IntEnum
 from typing import Literal
 
@@ -29,9 +30,10 @@ from stiffchain.model.chain import Chain
 from stiffchain.model.kinematics import unloaded_tip
 from stiffchain.model.shapes import shape_label, sign_pattern
 
-__all__ = ["EVENT_KINDS", "Branch", "Equilibrium", "Event", "Loading", "Outcome", "Status"]
+__all__ = ["EVENT_KINDS", "Branch", "Equilibrium", "Event", "Loading", "Outcome", "Status", "deprecated_name"]
 
 FloatArray = NDArray[np.float64]
+SIGNS_SHOWN = 24  # characters of a sign pattern a one-line repr shows (an ellipsis marks the cut)
 Loading = Literal["position", "roller", "free"]
 EventKind = Literal["bifurcation", "fold", "stability_change", "shape_change", "quasi_buckling", "jump"]
 EVENT_KINDS: tuple[str, ...] = (
@@ -55,15 +57,25 @@ class Status(IntEnum):
                          (far from the guess, so possibly another branch; a mode above the
                          residual limit; a path that stopped short of its end; a search that
                          may have missed an equilibrium)
+    2       TURNED_BACK  a path traced as far as its branch goes: the branch turned back
+                         past its start, so it never reaches the requested end (``message``
+                         says where); the points are checked, the end was not reached
     ======  ===========  =================================================================
     """
 
     SUCCESS = 0
     UNCERTAIN = 1
+    TURNED_BACK = 2
 
 
 class Outcome:
-    """What every result offers beside its numbers: ``status``, ``message`` and ``success``."""
+    """What every result offers beside its numbers: ``status``, ``message`` and ``success``.
+
+    The result contract of stiffchain: every result type derives from this class and has a
+    ``status`` (:class:`Status`), a ``message`` saying what the method has to say, and
+    :attr:`success`.  Results are frozen dataclasses; those that hold arrays compare by
+    identity (``eq=False``: ``a == a``, hashable) and print as a one-line summary.
+    """
 
     status: Status
     message: str
@@ -74,8 +86,22 @@ class Outcome:
         return self.status == Status.SUCCESS
 
 
+def deprecated_name(owner: str, old: str, new: str) -> None:
+    """Warn that ``owner.old`` is now ``owner.new`` (old names work for one more release)."""
+    warnings.warn(
+        f"{owner}.{old} is deprecated and will be removed in the next release: use {owner}.{new}",
+        DeprecationWarning,
+        stacklevel=3,
+    )
+
+
+def _as_status(result: Outcome) -> None:
+    """Store ``result.status`` as a :class:`Status` (solvers may pass a plain 0 or 1)."""
+    object.__setattr__(result, "status", Status(result.status))
+
+
 @dataclass(frozen=True, eq=False)
-class Equilibrium:
+class Equilibrium(Outcome):
     """One checked equilibrium of a chain under a tip loading.
 
     Attributes
@@ -98,9 +124,9 @@ class Equilibrium:
         Smallest eigenvalue of the reduced Hessian (``nan`` if not computed).
     tangent_stiffness : float
         ``d fx / d x`` at fixed ``y`` (``nan`` if not computed).
-    status : int
-        0 = converged near the starting guess; 1 = converged, but far from the guess
-        (possibly on another branch: ``message`` says how far).
+    status : Status
+        ``SUCCESS`` = converged near the starting guess; ``UNCERTAIN`` = converged, but far
+        from the guess (possibly on another branch: ``message`` says how far).
     message : str
         What the solver has to say about this point.
     """
@@ -114,16 +140,19 @@ class Equilibrium:
     index: int
     min_eigenvalue: float = float("nan")
     tangent_stiffness: float = float("nan")
-    status: int = 0
+    status: Status = Status.SUCCESS
     message: str = "converged"
+
+    def __post_init__(self) -> None:
+        _as_status(self)
 
     def __repr__(self) -> str:
         """One line: where, what force, how stable (the chain and arrays are left out)."""
         return (
             f"Equilibrium(n={self.chain.n}, loading={self.loading!r}, dx={_g(self.dx)}, "
             f"dy={_g(self.dy)}, fx={_g(self.fx)}, fy={_g(self.fy)}, index={self.index}, "
-            f"shape={self.shape!r}, signs={self.sign_pattern!r}, residual={self.residual:.2g}, "
-            f"status={self.status})"
+            f"shape={self.shape!r}, signs={_short(self.sign_pattern, SIGNS_SHOWN)!r}, "
+            f"residual={self.residual:.2g}, status={int(self.status)})"
         )
 
     @property
@@ -209,14 +238,15 @@ def _lateral(points: FloatArray, interior: FloatArray) -> FloatArray:
     return np.asarray((interior - points[0]) @ normal, dtype=float)
 
 
-@dataclass(frozen=True)
-class Event:
+@dataclass(frozen=True, eq=False)
+class Event(Outcome):
     """Something that happens on a path, located and refined.
 
     ``kind`` is one of :data:`EVENT_KINDS`; ``dx`` and ``fx`` locate it; ``point`` is the
     refined equilibrium there (for a ``jump``: the point jumped from); ``detail`` says
     what changed, e.g. ``"index 0 -> 1"`` or ``"U -> Z"``; ``target`` is the point jumped
-    to (``jump`` only).
+    to (``jump`` only); ``status`` is ``UNCERTAIN`` when the refinement did not converge
+    (``message`` says so and the location is the best bracket end).
     """
 
     kind: EventKind
@@ -225,22 +255,46 @@ class Event:
     point: Equilibrium | None = None
     detail: str = ""
     target: Equilibrium | None = None
+    status: Status = Status.SUCCESS
+    message: str = "located"
+
+    def __post_init__(self) -> None:
+        _as_status(self)
 
     def __repr__(self) -> str:
-        return f"Event({self.kind!r}, dx={_g(self.dx)}, fx={_g(self.fx)}, detail={self.detail!r})"
+        """One line: kind, where, what changed (and the status when it is not a success)."""
+        doubt = "" if self.success else f", status={int(self.status)}, message={_short(self.message)!r}"
+        return f"Event({self.kind!r}, dx={_g(self.dx)}, fx={_g(self.fx)}, detail={self.detail!r}{doubt})"
 
     def to_dict(self) -> dict[str, object]:
         """Plain data for JSON output."""
         return {"kind": self.kind, "dx": self.dx, "fx": self.fx, "detail": self.detail}
 
 
-@dataclass(frozen=True)
-class Branch:
+@dataclass(frozen=True, eq=False)
+class Branch(Outcome):
     """A path of equilibria, in the order traced, with its events.
 
-    ``label`` names it (e.g. ``"U+"``, ``"straight"``, ``"global minimum"``); ``mode`` is
-    the buckling mode it started from (1-based, ``None`` otherwise) and ``sign`` the sign
-    of that mode; ``status`` 0 = traced to the end, otherwise ``message`` says why not.
+    Attributes
+    ----------
+    points : tuple of Equilibrium
+        In the order traced.
+    events : tuple of Event
+    label : str
+        Names it (e.g. ``"U+"``, ``"straight"``, ``"global minimum"``).
+    mode : int or None
+        The buckling mode it started from (1-based), ``None`` otherwise; ``sign`` the sign
+        of that mode.
+    status : Status
+        ``SUCCESS`` = traced to the end; otherwise ``message`` says why not.
+    steps, newton_iterations : int
+        Work counts.
+    targets : tuple of int
+        Indices into ``points`` of the requested control values, hit exactly
+        (:func:`stiffchain.continuation.trace_path`); empty when none were asked for.
+    trace : tuple of Branch
+        For a followed history (:func:`stiffchain.continuation.curve`): every branch traced
+        on the way, in order; empty otherwise.
     """
 
     points: tuple[Equilibrium, ...]
@@ -248,11 +302,26 @@ class Branch:
     label: str = ""
     mode: int | None = None
     sign: int = 0
-    status: int = 0
+    status: Status = Status.SUCCESS
     message: str = "completed"
     steps: int = 0
     newton_iterations: int = 0
-    extra: dict[str, object] = field(default_factory=dict)
+    targets: tuple[int, ...] = ()
+    trace: tuple[Branch, ...] = ()
+
+    def __post_init__(self) -> None:
+        _as_status(self)
+
+    @property
+    def extra(self) -> dict[str, object]:
+        """Deprecated: ``{"targets": ..., "trace": ...}``; use :attr:`targets` and :attr:`trace`."""
+        deprecated_name("Branch", "extra", "targets / Branch.trace")
+        out: dict[str, object] = {}
+        if self.targets:
+            out["targets"] = list(self.targets)
+        if self.trace:
+            out["trace"] = self.trace
+        return out
 
     def __repr__(self) -> str:
         """One line: label, how many points over which shortenings, the events, the status."""
@@ -264,7 +333,7 @@ class Branch:
         kinds = ", ".join(e.kind for e in self.events) or "none"
         return (
             f"Branch({self.label!r}, {len(self.points)} points{span}, events: {kinds}, "
-            f"status={self.status}, message={_short(self.message)!r})"
+            f"status={int(self.status)}, message={_short(self.message)!r})"
         )
 
     def array(self, name: str) -> FloatArray:
@@ -282,7 +351,7 @@ class Branch:
             "label": self.label,
             "mode": self.mode,
             "sign": self.sign,
-            "status": self.status,
+            "status": int(self.status),
             "message": self.message,
             "points": [p.to_dict() for p in self.points],
             "events": [e.to_dict() for e in self.events],

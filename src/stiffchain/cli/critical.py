@@ -168,8 +168,8 @@ def _table(name: str, result: Any, sens: Any) -> str:
         shape = m.shape if len(m.shape) <= 10 else f"{m.half_waves} waves"
         signs = m.sign_pattern if chain.n <= 10 else "..."
         lines.append(
-            f"{i:>4}  {m.force:>16.10g}  {m.energy_factor:>16.10g}  {shape:<10} {signs:<10} "
-            f"{'yes' if m.stable else 'no':<6} {m.stability_index:>5}  {m.postbuckling_slope:>10.4g}"
+            f"{i:>4}  {m.load:>16.10g}  {m.energy_factor:>16.10g}  {shape:<10} {signs:<10} "
+            f"{'yes' if m.stable else 'no':<6} {m.index:>5}  {m.postbuckling_slope:>10.4g}"
             + ("" if m.residual <= RESIDUAL_LIMIT else "  unresolved")
         )
     lines.append("")

@@ -12,7 +12,7 @@ One front door, :func:`buckling`, with two methods:
     (eq. 33-34), ``P = -1/lambda``; O(n^3) time and O(n^2) memory, kept as the
     reference.  For a free tip the same recipe is applied with ``B = K`` (no border).
 
-Sign convention: a mode's ``force`` is the magnitude ``P > 0`` of the compressive tip
+Sign convention: a mode's ``load`` is the magnitude ``P > 0`` of the compressive tip
 load; the tip force applied to the chain is ``(-P, tip_reaction)`` in the base frame,
 so the linearised equilibrium reads ``K q = P C^T M C q + f_y S_0``.
 """
@@ -33,6 +33,7 @@ from stiffchain.linalg.lanczos import inner, largest_eigenpairs
 from stiffchain.model.chain import Chain
 from stiffchain.model.limits import DENSE_MAX_LINKS, MEMORY_LIMIT
 from stiffchain.model.shapes import half_wave_runs, label_of_runs, sign_pattern
+from stiffchain.results import SIGNS_SHOWN, Outcome, Status, deprecated_name
 
 __all__ = [
     "BucklingMode",
@@ -46,19 +47,19 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 Method = Literal["structured", "dense"]
-RESIDUAL_LIMIT = 1e-8  # relative error bound above which a mode counts as unresolved (status 1)
+RESIDUAL_LIMIT = 1e-8  # relative error bound above which a mode counts as unresolved (UNCERTAIN)
 DENSE_LIMIT = 200  # below this many reduced coordinates "structured" forms H densely
 
 
-@dataclass(frozen=True)
-class BucklingMode:
+@dataclass(frozen=True, eq=False)
+class BucklingMode(Outcome):
     """One eigen-force of a straight chain and the equilibrium that branches off there.
 
     Attributes
     ----------
-    force : float
-        Magnitude of the compressive tip load at which the mode appears; ``nan`` when the
-        method returned no positive finite value for it (the result's status is then 1).
+    load : float
+        Magnitude ``P`` of the compressive tip load at which the mode appears; ``nan`` when
+        the method returned no positive finite value for it.
     joint_angles : (n,)
         Mode shape in relative joint angles, unit Euclidean norm, sign fixed so that the
         first clearly non-zero entry is positive.
@@ -66,43 +67,78 @@ class BucklingMode:
         Lateral tip force ``f_y`` of the mode at that scaling (0 for a free tip).
     energy_factor : float
         Rayleigh quotient ``sum k q^2 / sum L theta^2`` (eq. 39), computed from
-        ``joint_angles``; it equals ``force`` up to the residual.
+        ``joint_angles``; it equals ``load`` up to the residual.
     shape : str
         Shape label (:mod:`stiffchain.model.shapes`); ``half_waves`` counts the half-waves.
-    stability_index : int
+    index : int
         Unstable directions of the post-buckling equilibrium near the bifurcation
         under a dead tip load (0 = stable): the modes below it plus its own direction
-        when the bifurcation is subcritical; -1 (unknown) when ``force`` is ``nan``.
+        when the bifurcation is subcritical; -1 (unknown) when ``load`` is ``nan``.  The
+        same name and meaning as :attr:`stiffchain.results.Equilibrium.index`.
     postbuckling_slope : float
         Initial slope ``dP/d(delta_x)`` of the post-buckling branch (shortening
         ``delta_x``); positive = stable-symmetric (supercritical) bifurcation.
     residual : float
-        Bound on the relative error of ``force``: the residual of the mode against the
+        Bound on the relative error of ``load``: the residual of the mode against the
         symmetric flexibility operator relative to its eigenvalue (for ``"dense"``, at
         least the eigenvalue's condition estimate too).  Above ``RESIDUAL_LIMIT`` the
         mode is unresolved.
+    status : Status
+        ``SUCCESS`` for a resolved mode; ``UNCERTAIN`` when ``load`` is ``nan`` or
+        ``residual`` is above ``RESIDUAL_LIMIT`` (derived, not passed).
+    message : str
+        Says which (derived).
     """
 
-    force: float
+    load: float
     joint_angles: FloatArray
     tip_reaction: float
     energy_factor: float
     shape: str
     half_waves: int
-    stability_index: int
+    index: int
     postbuckling_slope: float
     residual: float
+    status: Status = field(init=False)
+    message: str = field(init=False)
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.load):
+            status, message = Status.UNCERTAIN, "unresolved: no positive finite eigen-force"
+        elif not self.residual <= RESIDUAL_LIMIT:
+            status = Status.UNCERTAIN
+            message = f"unresolved: relative error bound {self.residual:.3g} above {RESIDUAL_LIMIT:g}"
+        else:
+            status, message = Status.SUCCESS, "resolved"
+        object.__setattr__(self, "status", status)
+        object.__setattr__(self, "message", message)
 
     def __repr__(self) -> str:
+        """One line: load, shape, signs, stability, residual (the angles are left out)."""
+        signs = self.sign_pattern
+        signs = signs if len(signs) <= SIGNS_SHOWN else f"{signs[: SIGNS_SHOWN - 1]}…"
         return (
-            f"BucklingMode(force={self.force:.6g}, shape={self.shape!r}, signs={self.sign_pattern!r}, "
-            f"stable={self.stable}, residual={self.residual:.2g})"
+            f"BucklingMode(load={self.load:.6g}, shape={self.shape!r}, "
+            f"signs={signs!r}, stable={self.stable}, "
+            f"residual={self.residual:.2g}, status={int(self.status)})"
         )
+
+    @property
+    def force(self) -> float:
+        """Deprecated name of :attr:`load` (``force`` is the tip force vector elsewhere)."""
+        deprecated_name("BucklingMode", "force", "load")
+        return self.load
+
+    @property
+    def stability_index(self) -> int:
+        """Deprecated name of :attr:`index` (one name for the stability index everywhere)."""
+        deprecated_name("BucklingMode", "stability_index", "index")
+        return self.index
 
     @property
     def stable(self) -> bool:
         """Whether the equilibrium just after buckling into this mode is stable."""
-        return self.stability_index == 0
+        return self.index == 0
 
     @property
     def link_angles(self) -> FloatArray:
@@ -117,12 +153,12 @@ class BucklingMode:
     def to_dict(self, *, per_joint: bool = True) -> dict[str, object]:
         """Plain-data form for the CLI's JSON output; ``per_joint=False`` leaves out angles and signs."""
         out: dict[str, object] = {
-            "force": self.force,
+            "force": self.load,
             "energy_factor": self.energy_factor,
             "shape": self.shape,
             "half_waves": self.half_waves,
             "stable": self.stable,
-            "stability_index": self.stability_index,
+            "stability_index": self.index,
             "postbuckling_slope": self.postbuckling_slope,
             "tip_reaction": self.tip_reaction,
             "residual": self.residual,
@@ -133,37 +169,45 @@ class BucklingMode:
         return out
 
 
-@dataclass(frozen=True)
-class BucklingResult:
-    """Modes of a straight chain, ordered by force, with the work it took."""
+@dataclass(frozen=True, eq=False)
+class BucklingResult(Outcome):
+    """Modes of a straight chain, ordered by load, with the work it took.
+
+    ``status`` is ``UNCERTAIN`` when a mode is unresolved (``message`` names it);
+    ``operator_products`` counts the products with the flexibility operator and ``solver``
+    names the eigensolver that ran.
+    """
 
     chain: Chain
     method: str
     modes: tuple[BucklingMode, ...]
     total_modes: int
-    status: int = 0
+    status: Status = Status.SUCCESS
     message: str = "converged"
     operator_products: int = 0
     solver: str = field(default="")
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", Status(self.status))
 
     def __repr__(self) -> str:
         """One line: the chain's size, the modes found, the critical force, the status."""
         critical = f"{self.critical_force:.6g}" if self.modes else "none"
         return (
             f"BucklingResult(n={self.chain.n}, method={self.method!r}, modes={len(self.modes)} of "
-            f"{self.total_modes}, critical_force={critical}, status={self.status}, "
+            f"{self.total_modes}, critical_force={critical}, status={int(self.status)}, "
             f"message={self.message[:80]!r})"
         )
 
     @property
     def critical_force(self) -> float:
         """The smallest eigen-force: the buckling load."""
-        return self.modes[0].force
+        return self.modes[0].load
 
     @property
     def forces(self) -> FloatArray:
         """Eigen-forces ``(modes,)`` in ascending order."""
-        return np.array([m.force for m in self.modes])
+        return np.array([m.load for m in self.modes])
 
     @property
     def max_residual(self) -> float:
@@ -218,7 +262,7 @@ def buckling(chain: Chain, *, modes: int | None = None, method: Method = "struct
     The paper's four-link chain (section 4.2, Table 3):
 
     >>> result = buckling(Chain.uniform(4, length=1.0, stiffness=1.0))
-    >>> [round(m.force, 4) for m in result.modes]
+    >>> [round(m.load, 4) for m in result.modes]
     [0.924, 2.3057, 3.5203]
     >>> [m.shape for m in result.modes]
     ['U', 'ZU', 'Z']
@@ -269,7 +313,7 @@ def buckling(chain: Chain, *, modes: int | None = None, method: Method = "struct
         method=method,
         modes=described,
         total_modes=total,
-        status=status,
+        status=Status(status),
         message=message,
         operator_products=products,
         solver=solver,
@@ -446,13 +490,13 @@ def _describe_modes(
         runs = half_wave_runs(lateral)
         out.append(
             BucklingMode(
-                force=float(force),
+                load=float(force),
                 joint_angles=q,
                 tip_reaction=tip_reaction,
                 energy_factor=energy_factor,
                 shape=label_of_runs(runs) if np.isfinite(force) else "unresolved",
                 half_waves=len(runs),
-                stability_index=lower + (1 if quartic < 0 else 0) if np.isfinite(force) else -1,
+                index=lower + (1 if quartic < 0 else 0) if np.isfinite(force) else -1,
                 postbuckling_slope=slope,
                 residual=float(residuals[i]),
             )

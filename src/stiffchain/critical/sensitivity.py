@@ -18,18 +18,20 @@ derivatives from the mode alone (no extra solve):
     {\\theta^T M \\theta},
 
 with ``M = diag(L)`` and ``f_y`` the tip reaction of the mode.  Repeated eigen-forces
-have no derivative (only directional ones); they are reported with ``status = 1``.
+have no derivative (only directional ones); they are reported with ``repeated`` set and
+``status = UNCERTAIN``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from stiffchain.critical.modes import BucklingMode, BucklingResult, Method, buckling
 from stiffchain.model.chain import Chain
+from stiffchain.results import Outcome, Status, deprecated_name
 
 __all__ = ["ModeSensitivity", "ToleranceBand", "force_sensitivities", "tolerance_band"]
 
@@ -37,14 +39,14 @@ FloatArray = NDArray[np.float64]
 REPEATED_GAP = 1e-8  # relative gap below which two eigen-forces count as repeated
 
 
-@dataclass(frozen=True)
-class ModeSensitivity:
+@dataclass(frozen=True, eq=False)
+class ModeSensitivity(Outcome):
     """Derivatives of one eigen-force.
 
     Attributes
     ----------
-    force : float
-        The eigen-force ``P``.
+    load : float
+        The eigen-force ``P`` (a load magnitude, as :attr:`BucklingMode.load`).
     d_stiffness : (n,)
         ``dP/dk_i`` for every joint (non-negative: stiffening never lowers ``P``).
     d_length : (n,)
@@ -52,19 +54,41 @@ class ModeSensitivity:
     repeated : bool
         True when the force is (numerically) repeated, so the derivatives are not
         defined; they are then those of the returned mode only.
+    status : Status
+        ``UNCERTAIN`` when ``repeated`` or the mode itself is unresolved (derived).
+    message : str
+        Says which (derived).
     """
 
-    force: float
+    load: float
     d_stiffness: FloatArray
     d_length: FloatArray
     repeated: bool
+    status: Status = field(init=False)
+    message: str = field(init=False)
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.load):
+            status, message = Status.UNCERTAIN, "the mode is unresolved: no derivatives"
+        elif self.repeated:
+            status, message = Status.UNCERTAIN, "repeated eigen-force: derivatives of the returned mode only"
+        else:
+            status, message = Status.SUCCESS, "simple eigen-force"
+        object.__setattr__(self, "status", status)
+        object.__setattr__(self, "message", message)
+
+    @property
+    def force(self) -> float:
+        """Deprecated name of :attr:`load`."""
+        deprecated_name("ModeSensitivity", "force", "load")
+        return self.load
 
     def __repr__(self) -> str:
         """One line: the force and the joint and link it is most sensitive to."""
         joint = int(np.argmax(np.abs(self.d_stiffness)))
         link = int(np.argmax(np.abs(self.d_length)))
         return (
-            f"ModeSensitivity(force={self.force:.6g}, {self.d_stiffness.size} joints, largest dP/dk at "
+            f"ModeSensitivity(load={self.load:.6g}, {self.d_stiffness.size} joints, largest dP/dk at "
             f"joint {joint + 1}: {self.d_stiffness[joint]:.4g}, largest |dP/dL| at link {link + 1}: "
             f"{self.d_length[link]:.4g}, repeated={self.repeated})"
         )
@@ -73,7 +97,7 @@ class ModeSensitivity:
         """Plain-data form for JSON output; ``per_joint=False`` keeps only the largest entries."""
         if per_joint:
             return {
-                "force": self.force,
+                "force": self.load,
                 "d_stiffness": self.d_stiffness.tolist(),
                 "d_length": self.d_length.tolist(),
                 "repeated": self.repeated,
@@ -81,7 +105,7 @@ class ModeSensitivity:
         joint = int(np.argmax(np.abs(self.d_stiffness)))
         link = int(np.argmax(np.abs(self.d_length)))
         return {
-            "force": self.force,
+            "force": self.load,
             "largest_d_stiffness": {"joint": joint + 1, "value": float(self.d_stiffness[joint])},
             "largest_d_length": {"link": link + 1, "value": float(self.d_length[link])},
             "repeated": self.repeated,
@@ -89,14 +113,14 @@ class ModeSensitivity:
 
 
 def mode_sensitivity(chain: Chain, mode: BucklingMode, repeated: bool = False) -> ModeSensitivity:
-    """Derivatives of ``mode.force`` with respect to every ``k_i`` and ``L_j``."""
+    """Derivatives of ``mode.load`` with respect to every ``k_i`` and ``L_j``."""
     q = mode.joint_angles
     theta = np.cumsum(q)
     lengths = chain.link_lengths
     norm = float(np.dot(lengths, theta**2))
     d_k = q**2 / norm
-    d_l = -(mode.force * theta**2 + 2.0 * mode.tip_reaction * theta) / norm
-    return ModeSensitivity(mode.force, d_k, d_l, repeated)
+    d_l = -(mode.load * theta**2 + 2.0 * mode.tip_reaction * theta) / norm
+    return ModeSensitivity(mode.load, d_k, d_l, repeated)
 
 
 def force_sensitivities(
@@ -122,26 +146,29 @@ def force_sensitivities(
     forces = solved.forces
     out = []
     for i, mode in enumerate(solved.modes):
-        gaps = np.abs(np.delete(forces, i) - mode.force)
-        repeated = bool(gaps.size and gaps.min() <= REPEATED_GAP * mode.force)
+        gaps = np.abs(np.delete(forces, i) - mode.load)
+        repeated = bool(gaps.size and gaps.min() <= REPEATED_GAP * mode.load)
         out.append(mode_sensitivity(chain, mode, repeated))
     return tuple(out)
 
 
 @dataclass(frozen=True)
-class ToleranceBand:
+class ToleranceBand(Outcome):
     """First-order bounds of the critical force when every parameter is uncertain.
 
     ``worst_low``/``worst_high`` take each parameter at the end of its tolerance that
     lowers/raises the force (a linear worst case); ``std`` is the first-order standard
     deviation for independent parameters with the tolerances read as standard
-    deviations.
+    deviations; ``status`` and ``message`` are those of the sensitivity of the first mode
+    it is built on.
     """
 
     nominal: float
     worst_low: float
     worst_high: float
     std: float
+    status: Status = Status.SUCCESS
+    message: str = "simple eigen-force"
 
 
 def tolerance_band(
@@ -175,4 +202,6 @@ def tolerance_band(
         ]
     )
     swing = float(np.abs(spread).sum())
-    return ToleranceBand(s.force, s.force - swing, s.force + swing, float(np.sqrt(np.sum(spread**2))))
+    return ToleranceBand(
+        s.load, s.load - swing, s.load + swing, float(np.sqrt(np.sum(spread**2))), s.status, s.message
+    )

@@ -16,7 +16,7 @@ The tip is a pin; its condition is
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal, get_args
 
 import numpy as np
@@ -98,7 +98,7 @@ def _check_magnitudes(name: str, values: FloatArray) -> None:
         )
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class Chain:
     """A serial chain of ``n`` rigid links and ``n`` elastic joints, validated on construction.
 
@@ -122,28 +122,37 @@ class Chain:
 
     link_lengths: FloatArray
     joint_stiffness: FloatArray
-    initial_angles: FloatArray = field(default=None)  # type: ignore[arg-type]
-    tip: TipCondition = "roller"
+    initial_angles: FloatArray
+    tip: TipCondition
 
-    def __post_init__(self) -> None:
-        lengths = as_vector("link_lengths", self.link_lengths, positive=True)
+    def __init__(
+        self,
+        link_lengths: ArrayLike,
+        joint_stiffness: ArrayLike,
+        initial_angles: ArrayLike | None = None,
+        tip: TipCondition = "roller",
+    ) -> None:
+        # written out (not the dataclass's own) so that callers may pass any array-like: the
+        # fields hold validated read-only float arrays
+        lengths = as_vector("link_lengths", link_lengths, positive=True)
         n = lengths.size
         if n == 0:
-            raise InputError("link_lengths", self.link_lengths, "a chain needs at least one link")
+            raise InputError("link_lengths", link_lengths, "a chain needs at least one link")
         check_links("link_lengths", n)
-        stiffness = as_vector("joint_stiffness", self.joint_stiffness, n, nonnegative=True)
+        stiffness = as_vector("joint_stiffness", joint_stiffness, n, nonnegative=True)
         _check_magnitudes("link_lengths", lengths)
         _check_magnitudes("joint_stiffness", stiffness)
-        if self.initial_angles is None:
-            angles = np.zeros(n)  # type: ignore[unreachable]
+        if initial_angles is None:
+            angles = np.zeros(n)
             angles.setflags(write=False)
         else:
-            angles = as_vector("initial_angles", self.initial_angles, n)
-        if self.tip not in TIP_CONDITIONS:
-            raise InputError("tip", self.tip, f"must be one of {', '.join(TIP_CONDITIONS)}")
+            angles = as_vector("initial_angles", initial_angles, n)
+        if tip not in TIP_CONDITIONS:
+            raise InputError("tip", tip, f"must be one of {', '.join(TIP_CONDITIONS)}")
         object.__setattr__(self, "link_lengths", lengths)
         object.__setattr__(self, "joint_stiffness", stiffness)
         object.__setattr__(self, "initial_angles", angles)
+        object.__setattr__(self, "tip", tip)
         self._check_not_a_mechanism()
 
     def _check_not_a_mechanism(self) -> None:
@@ -190,8 +199,8 @@ class Chain:
         """
         size = check_links("links", links)
 
-        def one(name: str, value: object, **sign: bool) -> float:
-            checked = as_vector(name, value, 1, **sign)  # type: ignore[arg-type]
+        def one(name: str, value: ArrayLike, **sign: bool) -> float:
+            checked = as_vector(name, value, 1, **sign)
             _check_magnitudes(name, checked)
             return float(checked[0])
 
@@ -201,7 +210,7 @@ class Chain:
         lengths = np.full(size, one("length", length, positive=True))
         if initial_angles is not None and np.ndim(initial_angles) == 0:
             initial_angles = np.full(size, as_vector("initial_angles", initial_angles, 1)[0])
-        return cls(lengths, k, initial_angles, tip)  # type: ignore[arg-type]
+        return cls(lengths, k, initial_angles, tip)
 
     @classmethod
     def from_lists(
@@ -212,7 +221,7 @@ class Chain:
         tip: TipCondition = "roller",
     ) -> Chain:
         """Build a chain from plain sequences (the arrays are validated and copied)."""
-        return cls(link_lengths, joint_stiffness, initial_angles, tip)  # type: ignore[arg-type]
+        return cls(link_lengths, joint_stiffness, initial_angles, tip)
 
     def _in_units(self, length: float, stiffness: float) -> Chain:
         """The same chain with lengths in units of ``length`` and stiffnesses in units of ``stiffness``.

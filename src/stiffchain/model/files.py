@@ -134,7 +134,7 @@ def build_chain(
     if tip not in TIP_CONDITIONS:
         raise InputError(named("tip"), tip, f"must be one of {', '.join(TIP_CONDITIONS)}")
     try:
-        return Chain(lengths_v, k, q0, tip)  # type: ignore[arg-type]
+        return Chain(lengths_v, k, q0, tip)
     except InputError as exc:
         key = {"link_lengths": "length" if uniform else "lengths", "joint_stiffness": "stiffness"}.get(
             exc.argument, exc.argument

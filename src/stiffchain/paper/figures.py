@@ -297,8 +297,8 @@ def step_fig5(rec: Recorder) -> None:
     chain = load_model("paper-three-link").chain
     result = buckling(chain)
     u, z = result.modes
-    rec.compare(compare("U critical force F^U L/k (buckling analysis)", "three_link_u", u.force))
-    rec.compare(compare("Z critical force F^Z L/k (buckling analysis)", "three_link_z", z.force))
+    rec.compare(compare("U critical force F^U L/k (buckling analysis)", "three_link_u", u.load))
+    rec.compare(compare("Z critical force F^Z L/k (buckling analysis)", "three_link_z", z.load))
     dx_max = 1.5
     phi_max = math.acos(1.0 - dx_max / 2.0)  # eq. 15's branch up to the same shortening
     exact = three_link_u_branch(np.linspace(1e-3, phi_max, 120), label="U exact (eq. 15)")
@@ -335,7 +335,7 @@ def step_fig5(rec: Recorder) -> None:
     ax.set_title("Fig. 5a: straight chain, branches U± (stable) and Z± (unstable)", fontsize=10)
     ax = axes[0, 1]
     eps = 0.05
-    imperfect = Chain([1.0] * 3, [0.0, 1.0, 1.0], [-eps, eps, eps])  # type: ignore[arg-type]
+    imperfect = Chain([1.0] * 3, [0.0, 1.0, 1.0], [-eps, eps, eps])
     path = _traced(rec, imperfect, dx_max, "trace:quasi-straight")
     rec.branches_csv("_quasi", [path])
     reference = Branch(points=straight_branch(chain, np.linspace(0.0, 1.0, 11)).points + exact.points)

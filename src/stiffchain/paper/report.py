@@ -278,7 +278,7 @@ def _equilibrium(chain: Chain, q: FloatArray, force: FloatArray, loading: Loadin
 
 
 def _two_link_chain(alpha: float, length: float, stiffness: float) -> Chain:
-    return Chain([length, length], [0.0, stiffness], [alpha, -2.0 * alpha])  # type: ignore[arg-type]
+    return Chain([length, length], [0.0, stiffness], [alpha, -2.0 * alpha])
 
 
 def two_link_branch(
@@ -350,7 +350,7 @@ def three_link_u_branch(
     pv = np.atleast_1d(np.asarray(phi, dtype=float))
     if np.any(np.abs(pv) < 1e-12) or np.any(np.abs(pv) >= math.pi):
         raise InputError("phi", pv.tolist(), "must be non-zero and below pi in magnitude")
-    chain = Chain([length] * 3, [0.0, stiffness, stiffness])  # type: ignore[arg-type]
+    chain = Chain([length] * 3, [0.0, stiffness, stiffness])
     force = stiffness * pv / (length * np.sin(pv))
     points = tuple(
         _equilibrium(chain, np.array([p, -p, -p]), np.array([-f, 0.0]), loading)

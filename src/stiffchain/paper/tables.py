@@ -82,9 +82,9 @@ def step_table2(rec: Recorder) -> None:
     for i, (md, ms, v, printed) in enumerate(
         zip(dense.modes, structured.modes, _table2_vectors(dense), TABLE2_VECTORS, strict=True), 1
     ):
-        lam = -1.0 / md.force
+        lam = -1.0 / md.load
         rec.compare(compare(f"eigenvalue #{i} (dense, B^-1 A)", f"table2_lambda_{i}", lam))
-        rec.compare(compare(f"eigenvalue #{i} (structured)", f"table2_lambda_{i}", -1.0 / ms.force))
+        rec.compare(compare(f"eigenvalue #{i} (structured)", f"table2_lambda_{i}", -1.0 / ms.load))
         err = float(np.max(np.abs(v - np.asarray(printed))))
         rec.compare(
             Comparison(
@@ -97,7 +97,7 @@ def step_table2(rec: Recorder) -> None:
             )
         )
         rows.append(
-            {"mode": i, "lambda": lam, "force": md.force, **{f"v{j}": float(x) for j, x in enumerate(v, 1)}}
+            {"mode": i, "lambda": lam, "force": md.load, **{f"v{j}": float(x) for j, x in enumerate(v, 1)}}
         )
     rec.csv("", rows)
     rec.note(
@@ -112,7 +112,7 @@ def step_table3(rec: Recorder) -> None:
     rows: list[dict[str, object]] = []
     for mode in result.modes:
         s = mode.shape
-        rec.compare(compare(f"{s}: axial force F_x L/k", f"table3_force_{s}", mode.force))
+        rec.compare(compare(f"{s}: axial force F_x L/k", f"table3_force_{s}", mode.load))
         rec.compare(compare(f"{s}: energy factor", f"table3_factor_{s}", mode.energy_factor))
         rec.compare(compare(f"{s}: stability", f"table3_stable_{s}", "stable" if mode.stable else "unstable"))
         signs = mode.sign_pattern
@@ -132,16 +132,16 @@ def step_table3(rec: Recorder) -> None:
                 "shape": s,
                 "sign_pattern": signs,
                 "paper_name": paper_shape_name(signs),
-                "force": mode.force,
+                "force": mode.load,
                 "energy_factor": mode.energy_factor,
                 "stable": mode.stable,
-                "stability_index": mode.stability_index,
+                "stability_index": mode.index,
                 "postbuckling_slope": mode.postbuckling_slope,
             }
         )
     z = next(m for m in result.modes if m.shape == "Z")
     rec.note(
-        f"The Z force is {z.force:.10f} k/L: the paper's 3.5199 is a misprint; its own energy factor "
+        f"The Z force is {z.load:.10f} k/L: the paper's 3.5199 is a misprint; its own energy factor "
         "3.5203 (which equals the force, eq. 38-39) confirms the value computed here."
     )
     fig, axes = new_figure(size=(7.5, 5.0))
