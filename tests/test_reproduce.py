@@ -171,6 +171,7 @@ def test_reproduce_everything(full_report: tuple[Path, object, list[str]]) -> No
     figures = result.figures  # type: ignore[attr-defined]
     assert [f.key for f in figures] == [s.key for s in STEPS]
     assert not result.failed, [(f.key, f.reason) for f in result.failed]  # type: ignore[attr-defined]
+    assert result.success and result.message == f"{len(STEPS)} steps written"  # type: ignore[attr-defined]
     for f in figures:
         assert f.status == "ok" and not f.reason, (f.key, f.reason)
         for name in (*f.images, *f.data):
@@ -241,6 +242,7 @@ def test_failing_step_is_reported_not_hidden(tmp_path: Path) -> None:
     result = reproduce(tmp_path / "rep", steps=[Step("bad", "Broken step", broken)], partial=True)
     (figure,) = result.figures
     assert figure.status == "failed" and "solver exploded" in figure.reason
+    assert not result.success and result.message == "failed: bad" and len(repr(result)) < 200
     assert "solver exploded" in (tmp_path / "rep" / "report.html").read_text(encoding="utf-8")
 
 

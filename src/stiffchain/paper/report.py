@@ -30,7 +30,7 @@ import base64
 import html
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -439,7 +439,6 @@ class FigureReport:
     notes: tuple[str, ...] = ()
     reason: str = ""
     seconds: float = 0.0
-    extra: dict[str, object] = field(default_factory=dict)
 
 
 def _fmt(value: object) -> str:

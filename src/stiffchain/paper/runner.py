@@ -57,6 +57,7 @@ from stiffchain.paper.figures import (
 from stiffchain.paper.recorder import Recorder
 from stiffchain.paper.report import Comparison, FigureReport, write_html
 from stiffchain.paper.tables import step_table1, step_table2, step_table3
+from stiffchain.results import Outcome, Status
 
 __all__ = ["MARKER", "STEPS", "Recorder", "ReproduceResult", "Step", "reproduce"]
 
@@ -65,14 +66,38 @@ BUILDING = ".stiffchain-building"  # marks a build folder (removed when the repo
 REPORT_NAME = "report.html"
 
 
-@dataclass(frozen=True)
-class ReproduceResult:
-    """What :func:`reproduce` wrote: the folder, one :class:`FigureReport` per step, the run time."""
+@dataclass(frozen=True, eq=False)
+class ReproduceResult(Outcome):
+    """What :func:`reproduce` wrote: the folder, one :class:`FigureReport` per step, the run time.
+
+    ``status`` is ``SUCCESS`` when every step ran and the report was put in place,
+    ``UNCERTAIN`` otherwise (``message`` names the failed steps; derived, not passed).
+    """
 
     out: Path
     figures: tuple[FigureReport, ...]
     seconds: float
     written: bool = True  # False: a step failed and the report was not put in place
+    status: Status = field(init=False)
+    message: str = field(init=False)
+
+    def __post_init__(self) -> None:
+        failed = [f.key for f in self.figures if f.status == "failed"]
+        if failed:
+            status, message = Status.UNCERTAIN, f"failed: {', '.join(failed)}"
+        elif not self.written:
+            status, message = Status.UNCERTAIN, "the report was not put in place"
+        else:
+            status, message = Status.SUCCESS, f"{len(self.figures)} steps written"
+        object.__setattr__(self, "status", status)
+        object.__setattr__(self, "message", message)
+
+    def __repr__(self) -> str:
+        """One line: where, how many steps, the status."""
+        return (
+            f"ReproduceResult(out={str(self.out)!r}, {len(self.figures)} steps, "
+            f"{self.seconds:.1f} s, status={int(self.status)}, message={self.message[:80]!r})"
+        )
 
     @property
     def report(self) -> Path:
