@@ -1,8 +1,60 @@
-"""The mechanics core: energy, gradient, Hessian and constraints of a loaded chain, Newton, stability."""
+"""The mechanics core: the loading seam, the potential, one Newton, one stability test, stiffness, landing.
+
+=======================  ===========================================================
+module                   what it holds
+=======================  ===========================================================
+``loading``              :class:`LoadCase` (tip condition, dead loads) and
+                         :class:`Potential` (energy, gradient, tridiagonal Hessian,
+                         constraint rows and values, the one residual norm)
+``newton``               :func:`newton` on a :class:`BorderedSystem` (e.g.
+                         :class:`KKTSystem`), step control in :class:`NewtonOptions`
+``stability``            :func:`classify`: index by Sylvester's law, smallest reduced
+                         eigenvalue, one neutral threshold
+``stiffness``            :func:`tip_stiffness`: the loaded Cartesian stiffness
+                         ``(J H^-1 J^T)^-1``; :func:`tangent_stiffness` its ``xx`` entry
+``landing``              :func:`land`: the stable state a snap lands on
+``equilibrium``          :func:`solve_equilibrium`, the front door (moving to
+                         continuation)
+``problem``              :class:`RollerProblem`, the roller chain's continuation problem
+=======================  ===========================================================
+"""
 
 from __future__ import annotations
 
 from stiffchain.mechanics.equilibrium import solve_equilibrium
-from stiffchain.mechanics.stability import StabilityReport, tangent_stiffness
+from stiffchain.mechanics.landing import Landing, LandingOptions, land
+from stiffchain.mechanics.loading import LinearConstraints, LoadCase, Potential, TipCondition, load_case
+from stiffchain.mechanics.newton import (
+    BorderedMatrix,
+    BorderedSystem,
+    KKTSystem,
+    NewtonOptions,
+    NewtonResult,
+    newton,
+)
+from stiffchain.mechanics.stability import Stability, StabilityReport, classify
+from stiffchain.mechanics.stiffness import TipStiffness, tangent_stiffness, tip_stiffness
 
-__all__ = ["StabilityReport", "solve_equilibrium", "tangent_stiffness"]
+__all__ = [
+    "BorderedMatrix",
+    "BorderedSystem",
+    "KKTSystem",
+    "Landing",
+    "LandingOptions",
+    "LinearConstraints",
+    "LoadCase",
+    "NewtonOptions",
+    "NewtonResult",
+    "Potential",
+    "Stability",
+    "StabilityReport",
+    "TipCondition",
+    "TipStiffness",
+    "classify",
+    "land",
+    "load_case",
+    "newton",
+    "solve_equilibrium",
+    "tangent_stiffness",
+    "tip_stiffness",
+]

@@ -21,7 +21,7 @@ with ``J_theta = dp/dtheta = [-L sin(theta); L cos(theta)]`` (one column per lin
     no constraint, a given force ``(fx, fy)``.
 
 Each Newton step solves the KKT matrix ``[[H, B^T], [B, 0]]`` (``H`` tridiagonal, ``B``
-the ``m x n`` constraint rows) by :func:`stiffchain.mechanics.stability.bordered_solve`: one
+the ``m x n`` constraint rows) by :func:`stiffchain.linalg.bordered.bordered_solve`: one
 tridiagonal factorisation and an ``m x m`` Schur complement, O(n).  The step is damped:
 the largest change of a link angle is limited and a backtracking line search on the
 dimensionless KKT residual (each joint's torque imbalance over its own stiffness
@@ -39,7 +39,7 @@ returned, flagged.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -50,21 +50,23 @@ from scipy.optimize import minimize
 from stiffchain.critical.modes import buckling
 from stiffchain.errors import ConvergenceError, InputError
 from stiffchain.linalg.flexibility import suffix_sums
-from stiffchain.mechanics.stability import bordered_solve, constraint_rows, lagrangian_hessian, stability
+from stiffchain.mechanics.loading import LoadCase, Potential, constraint_rows, lagrangian_hessian, load_case
+from stiffchain.mechanics.newton import KKTSystem, NewtonOptions, newton
+from stiffchain.mechanics.stability import stability
 from stiffchain.model.chain import Chain, as_vector
 from stiffchain.model.kinematics import absolute_angles, relative_angles, tip_position, unloaded_tip
-from stiffchain.results import Equilibrium
+from stiffchain.results import Equilibrium, Status
 
 __all__ = ["LOADINGS", "energy", "equilibrium_residual", "solve_equilibrium"]
 
 FloatArray = NDArray[np.float64]
 LoadingName = Literal["position", "roller", "free"]
 LOADINGS: tuple[str, ...] = ("position", "roller", "free")
-MAX_ANGLE_STEP = 0.5  # largest change of a link angle in one Newton step (rad)
+MAX_ANGLE_STEP = NewtonOptions.max_angle_step  # largest change of a link angle in one Newton step (rad)
 JUMP_RATIO = 4.0  # converged distance / first Newton step above which a point is flagged
 DESCENT_MAX_LINKS = 200  # the constrained descent (SLSQP, dense) is refused beyond this size
 DESCENT_OFFSET = 0.05  # rad: the largest link rotation of the start off an unstable equilibrium
-POLISH_STEP = 1e-8  # a last correction moving link ends by at most this (of the length) is converged
+POLISH_STEP = NewtonOptions.settled_step  # a last correction moving link ends by at most this is the last
 
 
 def energy(chain: Chain, q: ArrayLike) -> float:
@@ -77,125 +79,56 @@ def energy(chain: Chain, q: ArrayLike) -> float:
 
 
 def equilibrium_residual(chain: Chain, theta: FloatArray, force: FloatArray) -> FloatArray:
-    """``dV/dtheta = D^T K (D theta - q0) - J_theta^T F``, ``(n,)``: zero at equilibrium."""
-    q = theta.copy()
-    q[1:] -= theta[:-1]
-    w = chain.joint_stiffness * (q - chain.initial_angles)
-    grad = w.copy()
-    grad[:-1] -= w[1:]
-    lengths = chain.link_lengths
-    out: FloatArray = grad - lengths * (-np.sin(theta) * force[0] + np.cos(theta) * force[1])
-    return out
+    """``dV/dtheta = D^T K (D theta - q0) - J_theta^T F``, ``(n,)``: zero at equilibrium.
+
+    ``force`` is the total tip force; this is :meth:`Potential.gradient` of a free tip
+    carrying it.
+    """
+    return Potential(chain, LoadCase("free", force=force)).gradient(theta, np.zeros(0))
 
 
 @dataclass(frozen=True)
 class _Case:
-    """One loading case: what is given, what is a reaction, and the targets."""
+    """One loading case: the potential, and what its load ramp scales."""
 
-    chain: Chain
-    loading: LoadingName
-    target: FloatArray  # position: tip (2,); roller: (y,); free: empty
-    given: FloatArray  # roller: (fx,); free: (fx, fy); position: empty
+    potential: Potential
+
+    @property
+    def chain(self) -> Chain:
+        return self.potential.chain
+
+    @property
+    def loading(self) -> LoadingName:
+        return self.potential.case.legacy_name
 
     @property
     def m(self) -> int:
-        return int(self.target.size)
+        return self.potential.m
+
+    @property
+    def target(self) -> FloatArray:
+        """The held point (position) or the roller's ``(y,)``; empty for a free tip."""
+        point = self.potential.case.point
+        return {"position": point, "roller": point[1:], "free": np.zeros(0)}[self.loading]
 
     def force(self, nu: FloatArray) -> FloatArray:
-        if self.loading == "position":
-            return np.asarray(-nu, dtype=float)
-        if self.loading == "roller":
-            return np.array([self.given[0], -nu[0]], dtype=np.float64)
-        return np.array(self.given, dtype=np.float64)
-
-    def residual(self, theta: FloatArray, nu: FloatArray) -> tuple[FloatArray, FloatArray]:
-        g = equilibrium_residual(self.chain, theta, self.force(nu))
-        p = tip_position(self.chain.link_lengths, relative_angles(theta))
-        c = (
-            p - self.target
-            if self.loading == "position"
-            else (p[1:] - self.target if self.loading == "roller" else np.zeros(0))
-        )
-        return g, c
+        return self.potential.tip_force(nu)
 
     def norm(self, theta: FloatArray, nu: FloatArray) -> float:
-        """Dimensionless KKT residual: the largest joint angle error and tip gap.
-
-        Each joint's torque imbalance (in relative angles: a reverse sum of the
-        link-angle residual) is divided by that joint's own stiffness against rotation,
-        ``k_i + |F| R_i`` (``R_i`` the length from joint ``i`` to the tip), so a soft joint
-        in a stiff chain is held to the same angle accuracy as the others; constraint
-        gaps are divided by the total length.
-        """
-        chain, force = self.chain, self.force(nu)
-        lengths = chain.link_lengths
-        # joint torques summed directly (not from the link-angle residual), so that each
-        # carries only its own rounding
-        load = np.cumsum((lengths * (np.cos(theta) * force[1] - np.sin(theta) * force[0]))[::-1])[::-1]
-        imbalance = chain.joint_stiffness * (relative_angles(theta) - chain.initial_angles) - load
-        stiff = chain.joint_stiffness + float(np.hypot(*force)) * np.cumsum(lengths[::-1])[::-1]
-        angle = np.divide(np.abs(imbalance), stiff, out=np.zeros_like(imbalance), where=stiff > 0)
-        angle[(stiff <= 0) & (imbalance != 0)] = np.inf
-        _, c = self.residual(theta, nu)
-        rc = float(np.max(np.abs(c), initial=0.0)) / chain.total_length
-        return max(float(np.max(angle)), rc)
+        """The core's residual norm (:meth:`Potential.residual_norm`)."""
+        return self.potential.residual_norm(theta, nu)
 
 
 def _newton(
     case: _Case, theta: FloatArray, nu: FloatArray, tol: float, max_iter: int
 ) -> tuple[FloatArray, FloatArray, float, int, float, bool]:
-    """Damped Newton; returns theta, nu, residual, iterations, step scale, converged.
+    """The core Newton (:func:`stiffchain.mechanics.newton.newton`) on the case's KKT system.
 
-    Converged means the residual meets ``tol`` *and* the last Newton correction, which
-    is applied, moved no link end by more than :data:`POLISH_STEP` of the total length
-    (the error after it is of its square): the
-    residual alone under-states the error where the Hessian is nearly singular.  A
-    residual that meets ``tol`` but stalls at rounding level (no step lowers it) also
-    counts as converged; one that stalls above ``tol`` does not.  The step scale is the
-    first full Newton step, or 0 when any step had to be damped (then the distance
-    travelled alone decides whether the point is flagged).
+    Returns theta, nu, residual, iterations, the first full step (0 when a step was
+    damped) and whether it converged.
     """
-    chain = case.chain
-    res = case.norm(theta, nu)
-    first = 0.0
-    damped = False
-    for it in range(max_iter + 1):
-        if it == max_iter or not np.isfinite(res):
-            break
-        g, c = case.residual(theta, nu)
-        d, e = lagrangian_hessian(chain, theta, case.force(nu))
-        b = constraint_rows(chain, theta, case.loading)
-        try:
-            dtheta, dnu = bordered_solve(d, e, b.T, b, np.zeros((case.m, case.m)), -g, -c)
-        except ConvergenceError:
-            break
-        size = float(np.max(np.abs(dtheta)))
-        if it == 0:
-            first = size
-        # the correction as a motion of the links' ends, relative to the length
-        moved = float(np.max(np.abs(dtheta) * chain.link_lengths))
-        if res <= tol and moved <= POLISH_STEP * chain.total_length:
-            t_new, n_new = theta + dtheta, nu + dnu
-            r_new = case.norm(t_new, n_new)
-            if np.isfinite(r_new) and r_new <= max(res, tol):
-                theta, nu, res = t_new, n_new, r_new
-            return theta, nu, res, it, 0.0 if damped else first, True
-        alpha = min(1.0, MAX_ANGLE_STEP / size) if size > 0 else 1.0
-        accepted = False
-        for _ in range(30):
-            t_new, n_new = theta + alpha * dtheta, nu + alpha * dnu
-            r_new = case.norm(t_new, n_new)
-            if np.isfinite(r_new) and r_new <= (1.0 - 1e-4 * alpha) * res:
-                accepted = True
-                break
-            alpha *= 0.5
-        damped = damped or alpha < 1.0
-        if not accepted:
-            if res <= tol:  # stalled at rounding level
-                return theta, nu, res, it, 0.0 if damped else first, True
-            break
-        theta, nu, res = t_new, n_new, r_new
-    return theta, nu, res, max_iter, first, False
+    out = newton(KKTSystem(case.potential), theta, nu, NewtonOptions(tol=tol, max_iter=max_iter))
+    return out.theta, out.z, out.residual, out.iterations, out.first_step, out.converged
 
 
 def _validate(
@@ -240,13 +173,14 @@ def _validate(
                 f"is {reach:.6g} from the base, closer than the chain "
                 f"can fold (its longest link exceeds the others by {inner:.6g})",
             )
-        return _Case(chain, "position", target, np.zeros(0))
+        return _Case(Potential(chain, LoadCase("pinned", point=target)))
     if loading == "roller":
         fx = as_vector("axial_force", axial_force, 1)  # type: ignore[arg-type]
-        return _Case(chain, "roller", unloaded_tip(chain)[1:].copy(), fx)
+        return _Case(Potential(chain, load_case(chain, "roller", force=(float(fx[0]), 0.0))))
     if chain.tip != "free" and chain.joint_stiffness[0] == 0.0:
         raise InputError("loading", loading, "a free tip needs an elastic base (joint 1 is passive)")
-    return _Case(chain, "free", np.zeros(0), as_vector("force", force, 2))  # type: ignore[arg-type]
+    dead = as_vector("force", force, 2)  # type: ignore[arg-type]
+    return _Case(Potential(chain, load_case(chain, "free", force=dead)))
 
 
 def _start(case: _Case, t: float) -> _Case:
@@ -264,8 +198,9 @@ def _start(case: _Case, t: float) -> _Case:
         turn = (a1 - a0 + np.pi) % (2.0 * np.pi) - np.pi
         r, a = r0 + t * (r1 - r0), a0 + t * turn
         point = case.target if t == 1.0 else np.array([r * np.cos(a), r * np.sin(a)])
-        return _Case(case.chain, "position", point, case.given)
-    return _Case(case.chain, case.loading, case.target, t * case.given)
+        return _Case(replace(case.potential, case=replace(case.potential.case, point=point)))
+    load = replace(case.potential.case, force=t * case.potential.case.force)
+    return _Case(replace(case.potential, case=load))
 
 
 def _mode_guess(case: _Case) -> FloatArray:
@@ -407,11 +342,7 @@ def solve_equilibrium(
 
 def _potential_load(case: _Case) -> FloatArray:
     """The given (dead) part of the tip force: all of it for a free tip, ``fx`` on a roller."""
-    if case.loading == "free":
-        return np.array(case.given, dtype=np.float64)
-    if case.loading == "roller":
-        return np.array([float(case.given[0]), 0.0])
-    return np.zeros(2)
+    return np.array(case.potential.case.force, dtype=np.float64)
 
 
 def _descend(
@@ -469,7 +400,7 @@ def _descend(
         return y / unit
 
     def gap(t: FloatArray) -> FloatArray:
-        return case.residual(t, np.zeros(case.m))[1] / length
+        return case.potential.constraints(t) / length
 
     best: tuple[float, tuple[FloatArray, FloatArray, float]] | None = None
     for t0 in starts:
@@ -503,7 +434,7 @@ def _descend(
         t1 = np.asarray(out.x, dtype=np.float64)
         if not np.all(np.isfinite(t1)):
             continue
-        g0 = case.residual(t1, np.zeros(case.m))[0]
+        g0 = equilibrium_residual(chain, t1, _potential_load(case))
         b = constraint_rows(chain, t1, case.loading)
         n1 = -np.linalg.lstsq(b.T, g0, rcond=None)[0] if case.m else np.zeros(0)
         t2, n2, res, _, _, ok = _newton(case, t1, n1, tol, max_iter)
@@ -543,9 +474,9 @@ def _failure(case: _Case, res: float, its: int) -> str:
     if case.loading == "position":
         what = f"tip={case.target.tolist()}"
     elif case.loading == "roller":
-        what = f"axial_force={float(case.given[0]):g}"
+        what = f"axial_force={float(case.potential.case.force[0]):g}"
     else:
-        what = f"force={case.given.tolist()}"
+        what = f"force={case.potential.case.force.tolist()}"
     return (
         f"equilibrium with {what} (loading {case.loading}) not found: residual {res:.3g} "
         f"after {its} Newton iterations"
@@ -633,6 +564,6 @@ def _finish(
         index=index,
         min_eigenvalue=mu,
         tangent_stiffness=kt,
-        status=status,
+        status=Status(status),
         message=message,
     )

@@ -15,8 +15,9 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from stiffchain.linalg.bordered import bordered_solve
 from stiffchain.mechanics.equilibrium import equilibrium_residual
-from stiffchain.mechanics.stability import bordered_solve, lagrangian_hessian
+from stiffchain.mechanics.loading import lagrangian_hessian
 from stiffchain.model.chain import Chain
 
 __all__ = ["ContinuationProblem", "RollerProblem"]

@@ -1,0 +1,214 @@
+"""The one landing-state (snap) algorithm: the stable state the energy descends to from a point.
+
+Where a chain loses stability (a fold, or a bifurcation with no stable branch leaving it)
+it snaps: it moves, at the new load or tip position, to a stable equilibrium that its
+potential descends to.  :func:`land` finds it from the point of lost stability pushed a
+little (``offset``) to both sides along its critical direction:
+
+1. *damped descent*, O(n) a step: implicit steps of the constrained gradient flow,
+   ``[[H + sigma I, B^T], [B, 0]] (dtheta, dnu) = -(g, c)`` with ``g`` the gradient of the
+   Lagrangian and ``c`` the constraint gaps of the :class:`~stiffchain.mechanics.loading.
+   Potential`.  ``sigma`` starts at the torque scale, shrinks by ``shrink`` per step and is
+   doubled until the shifted Hessian has no negative direction on the constraint set
+   (a Sturm count), so each step descends; angle steps are limited to ``step_limit``;
+2. *polish* by the core :func:`~stiffchain.mechanics.newton.newton`, and
+3. *keep* the end if :func:`~stiffchain.mechanics.stability.classify` finds it stable.
+
+Of the stable ends the one of lowest potential is returned.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stiffchain.errors import ConvergenceError, InputError
+from stiffchain.linalg.bordered import bordered_solve, reduced_count
+from stiffchain.mechanics.loading import Potential
+from stiffchain.mechanics.newton import KKTSystem, NewtonOptions, NewtonResult, newton
+from stiffchain.mechanics.stability import Stability, classify
+from stiffchain.model.kinematics import absolute_angles, relative_angles
+
+__all__ = ["Landing", "LandingOptions", "land"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class LandingOptions:
+    """Knobs of :func:`land`.
+
+    Attributes
+    ----------
+    offset : float
+        Largest link rotation (rad) of the start off the point, along its direction.
+    max_iter : int
+        Descent steps at most, per side.
+    step_limit : float
+        Largest change of a link angle in one descent step (rad).
+    shrink : float
+        Factor by which the shift ``sigma`` falls after each step.
+    shift_doublings : int
+        Doublings of ``sigma`` tried to make the shifted Hessian positive on the constraints.
+    gradient_tol : float
+        Descent ends when the gradient is below this times the torque scale ...
+    gap_tol : float
+        ... and the constraint gaps below this times the total length.
+    newton : NewtonOptions
+        The polish.
+    """
+
+    offset: float = 0.05
+    max_iter: int = 400
+    step_limit: float = 0.2
+    shrink: float = 3.0
+    shift_doublings: int = 60
+    gradient_tol: float = 1e-10
+    gap_tol: float = 1e-12
+    newton: NewtonOptions = field(default_factory=NewtonOptions)
+
+
+@dataclass(frozen=True, eq=False)
+class Landing:
+    """A stable state reached by :func:`land`.
+
+    Attributes
+    ----------
+    solution : NewtonResult
+        The polished equilibrium (``theta``, multipliers ``z``, residual).
+    stability : Stability
+        Its classification (index 0).
+    energy : float
+        Its total potential.
+    sign : int
+        The side of the direction it was reached from (+1 or -1).
+    """
+
+    solution: NewtonResult
+    stability: Stability
+    energy: float
+    sign: int
+
+    @property
+    def theta(self) -> FloatArray:
+        return self.solution.theta
+
+    @property
+    def nu(self) -> FloatArray:
+        return self.solution.z
+
+
+def _descend(
+    potential: Potential, theta: FloatArray, nu: FloatArray, scale: float, opt: LandingOptions
+) -> tuple[FloatArray, FloatArray] | None:
+    """Damped descent to a stationary point; None if it does not get there in ``max_iter`` steps."""
+    chain = potential.chain
+    l_max = float(chain.link_lengths.max())
+    m = potential.m
+    sigma = scale
+    for _ in range(opt.max_iter):
+        g = potential.gradient(theta, nu)
+        c = potential.constraints(theta)
+        force = potential.tip_force(nu)
+        torque = max(scale, float(np.hypot(*force)) * l_max)
+        if (
+            float(np.abs(g).max()) <= opt.gradient_tol * torque
+            and float(np.abs(c).max(initial=0.0)) <= opt.gap_tol * chain.total_length
+        ):
+            return theta, nu
+        d, e = potential.hessian(theta, nu)
+        b = potential.constraint_rows(theta)
+        for _ in range(opt.shift_doublings):
+            if reduced_count(d + sigma, e, b, 0.0) == 0:
+                break
+            sigma = 2.0 * sigma + 1e-12 * scale
+        try:
+            dtheta, dnu = bordered_solve(d + sigma, e, b.T, b, np.zeros((m, m)), -g, -c)
+        except ConvergenceError:
+            return None
+        big = float(np.abs(dtheta).max())
+        t = min(1.0, opt.step_limit / big) if big > 0 else 1.0
+        theta = theta + t * dtheta
+        nu = nu + t * dnu
+        sigma /= opt.shrink
+    return None
+
+
+def land(
+    potential: Potential,
+    theta: FloatArray,
+    nu: FloatArray,
+    direction: FloatArray | None,
+    options: LandingOptions | None = None,
+) -> Landing | None:
+    """The lowest stable state the potential descends to from ``theta`` pushed along ``direction``.
+
+    Parameters
+    ----------
+    potential
+        The chain under the loading it lands at (e.g. the tip held a little past a fold).
+    theta : (n,)
+        Link angles where stability was lost.
+    nu : (m,)
+        Multipliers there (the descent's start; zeros are fine).
+    direction : (n,) or None
+        The critical direction in ``theta`` (e.g. the unstable mode); both signs are tried,
+        scaled so that the largest link rotation is ``offset``.  None starts at ``theta``.
+    options
+        :class:`LandingOptions`.
+
+    Returns
+    -------
+    Landing or None
+        None when no side ends in a stable, converged equilibrium.
+
+    Examples
+    --------
+    The three-link chain (pinned base) under a dead compression past its critical force
+    ``k/L = 1`` buckles; from the straight state pushed along its mode it lands bent:
+
+    >>> from stiffchain.model.chain import Chain
+    >>> from stiffchain.mechanics.loading import LoadCase
+    >>> chain = Chain.uniform(3, stiffness=1.0, base_stiffness=0.0)
+    >>> pot = Potential(chain, LoadCase("roller", force=(-1.2, 0.0), point=(3.0, 0.0)))
+    >>> out = land(pot, np.zeros(3), np.zeros(1), np.array([1.0, 0.0, -1.0]))
+    >>> out is not None and out.stability.index == 0 and bool(abs(out.theta[0]) > 0.1)
+    True
+    """
+    opt = LandingOptions() if options is None else options
+    chain = potential.chain
+    theta = np.asarray(theta, dtype=np.float64)
+    nu = np.asarray(nu, dtype=np.float64)
+    if theta.shape != (chain.n,) or nu.shape != (potential.m,):
+        raise InputError("theta", theta.shape, f"must be ({chain.n},) with nu ({potential.m},)")
+    if direction is None:
+        starts: list[tuple[int, FloatArray]] = [(1, theta)]
+    else:
+        v = np.asarray(direction, dtype=np.float64)
+        big = float(np.max(np.abs(v)))
+        if v.shape != theta.shape or not np.isfinite(big) or big == 0.0:
+            return None
+        v = v / big
+        starts = [(1, theta + opt.offset * v), (-1, theta - opt.offset * v)]
+    force = potential.tip_force(nu)
+    l_max = float(chain.link_lengths.max())
+    scale = max(float(chain.joint_stiffness.max()), float(np.hypot(*force)) * l_max)
+    best: Landing | None = None
+    for sign, t0 in starts:
+        reached = _descend(potential, t0, nu.copy(), scale, opt)
+        if reached is None:
+            continue
+        # the polish starts from the relative angles of the descent's end, as a user's guess would
+        t1 = absolute_angles(relative_angles(reached[0]))
+        sol = newton(KKTSystem(potential), t1, np.zeros(potential.m), opt.newton)
+        if not sol.converged:
+            continue
+        cls = classify(potential, sol.theta, sol.z, eigenvalue=False)
+        if cls.index != 0:
+            continue
+        value = potential.energy(sol.theta)
+        if best is None or value < best.energy:
+            best = Landing(sol, cls, value, sign)
+    return best
