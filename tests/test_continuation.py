@@ -10,14 +10,16 @@ from scipy.special import ellipe, ellipk
 
 from stiffchain import Chain, InputError, buckling, load_model
 from stiffchain.continuation import (
-    QUASI_BUCKLING_FRACTION,
+    TraceOptions,
     bifurcation_branches,
     buckled_branches,
     curve,
     trace_path,
 )
+from stiffchain.continuation import events as event_module
 from stiffchain.mechanics.equilibrium import energy, solve_equilibrium
-from stiffchain.results import Branch, Event, unloaded_tip
+from stiffchain.model.kinematics import unloaded_tip
+from stiffchain.results import Branch, Event, Status
 
 
 def _kinds(branch: Branch, kind: str) -> list[Event]:
@@ -145,7 +147,8 @@ def test_four_link_z_quasi_buckling_where_stiffness_drops() -> None:
     assert 0.1 < event.dx < 0.25 and event.point.stable
     dx, mu, kt = branch.array("dx"), branch.array("min_eigenvalue"), branch.array("tangent_stiffness")
     # sharp: at most the documented fraction of the neighbouring peaks, never zero
-    assert 0 < event.point.min_eigenvalue <= QUASI_BUCKLING_FRACTION * min(mu[0], mu.max())
+    fraction = TraceOptions().quasi_buckling_fraction
+    assert 0 < event.point.min_eigenvalue <= fraction * min(mu[0], mu.max())
     # refined by minimisation: not above the sampled minimum, and close to it
     assert mu.min() * 0.98 <= event.point.min_eigenvalue <= mu.min()
     # Fig. 14: the stiffness is high before and an order of magnitude lower after the event
@@ -291,7 +294,7 @@ def test_trace_from_a_given_start_under_force_control() -> None:
     assert branch.status == 0 and branch.points[0].loading == "roller"
     assert_allclose(branch.points[-1].fx, -0.6, rtol=1e-12)
     reference = solve_equilibrium(chain, axial_force=-0.5)
-    hit = branch.points[branch.extra["targets"][0]]  # type: ignore[index]
+    hit = branch.points[branch.targets[0]]
     assert_allclose(hit.joint_angles, reference.joint_angles, atol=1e-10)
     with pytest.raises(InputError):
         trace_path(chain, control="force", force_max=-0.6, start=solve_equilibrium(chain, tip=(3.0, 0.5)))
@@ -351,11 +354,12 @@ def test_followed_curve_snaps_at_folds_like_the_reduced_search() -> None:
 
 
 def test_damped_descent_lands_where_the_reduced_search_does() -> None:
-    from stiffchain.continuation.followed_curve import SNAP_STEP, _descent
+    from stiffchain.continuation.followed_curve import _descent
 
+    snap_step = TraceOptions().snap_step
     for jump in _kinds(curve(SNAPPING, [3.0]), "jump"):
         assert jump.point is not None and jump.target is not None
-        landed = _descent(SNAPPING, jump.point, jump.point.dx + SNAP_STEP * SNAPPING.total_length)
+        landed = _descent(SNAPPING, jump.point, jump.point.dx + snap_step * SNAPPING.total_length)
         assert landed is not None and landed.stable
         assert_allclose(landed.joint_angles, jump.target.joint_angles, rtol=0, atol=1e-9)
         assert landed.residual < 1e-12
@@ -462,3 +466,68 @@ def test_dense_targets_do_not_look_like_a_lock_up() -> None:
     bent = Chain.uniform(4, initial_angles=[0.1, -0.2, 0.1, 0.05])
     path = trace_path(bent, dx_max=1.0, steps=100_000, max_steps=120)
     assert path.status == 1 and "locks up" not in path.message, path.message
+
+
+# ---------------------------------------------------------------- step control, failed refinement
+
+
+def test_failed_event_refinement_is_reported_not_hidden(monkeypatch: pytest.MonkeyPatch) -> None:
+    """When the root finder fails, the events stay at a step's end point and say so."""
+    chain = load_model("paper-three-link").chain
+
+    def failing(*args: object, **kwargs: object) -> float:
+        raise ValueError("forced failure of the bracketing root finder")
+
+    monkeypatch.setattr(event_module, "brentq", failing)
+    branch = trace_path(chain, control="force", force_max=-3.5, steps=20)
+    bif = _kinds(branch, "bifurcation")
+    assert len(bif) == 2
+    for e in bif:
+        assert not e.success and e.status == Status.UNCERTAIN
+        assert "not refined" in e.detail and "not refined" in e.message
+        # the location is an accepted point of the path, not the refined bifurcation
+        assert any(e.point is p for p in branch.points)
+        assert abs(e.fx - round(e.fx)) > 1e-6
+    assert branch.status == Status.UNCERTAIN and not branch.success
+    # the two bifurcations and the loss of stability at the first
+    assert "3 event(s) not refined" in branch.message and branch.message.startswith("completed")
+    # with the root finder working, the same path is a success with refined events
+    monkeypatch.undo()
+    good = trace_path(chain, control="force", force_max=-3.5, steps=20)
+    assert good.status == Status.SUCCESS and all(e.success for e in good.events)
+
+
+def test_failed_refinement_makes_the_followed_curve_uncertain(monkeypatch: pytest.MonkeyPatch) -> None:
+    def failing(*args: object, **kwargs: object) -> float:
+        raise ValueError("forced failure of the bracketing root finder")
+
+    monkeypatch.setattr(event_module, "brentq", failing)
+    branch = curve(SNAPPING, [1.0, 3.0])
+    assert branch.status == Status.UNCERTAIN and "not refined" in branch.message
+    assert any(not e.success for e in branch.events)
+
+
+def test_trace_options_are_used() -> None:
+    """A stricter quasi-buckling fraction drops the four-link Z event; the options are checked."""
+    chain = load_model("paper-four-link-z").chain
+    strict = trace_path(chain, dx_max=1.0, steps=100, options=TraceOptions(quasi_buckling_fraction=0.01))
+    assert strict.status == 0 and not _kinds(strict, "quasi_buckling")
+    short = trace_path(chain, dx_max=1.0, steps=100, options=TraceOptions(force_limit=0.5))
+    assert short.status == Status.TURNED_BACK and "locks up" in short.message
+    with pytest.raises(InputError, match=r"options\.max_turn"):
+        TraceOptions(max_turn=-1.0)
+    with pytest.raises(InputError, match=r"options\.stall_steps"):
+        TraceOptions(stall_steps=0)
+    with pytest.raises(InputError, match="options"):
+        trace_path(chain, dx_max=1.0, options={"max_turn": 0.1})  # type: ignore[arg-type]
+
+
+def test_old_module_constants_warn_and_keep_their_values() -> None:
+    import stiffchain.continuation as continuation
+
+    with pytest.warns(DeprecationWarning, match="TraceOptions"):
+        assert continuation.QUASI_BUCKLING_FRACTION == 0.5
+    with pytest.warns(DeprecationWarning, match="force_limit"):
+        assert continuation.FORCE_LIMIT == TraceOptions().force_limit
+    with pytest.raises(AttributeError):
+        continuation.NO_SUCH_NAME  # noqa: B018

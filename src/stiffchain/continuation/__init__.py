@@ -42,10 +42,10 @@ and refined along the path by bracketing root finders:
 ``quasi_buckling``
     on a stable stretch (index 0 at the point and both neighbours), a local minimum
     ``mu*`` of the smallest reduced eigenvalue that stays above zero and is sharp:
-    ``mu* <= QUASI_BUCKLING_FRACTION * min(peak_left, peak_right)``, the peaks being the
+    ``mu* <= quasi_buckling_fraction * min(peak_left, peak_right)``, the peaks being the
     largest values of that eigenvalue on the stable stretch on each side of the minimum
-    (:data:`QUASI_BUCKLING_FRACTION` = 0.5: the stability margin at least halves and
-    comes back).  The minimum is refined by bounded Brent minimisation over the
+    (``TraceOptions.quasi_buckling_fraction`` = 0.5: the stability margin at least halves
+    and comes back).  The minimum is refined by bounded Brent minimisation over the
     control.  For the paper's four-link Z chain (Table 1, case 2) the minimum is about
     0.10 against peaks 0.93 and 1.6, at ``dx = 0.160 L``, just before the tangent
     stiffness falls from about 9 to 0.15 k/L (Fig. 14); the U chain's eigenvalue
@@ -61,51 +61,77 @@ follow the chain's history: where its path loses stability at a bifurcation it g
 along a stable branch leaving there; where it loses stability at a fold (a snap) it
 says so in ``message``.
 
-Where the code lives (this module gathers the public names of path following, so
-``from stiffchain.continuation import ...`` keeps working):
+Where the code lives (this module is the folder's public face; the modules below share
+their names with each other, not with the rest of the package):
 
 :mod:`stiffchain.mechanics.problem`
     :class:`ContinuationProblem` and :class:`RollerProblem`, the equations;
 :mod:`stiffchain.continuation.tracer`
-    the tracer: metric, predictor tangent, Newton corrector, classification of points;
+    the tracer (metric, predictor tangent, Newton corrector, classification of points) and
+    its step control :class:`TraceOptions`;
 :mod:`stiffchain.continuation.arclength`
     the step loop and :func:`trace_path`;
 :mod:`stiffchain.continuation.events`
-    event detection and refinement, quasi-buckling (:data:`QUASI_BUCKLING_FRACTION`);
+    event detection and refinement, quasi-buckling;
 :mod:`stiffchain.continuation.branching`
     :func:`buckled_branches`, :func:`bifurcation_branches`;
 :mod:`stiffchain.continuation.followed_curve`
     :func:`curve` (the chain's history) and :func:`snap_target`.
+
+Every tuning constant of path following is a field of :class:`TraceOptions` (the old
+module constants ``FORCE_LIMIT``, ``QUASI_BUCKLING_FRACTION``, ... still read, with a
+:class:`DeprecationWarning`, for one release).
 """
 
 from __future__ import annotations
 
-from stiffchain.continuation.arclength import CROSSING_STEP as CROSSING_STEP
-from stiffchain.continuation.arclength import FOLD_CONFIRM as FOLD_CONFIRM
-from stiffchain.continuation.arclength import FORCE_LIMIT as FORCE_LIMIT
-from stiffchain.continuation.arclength import MAX_CORRECTION as MAX_CORRECTION
-from stiffchain.continuation.arclength import MAX_EIGEN_CHANGE as MAX_EIGEN_CHANGE
-from stiffchain.continuation.arclength import MAX_TURN as MAX_TURN
-from stiffchain.continuation.arclength import STALL_STEPS as STALL_STEPS
+import warnings
+
 from stiffchain.continuation.arclength import trace_path
 from stiffchain.continuation.branching import bifurcation_branches, buckled_branches
-from stiffchain.continuation.events import QUASI_BUCKLING_FRACTION
-from stiffchain.continuation.followed_curve import MAX_SWITCHES as MAX_SWITCHES
-from stiffchain.continuation.followed_curve import SNAP_STEP as SNAP_STEP
 from stiffchain.continuation.followed_curve import curve, snap_target
-from stiffchain.continuation.tracer import CORRECTOR_TOL as CORRECTOR_TOL
-from stiffchain.continuation.tracer import MAX_CORRECTOR as MAX_CORRECTOR
-from stiffchain.continuation.tracer import Control as Control
-from stiffchain.continuation.tracer import FloatArray as FloatArray
+from stiffchain.continuation.tracer import Control, TraceOptions
 from stiffchain.mechanics.problem import ContinuationProblem, RollerProblem
 
 __all__ = [
-    "QUASI_BUCKLING_FRACTION",
     "ContinuationProblem",
+    "Control",
     "RollerProblem",
+    "TraceOptions",
     "bifurcation_branches",
     "buckled_branches",
     "curve",
     "snap_target",
     "trace_path",
 ]
+
+# the module constants of earlier releases and the TraceOptions field each became
+_DEPRECATED_CONSTANTS = {
+    "CORRECTOR_TOL": "corrector_tol",
+    "MAX_CORRECTOR": "max_corrector",
+    "FORCE_LIMIT": "force_limit",
+    "STALL_STEPS": "stall_steps",
+    "MAX_TURN": "max_turn",
+    "MAX_CORRECTION": "max_correction",
+    "MAX_EIGEN_CHANGE": "max_eigen_change",
+    "FOLD_CONFIRM": "fold_confirm",
+    "CROSSING_STEP": "crossing_step",
+    "QUASI_BUCKLING_FRACTION": "quasi_buckling_fraction",
+    "MAX_SWITCHES": "max_switches",
+    "SNAP_STEP": "snap_step",
+}
+
+
+def __getattr__(name: str) -> object:
+    """The deprecated module constants: the defaults of :class:`TraceOptions`, with a warning."""
+    field_name = _DEPRECATED_CONSTANTS.get(name)
+    if field_name is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    warnings.warn(
+        f"stiffchain.continuation.{name} is deprecated and will be removed in the next release: "
+        f"use stiffchain.continuation.TraceOptions().{field_name} "
+        "(pass options=TraceOptions(...) to change it)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    return getattr(TraceOptions(), field_name)

@@ -1,12 +1,15 @@
 """Pseudo-arclength continuation of one path: the step loop and its front door :func:`trace_path`.
 
-:func:`_run` advances from an accepted point by a tangent predictor and a Newton
+:func:`advance` goes on from an accepted point by a tangent predictor and a Newton
 corrector on the plane orthogonal to the tangent (or at a requested control value),
 adapts the step, confirms folds with a shorter step, records the events between
 consecutive points (:mod:`stiffchain.continuation.events`) and stops at the end, on lock-up or when
 the branch runs away.  :func:`trace_path` validates the input and traces from the
-unloaded chain or a given equilibrium; the small input checks here are shared with
+unloaded chain or a given equilibrium; :func:`make_branch` turns the accepted points
+into a :class:`~stiffchain.results.Branch`.  The small input checks here
+(:func:`check_steps`, :func:`check_targets`, :func:`check_not_tilted`) are shared with
 :mod:`stiffchain.continuation.branching` and :mod:`stiffchain.continuation.followed_curve`.
+The step control is :class:`~stiffchain.continuation.tracer.TraceOptions`.
 """
 
 from __future__ import annotations
@@ -16,47 +19,51 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stiffchain.continuation.events import _events, _quasi_buckling
-from stiffchain.continuation.tracer import Control, _Node, _Tracer, _tracer
+from stiffchain.continuation.events import quasi_buckling_events, record_events
+from stiffchain.continuation.tracer import Control, Node, TraceOptions, Tracer, make_tracer
 from stiffchain.errors import ConvergenceError, InputError
 from stiffchain.model.chain import Chain, as_scalar
 from stiffchain.model.kinematics import absolute_angles
 from stiffchain.model.reach import check_shortening
-from stiffchain.results import Branch, Equilibrium, Event
+from stiffchain.results import Branch, Equilibrium, Event, Status
 
-__all__ = ["trace_path"]
+__all__ = [
+    "advance",
+    "check_not_tilted",
+    "check_steps",
+    "check_targets",
+    "completed",
+    "make_branch",
+    "trace_path",
+    "with_unrefined",
+]
 
 FloatArray = NDArray[np.float64]
-FORCE_LIMIT = 1e4  # stop when the tip force exceeds this many force scales (a locked chain)
-STALL_STEPS = 40  # stop when the control moved less than 1e-3 of what was asked in this many steps
-STALL_FORCE = 10.0  # ... while the tip force, above this many force scales, at least doubled
-MAX_TURN = 0.35  # largest angle (rad, in the scaled metric) between successive tangents
-MAX_CORRECTION = 0.5  # largest corrector distance from the predicted point, as a fraction of the step
-MAX_EIGEN_CHANGE = 0.05  # largest change of the smallest reduced eigenvalue in one step, relative to |H|
-# A step across which the control turns back, or the stability index changes, is accepted
-# only once a step this many times shorter sees the same change: a long predictor step
-# over a sharp knee can land on another branch, and the apparent fold or bifurcation is
-# then the jump (an imperfect column near its Euler load).
-FOLD_CONFIRM = 4.0
-# Near an imperfect bifurcation the stable path turns sharply past a nearby unstable branch,
-# and a step several times shorter can still land on it: a fold or an index change is
-# believed only when a step this short (in the scaled metric) still sees it, so a near miss
-# is resolved by steps that follow the turn.
-CROSSING_STEP = 1e-3
+STRETCH = 1.3  # a step may stretch by this factor to land on the next target
+CONTROL_STEP_MARGIN = 1.5  # an arclength step moves the control by at most this many largest control steps
+STALL_FRACTION = 1e-3  # a stall: the control moved less than this fraction of what was asked
+COMPLETED = "completed"  # the message of a path traced to its end
+UNREFINED_NOTE = "event(s) not refined"  # what a message says of events that could not be refined
 
 
-def _run(
-    tr: _Tracer, first: _Node, end: float, targets: Sequence[float], steps: int, max_steps: int
-) -> tuple[list[_Node], int, str]:
+def advance(
+    tr: Tracer, first: Node, end: float, targets: Sequence[float], steps: int, max_steps: int
+) -> tuple[list[Node], Status, str]:
     """Trace from ``first`` (already a node) until the control reaches ``end``.
 
-    A step is accepted only if it stays on its branch as far as can be seen: the corrector
-    converged within :data:`MAX_CORRECTION` of the step from the predicted point, the
-    tangent turned by at most :data:`MAX_TURN`, the smallest reduced eigenvalue changed by
-    at most :data:`MAX_EIGEN_CHANGE` of the Hessian's size, and a fold or a change of
-    index was seen again by steps :data:`FOLD_CONFIRM` times shorter, down to
-    :data:`CROSSING_STEP`; otherwise the step is shortened.
+    Returns the accepted nodes (``first`` included), a status (``SUCCESS``: the end was
+    reached; ``UNCERTAIN``: the step fell too short or ``max_steps`` ran out;
+    ``TURNED_BACK``: the branch runs away past its start, or the chain locks up, so the
+    end cannot be reached) and a message saying which.  A step is accepted only if it
+    stays on its branch as far as can be seen (the fields of
+    :class:`~stiffchain.continuation.tracer.TraceOptions`): the corrector converged within
+    ``max_correction`` of the step from the predicted point, the tangent turned by at most
+    ``max_turn``, the smallest reduced eigenvalue changed by at most ``max_eigen_change``
+    of the Hessian's size, and a fold or a change of index was seen again by steps
+    ``fold_confirm`` times shorter, down to ``crossing_step``; otherwise the step is
+    shortened.
     """
+    opts = tr.options
     nodes = [first]
     unit = tr.unit
     c_first = tr.value(first.u, first.lam)
@@ -70,9 +77,9 @@ def _run(
         pending.append(end)
     span = abs(end - c_first)
     dc_max = max(span / max(steps, 1), 1e-12 * unit)
-    ds = 0.05
-    ds_min = 1e-9
-    ds_max = 0.25
+    ds = opts.first_step
+    ds_min = opts.min_step
+    ds_max = opts.max_step
     node = first
     suspect: float | None = None  # length of the step that first saw an unconfirmed fold or index change
     since = 0.0  # arclength travelled since then (the suspicion lapses beyond the suspect step)
@@ -81,13 +88,13 @@ def _run(
         gu, gl = tr.gradient(node.u, node.lam)
         slope = float(np.dot(gu, node.tangent[:-1]) + gl * node.tangent[-1])  # dc/ds
         if abs(slope) > 1e-12 * unit:
-            ds = min(ds, 1.5 * dc_max / abs(slope))
+            ds = min(ds, CONTROL_STEP_MARGIN * dc_max / abs(slope))
         # relative step control where the force is large (near full extension or lock-up)
         ds = min(max(ds, ds_min), ds_max * max(1.0, float(np.hypot(node.lam, node.u[-1])) / tr.force_scale))
         target = pending[0]
-        # would this step (stretched by at most 30 %) pass the next target? then aim at it
-        hit = direction * slope > 0 and direction * (c_now + 1.3 * ds * slope - target) >= -1e-15 * unit
-        step = min(1.3 * ds, (target - c_now) / slope) if hit else ds
+        # would this step (stretched by at most STRETCH) pass the next target? then aim at it
+        hit = direction * slope > 0 and direction * (c_now + STRETCH * ds * slope - target) >= -1e-15 * unit
+        step = min(STRETCH * ds, (target - c_now) / slope) if hit else ds
         up = node.u + step * node.tangent[:-1]
         lp = node.lam + step * node.tangent[-1]
         before = tr.newton_iterations
@@ -98,9 +105,9 @@ def _run(
         if new is None or new == "unsure":
             ds = 0.5 * step
             if ds < ds_min:
-                return nodes, 1, f"step size fell below {ds_min:g} at {tr.control}={c_now:.6g}"
+                return nodes, Status.UNCERTAIN, f"step size fell below {ds_min:g} at {tr.control}={c_now:.6g}"
             continue
-        assert isinstance(new, _Node)
+        assert isinstance(new, Node)
         gun, gln = tr.gradient(new.u, new.lam)
         folded = slope * float(np.dot(gun, new.tangent[:-1]) + gln * new.tangent[-1]) < 0
         index_a, index_b = node.point.index, new.point.index
@@ -110,18 +117,19 @@ def _run(
             # overshot a knee sharper than the step, near an imperfect bifurcation)
             ds = 0.5 * step
             if ds < ds_min:
-                return nodes, 1, f"step size fell below {ds_min:g} at {tr.control}={c_now:.6g}"
+                return nodes, Status.UNCERTAIN, f"step size fell below {ds_min:g} at {tr.control}={c_now:.6g}"
             continue
         changed = folded or (index_a != index_b and min(index_a, index_b) >= 0)
-        if changed and (suspect is None or step > min(suspect / FOLD_CONFIRM * (1 + 1e-9), CROSSING_STEP)):
+        confirm, crossing = opts.fold_confirm, opts.crossing_step
+        if changed and (suspect is None or step > min(suspect / confirm * (1 + 1e-9), crossing)):
             # unconfirmed fold or index change: home in on it (each sighting by a step longer
-            # than CROSSING_STEP asks for one FOLD_CONFIRM times shorter) until a step that
-            # short, and FOLD_CONFIRM times shorter than the last long sighting, still sees it
+            # than crossing_step asks for one fold_confirm times shorter) until a step that
+            # short, and fold_confirm times shorter than the last long sighting, still sees it
             if suspect is None:
                 suspect, since = step, 0.0
-            elif step > CROSSING_STEP:
+            elif step > crossing:
                 suspect = min(suspect, step)
-            ds = min(0.5 * step, suspect / FOLD_CONFIRM)
+            ds = min(0.5 * step, suspect / confirm)
             continue
         # the suspicion holds while the path approaches the change in shorter steps (else
         # each new sighting would ask for a yet shorter step and the trace would creep)
@@ -129,48 +137,53 @@ def _run(
         if changed or suspect is None or since > suspect:
             suspect = None
         new.target = hit
-        _events(tr, node, new)
+        record_events(tr, node, new)
         nodes.append(new)
         node = new
         used = tr.newton_iterations - before
-        ds *= 1.3 if used <= 3 else (0.7 if used >= 6 else 1.0)
+        if used <= opts.few_iterations:
+            ds *= opts.step_growth
+        elif used >= opts.many_iterations:
+            ds *= opts.step_shrink
         if hit:
             pending.pop(0)
             if not pending:
-                return nodes, 0, "completed"
-        elif float(np.hypot(node.lam, node.u[-1])) > FORCE_LIMIT * tr.force_scale:
+                return nodes, Status.SUCCESS, COMPLETED
+        elif float(np.hypot(node.lam, node.u[-1])) > opts.force_limit * tr.force_scale:
             return (
                 nodes,
-                2,
+                Status.TURNED_BACK,  # the value of a path that goes no further
                 (
-                    f"the tip force passed {FORCE_LIMIT:g} times the force scale at "
+                    f"the tip force passed {opts.force_limit:g} times the force scale at "
                     f"{tr.control}={tr.value(node.u, node.lam):.6g}: the chain locks up"
                 ),
             )
-        elif len(nodes) > STALL_STEPS and _stalled(tr, nodes, end, dc_max):
+        elif len(nodes) > opts.stall_steps and _stalled(tr, nodes, end, dc_max):
             return (
                 nodes,
-                2,
+                Status.TURNED_BACK,  # the value of a path that goes no further
                 (
-                    f"{tr.control} stalled at {tr.value(node.u, node.lam):.6g} over {STALL_STEPS} "
+                    f"{tr.control} stalled at {tr.value(node.u, node.lam):.6g} over {opts.stall_steps} "
                     f"steps while the force grew to {node.lam:.4g}: the chain locks up"
                 ),
             )
         elif direction * (tr.value(node.u, node.lam) - c_first) < -span:
-            return nodes, 2, f"the branch runs away from {tr.control}={end:g} (turned back past the start)"
-    return nodes, 1, f"stopped after {max_steps} steps at {tr.control}={tr.value(node.u, node.lam):.6g}"
+            away = f"the branch runs away from {tr.control}={end:g} (turned back past the start)"
+            return nodes, Status.TURNED_BACK, away
+    where = f"{tr.control}={tr.value(node.u, node.lam):.6g}"
+    return nodes, Status.UNCERTAIN, f"stopped after {max_steps} steps at {where}"
 
 
 def _checked(
-    tr: _Tracer,
-    node: _Node,
+    tr: Tracer,
+    node: Node,
     solved: tuple[FloatArray, float],
     up: FloatArray,
     lp: float,
     step: float,
     *,
     strict: bool = True,
-) -> _Node | str | None:
+) -> Node | str | None:
     """The new node if the corrected point ``solved`` stays on the branch of ``node``.
 
     None if its tangent cannot be computed; ``"unsure"`` (with ``strict``) if the
@@ -183,38 +196,40 @@ def _checked(
         return None
     moved = np.append(u_new - up, l_new - lp)
     if strict and (
-        tr.dot(t_new, node.tangent) < np.cos(MAX_TURN)
-        or np.sqrt(tr.dot(moved, moved)) > MAX_CORRECTION * step
+        tr.dot(t_new, node.tangent) < np.cos(tr.options.max_turn)
+        or np.sqrt(tr.dot(moved, moved)) > tr.options.max_correction * step
     ):
         return "unsure"
     point = tr.equilibrium(u_new, l_new, node.vector, t_new)
     change = abs(point.min_eigenvalue - node.point.min_eigenvalue)
-    if strict and np.isfinite(change) and change > MAX_EIGEN_CHANGE * tr.hessian_size(node.u, node.lam):
+    limit = tr.options.max_eigen_change * tr.hessian_size(node.u, node.lam)
+    if strict and np.isfinite(change) and change > limit:
         return "unsure"
-    return _Node(u_new, l_new, t_new, point, vector=tr.last_vector)
+    return Node(u_new, l_new, t_new, point, vector=tr.last_vector)
 
 
-def _stalled(tr: _Tracer, nodes: list[_Node], end: float, dc_max: float) -> bool:
+def _stalled(tr: Tracer, nodes: list[Node], end: float, dc_max: float) -> bool:
     """A lock-up: the control stalls while the tip force grows far past the force scale.
 
-    Stalled: the control moved less than 1e-3 of what was asked over the last
-    ``STALL_STEPS`` steps (the way left, or ``STALL_STEPS`` steps of the largest control
-    step ``dc_max`` if that is shorter: dense targets ask for short steps).  A locked
-    chain resists with an unbounded force, so the stall counts only if the force is
-    above ``STALL_FORCE`` force scales and at least doubled over those steps; a nearly
+    Stalled: the control moved less than :data:`STALL_FRACTION` of what was asked over
+    the last ``stall_steps`` steps (the way left, or ``stall_steps`` steps of the largest
+    control step ``dc_max`` if that is shorter: dense targets ask for short steps).  A
+    locked chain resists with an unbounded force, so the stall counts only if the force is
+    above ``stall_force`` force scales and at least doubled over those steps; a nearly
     straight chain that sits at its buckling load while dx barely moves is not locked.
     """
-    old, last = nodes[-STALL_STEPS], nodes[-1]
+    opts = tr.options
+    old, last = nodes[-opts.stall_steps], nodes[-1]
     now = tr.value(last.u, last.lam)
     before = tr.value(old.u, old.lam)
-    if abs(now - before) >= 1e-3 * min(abs(end - now), STALL_STEPS * dc_max):
+    if abs(now - before) >= STALL_FRACTION * min(abs(end - now), opts.stall_steps * dc_max):
         return False
     f_now = float(np.hypot(last.lam, last.u[-1]))
     f_before = float(np.hypot(old.lam, old.u[-1]))
-    return f_now > STALL_FORCE * tr.force_scale and f_now >= 2.0 * f_before
+    return f_now > opts.stall_force * tr.force_scale and f_now >= 2.0 * f_before
 
 
-def _check_not_tilted(chain: Chain) -> None:
+def check_not_tilted(chain: Chain) -> None:
     """Refuse a chain bent only at the base joint: a tilted straight chain, not an imperfect one.
 
     The roller reaction lines the tip force up with the chain, so it stays straight up to its
@@ -231,13 +246,15 @@ def _check_not_tilted(chain: Chain) -> None:
         )
 
 
-def _check_steps(steps: int, name: str = "steps") -> int:
+def check_steps(steps: int, name: str = "steps") -> int:
+    """``steps`` as an int; an :class:`~stiffchain.errors.InputError` naming ``name`` unless positive."""
     if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
         raise InputError(name, steps, "must be a positive whole number")
     return int(steps)
 
 
-def _targets(targets: ArrayLike | None) -> list[float]:
+def check_targets(targets: ArrayLike | None) -> list[float]:
+    """The requested control values as a list of floats (empty for None)."""
     if targets is None:
         return []
     try:
@@ -247,7 +264,7 @@ def _targets(targets: ArrayLike | None) -> list[float]:
     return [as_scalar("targets", t) for t in values.ravel()]
 
 
-def _start_node(tr: _Tracer, u: FloatArray, lam: float, guess: FloatArray, direction: float) -> _Node:
+def _start_node(tr: Tracer, u: FloatArray, lam: float, guess: FloatArray, direction: float) -> Node:
     """The first node, its tangent oriented so that the control moves in ``direction``.
 
     The orientation uses the real rate of the control along the tangent, ``grad(c) . t``:
@@ -266,7 +283,7 @@ def _start_node(tr: _Tracer, u: FloatArray, lam: float, guess: FloatArray, direc
     rate = float(np.dot(gu, t[:-1]) + gl * t[-1])
     if direction * rate < 0:
         t = -t
-    return _Node(u, lam, t, tr.equilibrium(u, lam), vector=tr.last_vector)
+    return Node(u, lam, t, tr.equilibrium(u, lam), vector=tr.last_vector)
 
 
 def trace_path(
@@ -279,6 +296,7 @@ def trace_path(
     targets: ArrayLike | None = None,
     start: Equilibrium | None = None,
     max_steps: int | None = None,
+    options: TraceOptions | None = None,
 ) -> Branch:
     """Follow the equilibrium path of ``chain`` (tip on its roller line) from ``start``.
 
@@ -302,11 +320,15 @@ def trace_path(
         An equilibrium on the roller line to start from (default: the unloaded chain).
     max_steps : int, optional
         Give up after this many accepted steps (default ``20 * steps + 200``).
+    options : TraceOptions, optional
+        The step control (default ``TraceOptions()``).
 
     Returns
     -------
     Branch
-        Every accepted point in the order traced, with the events.  ``extra["targets"]``
+        Every accepted point in the order traced, with the events.  ``status`` is
+        ``UNCERTAIN`` when the path stopped short of its end or an event could not be
+        refined (``message`` says which).  ``targets``
         holds the indices of the points that sit exactly on ``targets`` and the end.
 
     Examples
@@ -319,9 +341,9 @@ def trace_path(
     """
     if not isinstance(chain, Chain):
         raise InputError("chain", chain, "must be a stiffchain.Chain")
-    tr = _tracer(chain, control)
-    steps = _check_steps(steps)
-    max_steps = 20 * steps + 200 if max_steps is None else _check_steps(max_steps, "max_steps")
+    tr = make_tracer(chain, control, options)
+    steps = check_steps(steps)
+    max_steps = 20 * steps + 200 if max_steps is None else check_steps(max_steps, "max_steps")
     if control == "dx":
         if dx_max is None:
             raise InputError("dx_max", None, "control='dx' needs dx_max")
@@ -335,12 +357,12 @@ def trace_path(
                 "use curve() or buckled_branches(), or control='force'",
             )
         if start is None:
-            _check_not_tilted(chain)
+            check_not_tilted(chain)
     else:
         if force_max is None:
             raise InputError("force_max", None, "control='force' needs force_max")
         end = as_scalar("force_max", force_max)
-    goal = _targets(targets)
+    goal = check_targets(targets)
     if control == "dx":
         for t in goal:
             check_shortening(chain, t, "targets")
@@ -367,21 +389,28 @@ def trace_path(
         guess = np.zeros(u.size + 1)
         guess[-1] = 1.0 if end >= c0 else -1.0
     first = _start_node(tr, u, lam, guess, 1.0 if end >= c0 else -1.0)
-    nodes, status, message = _run(tr, first, end, goal, steps, max_steps)
-    return _branch(tr, nodes, status, message, label=f"{control} path")
+    nodes, status, message = advance(tr, first, end, goal, steps, max_steps)
+    return make_branch(tr, nodes, status, message, label=f"{control} path")
 
 
-def _branch(
-    tr: _Tracer,
-    nodes: list[_Node],
-    status: int,
+def make_branch(
+    tr: Tracer,
+    nodes: list[Node],
+    status: Status,
     message: str,
     *,
     label: str,
     mode: int | None = None,
     sign: int = 0,
 ) -> Branch:
-    events = sorted(tr.events + _quasi_buckling(tr, nodes), key=lambda e: _order(nodes, e))
+    """The branch of the accepted ``nodes``: points, the events in path order, the work counts.
+
+    Quasi-buckling events are found here (they need the whole stable stretch).  A branch
+    that carries an event that could not be refined is at least ``UNCERTAIN``
+    (:func:`with_unrefined`).
+    """
+    events = sorted(tr.events + quasi_buckling_events(tr, nodes), key=lambda e: _order(nodes, e))
+    status, message = with_unrefined(events, status, message)
     marked = [i for i, nd in enumerate(nodes) if nd.target]
     return Branch(
         points=tuple(nd.point for nd in nodes),
@@ -393,11 +422,32 @@ def _branch(
         message=message,
         steps=len(nodes) - 1,
         newton_iterations=tr.newton_iterations,
-        extra={"targets": marked},
+        targets=tuple(marked),
     )
 
 
-def _order(nodes: list[_Node], event: Event) -> int:
+def with_unrefined(events: Sequence[Event], status: Status, message: str) -> tuple[Status, str]:
+    """``status`` and ``message`` of a path carrying ``events``, naming those not refined.
+
+    A path with an event that could not be refined (its status is not a success) is at
+    least ``UNCERTAIN``; the message counts and locates those events.
+    """
+    unrefined = [e for e in events if not e.success]
+    if not unrefined:
+        return status, message
+    status = Status(max(int(status), int(Status.UNCERTAIN)))
+    if UNREFINED_NOTE in message:  # already said (a followed curve passing a branch's message on)
+        return status, message
+    where = ", ".join(f"{e.kind} at dx={e.dx:.6g}, fx={e.fx:.6g}" for e in unrefined)
+    return status, f"{message}; {len(unrefined)} {UNREFINED_NOTE}, reported at a step's end point: {where}"
+
+
+def completed(branch: Branch) -> bool:
+    """True when ``branch`` was traced to its end (whether or not each event was refined)."""
+    return branch.status == Status.SUCCESS or branch.message.split(";")[0] == COMPLETED
+
+
+def _order(nodes: list[Node], event: Event) -> int:
     if event.point is None:
         return 0
     # position along the path: the nearest node in joint-angle space

@@ -3,8 +3,8 @@
 A straight chain bifurcates at each eigen-force of :func:`stiffchain.critical.modes.buckling`;
 :func:`buckled_branches` leaves the straight path along ``+mode`` and ``-mode`` (a
 symmetric pitchfork).  At a bifurcation of a bent chain :func:`bifurcation_branches`
-leaves along the null vector of the reduced Hessian (:func:`_critical_direction`, inverse
-iteration on the bordered matrix), with both signs.  Each branch is then traced by the
+leaves along the null vector of the reduced Hessian (:func:`critical_direction`, inverse
+iteration on the bordered matrix), with both signs (:func:`switch_at`).  Each branch is then traced by the
 step loop of :mod:`stiffchain.continuation.arclength`; the followed curve
 (:mod:`stiffchain.continuation.followed_curve`) uses the same switch.
 """
@@ -16,19 +16,22 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stiffchain.continuation.arclength import _branch, _check_steps, _run, _targets, trace_path
-from stiffchain.continuation.tracer import _Node, _Tracer, _tracer
+from stiffchain.continuation.arclength import advance, check_steps, check_targets, make_branch, trace_path
+from stiffchain.continuation.tracer import Node, TraceOptions, Tracer, make_tracer
 from stiffchain.critical.modes import BucklingMode, buckling
 from stiffchain.errors import InputError
 from stiffchain.mechanics.stability import bordered_solve, constraint_rows, lagrangian_hessian
 from stiffchain.model.chain import Chain, as_scalar
 from stiffchain.model.kinematics import absolute_angles
 from stiffchain.model.reach import at_pinned_base, check_shortening
-from stiffchain.results import Branch, Event
+from stiffchain.results import Branch, Event, Status
 
-__all__ = ["bifurcation_branches", "buckled_branches"]
+__all__ = ["bifurcation_branches", "buckled_branches", "critical_direction", "switch_at"]
 
 FloatArray = NDArray[np.float64]
+FIRST_SWITCH_STEP = 0.02  # first step (scaled arclength) off a bifurcation of a bent chain, halved on failure
+NULL_SHIFT = 1e-7  # inverse iteration for the null vector is shifted by this fraction of |H|
+NULL_ITERATIONS = 4  # inverse iterations for the null vector
 
 
 def buckled_branches(
@@ -40,6 +43,7 @@ def buckled_branches(
     targets: ArrayLike | None = None,
     max_steps: int | None = None,
     signs: Sequence[int] = (1, -1),
+    options: TraceOptions | None = None,
 ) -> tuple[Branch, ...]:
     """Every post-buckling branch of a straight roller chain, both signs of each mode.
 
@@ -55,6 +59,8 @@ def buckled_branches(
         As for :func:`trace_path`.
     signs : sequence of {1, -1}
         Which signs of each mode to follow (default both).
+    options : TraceOptions, optional
+        The step control (default ``TraceOptions()``).
 
     Returns
     -------
@@ -78,7 +84,7 @@ def buckled_branches(
         raise InputError(
             "chain", chain.initial_angles.tolist(), "buckled branches start from a straight chain"
         )
-    tr0 = _tracer(chain, "dx")
+    tr0 = make_tracer(chain, "dx", options)
     total = chain.n - 1
     if modes is None:
         wanted = list(range(1, total + 1))
@@ -95,9 +101,9 @@ def buckled_branches(
     if end <= 0:
         raise InputError("dx_max", dx_max, "a buckled branch shortens the chain: dx_max must be positive")
     check_shortening(chain, end, "dx_max")
-    steps = _check_steps(steps)
-    max_steps = 20 * steps + 200 if max_steps is None else _check_steps(max_steps, "max_steps")
-    goal = _targets(targets)
+    steps = check_steps(steps)
+    max_steps = 20 * steps + 200 if max_steps is None else check_steps(max_steps, "max_steps")
+    goal = check_targets(targets)
     if not signs or any(s not in (1, -1) for s in signs):
         raise InputError("signs", signs, "must be a non-empty selection of 1 and -1")
     result = buckling(chain, modes=max(wanted))
@@ -105,14 +111,13 @@ def buckled_branches(
     for mode_no in wanted:
         mode = result.modes[mode_no - 1]
         for sign in signs:
-            tr = _Tracer(tr0.problem, "dx", tr0.weights, "position", x0=tr0.x0, force_scale=tr0.force_scale)
-            out.append(_switch(tr, mode, mode_no, sign, end, goal, steps, max_steps))
+            out.append(_switch(tr0.fresh(), mode, mode_no, sign, end, goal, steps, max_steps))
     return tuple(out)
 
 
 def _switch(
-    tr: _Tracer,
-    mode: object,
+    tr: Tracer,
+    mode: BucklingMode,
     mode_no: int,
     sign: int,
     end: float,
@@ -120,10 +125,9 @@ def _switch(
     steps: int,
     max_steps: int,
 ) -> Branch:
-    assert isinstance(mode, BucklingMode)
     chain = tr.problem.chain
     n = chain.n
-    u_b, lam_b = np.zeros(n + 1), -mode.force
+    u_b, lam_b = np.zeros(n + 1), -mode.load
     direction = np.append(sign * absolute_angles(mode.joint_angles), [-sign * mode.tip_reaction, 0.0])
     direction /= np.sqrt(tr.dot(direction, direction))
     bif_point = tr.equilibrium(u_b, lam_b)
@@ -145,7 +149,7 @@ def _switch(
         dx=bif_point.dx,
         fx=bif_point.fx,
         point=bif_point,
-        detail=f"mode {mode_no} ({mode.shape}) at P = {mode.force:.10g}",
+        detail=f"mode {mode_no} ({mode.shape}) at P = {mode.load:.10g}",
     )
     if solved is None:
         return Branch(
@@ -154,31 +158,32 @@ def _switch(
             label=label,
             mode=mode_no,
             sign=sign,
-            status=1,
+            status=Status.UNCERTAIN,
             message="could not leave the straight path along the mode",
         )
     u1, l1 = solved
     t1 = tr.tangent(u1, l1, direction)
-    first = _Node(u1, l1, t1, tr.equilibrium(u1, l1), vector=tr.last_vector)
-    start = _Node(u_b, lam_b, direction, bif_point)
-    nodes, status, message = _run(tr, first, end, goal, steps, max_steps)
-    branch = _branch(tr, [start, *nodes], status, message, label=label, mode=mode_no, sign=sign)
+    first = Node(u1, l1, t1, tr.equilibrium(u1, l1), vector=tr.last_vector)
+    start = Node(u_b, lam_b, direction, bif_point)
+    nodes, status, message = advance(tr, first, end, goal, steps, max_steps)
+    branch = make_branch(tr, [start, *nodes], status, message, label=label, mode=mode_no, sign=sign)
     return Branch(
         points=branch.points,
         events=(bif, *branch.events),
         label=label,
         mode=mode_no,
         sign=sign,
-        status=status,
-        message=message,
+        status=branch.status,
+        message=branch.message,
         steps=branch.steps,
         newton_iterations=branch.newton_iterations,
-        extra=branch.extra,
+        targets=branch.targets,
+        trace=branch.trace,
     )
 
 
 def _leave(
-    tr: _Tracer, u_b: FloatArray, lam_b: float, direction: FloatArray, ds: float
+    tr: Tracer, u_b: FloatArray, lam_b: float, direction: FloatArray, ds: float
 ) -> tuple[FloatArray, float] | None:
     """The first point off a bifurcation at ``(u_b, lam_b)`` along ``direction``, or None.
 
@@ -202,13 +207,15 @@ def bifurcation_branches(
     dx_max: float,
     steps: int = 100,
     max_steps: int | None = None,
+    options: TraceOptions | None = None,
 ) -> tuple[Branch, ...]:
     """The followed path of a roller chain and every branch leaving its bifurcations.
 
     The path from the unloaded state is traced to ``dx_max``; at each ``bifurcation``
     event the critical direction (the null vector of the reduced Hessian, by inverse
     iteration on the bordered system) is followed with both signs, towards ``dx_max``.
-    For a straight chain this is :func:`buckled_branches`.
+    For a straight chain this is :func:`buckled_branches`.  ``options`` is the step
+    control (default ``TraceOptions()``).
 
     Returns
     -------
@@ -219,11 +226,11 @@ def bifurcation_branches(
     if not isinstance(chain, Chain):
         raise InputError("chain", chain, "must be a stiffchain.Chain")
     if chain.is_straight:
-        return buckled_branches(chain, dx_max=dx_max, steps=steps, max_steps=max_steps)
+        return buckled_branches(chain, dx_max=dx_max, steps=steps, max_steps=max_steps, options=options)
     end = as_scalar("dx_max", dx_max)
-    steps = _check_steps(steps)
-    max_steps = 20 * steps + 200 if max_steps is None else _check_steps(max_steps, "max_steps")
-    main = trace_path(chain, control="dx", dx_max=end, steps=steps, max_steps=max_steps)
+    steps = check_steps(steps)
+    max_steps = 20 * steps + 200 if max_steps is None else check_steps(max_steps, "max_steps")
+    main = trace_path(chain, control="dx", dx_max=end, steps=steps, max_steps=max_steps, options=options)
     followed = Branch(
         points=main.points,
         events=main.events,
@@ -232,7 +239,8 @@ def bifurcation_branches(
         message=main.message,
         steps=main.steps,
         newton_iterations=main.newton_iterations,
-        extra=main.extra,
+        targets=main.targets,
+        trace=main.trace,
     )
     base = [e for e in main.events if e.kind == "bifurcation" and at_pinned_base(chain, e.dx)]
     if base:  # not a buckling: the loop closed at a pinned base turns freely (a continuum at one dx)
@@ -254,19 +262,20 @@ def bifurcation_branches(
             message=main.message + note,
             steps=main.steps,
             newton_iterations=main.newton_iterations,
-            extra=main.extra,
+            targets=main.targets,
+            trace=main.trace,
         )
     out: list[Branch] = [followed]
     for event in main.events:
         if event.kind != "bifurcation" or event.point is None or event in base:
             continue
         for sign in (1, -1):
-            tr = _tracer(chain, "dx")
-            out.append(_switch_at(tr, event, sign, end, steps, max_steps))
+            tr = make_tracer(chain, "dx", options)
+            out.append(switch_at(tr, event, sign, end, steps, max_steps))
     return tuple(out)
 
 
-def _critical_direction(tr: _Tracer, u: FloatArray, lam: float) -> FloatArray:
+def critical_direction(tr: Tracer, u: FloatArray, lam: float) -> FloatArray:
     """Null direction ``(dtheta, dnu, dfx)`` of the reduced Hessian at a bifurcation point."""
     chain = tr.problem.chain
     theta = u[:-1]
@@ -274,10 +283,10 @@ def _critical_direction(tr: _Tracer, u: FloatArray, lam: float) -> FloatArray:
     d, e = lagrangian_hessian(chain, theta, force)
     b = constraint_rows(chain, theta, "position")
     scale = float(np.max(np.abs(d))) + 1e-300
-    shift = 1e-7 * scale
-    x = np.cos(np.arange(chain.n) * 0.7) + 0.1
+    shift = NULL_SHIFT * scale
+    x = np.cos(np.arange(chain.n) * 0.7) + 0.1  # a start with a part along every mode
     zero = np.zeros((2, 2))
-    for _ in range(4):
+    for _ in range(NULL_ITERATIONS):
         y, _ = bordered_solve(d - shift, e, b.T, b, zero, x, np.zeros(2))
         x = y / float(np.linalg.norm(y))
     hx = d * x
@@ -288,8 +297,8 @@ def _critical_direction(tr: _Tracer, u: FloatArray, lam: float) -> FloatArray:
     return np.asarray(direction / np.sqrt(tr.dot(direction, direction)))
 
 
-def _switch_at(
-    tr: _Tracer,
+def switch_at(
+    tr: Tracer,
     event: Event,
     sign: int,
     end: float,
@@ -297,12 +306,18 @@ def _switch_at(
     max_steps: int,
     targets: Sequence[float] = (),
 ) -> Branch:
+    """The branch leaving the bifurcation ``event`` along ``sign`` times its critical direction.
+
+    The first step is halved until the corrector lands at least half the step along the
+    direction; the branch is then traced towards ``end`` through ``targets``.  Its first
+    point is the bifurcation point and its first event ``event``.
+    """
     point = event.point
     assert point is not None
     u_b = np.append(absolute_angles(point.joint_angles), -point.fy)
     lam_b = point.fx
-    direction = sign * _critical_direction(tr, u_b, lam_b)
-    ds = 0.02
+    direction = sign * critical_direction(tr, u_b, lam_b)
+    ds = FIRST_SWITCH_STEP
     solved = None
     for _ in range(20):
         solved = tr.on_plane(u_b + ds * direction[:-1], lam_b + ds * direction[-1], direction)
@@ -319,24 +334,25 @@ def _switch_at(
             events=(event,),
             label=label,
             sign=sign,
-            status=1,
+            status=Status.UNCERTAIN,
             message="could not leave the path along the critical direction",
         )
     u1, l1 = solved
     t1 = tr.tangent(u1, l1, direction)
-    first = _Node(u1, l1, t1, tr.equilibrium(u1, l1), vector=tr.last_vector)
-    start = _Node(u_b, lam_b, direction, point)
-    nodes, status, message = _run(tr, first, end, list(targets), steps, max_steps)
+    first = Node(u1, l1, t1, tr.equilibrium(u1, l1), vector=tr.last_vector)
+    start = Node(u_b, lam_b, direction, point)
+    nodes, status, message = advance(tr, first, end, list(targets), steps, max_steps)
     label = f"{nodes[-1].shape}{'+' if sign > 0 else '-'}"
-    branch = _branch(tr, [start, *nodes], status, message, label=label, sign=sign)
+    branch = make_branch(tr, [start, *nodes], status, message, label=label, sign=sign)
     return Branch(
         points=branch.points,
         events=(event, *branch.events),
         label=label,
         sign=sign,
-        status=status,
-        message=message,
+        status=branch.status,
+        message=branch.message,
         steps=branch.steps,
         newton_iterations=branch.newton_iterations,
-        extra=branch.extra,
+        targets=branch.targets,
+        trace=branch.trace,
     )

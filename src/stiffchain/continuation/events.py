@@ -5,9 +5,14 @@ shape label are compared; a change is located by a bracketing root finder along 
 (``brentq`` on the control slope for a fold, on the critical reduced-Hessian eigenvalue
 for a bifurcation, bisection for a shape change) and reported as an
 :class:`~stiffchain.results.Event`.  Quasi-buckling is a sharp positive minimum of the
-smallest eigenvalue on a stable stretch (:data:`QUASI_BUCKLING_FRACTION`), refined by
+smallest eigenvalue on a stable stretch (``TraceOptions.quasi_buckling_fraction``), refined by
 bounded Brent minimisation over the control.  Kept apart from the step loop so that what
 counts as an event can be read in one place.
+
+An event whose refinement fails (the corrector does not converge between the two points,
+or the root finder gives up) is still reported, at the step's end point, but says so: its
+``status`` is ``UNCERTAIN``, its ``message`` and ``detail`` say it was not refined, and the
+branch that carries it is ``UNCERTAIN`` too (:func:`stiffchain.continuation.arclength.make_branch`).
 """
 
 from __future__ import annotations
@@ -18,31 +23,34 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq, minimize_scalar
 
-from stiffchain.continuation.tracer import _Node, _Tracer
+from stiffchain.continuation.tracer import Node, Tracer
 from stiffchain.errors import ConvergenceError
 from stiffchain.mechanics.stability import constraint_rows, lagrangian_hessian, reduced_eigenvalue
-from stiffchain.results import Equilibrium, Event
+from stiffchain.results import Equilibrium, Event, EventKind, Status
 
-__all__ = ["QUASI_BUCKLING_FRACTION"]
+__all__ = ["NOT_REFINED", "quasi_buckling_events", "record_events"]
 
 FloatArray = NDArray[np.float64]
-QUASI_BUCKLING_FRACTION = 0.5
+NOT_REFINED = "not refined (the corrector failed between the points): reported at the step's end point"
+REFINE_TOL = 1e-13  # brentq's tolerance on the fraction of the segment between two points
+SHAPE_BISECTIONS = 40  # at most this many bisections locate a shape change ...
+SHAPE_TOL = 1e-8  # ... to this fraction of the segment
 
 
-def _segment(tr: _Tracer, a: _Node, b: _Node, tau: float) -> tuple[FloatArray, float] | None:
+def _segment(tr: Tracer, a: Node, b: Node, tau: float) -> tuple[FloatArray, float] | None:
     xa, xb = np.append(a.u, a.lam), np.append(b.u, b.lam)
     xp = (1 - tau) * xa + tau * xb
     return tr.on_plane(xp[:-1], float(xp[-1]), xb - xa)
 
 
-def _control_slope(tr: _Tracer, a: _Node, b: _Node, u: FloatArray, lam: float) -> float:
+def _control_slope(tr: Tracer, a: Node, b: Node, u: FloatArray, lam: float) -> float:
     secant = np.append(b.u, b.lam) - np.append(a.u, a.lam)
     t = tr.tangent(u, lam, secant / np.sqrt(tr.dot(secant, secant)))
     gu, gl = tr.gradient(u, lam)
     return float(np.dot(gu, t[:-1]) + gl * t[-1])
 
 
-def _reduced(tr: _Tracer, u: FloatArray, lam: float, k: int) -> float:
+def _reduced(tr: Tracer, u: FloatArray, lam: float, k: int) -> float:
     chain = tr.problem.chain
     theta = u[:-1]
     d, e = lagrangian_hessian(chain, theta, tr.problem.force(u, lam))
@@ -52,8 +60,13 @@ def _reduced(tr: _Tracer, u: FloatArray, lam: float, k: int) -> float:
     return reduced_eigenvalue(d, e, b, k)
 
 
-def _refine(tr: _Tracer, a: _Node, b: _Node, f: Callable[[FloatArray, float], float]) -> Equilibrium:
-    """The point between ``a`` and ``b`` where ``f`` (signs differ at the ends) vanishes."""
+def _refine(
+    tr: Tracer, a: Node, b: Node, f: Callable[[FloatArray, float], float]
+) -> tuple[Equilibrium, bool]:
+    """The point between ``a`` and ``b`` where ``f`` (signs differ at the ends) vanishes.
+
+    The second value is False when the refinement failed; the point is then ``b``'s.
+    """
 
     def g(tau: float) -> float:
         solved = _segment(tr, a, b, tau)
@@ -68,34 +81,41 @@ def _refine(tr: _Tracer, a: _Node, b: _Node, f: Callable[[FloatArray, float], fl
         elif fb == 0.0 or fa * fb > 0:
             tau = 1.0 if abs(fb) < abs(fa) else 0.0
         else:
-            tau = brentq(g, 0.0, 1.0, xtol=1e-13, rtol=1e-13, maxiter=100)
+            tau = brentq(g, 0.0, 1.0, xtol=REFINE_TOL, rtol=REFINE_TOL, maxiter=100)
         solved = _segment(tr, a, b, tau)
     except (ConvergenceError, ValueError):
         solved = None
     if solved is None:
-        return b.point
-    return tr.equilibrium(*solved)
+        return b.point, False
+    return tr.equilibrium(*solved), True
 
 
-def _bisect_shape(tr: _Tracer, a: _Node, b: _Node) -> Equilibrium:
+def _bisect_shape(tr: Tracer, a: Node, b: Node) -> tuple[Equilibrium, bool]:
+    """Where the shape label changes between ``a`` and ``b``; False when the corrector failed
+    before a point of the new shape was found (the point is then ``b``'s)."""
     lo, hi = 0.0, 1.0
     shape_a = a.shape
     best: tuple[FloatArray, float] | None = None
-    for _ in range(40):
+    failed = False
+    for _ in range(SHAPE_BISECTIONS):
         mid = 0.5 * (lo + hi)
         solved = _segment(tr, a, b, mid)
         if solved is None:
+            failed = True
             break
         if tr.equilibrium(*solved, light=True).shape == shape_a:
             lo = mid
         else:
             hi, best = mid, solved
-        if hi - lo < 1e-8:
+        if hi - lo < SHAPE_TOL:
             break
-    return b.point if best is None else tr.equilibrium(*best)
+    if best is None:
+        return b.point, not failed
+    return tr.equilibrium(*best), True
 
 
-def _events(tr: _Tracer, a: _Node, b: _Node) -> None:
+def record_events(tr: Tracer, a: Node, b: Node) -> None:
+    """Append to ``tr.events`` what happens between the accepted points ``a`` and ``b``."""
     pa, pb = a.point, b.point
     gua, gla = tr.gradient(a.u, a.lam)
     gub, glb = tr.gradient(b.u, b.lam)
@@ -103,36 +123,48 @@ def _events(tr: _Tracer, a: _Node, b: _Node) -> None:
     sb = float(np.dot(gub, b.tangent[:-1]) + glb * b.tangent[-1])
     fold = sa * sb < 0
     where: Equilibrium | None = None
+    refined = True
     if fold:
-        where = _refine(tr, a, b, lambda u, lam: _control_slope(tr, a, b, u, lam))
+        where, refined = _refine(tr, a, b, lambda u, lam: _control_slope(tr, a, b, u, lam))
         detail = f"{tr.control} turns back; index {pa.index} -> {pb.index}"
-        tr.events.append(_event("fold", tr, where, detail))
+        tr.events.append(_event("fold", where, detail, refined))
     elif pa.index != pb.index and pa.index >= 0 and pb.index >= 0:
         k = max(pa.index, pb.index)
-        where = _refine(tr, a, b, lambda u, lam: _reduced(tr, u, lam, k))
-        tr.events.append(_event("bifurcation", tr, where, f"index {pa.index} -> {pb.index}"))
+        where, refined = _refine(tr, a, b, lambda u, lam: _reduced(tr, u, lam, k))
+        tr.events.append(_event("bifurcation", where, f"index {pa.index} -> {pb.index}", refined))
     if (pa.index == 0) != (pb.index == 0):
         if where is None:
             k = max(pa.index, pb.index, 1)
-            where = _refine(tr, a, b, lambda u, lam: _reduced(tr, u, lam, k))
+            where, refined = _refine(tr, a, b, lambda u, lam: _reduced(tr, u, lam, k))
         tr.events.append(
             _event(
                 "stability_change",
-                tr,
                 where,
                 f"{'stable' if pa.index == 0 else 'unstable'} -> {'stable' if pb.index == 0 else 'unstable'}",
+                refined,
             )
         )
     if a.shape != b.shape:
-        point = _bisect_shape(tr, a, b)
-        tr.events.append(_event("shape_change", tr, point, f"{a.shape} -> {b.shape}"))
+        point, refined = _bisect_shape(tr, a, b)
+        tr.events.append(_event("shape_change", point, f"{a.shape} -> {b.shape}", refined))
 
 
-def _event(kind: str, tr: _Tracer, point: Equilibrium, detail: str) -> Event:
-    return Event(kind=kind, dx=point.dx, fx=point.fx, point=point, detail=detail)  # type: ignore[arg-type]
+def _event(kind: EventKind, point: Equilibrium, detail: str, refined: bool = True) -> Event:
+    """The event at ``point``; one that could not be refined says so (``UNCERTAIN``)."""
+    if refined:
+        return Event(kind=kind, dx=point.dx, fx=point.fx, point=point, detail=detail)
+    return Event(
+        kind=kind,
+        dx=point.dx,
+        fx=point.fx,
+        point=point,
+        detail=f"{detail}; {NOT_REFINED}",
+        status=Status.UNCERTAIN,
+        message=f"{kind} {NOT_REFINED}",
+    )
 
 
-def _quasi_buckling(tr: _Tracer, nodes: list[_Node]) -> list[Event]:
+def quasi_buckling_events(tr: Tracer, nodes: list[Node]) -> list[Event]:
     """Sharp positive local minima of the smallest eigenvalue on stable stretches.
 
     A minimum seen on the points is believed only if refinement between its neighbours
@@ -158,12 +190,11 @@ def _quasi_buckling(tr: _Tracer, nodes: list[_Node]) -> list[Event]:
         while hi < len(nodes) - 1 and stable[hi + 1]:
             hi += 1
         left, right = (_peak(tr, nodes, mu, a, b) for a, b in ((lo, i), (i, hi)))
-        if point.min_eigenvalue > QUASI_BUCKLING_FRACTION * min(left, right):
+        if point.min_eigenvalue > tr.options.quasi_buckling_fraction * min(left, right):
             continue
         out.append(
             _event(
                 "quasi_buckling",
-                tr,
                 point,
                 f"smallest eigenvalue {point.min_eigenvalue:.4g} (left peak {left:.4g}, "
                 f"right peak {right:.4g}); tangent stiffness {point.tangent_stiffness:.4g}",
@@ -172,7 +203,7 @@ def _quasi_buckling(tr: _Tracer, nodes: list[_Node]) -> list[Event]:
     return out
 
 
-def _peak(tr: _Tracer, nodes: list[_Node], mu: FloatArray, lo: int, hi: int) -> float:
+def _peak(tr: Tracer, nodes: list[Node], mu: FloatArray, lo: int, hi: int) -> float:
     """The largest smallest-eigenvalue on nodes ``lo..hi``, refined if it lies between nodes."""
     j = lo + int(np.argmax(mu[lo : hi + 1]))
     if lo < j < hi:
@@ -182,7 +213,7 @@ def _peak(tr: _Tracer, nodes: list[_Node], mu: FloatArray, lo: int, hi: int) -> 
     return float(mu[j])
 
 
-def _extremum(tr: _Tracer, a: _Node, m: _Node, b: _Node, sign: float) -> Equilibrium | None:
+def _extremum(tr: Tracer, a: Node, m: Node, b: Node, sign: float) -> Equilibrium | None:
     """The minimum (``sign = 1``) or maximum (-1) of the smallest eigenvalue between ``a`` and ``b``.
 
     None unless the control at ``m`` lies strictly between those at ``a`` and ``b`` and

@@ -16,9 +16,16 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stiffchain.continuation.arclength import _check_not_tilted, _check_steps, trace_path
-from stiffchain.continuation.branching import _critical_direction, _switch_at, buckled_branches
-from stiffchain.continuation.tracer import _tracer
+from stiffchain.continuation.arclength import (
+    COMPLETED,
+    check_not_tilted,
+    check_steps,
+    completed,
+    trace_path,
+    with_unrefined,
+)
+from stiffchain.continuation.branching import buckled_branches, critical_direction, switch_at
+from stiffchain.continuation.tracer import TraceOptions, make_tracer
 from stiffchain.critical.modes import buckling
 from stiffchain.errors import ConvergenceError, InputError
 from stiffchain.mechanics.equilibrium import energy, equilibrium_residual, solve_equilibrium
@@ -26,13 +33,12 @@ from stiffchain.mechanics.stability import bordered_solve, constraint_rows, lagr
 from stiffchain.model.chain import Chain, as_scalar
 from stiffchain.model.kinematics import absolute_angles, relative_angles, unloaded_tip
 from stiffchain.model.reach import at_pinned_base, check_shortening
-from stiffchain.results import Branch, Equilibrium, Event
+from stiffchain.results import Branch, Equilibrium, Event, Status
 from stiffchain.search.paths import jump_target
 
 __all__ = ["DEFAULT_DX_FRACTION", "curve", "default_dx_max", "snap_target"]
 
 FloatArray = NDArray[np.float64]
-MAX_SWITCHES = 8  # branch switches at stability-losing bifurcations along one followed curve
 DEFAULT_DX_FRACTION = 0.5  # default range of curve(), `stiffchain curve` and `plot`: half the total length
 
 
@@ -48,6 +54,7 @@ def curve(
     dx_max: float | None = None,
     points: int = 51,
     steps: int | None = None,
+    options: TraceOptions | None = None,
 ) -> Branch:
     """The followed force-deflection curve of a roller chain at the requested shortenings.
 
@@ -73,12 +80,16 @@ def curve(
     steps : int, optional
         Continuation steps over the range (default ``max(50, 2 * points)``, at most 1000:
         denser targets bound the step themselves).
+    options : TraceOptions, optional
+        The step control (default ``TraceOptions()``), also the number of branch switches
+        and snaps allowed (``max_switches``) and how far past a lost stability a snap lands
+        (``snap_step``).
 
     Returns
     -------
     Branch
         ``label="followed"``; points in the order of ``dx_values``, the events of the
-        traced path; ``extra["trace"]`` holds every traced point.
+        traced path; ``trace`` holds every branch traced on the way.
 
     Examples
     --------
@@ -92,7 +103,7 @@ def curve(
     if dx_values is None:
         end = default_dx_max(chain) if dx_max is None else as_scalar("dx_max", dx_max)
         check_shortening(chain, end, "dx_max")
-        points = _check_steps(points, "points")
+        points = check_steps(points, "points")
         values = np.linspace(0.0, end, points) if points > 1 else np.array([end])
     else:
         try:
@@ -105,23 +116,27 @@ def curve(
             raise InputError("dx_values", values.tolist(), "must be finite")
     for v in values:
         check_shortening(chain, float(v), "dx_values")
-    _check_not_tilted(chain)
+    check_not_tilted(chain)
+    if options is None:
+        options = TraceOptions()
     # dense targets bound the step themselves (each is solved exactly): no more than 1000 steps asked
-    steps = max(50, min(2 * values.size, 1000)) if steps is None else _check_steps(steps)
+    steps = max(50, min(2 * values.size, 1000)) if steps is None else check_steps(steps)
     positive = values[values > 0]
     negative = values[values < 0]
     traces: list[Branch] = []
     finals: list[Branch] = []
     chosen: dict[float, list[Equilibrium]] = {}
     if chain.is_straight:
-        tr = _tracer(chain, "dx")
+        tr = make_tracer(chain, "dx", options)
         unloaded = tr.equilibrium(np.zeros(chain.n + 1), 0.0)
         notes: list[str] = []
         if positive.size:
             end = float(positive.max())
-            branch = buckled_branches(chain, modes=1, dx_max=end, steps=steps, targets=positive)[0]
+            branch = buckled_branches(
+                chain, modes=1, dx_max=end, steps=steps, targets=positive, options=options
+            )[0]
             bif = branch.points[0]
-            traces, landed, events, note = _follow(chain, positive, end, steps, first=branch)
+            traces, landed, events, note = _follow(chain, positive, end, steps, options, first=branch)
             notes.extend([note] if note else [])
             finals.append(traces[-1])
         else:
@@ -131,32 +146,35 @@ def curve(
         chosen[0.0] = [unloaded, bif]
     else:
         chosen[0.0] = [
-            _tracer(chain, "dx").equilibrium(np.append(absolute_angles(chain.initial_angles), 0.0), 0.0)
+            make_tracer(chain, "dx", options).equilibrium(
+                np.append(absolute_angles(chain.initial_angles), 0.0), 0.0
+            )
         ]
         events, landed, notes = [], [], []
         for part in (positive, negative):
             if part.size:
                 end = float(part.max() if part is positive else part.min())
-                found_traces, found_points, found_events, note = _follow(chain, part, end, steps)
+                found_traces, found_points, found_events, note = _follow(chain, part, end, steps, options)
                 traces.extend(found_traces)
                 finals.append(found_traces[-1])
                 landed.extend(found_points)
                 events.extend(found_events)
                 notes.extend([note] if note else [])
     out: list[Equilibrium] = []
-    status, message = 0, "; ".join(["completed", *notes])
+    status, message = Status.SUCCESS, "; ".join([COMPLETED, *notes])
     landed.sort(key=lambda p: p.dx)
     landed_dx = np.array([p.dx for p in landed])
     for v in values:
         tol = 1e-9 * max(chain.total_length, abs(v))
         found = chosen[0.0] if v == 0 else [_nearest(landed, landed_dx, float(v), tol)]
         if not found or found[0] is None:
-            status, message = 1, f"the path did not reach dx={v:g}"
+            status, message = Status.UNCERTAIN, f"the path did not reach dx={v:g}"
             continue
         out.extend(p for p in found if p is not None)
     for branch in finals:  # the earlier traces were left at a switch or a jump
         if branch.status:
             status, message = branch.status, branch.message
+    status, message = with_unrefined(events, status, message)  # also those of the earlier traces
     return Branch(
         points=tuple(out),
         events=tuple(events),
@@ -165,7 +183,7 @@ def curve(
         message=message,
         steps=sum(b.steps for b in traces),
         newton_iterations=sum(b.newton_iterations for b in traces),
-        extra={"trace": tuple(traces)},
+        trace=tuple(traces),
     )
 
 
@@ -177,7 +195,12 @@ def _nearest(points: list[Equilibrium], dxs: FloatArray, v: float, tol: float) -
 
 
 def _follow(
-    chain: Chain, targets: FloatArray, end: float, steps: int, first: Branch | None = None
+    chain: Chain,
+    targets: FloatArray,
+    end: float,
+    steps: int,
+    options: TraceOptions,
+    first: Branch | None = None,
 ) -> tuple[list[Branch], list[Equilibrium], list[Event], str]:
     """Trace from the unloaded state (or take ``first``, already traced) and follow the
     chain's history: where stability is lost at a bifurcation, go on along a stable branch
@@ -191,15 +214,15 @@ def _follow(
     branch = (
         first
         if first is not None
-        else trace_path(chain, control="dx", dx_max=end, steps=steps, targets=targets)
+        else trace_path(chain, control="dx", dx_max=end, steps=steps, targets=targets, options=options)
     )
     traces: list[Branch] = []
     landed: list[Equilibrium] = []
     events: list[Event] = []
     note = ""
-    for _ in range(MAX_SWITCHES + 1):
+    for _ in range(options.max_switches + 1):
         traces.append(branch)
-        marked_idx: list[int] = list(branch.extra.get("targets", []))  # type: ignore[call-overload]
+        marked_idx: list[int] = list(branch.targets)
         marked = [branch.points[i] for i in marked_idx]
         loss = next(
             (e for e in branch.events if e.kind == "stability_change" and e.detail.startswith("stable")), None
@@ -222,8 +245,9 @@ def _follow(
         if bif is not None and not at_pinned_base(chain, bif.dx):
             remaining = [t for t in targets if direction * (t - bif.dx) > 0]
             for sign in (1, -1):
-                candidate = _switch_at(_tracer(chain, "dx"), bif, sign, end, steps, max_steps, remaining)
-                if candidate.status == 0 and len(candidate.points) > 1 and candidate.points[1].stable:
+                tr = make_tracer(chain, "dx", options)
+                candidate = switch_at(tr, bif, sign, end, steps, max_steps, remaining)
+                if completed(candidate) and len(candidate.points) > 1 and candidate.points[1].stable:
                     switched = candidate
                     break
         if switched is not None and bif is not None:
@@ -245,7 +269,8 @@ def _follow(
                 message=switched.message,
                 steps=switched.steps,
                 newton_iterations=switched.newton_iterations,
-                extra=switched.extra,
+                targets=switched.targets,
+                trace=switched.trace,
             )
             continue
         # no stable branch goes on: the chain snaps.  Keep what lies before the loss of
@@ -266,7 +291,7 @@ def _follow(
         events.extend(kept)
         if direction * (end - loss.dx) <= 0:
             break
-        target = snap_target(chain, loss.point, direction=int(direction))
+        target = snap_target(chain, loss.point, direction=int(direction), options=options)
         at_fold = any(
             e.kind == "fold" and abs(e.dx - loss.dx) <= 1e-9 * max(unit, abs(loss.dx)) for e in kept
         )
@@ -294,10 +319,17 @@ def _follow(
         if direction * (end - target.dx) <= 0:
             break
         branch = trace_path(
-            chain, control="dx", dx_max=end, steps=steps, targets=remaining, start=target, max_steps=max_steps
+            chain,
+            control="dx",
+            dx_max=end,
+            steps=steps,
+            targets=remaining,
+            start=target,
+            max_steps=max_steps,
+            options=options,
         )
     else:
-        note = f"more than {MAX_SWITCHES} branch switches or jumps: the followed path stops there"
+        note = f"more than {options.max_switches} branch switches or jumps: the followed path stops there"
     events.sort(key=lambda e: direction * e.dx)
     return traces, landed, events, note
 
@@ -310,14 +342,13 @@ def _order_in(points: Sequence[Equilibrium], point: Equilibrium | None) -> int:
     return int(np.argmin([float(np.max(np.abs(p.joint_angles - q))) for p in points]))
 
 
-SNAP_STEP = 1e-5  # how far past the point of lost stability (in units of the total length) a snap lands
-
-
-def snap_target(chain: Chain, point: Equilibrium, *, direction: int = 1) -> Equilibrium | None:
+def snap_target(
+    chain: Chain, point: Equilibrium, *, direction: int = 1, options: TraceOptions | None = None
+) -> Equilibrium | None:
     """The stable state a chain under displacement control snaps to from ``point``.
 
     ``point`` is where the followed path loses stability (a fold, or a bifurcation with no
-    stable branch leaving it).  The tip is moved ``SNAP_STEP`` times the total length
+    stable branch leaving it).  The tip is moved ``options.snap_step`` times the total length
     further in ``direction`` (+1: more shortening) and the energy is lowered from
     ``point`` pushed along its critical direction (both signs).  For ``n <= 5`` this is
     the constrained descent of :func:`stiffchain.search.followed_path` identified
@@ -328,7 +359,9 @@ def snap_target(chain: Chain, point: Equilibrium, *, direction: int = 1) -> Equi
     """
     if direction not in (1, -1):
         raise InputError("direction", direction, "must be 1 or -1")
-    dx_past = point.dx + direction * SNAP_STEP * chain.total_length
+    if options is None:
+        options = TraceOptions()
+    dx_past = point.dx + direction * options.snap_step * chain.total_length
     try:
         check_shortening(chain, dx_past, "dx")
     except InputError:
@@ -357,10 +390,10 @@ def _descent(chain: Chain, point: Equilibrium, dx: float, max_iter: int = 400) -
     x0, y0 = unloaded_tip(chain)
     target = np.array([x0 - dx, y0])
     theta_p = absolute_angles(point.joint_angles)
-    tr = _tracer(chain, "dx")
+    tr = make_tracer(chain, "dx")
     u_p = np.append(theta_p, -point.fy)
     try:
-        v = _critical_direction(tr, u_p, point.fx)[:n]
+        v = critical_direction(tr, u_p, point.fx)[:n]
     except (ConvergenceError, np.linalg.LinAlgError):
         return None
     v = v / float(np.max(np.abs(v)))

@@ -1,20 +1,21 @@
 """The tracer: the state and the kernels shared by every pseudo-arclength path of a roller chain.
 
-A :class:`_Tracer` holds the :class:`~stiffchain.mechanics.problem.RollerProblem`, the
-control (tip shortening or axial force), the scaled metric in ``(u, lam)`` and the work
-counts; it computes the oriented unit tangent (the predictor), runs the Newton corrector
-on a plane or at a control value, and classifies a solved point as an
-:class:`~stiffchain.results.Equilibrium`.  :class:`_Node` is one accepted point of a trace.
-The step loop (:mod:`stiffchain.continuation.arclength`), the events
-(:mod:`stiffchain.continuation.events`) and
-branch switching (:mod:`stiffchain.continuation.branching`) all work through it, which is why it has
-a module of its own below them.
+A :class:`Tracer` holds the :class:`~stiffchain.mechanics.problem.RollerProblem`, the
+control (tip shortening or axial force), the scaled metric in ``(u, lam)``, the step
+control (:class:`TraceOptions`) and the work counts; it computes the oriented unit
+tangent (the predictor), runs the Newton corrector on a plane or at a control value, and
+classifies a solved point as an :class:`~stiffchain.results.Equilibrium`.  :class:`Node`
+is one accepted point of a trace.  The step loop (:mod:`stiffchain.continuation.arclength`),
+the events (:mod:`stiffchain.continuation.events`) and branch switching
+(:mod:`stiffchain.continuation.branching`) all work through it, which is why it has a module
+of its own below them.  These names are shared inside the folder; the package's public face
+is :mod:`stiffchain.continuation`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Literal
 
 import numpy as np
@@ -27,17 +28,122 @@ from stiffchain.model.chain import Chain
 from stiffchain.model.kinematics import relative_angles, unloaded_tip
 from stiffchain.results import Equilibrium, Event
 
-__all__: list[str] = []
+__all__ = ["Control", "Node", "TraceOptions", "Tracer", "make_tracer"]
 
 FloatArray = NDArray[np.float64]
 Control = Literal["dx", "force"]
-CORRECTOR_TOL = 1e-13  # largest relative joint torque imbalance (RollerProblem.residual_norm) accepted
-MAX_CORRECTOR = 12
-SETTLED = 1e-8  # a Newton step this small (rad, and force scales) leaves only rounding for the next
+EXTRA_TOL = 1e-12  # the corrector's extra (dimensionless) equation is met to this
+EXTRA_TOL_LAST = 1e-10  # ... or to this, with the residual within 100 tolerances, after the last step
+
+
+@dataclass(frozen=True)
+class TraceOptions:
+    """The step control of path following: what a trace accepts, how it steps, when it stops.
+
+    Every field has a default that serves the paper's chains and chains of 2 to 20,000
+    links; change one with :func:`dataclasses.replace` and pass it as ``options=`` to
+    :func:`~stiffchain.continuation.trace_path`, :func:`~stiffchain.continuation.curve`,
+    :func:`~stiffchain.continuation.buckled_branches` and the others.  Step lengths are
+    arclengths in the scaled metric (link angles weighted by ``L_i / L``, forces by the
+    force scale ``10 mean(k) mean(L) / L^2``).
+
+    Attributes
+    ----------
+    corrector_tol : float
+        Largest joint torque imbalance accepted, relative to that joint's own torques
+        (:meth:`~stiffchain.mechanics.problem.RollerProblem.residual_norm`); raised to the
+        rounding of sums, ``4 n eps``, on long chains.
+    max_corrector : int
+        Newton iterations of one correction.
+    settled : float
+        A Newton step this small (rad, and force scales) leaves only rounding for the next:
+        the corrector stops there.
+    corrector_reach : float
+        Largest change of a link angle (rad) one correction may make before it is refused.
+    first_step, min_step, max_step : float
+        The first arclength step, the shortest before the trace gives up, and the longest
+        (relative to the force scale where the force is larger than it).
+    step_growth, step_shrink : float
+        Factors of the next step after a correction of at most ``few_iterations`` or at
+        least ``many_iterations`` Newton iterations.
+    few_iterations, many_iterations : int
+        See ``step_growth``.
+    max_turn : float
+        Largest angle (rad, in the scaled metric) between successive tangents.
+    max_correction : float
+        Largest corrector distance from the predicted point, as a fraction of the step.
+    max_eigen_change : float
+        Largest change of the smallest reduced eigenvalue in one step, relative to the
+        Hessian's size.
+    fold_confirm : float
+        A step across which the control turns back or the stability index changes is
+        accepted only once a step this many times shorter sees the same change (a long
+        predictor step over a sharp knee can land on another branch).
+    crossing_step : float
+        ... and only once a step this short still sees it (near an imperfect bifurcation
+        the stable path turns sharply past a nearby unstable branch).
+    force_limit : float
+        Stop when the tip force exceeds this many force scales (a locked chain).
+    stall_steps : int
+        Stop when the control moved less than 1e-3 of what was asked in this many steps ...
+    stall_force : float
+        ... while the tip force, above this many force scales, at least doubled.
+    quasi_buckling_fraction : float
+        A quasi-buckling event is a positive minimum of the smallest reduced eigenvalue on a
+        stable stretch that is at most this fraction of the peaks on both sides.
+    max_switches : int
+        Branch switches or snaps along one followed curve (:func:`~stiffchain.continuation.curve`).
+    snap_step : float
+        How far past the point of lost stability (in units of the total length) a snap
+        lands (:func:`~stiffchain.continuation.snap_target`).
+    """
+
+    corrector_tol: float = 1e-13
+    max_corrector: int = 12
+    settled: float = 1e-8
+    corrector_reach: float = 0.6
+    first_step: float = 0.05
+    min_step: float = 1e-9
+    max_step: float = 0.25
+    step_growth: float = 1.3
+    step_shrink: float = 0.7
+    few_iterations: int = 3
+    many_iterations: int = 6
+    max_turn: float = 0.35
+    max_correction: float = 0.5
+    max_eigen_change: float = 0.05
+    fold_confirm: float = 4.0
+    crossing_step: float = 1e-3
+    force_limit: float = 1e4
+    stall_steps: int = 40
+    stall_force: float = 10.0
+    quasi_buckling_fraction: float = 0.5
+    max_switches: int = 8
+    snap_step: float = 1e-5
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.type == "int":
+                ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= 1
+                if not ok:
+                    raise InputError(f"options.{f.name}", value, "must be a positive whole number")
+            elif not (isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value)):
+                raise InputError(f"options.{f.name}", value, "must be a finite number")
+            elif value <= 0:
+                raise InputError(f"options.{f.name}", value, "must be positive")
+        if not self.min_step <= self.first_step <= self.max_step:
+            raise InputError(
+                "options.first_step",
+                self.first_step,
+                "must lie between options.min_step and options.max_step",
+            )
 
 
 @dataclass
-class _Node:
+class Node:
+    """One accepted point of a trace: ``(u, lam)``, its oriented unit tangent and its classification."""
+
     u: FloatArray
     lam: float
     tangent: FloatArray  # (size + 1,), unit in the scaled metric, oriented along travel
@@ -51,7 +157,9 @@ class _Node:
 
 
 @dataclass
-class _Tracer:
+class Tracer:
+    """The state of one trace: problem, control, metric, step control, events and work counts."""
+
     problem: RollerProblem
     control: Control
     weights: FloatArray  # metric weights (size + 1,)
@@ -61,6 +169,19 @@ class _Tracer:
     events: list[Event] = field(default_factory=list)
     last_vector: FloatArray | None = None
     force_scale: float = 1.0
+    options: TraceOptions = field(default_factory=TraceOptions)
+
+    def fresh(self) -> Tracer:
+        """A tracer of the same problem and control with no events and no work done."""
+        return Tracer(
+            self.problem,
+            self.control,
+            self.weights,
+            self.loading,
+            x0=self.x0,
+            force_scale=self.force_scale,
+            options=self.options,
+        )
 
     @property
     def unit(self) -> float:
@@ -69,8 +190,8 @@ class _Tracer:
 
     @property
     def tol(self) -> float:
-        """Corrector tolerance: :data:`CORRECTOR_TOL`, or the rounding of sums over long chains."""
-        return max(CORRECTOR_TOL, 4.0 * self.problem.chain.n * float(np.finfo(float).eps))
+        """Corrector tolerance: ``options.corrector_tol``, or the rounding of sums over long chains."""
+        return max(self.options.corrector_tol, 4.0 * self.problem.chain.n * float(np.finfo(float).eps))
 
     # control value and its gradient in (u, lam)
     def value(self, u: FloatArray, lam: float) -> float:
@@ -107,20 +228,20 @@ class _Tracer:
         lam: float,
         extra: Callable[[FloatArray, float], float],
         row: Callable[[FloatArray, float], tuple[FloatArray, float]],
-        limit: float = 0.6,
     ) -> tuple[FloatArray, float] | None:
         """Newton on ``R = 0, extra = 0`` from ``(u, lam)``; None if it fails.
 
         ``extra`` is dimensionless (``row`` its gradient).  Converged when every joint's
-        torque imbalance is below :attr:`tol` of that joint's torques, ``|extra| <= 1e-12``
-        and Newton gains no more: the last step was at most :data:`SETTLED` (the next would
-        be rounding) or it did not lower the residual tenfold; a further step that spoils a
-        converged point (at a singular point, where steps only wander) is undone.
-        The linear solves skip their own residual check; if Newton fails that way it is
-        run again with checked (refined) solves.
+        torque imbalance is below :attr:`tol` of that joint's torques,
+        ``|extra| <= EXTRA_TOL`` and Newton gains no more: the last step was at most
+        ``options.settled`` (the next would be rounding) or it did not lower the residual
+        tenfold; a further step that spoils a converged point (at a singular point, where
+        steps only wander) is undone.  A correction that moves a link angle by more than
+        ``options.corrector_reach`` fails.  The linear solves skip their own residual check;
+        if Newton fails that way it is run again with checked (refined) solves.
         """
         for check in (False, True):
-            solved = self._newton(u, lam, extra, row, limit, check)
+            solved = self._newton(u, lam, extra, row, check)
             if solved is not None:
                 return solved
         return None
@@ -131,25 +252,25 @@ class _Tracer:
         lam: float,
         extra: Callable[[FloatArray, float], float],
         row: Callable[[FloatArray, float], tuple[FloatArray, float]],
-        limit: float,
         check: bool,
     ) -> tuple[FloatArray, float] | None:
         prob = self.problem
+        opts = self.options
         u, lam = u.copy(), float(lam)
         start = u[:-1].copy()
         tol = self.tol
         last = np.inf  # size of the last Newton step
         before = np.inf  # residual before it
         kept: tuple[FloatArray, float] | None = None  # a converged point that Newton may still improve
-        for _ in range(MAX_CORRECTOR):
+        for _ in range(opts.max_corrector):
             r = prob.residual(u, lam)
             res = prob.residual_norm(u, lam, r)
             ex = extra(u, lam)
             if not np.isfinite(res):
                 return kept
-            if res <= tol and abs(ex) <= 1e-12:
+            if res <= tol and abs(ex) <= EXTRA_TOL:
                 # go on while Newton still gains (one step short of rounding is not enough)
-                if last <= SETTLED or res > 0.1 * before:
+                if last <= opts.settled or res > 0.1 * before:
                     return u, lam
                 kept = (u, lam)
             elif kept is not None:  # the extra step spoiled a converged point (a singular direction)
@@ -167,10 +288,10 @@ class _Tracer:
                 abs(float(du[-1])) / self.force_scale,
                 abs(dl) / self.force_scale,
             )
-            if not np.isfinite(last) or float(np.abs(u[:-1] - start).max()) > limit:
+            if not np.isfinite(last) or float(np.abs(u[:-1] - start).max()) > opts.corrector_reach:
                 return kept
         res = prob.residual_norm(u, lam)
-        if res <= 100 * tol and abs(extra(u, lam)) <= 1e-10:
+        if res <= 100 * tol and abs(extra(u, lam)) <= EXTRA_TOL_LAST:
             return u, lam
         return kept
 
@@ -262,7 +383,8 @@ def _scale_force(chain: Chain) -> float:
     return float(10.0 * np.mean(k) * np.mean(chain.link_lengths) / chain.total_length**2)
 
 
-def _tracer(chain: Chain, control: Control) -> _Tracer:
+def make_tracer(chain: Chain, control: Control, options: TraceOptions | None = None) -> Tracer:
+    """The tracer of a roller chain under ``control``, with its metric and force scale."""
     if control not in ("dx", "force"):
         raise InputError("control", control, "must be 'dx' or 'force'")
     if chain.tip != "roller":
@@ -272,4 +394,16 @@ def _tracer(chain: Chain, control: Control) -> _Tracer:
     sf = _scale_force(chain)
     weights = np.concatenate([chain.link_lengths / chain.total_length, [1.0 / sf**2, 1.0 / sf**2]])
     loading: Literal["position", "roller"] = "position" if control == "dx" else "roller"
-    return _Tracer(problem, control, weights, loading, x0=float(unloaded_tip(chain)[0]), force_scale=sf)
+    if options is None:
+        options = TraceOptions()
+    elif not isinstance(options, TraceOptions):
+        raise InputError("options", options, "must be a stiffchain.continuation.TraceOptions")
+    return Tracer(
+        problem,
+        control,
+        weights,
+        loading,
+        x0=float(unloaded_tip(chain)[0]),
+        force_scale=sf,
+        options=options,
+    )
