@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -9,6 +11,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from stiffchain import Chain, buckling, critical_force
+from stiffchain.model.chain import TipCondition
 
 
 def pinned_pinned(n: int, ei: float = 1.0, length: float = 1.0) -> Chain:
@@ -35,12 +38,12 @@ def clamped_free(n: int, ei: float = 1.0, length: float = 1.0) -> Chain:
 
 def pinned_pinned_closed_form(n: int, m: int, ei: float = 1.0, length: float = 1.0) -> float:
     a = length / n
-    return 4 * (ei / a) / a * np.sin(m * np.pi / (2 * n)) ** 2
+    return float(4 * (ei / a) / a * np.sin(m * np.pi / (2 * n)) ** 2)
 
 
 @pytest.mark.parametrize("method", ["structured", "dense"])
 @pytest.mark.parametrize("n", [2, 3, 7, 40, 250])
-def test_pinned_pinned_all_modes_closed_form(method: str, n: int) -> None:
+def test_pinned_pinned_all_modes_closed_form(method: Literal["structured", "dense"], n: int) -> None:
     result = buckling(pinned_pinned(n), method=method)
     expected = [pinned_pinned_closed_form(n, m) for m in range(1, n)]
     # the highest modes are the smallest flexibility eigenvalues: 1e-11, not 1e-15
@@ -105,11 +108,19 @@ def test_reversed_chain_same_forces() -> None:
     assert_allclose(forward, backward, rtol=1e-12)
 
 
+# The dense comparison is O(n^3): in the default run it stops at DENSE_CAP links, where every
+# structure of the border (pinned base, passive joint, free tip) is already drawn; the slow run
+# goes on to the 1000 links the dense method allows.
+DENSE_CAP = 150
+MAX_LINKS = 1000
+TIPS: tuple[TipCondition, ...] = ("roller", "free")
+
+
 @st.composite
-def random_chains(draw: st.DrawFn) -> Chain:
-    n = draw(st.integers(min_value=2, max_value=1000))
+def random_chains(draw: st.DrawFn, max_links: int = MAX_LINKS) -> Chain:
+    n = draw(st.integers(min_value=2, max_value=max_links))
     seed = draw(st.integers(min_value=0, max_value=2**32 - 1))
-    tip = draw(st.sampled_from(["roller", "free"]))
+    tip = draw(st.sampled_from(TIPS))
     base = draw(st.sampled_from(["elastic", "pinned"])) if tip == "roller" else "elastic"
     rng = np.random.default_rng(seed)
     lengths = rng.uniform(0.2, 2.0, n)
@@ -121,9 +132,8 @@ def random_chains(draw: st.DrawFn) -> Chain:
     return Chain(lengths, k, tip=tip)
 
 
-@settings(max_examples=25, deadline=None)
-@given(random_chains())
-def test_structured_agrees_with_dense(chain: Chain) -> None:
+def agrees_with_dense(chain: Chain) -> None:
+    """The structured modes are the dense ones: forces, vectors of simple eigenvalues, energy."""
     modes = min(3, chain.n - 1 if chain.tip == "roller" else chain.n)
     structured = buckling(chain, modes=modes)
     dense = buckling(chain, modes=modes, method="dense")
@@ -133,6 +143,19 @@ def test_structured_agrees_with_dense(chain: Chain) -> None:
         if gap.size == 0 or gap.min() > 1e-6 * d.load:  # simple eigenvalue: same vector
             assert_allclose(abs(s.joint_angles @ d.joint_angles), 1.0, atol=1e-7)
         assert_allclose(s.energy_factor, s.load, rtol=1e-10)
+
+
+@settings(max_examples=25, deadline=None)
+@given(random_chains(max_links=DENSE_CAP))
+def test_structured_agrees_with_dense(chain: Chain) -> None:
+    agrees_with_dense(chain)
+
+
+@pytest.mark.slow
+@settings(max_examples=25, deadline=None)
+@given(random_chains())
+def test_structured_agrees_with_dense_up_to_the_dense_limit(chain: Chain) -> None:
+    agrees_with_dense(chain)
 
 
 @settings(max_examples=20, deadline=None)
