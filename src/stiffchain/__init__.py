@@ -1,23 +1,51 @@
 """stiffchain: nonlinear stiffness and buckling of compliant serial chains.
 
-A chain of rigid links joined by elastic revolute joints (the Hencky bar-chain),
-loaded at its tip.  Start from :class:`Chain`; :func:`buckling` gives the critical
-forces of a straight chain, :func:`curve` its force-deflection path, and
-:func:`all_equilibria` every equilibrium of a short chain at one tip position.
-Plots and the paper's report live in :mod:`stiffchain.plotting` and
-:mod:`stiffchain.paper.runner` (they need matplotlib, imported only there).
+A chain of rigid links joined by elastic revolute joints (the Hencky bar-chain), loaded at
+its tip.  Start from :class:`Chain` (or :func:`load_model` for a model file); then:
+
+=================================  ====================================================  ===========
+job                                function                                              returns
+=================================  ====================================================  ===========
+critical forces and mode shapes    :func:`buckling` (:func:`critical_force`: the first)  BucklingResult
+their derivatives and tolerances   :func:`force_sensitivities`, :func:`tolerance_band`   ModeSensitivity
+one equilibrium under a load       :func:`solve_equilibrium`                             Equilibrium
+a force-deflection path            :func:`solve_path` (``path=`` picks the method)       Branch
+  - the chain's history, any n     :func:`curve` (``path="followed"``)                   Branch
+  - the global minimum, short      :func:`global_path` (``path="global"``)               Branch
+  - history by search, short       :func:`followed_path` (``path="history"``)            Branch
+  - one branch, stable or not      :func:`trace_path` (``path="traced"``)                Branch
+  - every post-buckling branch     :func:`buckled_branches` (``path="branches"``)        Branch, ...
+loading and unloading, jumps       :func:`hysteresis`                                    Hysteresis
+every equilibrium at one tip       :func:`all_equilibria`                                EquilibriumSet
+strain energy over two coords      :func:`energy_map`, :func:`relaxed_slice`             EnergyMap
+plots; the paper's report          :mod:`stiffchain.plotting`; ``stiffchain reproduce``
+=================================  ====================================================  ===========
+
+Every result has ``status`` (:class:`Status`: 0 = every check passed), ``success`` and
+``message``, and prints as one line.  Plots and the paper's report need matplotlib, imported
+only in :mod:`stiffchain.plotting` and :mod:`stiffchain.paper`.  The module paths of
+earlier releases (``stiffchain.io``, ``stiffchain.equilibria``, ...) still import, with a
+:class:`DeprecationWarning` (:mod:`stiffchain.legacy`).
 """
 
 from __future__ import annotations
 
+import sys
+
+from stiffchain import legacy
 from stiffchain.continuation import buckled_branches, curve, trace_path
 from stiffchain.critical.modes import BucklingMode, BucklingResult, buckling, critical_force
-from stiffchain.critical.sensitivity import ModeSensitivity, force_sensitivities, tolerance_band
+from stiffchain.critical.sensitivity import (
+    ModeSensitivity,
+    ToleranceBand,
+    force_sensitivities,
+    tolerance_band,
+)
 from stiffchain.errors import ConvergenceError, InputError, ModelFileError, StiffchainError
 from stiffchain.mechanics.equilibrium import solve_equilibrium
 from stiffchain.model.chain import Chain
 from stiffchain.model.files import ModelFile, bundled_models, load_model
-from stiffchain.results import Branch, Equilibrium, Event
+from stiffchain.results import Branch, Equilibrium, Event, Outcome, Status
 from stiffchain.search import (
     EquilibriumSet,
     Hysteresis,
@@ -27,10 +55,12 @@ from stiffchain.search import (
     hysteresis,
 )
 from stiffchain.search.energy_map import CriticalPoint, EnergyMap, energy_map, relaxed_slice
+from stiffchain.solve import PATH_METHODS, solve_path
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "PATH_METHODS",
     "Branch",
     "BucklingMode",
     "BucklingResult",
@@ -46,7 +76,10 @@ __all__ = [
     "ModeSensitivity",
     "ModelFile",
     "ModelFileError",
+    "Outcome",
+    "Status",
     "StiffchainError",
+    "ToleranceBand",
     "__version__",
     "all_equilibria",
     "buckled_branches",
@@ -62,6 +95,9 @@ __all__ = [
     "load_model",
     "relaxed_slice",
     "solve_equilibrium",
+    "solve_path",
     "tolerance_band",
     "trace_path",
 ]
+
+legacy.install(sys.modules[__name__])

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from stiffchain.model.chain import TIP_CONDITIONS, Chain, TipCondition
+from stiffchain.model.chain import TIP_CONDITIONS, Chain, TipCondition, as_scalar, as_vector
 from stiffchain.model.files import ModelFile, bundled_models, load_model
 from stiffchain.model.kinematics import joint_positions, tip_position, unloaded_tip
 
@@ -11,6 +11,8 @@ __all__ = [
     "Chain",
     "ModelFile",
     "TipCondition",
+    "as_scalar",
+    "as_vector",
     "bundled_models",
     "joint_positions",
     "load_model",
