@@ -57,7 +57,7 @@ from stiffchain.model.chain import Chain, as_vector
 from stiffchain.model.kinematics import absolute_angles, relative_angles, tip_position, unloaded_tip
 from stiffchain.results import Equilibrium, Status
 
-__all__ = ["LOADINGS", "energy", "equilibrium_residual", "solve_equilibrium"]
+__all__ = ["LOADINGS", "energy", "equilibrium_residual", "legacy_case", "solve_case", "solve_equilibrium"]
 
 FloatArray = NDArray[np.float64]
 LoadingName = Literal["position", "roller", "free"]
@@ -183,6 +183,23 @@ def _validate(
     return _Case(Potential(chain, load_case(chain, "free", force=dead)))
 
 
+def legacy_case(
+    chain: Chain,
+    loading: str | None = None,
+    *,
+    tip: ArrayLike | None = None,
+    axial_force: float | None = None,
+    force: ArrayLike | None = None,
+) -> LoadCase:
+    """The :class:`LoadCase` of :func:`solve_equilibrium`'s arguments, validated.
+
+    ``tip=`` pins the tip there (``"position"``), ``axial_force=`` puts it on a roller at
+    the unloaded tip's ``y`` under a dead ``fx`` (``"roller"``), ``force=`` loads a free tip
+    (``"free"``); ``loading`` is implied by which is given.
+    """
+    return _validate(chain, loading, tip, axial_force, force).potential.case
+
+
 def _start(case: _Case, t: float) -> _Case:
     """The case with its load or tip displacement scaled to the fraction ``t``.
 
@@ -203,13 +220,10 @@ def _start(case: _Case, t: float) -> _Case:
     return _Case(replace(case.potential, case=load))
 
 
-def _mode_guess(case: _Case) -> FloatArray:
-    """A bent first guess for a straight chain held at a point: the first buckling mode."""
-
+def _mode_guess(case: _Case, mode: FloatArray | None) -> FloatArray:
+    """A bent first guess for a straight chain held at a point: ``mode`` (a uniform bend without it)."""
     chain = case.chain
-    try:
-        mode = buckling(chain, modes=1).modes[0].joint_angles
-    except InputError:
+    if mode is None:
         mode = np.ones(chain.n) / np.sqrt(chain.n)
     theta = absolute_angles(mode)
     shortening = max(chain.total_length - float(case.target[0]), 1e-6 * chain.total_length)
@@ -286,10 +300,56 @@ def solve_equilibrium(
     2.085829642933 2.085829642933
     """
     case = _validate(chain, loading, tip, axial_force, force)
+    _check_controls(tol, max_iter)
+    mode = None
+    if initial_guess is None and case.loading == "position" and chain.is_straight:
+        try:
+            mode = buckling(chain, modes=1).modes[0].joint_angles
+        except InputError:
+            mode = None
+    return solve_case(
+        chain,
+        case.potential.case,
+        initial_guess=initial_guess,
+        mode=mode,
+        tol=tol,
+        max_iter=max_iter,
+        analyse=analyse,
+    )
+
+
+def _check_controls(tol: float, max_iter: int) -> None:
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
         raise InputError("max_iter", max_iter, "must be a positive whole number")
     if not (isinstance(tol, (int, float)) and np.isfinite(tol) and tol > 0):
         raise InputError("tol", tol, "must be a positive number")
+
+
+def solve_case(
+    chain: Chain,
+    load: LoadCase,
+    *,
+    initial_guess: ArrayLike | None = None,
+    mode: ArrayLike | None = None,
+    tol: float = 1e-12,
+    max_iter: int = 50,
+    analyse: bool = True,
+) -> Equilibrium:
+    """The equilibrium of ``chain`` under ``load`` (a :class:`LoadCase`), checked and classified.
+
+    The engine behind :func:`solve_equilibrium` (which maps the old loading names onto a
+    :class:`LoadCase`, see :func:`legacy_case`, and supplies ``mode``); the same parameters.
+
+    Parameters
+    ----------
+    mode : (n,), optional
+        Relative joint angles of a bent shape (the first buckling mode) from which a
+        straight chain held at a point starts when no ``initial_guess`` is given; a uniform
+        bend without it.  This module knows nothing of buckling: the caller supplies it.
+    """
+    _check_controls(tol, max_iter)
+    case = _Case(Potential(chain, load))
+    mode_angles = None if mode is None else as_vector("mode", mode, chain.n)
     m = case.m
     if initial_guess is not None:
         theta0 = absolute_angles(as_vector("initial_guess", initial_guess, chain.n))
@@ -306,7 +366,7 @@ def solve_equilibrium(
         ok, flagged, res, its = True, 0.0, 0.0, 0
         for i in range(1, pieces + 1):
             sub = _start(case, i / pieces)
-            guess = _mode_guess(sub) if straight_held and i == 1 else theta
+            guess = _mode_guess(sub, mode_angles) if straight_held and i == 1 else theta
             before = nu
             theta, nu, res, its, first, ok = _newton(sub, guess, nu, tol, max_iter)
             if not ok:
