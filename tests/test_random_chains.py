@@ -23,6 +23,7 @@ from stiffchain import Chain
 from stiffchain.continuation import curve
 
 FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
 FRACTIONS = np.array([0.02, 0.1, 0.3, 0.5])  # requested shortenings, in units of stroke(chain)
 REF_STEPS = 300  # reference steps from dx = 0 to the last fraction (the targets lie on this grid)
 MAX_DQ = 0.05  # largest joint-angle change (rad) of one reference step; above it the step is refined
@@ -108,12 +109,12 @@ def _reduced_min_eig(jac: FloatArray, h: FloatArray) -> FloatArray:
 def _min_eig(lengths: FloatArray, k: FloatArray, q: FloatArray, force: FloatArray) -> FloatArray:
     """Smallest eigenvalue of the reduced Hessian, relative to the largest stiffness."""
     _, jac, theta = _kinematics(lengths, q)
-    return _reduced_min_eig(jac, _hessian(lengths, k, theta, force)) / k.max(axis=1)
+    return np.asarray(_reduced_min_eig(jac, _hessian(lengths, k, theta, force)) / k.max(axis=1))
 
 
 def _newton(
     lengths: FloatArray, k: FloatArray, q0: FloatArray, target: FloatArray, q: FloatArray, force: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray]:
+) -> tuple[FloatArray, FloatArray, BoolArray]:
     """Newton on ``K (q - q0) - J^T F = 0, p(q) = target`` to rounding; returns q, F, converged."""
     n = q.shape[1]
     done = np.zeros(q.shape[0], dtype=bool)
@@ -372,10 +373,13 @@ def test_the_reported_chains_follow_their_own_path(steps: int | None) -> None:
     assert stats["points"] == 4 * len(chains)
 
 
-def test_random_bent_chains_follow_their_own_path() -> None:
-    """500 chains, 4 points each, few steps (long predictor steps are the hard case)."""
-    stats = compare(random_chains(500, seed=20261215), steps=8)
-    assert stats["points"] > 1900
+@pytest.mark.parametrize("count", [120, pytest.param(500, marks=pytest.mark.slow)])
+def test_random_bent_chains_follow_their_own_path(count: int) -> None:
+    """``count`` chains, 4 points each, few steps (long predictor steps are the hard case); the
+    default run takes the first 120 of the slow run's 500, and at least 95 % of the points of
+    either must be compared (1900 of 500 x 4)."""
+    stats = compare(random_chains(count, seed=20261215), steps=8)
+    assert stats["points"] > 0.95 * FRACTIONS.size * count
 
 
 @pytest.mark.slow
