@@ -564,3 +564,9 @@ def test_a_full_standard_output_is_one_line(
     assert main(["curve", "paper-three-link", "--at", "0.1"]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "No space left on device" in err
+
+
+def test_one_json_spelling_for_every_command() -> None:
+    data = {"a": -0.0, "b": np.float64(np.inf), "c": [np.int64(3), np.bool_(True), float("nan")], "d": "x"}
+    assert output_module.json_text(data) == '{"a":0.0,"b":null,"c":[3,true,null],"d":"x"}'
+    assert output_module.json_text({"a": -0.0}, indent=2) == '{\n  "a": 0.0\n}'

@@ -13,6 +13,10 @@ command's input files.
 ``nan`` kept apart, booleans as ``true``/``false``, numpy scalars as plain numbers and
 lists as space-separated values.  :func:`branch_rows` gives the columns of a traced
 path, the same in the report and in ``curve --csv``.
+
+:func:`json_text` is the one JSON spelling (``critical --json``, ``curve --json``):
+:func:`json_safe` turns numpy scalars into plain numbers, negative zeros into zeros and
+every float that is not finite into ``null`` (JSON has no ``inf`` or ``nan``).
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import io
+import json
 import math
 import os
 import stat
@@ -38,6 +43,8 @@ __all__ = [
     "cell",
     "check_target",
     "csv_text",
+    "json_safe",
+    "json_text",
     "umask",
     "write_csv",
     "write_file",
@@ -89,6 +96,27 @@ def csv_text(rows: Sequence[Mapping[str, object]]) -> str:
     for row in rows:
         writer.writerow([cell(row[k]) if k in row else "" for k in keys])
     return buffer.getvalue()
+
+
+def json_safe(value: object) -> object:
+    """``value`` as plain JSON data: non-finite floats ``None``, no negative zeros, no numpy scalars."""
+    if isinstance(value, dict):
+        return {key: json_safe(v) for key, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) + 0.0 if math.isfinite(value) else None
+    return value
+
+
+def json_text(value: object, *, indent: int | None = None) -> str:
+    """``value`` (see :func:`json_safe`) as JSON: one line with no spaces, or indented by ``indent``."""
+    separators = (",", ":") if indent is None else (",", ": ")
+    return json.dumps(json_safe(value), indent=indent, separators=separators, allow_nan=False)
 
 
 def branch_rows(branches: Iterable[Branch]) -> list[dict[str, object]]:

@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
-from dataclasses import asdict
 from typing import Any
 
 from stiffchain.critical.modes import RESIDUAL_LIMIT, buckling, check_request, mode_count
 from stiffchain.critical.sensitivity import force_sensitivities, tolerance_band
 from stiffchain.errors import InputError
 from stiffchain.model.limits import check_links
+from stiffchain.output import json_text
 
 from .options import add_chain_options, chain_from_args
 
@@ -113,7 +112,7 @@ def _run(args: argparse.Namespace) -> int:
             data["tolerance_band"] = {
                 "stiffness_tolerance": args.tolerance[0],
                 "length_tolerance": args.tolerance[1],
-                **asdict(band),
+                **band.to_dict(),
             }
         if sens:
             modes_out = data["modes"]
@@ -121,7 +120,7 @@ def _run(args: argparse.Namespace) -> int:
             for entry, s in zip(modes_out, sens, strict=True):
                 entry["sensitivity"] = s.to_dict(per_joint=per_joint)
         # standard JSON only: a value that is not finite (an unresolved mode) is written null
-        print(json.dumps(_finite(data), separators=(",", ":"), allow_nan=False))
+        print(json_text(data))
     else:
         print(_table(name, result, sens))
         if band is not None:
@@ -140,17 +139,6 @@ def _links_asked(args: argparse.Namespace) -> int | None:
     if args.links is not None:
         return check_links("--links", args.links)
     return len(args.lengths) if args.lengths else None
-
-
-def _finite(value: Any) -> Any:
-    """``value`` with every float that is not finite replaced by ``None`` (JSON ``null``)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {key: _finite(v) for key, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    return value
 
 
 def _table(name: str, result: Any, sens: Any) -> str:

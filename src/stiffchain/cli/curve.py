@@ -8,7 +8,6 @@ Sign convention: ``fx``, ``fy`` are the force applied to the tip in the base fra
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -22,7 +21,7 @@ from stiffchain.errors import InputError
 from stiffchain.model.chain import Chain
 from stiffchain.model.limits import MAX_POINTS, check_points
 from stiffchain.model.reach import at_pinned_base, check_shortening
-from stiffchain.output import branch_rows, check_target, write_csv
+from stiffchain.output import branch_rows, check_target, json_text, write_csv
 from stiffchain.results import Branch
 from stiffchain.search.paths import global_path
 
@@ -152,7 +151,7 @@ def run(args: argparse.Namespace) -> int:
         found = _branch_json(branch)
         found["points"] = _as_requested(found["points"], values, chain)  # type: ignore[arg-type]
         data = {"model": name, "chain": chain.to_dict(), "path": args.path, **found, "skipped": skipped}
-        print(json.dumps(_clean(data), indent=2, allow_nan=False))
+        print(json_text(data, indent=2))
     else:
         print(_table(name, chain, branch, args.path))
         for v in skipped:
@@ -198,7 +197,7 @@ def _run_branches(
                 for b in branches
             ],
         }
-        print(json.dumps(_clean(data), indent=2, allow_nan=False))
+        print(json_text(data, indent=2))
     else:
         lines = [
             f"{name}: {chain.n} links, {len(branches)} branches traced to dx = {dx_max:g}",
@@ -249,22 +248,6 @@ def _branch_json(branch: Branch) -> dict[str, object]:
         "points": [p.to_dict() for p in branch.points],
         "events": [dict(e.to_dict(), dy=e.point.dy if e.point is not None else None) for e in branch.events],
     }
-
-
-def _clean(value: Any) -> Any:
-    """JSON-safe: non-finite floats (an infinite stiffness of a straight chain) become null,
-    and negative zeros plain zeros."""
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if isinstance(value, (float, np.floating)):
-        return float(value) + 0.0 if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value
 
 
 def _table(name: str, chain: Chain, branch: Branch, path: str) -> str:

@@ -170,6 +170,15 @@ class ToleranceBand(Outcome):
     status: Status = Status.SUCCESS
     message: str = "simple eigen-force"
 
+    def to_dict(self) -> dict[str, object]:
+        """Plain data for JSON output: the four bounds."""
+        return {
+            "nominal": self.nominal,
+            "worst_low": self.worst_low,
+            "worst_high": self.worst_high,
+            "std": self.std,
+        }
+
 
 def tolerance_band(
     chain: Chain,
