@@ -13,8 +13,12 @@ matplotlib.use("Agg")
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.text import Text
 from numpy.testing import assert_allclose
+from numpy.typing import NDArray
 from scipy.optimize import brentq
 
 from stiffchain import Chain, InputError, buckling, load_model
@@ -38,8 +42,25 @@ from stiffchain.results import Branch, Event
 from stiffchain.search.energy_map import energy_map
 
 
-def _axes() -> object:
+def _axes() -> Axes:
     return Figure(figsize=(5, 4)).add_subplot()
+
+
+def xs(line: Line2D) -> NDArray[np.float64]:
+    """The x data of a drawn line as a float array (matplotlib types it as any array-like)."""
+    return np.asarray(line.get_xdata(), dtype=float)
+
+
+def ys(line: Line2D) -> NDArray[np.float64]:
+    """The y data of a drawn line as a float array."""
+    return np.asarray(line.get_ydata(), dtype=float)
+
+
+def legend_texts(ax: Axes) -> list[Text]:
+    """The entries of the axes' legend (there must be one)."""
+    legend = ax.get_legend()
+    assert legend is not None
+    return list(legend.get_texts())
 
 
 def _colours(fig: Figure) -> int:
@@ -59,16 +80,16 @@ def test_force_deflection_splits_at_stability_change() -> None:
     ax = _axes()
     branch = _straight_then_buckled()
     plot_force_deflection(branch, ax=ax, events=False)
-    lines = [line for line in ax.get_lines() if line.get_xdata().size > 1]
+    lines = [line for line in ax.get_lines() if xs(line).size > 1]
     styles = sorted(line.get_linestyle() for line in lines)
     assert styles == ["-", "--"]
     solid = next(line for line in lines if line.get_linestyle() == "-")
     dashed = next(line for line in lines if line.get_linestyle() == "--")
     # the straight chain is stable up to F_c = 2 k/L (eq. 2) and unstable beyond
-    assert max(solid.get_ydata()) == pytest.approx(2.0, abs=0.11)
-    assert min(dashed.get_ydata()) == pytest.approx(2.0, abs=0.11)
+    assert max(ys(solid)) == pytest.approx(2.0, abs=0.11)
+    assert min(ys(dashed)) == pytest.approx(2.0, abs=0.11)
     assert solid.get_color() == STABLE["color"] and dashed.get_color() == UNSTABLE["color"]
-    assert {t.get_text() for t in ax.get_legend().get_texts()} == {"stable", "unstable"}
+    assert {t.get_text() for t in legend_texts(ax)} == {"stable", "unstable"}
 
 
 def test_force_deflection_plots_compression_in_units() -> None:
@@ -78,8 +99,8 @@ def test_force_deflection_plots_compression_in_units() -> None:
     line = ax.get_lines()[0]
     p = branch.points[3]
     # x in units of L = 2, force as compression in units of k/L = 1.5
-    assert_allclose(line.get_xdata()[3], p.dx / 2.0, rtol=1e-12)
-    assert_allclose(line.get_ydata()[3], -p.fx / 1.5, rtol=1e-12)
+    assert_allclose(xs(line)[3], p.dx / 2.0, rtol=1e-12)
+    assert_allclose(ys(line)[3], -p.fx / 1.5, rtol=1e-12)
     assert "L" in ax.get_xlabel() and "k" in ax.get_ylabel()
 
 
@@ -94,14 +115,14 @@ def test_events_get_their_markers_and_legend() -> None:
     plot_force_deflection(branch, ax=ax)
     markers = {line.get_marker() for line in ax.get_lines() if line.get_linestyle() in ("None", "none", "")}
     assert {EVENT_MARKERS["bifurcation"]["marker"], EVENT_MARKERS["fold"]["marker"]} <= markers
-    labels = {t.get_text() for t in ax.get_legend().get_texts()}
+    labels = {t.get_text() for t in legend_texts(ax)}
     assert {"bifurcation", "fold"} <= labels
 
 
 def test_lateral_component_and_bad_component() -> None:
     ax = _axes()
     plot_force_deflection(three_link_u_branch([0.2, 0.4]), ax=ax, component="fy")
-    assert_allclose(ax.get_lines()[0].get_ydata(), 0.0, atol=1e-12)
+    assert_allclose(ys(ax.get_lines()[0]), 0.0, atol=1e-12)
     with pytest.raises(InputError, match="component"):
         plot_force_deflection(three_link_u_branch([0.2]), ax=_axes(), component="fz")  # type: ignore[arg-type]
 
@@ -118,10 +139,10 @@ def test_shapes_draws_each_configuration() -> None:
     fig = Figure()
     ax = fig.add_subplot()
     plot_shapes(branch.points, ax=ax)
-    chains = [line for line in ax.get_lines() if line.get_xdata().size == 4]
+    chains = [line for line in ax.get_lines() if xs(line).size == 4]
     assert len(chains) == 5
     # the last drawn chain is the configuration (phi, -phi, -phi) at phi = 1
-    assert_allclose(chains[-1].get_ydata(), [0.0, math.sin(1.0), math.sin(1.0), 0.0], atol=1e-12)
+    assert_allclose(ys(chains[-1]), [0.0, math.sin(1.0), math.sin(1.0), 0.0], atol=1e-12)
     assert _colours(fig) > 10
 
 
@@ -132,11 +153,11 @@ def test_mode_shapes_label_every_mode() -> None:
     texts = " ".join(t.get_text() for t in ax.texts)
     for mode in result.modes:
         assert f"{mode.load:.4f}" in texts and mode.shape in texts
-    drawn = [line for line in ax.get_lines() if line.get_xdata().size == 5]
+    drawn = [line for line in ax.get_lines() if xs(line).size == 5]
     assert len(drawn) == 3
     # linearised modes: every tip sits on its axis (the roller)
     for i, line in enumerate(drawn):
-        assert_allclose(line.get_ydata()[-1], drawn[i].get_ydata()[0], atol=1e-12)
+        assert_allclose(ys(line)[-1], ys(drawn[i])[0], atol=1e-12)
     assert drawn[0].get_linestyle() == "-" and drawn[1].get_linestyle() == "--"
     with pytest.raises(InputError, match="amplitude"):
         plot_mode_shapes(result, ax=_axes(), amplitude=0.0)
@@ -152,7 +173,7 @@ def test_energy_curves_mark_the_equilibrium_of_eq1() -> None:
     maximum = [line for line in ax.get_lines() if line.get_label() == "maximum (unstable)"]
     assert not maximum  # q = 0 is the end of the plotted range, not an interior extremum
     q_star = brentq(lambda a: 2 * a / math.sin(a) - 3.0, 0.1, 2.5)
-    assert_allclose(minimum.get_xdata()[0], 2 * (1 - math.cos(q_star)), atol=5e-3)
+    assert_allclose(xs(minimum)[0], 2 * (1 - math.cos(q_star)), atol=5e-3)
     with pytest.raises(InputError):
         plot_energy_curves([EnergyCurve("bad", np.zeros(3), np.zeros(4))], ax=_axes())
 
@@ -183,7 +204,7 @@ def test_energy_map_marks_critical_points() -> None:
     fig = Figure()
     ax = fig.add_subplot()
     plot_energy_map(emap, ax=ax)
-    marks = {line.get_label(): (line.get_xdata()[0], line.get_ydata()[0]) for line in ax.get_lines()}
+    marks = {line.get_label(): (xs(line)[0], ys(line)[0]) for line in ax.get_lines()}
     assert marks["saddle (unstable)"] == (0.0, 0.0)
     assert marks["minimum (stable)"] == (1.0, 1.0)
     assert ax.get_xlabel() == "q1"
@@ -213,17 +234,17 @@ def test_branch_colours_one_legend_entry_per_name_and_no_text_on_the_curves() ->
     straight = _straight_then_buckled()
     ax = _axes()
     plot_force_deflection([straight, u, mirror], ax=ax)  # two names: coloured by branch
-    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    legend = [t.get_text() for t in legend_texts(ax)]
     assert legend.count("U±") == 1 and legend.count("straight") == 1
     assert {"stable (solid)", "unstable (dashed)"} <= set(legend)
-    u_lines = [line for line in ax.get_lines() if line.get_xdata().size == 12]
+    u_lines = [line for line in ax.get_lines() if xs(line).size == 12]
     assert len(u_lines) == 2 and u_lines[0].get_color() == u_lines[1].get_color()
-    straight_lines = [line for line in ax.get_lines() if line.get_xdata().size > 1 and line not in u_lines]
+    straight_lines = [line for line in ax.get_lines() if xs(line).size > 1 and line not in u_lines]
     assert {line.get_color() for line in straight_lines} != {u_lines[0].get_color()}
     assert not ax.texts  # names go into the legend, never over the curves
     one = _axes()
     plot_force_deflection(u, ax=one)  # a single name: coloured by stability
-    assert {t.get_text() for t in one.get_legend().get_texts()} == {"stable"} and not one.texts
+    assert {t.get_text() for t in legend_texts(one)} == {"stable"} and not one.texts
     with pytest.raises(InputError, match="color_by"):
         plot_force_deflection(u, ax=_axes(), color_by="rainbow")  # type: ignore[arg-type]
 
@@ -231,7 +252,7 @@ def test_branch_colours_one_legend_entry_per_name_and_no_text_on_the_curves() ->
 def test_shapes_legend_says_which_style_is_which() -> None:
     ax = _axes()
     plot_shapes(_straight_then_buckled().points, ax=ax)
-    assert {t.get_text() for t in ax.get_legend().get_texts()} == {
+    assert {t.get_text() for t in legend_texts(ax)} == {
         "base (pinned)",
         "stable (solid)",
         "unstable (dashed)",
