@@ -274,11 +274,8 @@ class Potential:
         ``D^T K D + diag(L_j (wx_j cos theta_j + wy_j sin theta_j))``: a compression lowers
         the diagonal.  The constraints' curvature is in it through the reactions.
         """
-        k = self.chain.joint_stiffness
         wx, wy = self.link_forces(nu)
-        diag = k + self.chain.link_lengths * (wx * np.cos(theta) + wy * np.sin(theta))
-        diag[:-1] += k[1:]
-        return diag, -k[1:]
+        return _hessian(self.chain, theta, wx, wy)
 
     # --- constraints ----------------------------------------------------------------------
 
@@ -366,18 +363,24 @@ def lagrangian_hessian(chain: Chain, theta: FloatArray, force: FloatArray) -> tu
     >>> d.tolist(), e.tolist()
     ([3.0, 3.0, 1.0], [-2.0, -2.0])
     """
+    return _hessian(chain, theta, force[0], force[1])
+
+
+def _hessian(
+    chain: Chain, theta: FloatArray, wx: float | FloatArray, wy: float | FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """``D^T K D`` plus the load terms ``diag(L (wx cos theta + wy sin theta))``: the one kernel."""
     k = chain.joint_stiffness
-    lengths = chain.link_lengths
-    diag = k + lengths * (force[0] * np.cos(theta) + force[1] * np.sin(theta))
+    diag = k + chain.link_lengths * (wx * np.cos(theta) + wy * np.sin(theta))
     diag[:-1] += k[1:]
     return diag, -k[1:]
 
 
+_LEGACY_TIPS: dict[str, TipCondition] = {"position": "pinned", "roller": "roller", "free": "free"}
+
+
 def constraint_rows(chain: Chain, theta: FloatArray, loading: LegacyLoading) -> FloatArray:
     """Gradient rows ``(m, n)`` of the constraints of an old loading name (see :func:`load_case`)."""
-    jac = tip_jacobian_theta(chain.link_lengths, theta)
-    if loading == "position":
-        return jac
-    if loading == "roller":
-        return jac[1:]
-    return np.zeros((0, theta.size))
+    if loading not in _LEGACY_TIPS:
+        raise InputError("loading", loading, "must be one of position, roller, free")
+    return Potential(chain, LoadCase(_LEGACY_TIPS[loading])).constraint_rows(theta)
