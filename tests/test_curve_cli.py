@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -15,9 +16,10 @@ from stiffchain.cli import main
 POINT_KEYS = {"dx", "dy", "fx", "fy", "joint_angles", "index", "stable", "tangent_stiffness", "shape"}
 
 
-def _json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict[str, object]:
+def _json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict[str, Any]:
+    """The command's JSON document (its values are whatever JSON holds, hence Any)."""
     assert main(["curve", *argv, "--json"]) == 0
-    data: dict[str, object] = json.loads(capsys.readouterr().out)
+    data: dict[str, Any] = json.loads(capsys.readouterr().out)
     return data
 
 
@@ -42,7 +44,7 @@ def test_range_of_the_four_link_z_chain_has_its_events(capsys: pytest.CaptureFix
     points = data["points"]
     assert isinstance(points, list)
     assert_allclose([p["dx"] for p in points], np.linspace(0, 1, 11), atol=1e-12)
-    kinds = [e["kind"] for e in data["events"]]  # type: ignore[attr-defined]
+    kinds = [e["kind"] for e in data["events"]]
     assert kinds == ["quasi_buckling", "shape_change"]
 
 
@@ -54,7 +56,7 @@ def test_table_output(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_tension_on_a_bent_chain(capsys: pytest.CaptureFixture[str]) -> None:
     data = _json(capsys, "paper-two-link-bent", "--at", "-0.2", "0.2")
-    fx = [p["fx"] for p in data["points"]]  # type: ignore[attr-defined]
+    fx = [p["fx"] for p in data["points"]]
     assert fx[0] > 0 > fx[1]
 
 
@@ -74,7 +76,7 @@ def test_flags_instead_of_a_model_file(capsys: pytest.CaptureFixture[str]) -> No
         "--at",
         "0.1",
     )
-    point = data["points"][0]  # type: ignore[index]
+    point = data["points"][0]
     assert_allclose(point["dx"], 0.1, atol=1e-12)
     assert point["fx"] < 0
 
@@ -152,7 +154,7 @@ def test_global_path_agrees_where_there_is_no_jump(capsys: pytest.CaptureFixture
     assert found["path"] == "global"
     assert_allclose(
         [p["fx"] for p in found["points"]],
-        [p["fx"] for p in followed["points"]],  # type: ignore[attr-defined]
+        [p["fx"] for p in followed["points"]],
         rtol=1e-8,
     )
 
@@ -185,7 +187,7 @@ def test_at_the_pinned_base_is_refused_and_a_grid_point_there_is_left_out(
     assert data["status"] == 0 and data["skipped"] == [3.0]
     points = data["points"]
     assert isinstance(points, list) and all(p["stable"] for p in points)
-    kinds = [e["kind"] for e in data["events"]]  # type: ignore[union-attr]
+    kinds = [e["kind"] for e in data["events"]]
     assert "jump" in kinds
 
 
@@ -209,7 +211,7 @@ def test_followed_json_records_the_fold_and_the_jump(capsys: pytest.CaptureFixtu
         "--points",
         "6",
     )
-    kinds = [e["kind"] for e in data["events"]]  # type: ignore[union-attr]
+    kinds = [e["kind"] for e in data["events"]]
     assert "fold" in kinds and "jump" in kinds
     points = data["points"]
     assert isinstance(points, list) and len(points) == 6 and all(p["stable"] for p in points)
