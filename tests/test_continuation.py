@@ -354,12 +354,12 @@ def test_followed_curve_snaps_at_folds_like_the_reduced_search() -> None:
 
 
 def test_damped_descent_lands_where_the_reduced_search_does() -> None:
-    from stiffchain.continuation.followed_curve import _descent
+    from stiffchain.continuation.followed_curve import land_at
 
     snap_step = TraceOptions().snap_step
     for jump in _kinds(curve(SNAPPING, [3.0]), "jump"):
         assert jump.point is not None and jump.target is not None
-        landed = _descent(SNAPPING, jump.point, jump.point.dx + snap_step * SNAPPING.total_length)
+        landed = land_at(SNAPPING, jump.point, jump.point.dx + snap_step * SNAPPING.total_length)
         assert landed is not None and landed.stable
         assert_allclose(landed.joint_angles, jump.target.joint_angles, rtol=0, atol=1e-9)
         assert landed.residual < 1e-12

@@ -4,9 +4,9 @@
 rest: it traces the path (:mod:`stiffchain.continuation.arclength`), goes on along a stable branch
 where the path loses stability at a bifurcation (:mod:`stiffchain.continuation.branching`), and where
 no stable branch goes on the chain snaps: :func:`snap_target` finds the stable state the
-energy descends to just past that point (identified among all equilibria for small
-chains, :func:`stiffchain.search.paths.jump_target`; a damped constrained descent,
-:func:`_descent`, otherwise) and the trace goes on from there.
+energy descends to just past that point (the core's landing algorithm,
+:func:`stiffchain.mechanics.landing.land`, from the point pushed along its critical
+direction) and the trace goes on from there.
 """
 
 from __future__ import annotations
@@ -28,13 +28,13 @@ from stiffchain.continuation.branching import buckled_branches, critical_directi
 from stiffchain.continuation.tracer import TraceOptions, make_tracer
 from stiffchain.critical.modes import buckling
 from stiffchain.errors import ConvergenceError, InputError
-from stiffchain.mechanics.equilibrium import energy, equilibrium_residual, solve_equilibrium
-from stiffchain.mechanics.stability import bordered_solve, constraint_rows, lagrangian_hessian, reduced_count
+from stiffchain.mechanics.equilibrium import solve_equilibrium
+from stiffchain.mechanics.landing import land
+from stiffchain.mechanics.loading import LoadCase, Potential
 from stiffchain.model.chain import Chain, as_scalar
 from stiffchain.model.kinematics import absolute_angles, relative_angles, unloaded_tip
 from stiffchain.model.reach import at_pinned_base, check_shortening
 from stiffchain.results import Branch, Equilibrium, Event, Status
-from stiffchain.search.paths import jump_target
 
 __all__ = ["DEFAULT_DX_FRACTION", "curve", "default_dx_max", "snap_target"]
 
@@ -350,12 +350,10 @@ def snap_target(
     ``point`` is where the followed path loses stability (a fold, or a bifurcation with no
     stable branch leaving it).  The tip is moved ``options.snap_step`` times the total length
     further in ``direction`` (+1: more shortening) and the energy is lowered from
-    ``point`` pushed along its critical direction (both signs).  For ``n <= 5`` this is
-    the constrained descent of :func:`stiffchain.search.followed_path` identified
-    among all equilibria; for larger chains a damped descent (:func:`_descent`: implicit
-    steps of the constrained gradient flow, the Hessian shifted until it is positive on
-    the constraint set, O(n) each) ends in Newton.  Returns the stable equilibrium
-    reached (index 0, residual checked), or None if none was found.
+    ``point`` pushed along its critical direction (both signs) by the core's landing
+    algorithm (:func:`stiffchain.mechanics.landing.land`: a damped constrained descent,
+    O(n) a step, polished by Newton).  Returns the stable equilibrium reached (index 0,
+    residual checked, the lower of the two sides), or None if none was found.
     """
     if direction not in (1, -1):
         raise InputError("direction", direction, "must be 1 or -1")
@@ -366,85 +364,30 @@ def snap_target(
         check_shortening(chain, dx_past, "dx")
     except InputError:
         return None
-    if chain.n <= 5:
-        try:
-            found = jump_target(chain, point, dx_past, 0.0, "reduced")
-        except ConvergenceError:
-            found = None
-        if found is not None and found.stable:
-            return found
-    return _descent(chain, point, dx_past)
+    return land_at(chain, point, dx_past)
 
 
-def _descent(chain: Chain, point: Equilibrium, dx: float, max_iter: int = 400) -> Equilibrium | None:
-    """Lowest stable equilibrium reached at ``dx`` by damped descent from ``point``.
+def land_at(chain: Chain, point: Equilibrium, dx: float) -> Equilibrium | None:
+    """The lowest stable equilibrium with the tip held at shortening ``dx`` reached from ``point``.
 
-    Each iteration solves ``[[H + sigma I, B^T], [B, 0]] (dtheta, dnu) = -(g, c)``, ``g``
-    the gradient of the total potential, ``c`` the tip-constraint violation; ``sigma``
-    starts at the torque scale, shrinks by 3 per step, and is doubled until the shifted
-    Hessian has no negative direction on the constraint set (Sturm count), so each step
-    descends; angle steps are limited to 0.2 rad.  The end is polished by Newton
-    (:func:`stiffchain.mechanics.equilibrium.solve_equilibrium`) and kept if stable.
+    ``point`` is pushed to both sides along its critical direction (the null vector of the
+    reduced Hessian, :func:`~stiffchain.continuation.branching.critical_direction`) and
+    landed by :func:`stiffchain.mechanics.landing.land`; the state reached is returned as
+    :func:`solve_equilibrium` classifies it.
     """
-    n = chain.n
     x0, y0 = unloaded_tip(chain)
     target = np.array([x0 - dx, y0])
     theta_p = absolute_angles(point.joint_angles)
-    tr = make_tracer(chain, "dx")
     u_p = np.append(theta_p, -point.fy)
     try:
-        v = critical_direction(tr, u_p, point.fx)[:n]
+        v = critical_direction(make_tracer(chain, "dx"), u_p, point.fx)[: chain.n]
     except (ConvergenceError, np.linalg.LinAlgError):
         return None
-    v = v / float(np.max(np.abs(v)))
-    l_max = float(chain.link_lengths.max())
-    scale = max(float(chain.joint_stiffness.max()), float(np.hypot(*point.force)) * l_max)
-    best: Equilibrium | None = None
-    best_energy = np.inf
-    for sign in (1.0, -1.0):
-        theta = theta_p + sign * 0.05 * v
-        force = point.force.copy()
-        sigma = scale
-        ok = False
-        for _ in range(max_iter):
-            g = equilibrium_residual(chain, theta, force)
-            tip = np.array(
-                [
-                    float(np.dot(chain.link_lengths, np.cos(theta))),
-                    float(np.dot(chain.link_lengths, np.sin(theta))),
-                ]
-            )
-            c = tip - target
-            torque = max(scale, float(np.hypot(*force)) * float(chain.link_lengths.max()))
-            if (
-                float(np.abs(g).max()) <= 1e-10 * torque
-                and float(np.abs(c).max()) <= 1e-12 * chain.total_length
-            ):
-                ok = True
-                break
-            d, e = lagrangian_hessian(chain, theta, force)
-            b = constraint_rows(chain, theta, "position")
-            for _ in range(60):
-                if reduced_count(d + sigma, e, b, 0.0) == 0:
-                    break
-                sigma = 2.0 * sigma + 1e-12 * scale
-            try:
-                dtheta, dnu = bordered_solve(d + sigma, e, b.T, b, np.zeros((2, 2)), -g, -c)
-            except ConvergenceError:
-                break
-            big = float(np.abs(dtheta).max())
-            t = min(1.0, 0.2 / big) if big > 0 else 1.0
-            theta = theta + t * dtheta
-            force = force - t * dnu
-            sigma /= 3.0
-        if not ok:
-            continue
-        try:
-            eq = solve_equilibrium(chain, tip=target, initial_guess=relative_angles(theta))
-        except (ConvergenceError, InputError):
-            continue
-        if eq.stable:
-            en = energy(chain, eq.joint_angles)
-            if en < best_energy:
-                best, best_energy = eq, en
-    return best
+    potential = Potential(chain, LoadCase("pinned", point=target))
+    landing = land(potential, theta_p, -np.asarray(point.force, dtype=float), v)
+    if landing is None:
+        return None
+    try:
+        return solve_equilibrium(chain, tip=target, initial_guess=relative_angles(landing.theta))
+    except (ConvergenceError, InputError):
+        return None
