@@ -233,3 +233,21 @@ def test_land_returns_none_without_a_stable_state() -> None:
     chain = Chain.uniform(3, stiffness=1.0, base_stiffness=0.0)
     pot = Potential(chain, LoadCase("roller", force=(-1.2, 0.0), point=(3.0, 0.0)))
     assert land(pot, np.zeros(3), np.zeros(1), np.zeros(3)) is None
+
+
+def test_corrector_system_solves_the_roller_chain_at_a_force() -> None:
+    """The tracer's corrector posed for the core Newton: the roller chain with lam = fx fixed by a row."""
+    from stiffchain.mechanics.problem import CorrectorSystem, RollerProblem
+
+    chain = Chain.uniform(4, stiffness=1.0, base_stiffness=1.0, initial_angles=[0.1, -0.05, 0.02, 0.0])
+    problem = RollerProblem(chain, float(unloaded_tip(chain)[1]))
+    system = CorrectorSystem(
+        problem, lambda u, lam: lam + 0.5, lambda u, lam: (np.zeros(u.size), 1.0), extra_scale=1.0
+    )
+    theta0 = absolute_angles(chain.initial_angles)
+    out = newton(system, theta0, np.array([0.0, 0.0]), NewtonOptions(line_search=False))
+    assert out.converged
+    assert out.z[1] == pytest.approx(-0.5, abs=1e-14)
+    eq = solve_equilibrium(chain, axial_force=-0.5, initial_guess=chain.initial_angles)
+    assert_allclose(relative_angles(out.theta), eq.joint_angles, atol=1e-12)
+    assert_allclose(-out.z[0], eq.fy, atol=1e-12)

@@ -9,6 +9,7 @@ tracer so the equations can be read (and tested) without the stepping machinery.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -18,9 +19,10 @@ from numpy.typing import NDArray
 from stiffchain.linalg.bordered import bordered_solve
 from stiffchain.mechanics.equilibrium import equilibrium_residual
 from stiffchain.mechanics.loading import lagrangian_hessian
+from stiffchain.mechanics.newton import BorderedMatrix
 from stiffchain.model.chain import Chain
 
-__all__ = ["ContinuationProblem", "RollerProblem"]
+__all__ = ["ContinuationProblem", "CorrectorSystem", "RollerProblem"]
 
 FloatArray = NDArray[np.float64]
 
@@ -139,3 +141,44 @@ class RollerProblem:
         corner = np.array([[0.0, 0.0], [row_u[-1], row_lam]])
         x, z = bordered_solve(d, e, c, r, corner, rhs[:-1], np.array([rhs[-1], rhs_last]), check=check)
         return np.append(x, z[0]), float(z[1])
+
+
+@dataclass(frozen=True, eq=False)
+class CorrectorSystem:
+    """A path corrector's equations as a :class:`~stiffchain.mechanics.newton.BorderedSystem`.
+
+    The roller chain's ``R(u, lam) = 0`` plus one scalar equation ``extra(u, lam) = 0`` (the
+    tracer's plane, or a control value), solved for ``theta`` and the border unknowns
+    ``z = (nu, lam)`` by :func:`stiffchain.mechanics.newton.newton`.  ``row`` is the gradient
+    of ``extra`` in ``(u, lam)``.  The norm is the larger of
+    :meth:`RollerProblem.residual_norm` and ``|extra| / extra_scale``.
+    """
+
+    problem: RollerProblem
+    extra: Callable[[FloatArray, float], float]
+    row: Callable[[FloatArray, float], tuple[FloatArray, float]]
+    extra_scale: float = 1.0
+
+    @property
+    def link_lengths(self) -> FloatArray:
+        return self.problem.chain.link_lengths
+
+    def residual(self, theta: FloatArray, z: FloatArray) -> tuple[FloatArray, FloatArray]:
+        u, lam = np.append(theta, z[0]), float(z[1])
+        r = self.problem.residual(u, lam)
+        return r[:-1], np.array([r[-1], self.extra(u, lam)])
+
+    def jacobian(self, theta: FloatArray, z: FloatArray) -> BorderedMatrix:
+        u, lam = np.append(theta, z[0]), float(z[1])
+        lengths = self.problem.chain.link_lengths
+        d, e = lagrangian_hessian(self.problem.chain, theta, self.problem.force(u, lam))
+        jy = lengths * np.cos(theta)
+        ru, rl = self.row(u, lam)
+        c = np.column_stack([jy, lengths * np.sin(theta)])
+        r = np.vstack([jy, ru[:-1]])
+        corner = np.array([[0.0, 0.0], [ru[-1], rl]])
+        return BorderedMatrix(d, e, c, r, corner)
+
+    def norm(self, theta: FloatArray, z: FloatArray) -> float:
+        u, lam = np.append(theta, z[0]), float(z[1])
+        return max(self.problem.residual_norm(u, lam), abs(self.extra(u, lam)) / self.extra_scale)
