@@ -8,12 +8,15 @@ stability unchanged.
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
 from stiffchain import Chain, buckling, critical_force
 from stiffchain.critical.sensitivity import force_sensitivities, tolerance_band
+from stiffchain.model.chain import TipCondition
 
 RTOL = 1e-10
 
@@ -21,7 +24,7 @@ RTOL = 1e-10
 def random_chain(rng: np.random.Generator, n: int | None = None) -> Chain:
     """Link-length ratios up to 10, stiffness ratios up to 25, sometimes a pinned base."""
     n = int(rng.integers(2, 9)) if n is None else n
-    tip = "free" if rng.random() < 0.3 else "roller"
+    tip: TipCondition = "free" if rng.random() < 0.3 else "roller"
     k = rng.uniform(0.04, 1.0, n)
     if tip == "roller" and rng.random() < 0.3:
         k[0] = 0.0
@@ -115,8 +118,9 @@ def test_the_whole_accepted_magnitude_range_is_served(ck: float, cl: float) -> N
     """Lengths and stiffnesses anywhere in 1e-50..1e50: finite forces, same status, no warning."""
     chain = Chain.uniform(6, base_stiffness=0.3)
     base = buckling(chain)
-    for method in ("structured", "dense"):
-        other = buckling(scaled(chain, ck, cl), method=method)  # type: ignore[arg-type]
+    methods: tuple[Literal["structured", "dense"], ...] = ("structured", "dense")
+    for method in methods:
+        other = buckling(scaled(chain, ck, cl), method=method)
         assert other.status == 0 and np.all(np.isfinite(other.forces))
         assert_allclose(other.forces, base.forces * ck / cl, rtol=1e-12)
 

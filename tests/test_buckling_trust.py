@@ -17,6 +17,7 @@ from numpy.testing import assert_allclose
 
 from stiffchain import Chain, buckling
 from stiffchain.critical.modes import RESIDUAL_LIMIT
+from stiffchain.model.chain import TipCondition
 
 CLAIM = RESIDUAL_LIMIT  # a resolved mode must be within its error bound of the truth
 
@@ -111,7 +112,7 @@ def test_dense_never_returns_minus_inf_or_negative_forces() -> None:
 
 def random_extreme_chain(rng: np.random.Generator) -> Chain:
     n = int(rng.integers(2, 6))
-    tip = "free" if rng.random() < 0.4 else "roller"
+    tip: TipCondition = "free" if rng.random() < 0.4 else "roller"
     lengths = 10.0 ** rng.uniform(-6, 3, n)
     k = 10.0 ** rng.uniform(-8, 8, n)
     if tip == "roller" and rng.random() < 0.3:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -9,12 +11,13 @@ from numpy.testing import assert_allclose
 from stiffchain import Chain, buckling, load_model
 from stiffchain.critical.modes import paper_matrices
 
-METHODS = ["structured", "dense"]
+Method = Literal["structured", "dense"]
+METHODS: list[Method] = ["structured", "dense"]
 
 
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize(("k", "length"), [(1.0, 1.0), (3.0, 0.5), (0.2, 2.0)])
-def test_two_link_critical_force_eq2(method: str, k: float, length: float) -> None:
+def test_two_link_critical_force_eq2(method: Method, k: float, length: float) -> None:
     chain = Chain([length, length], [0.0, k])
     result = buckling(chain, method=method)
     assert_allclose(result.critical_force, 2 * k / length, rtol=1e-13)
@@ -23,7 +26,7 @@ def test_two_link_critical_force_eq2(method: str, k: float, length: float) -> No
 
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize(("k", "length"), [(1.0, 1.0), (2.5, 0.7)])
-def test_three_link_u_and_z_forces_eq16_eq20(method: str, k: float, length: float) -> None:
+def test_three_link_u_and_z_forces_eq16_eq20(method: Method, k: float, length: float) -> None:
     result = buckling(Chain([length] * 3, [0.0, k, k]), method=method)
     u, z = result.modes
     assert_allclose([u.load, z.load], [k / length, 3 * k / length], rtol=1e-13)
@@ -42,7 +45,7 @@ TABLE_3 = [  # force, shape, energy factor as printed; the Z force is printed as
 
 
 @pytest.mark.parametrize("method", METHODS)
-def test_four_link_table_3(method: str) -> None:
+def test_four_link_table_3(method: Method) -> None:
     result = buckling(load_model("paper-four-link").chain, method=method)
     for mode, (force, shape, factor) in zip(result.modes, TABLE_3, strict=True):
         assert_allclose(mode.load, force, atol=5e-5)

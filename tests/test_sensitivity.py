@@ -8,8 +8,9 @@ from numpy.testing import assert_allclose
 
 from stiffchain import Chain, buckling, force_sensitivities, tolerance_band
 from stiffchain.errors import InputError
+from stiffchain.model.chain import TipCondition
 
-CASES = {
+CASES: dict[str, tuple[TipCondition, float | str | None]] = {
     "roller elastic base": ("roller", None),
     "roller pinned base": ("roller", 0.0),
     "roller passive joint 4": ("roller", "inner"),
@@ -17,13 +18,13 @@ CASES = {
 }
 
 
-def make_chain(tip: str, base: object, lengths: np.ndarray, k: np.ndarray) -> Chain:
+def make_chain(tip: TipCondition, base: object, lengths: np.ndarray, k: np.ndarray) -> Chain:
     k = k.copy()
     if base == 0.0:
         k[0] = 0.0
     elif base == "inner":
         k[3] = 0.0
-    return Chain(lengths, k, tip=tip)  # type: ignore[arg-type]
+    return Chain(lengths, k, tip=tip)
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -40,9 +41,9 @@ def test_sensitivities_match_finite_differences(case: str) -> None:
             up[i] += h
             down[i] -= h
             fd = (
-                buckling(Chain(lengths, up, tip=tip), modes=3).forces  # type: ignore[arg-type]
+                buckling(Chain(lengths, up, tip=tip), modes=3).forces
                 - buckling(Chain(lengths, down, tip=tip), modes=3).forces
-            ) / (2 * h)  # type: ignore[arg-type]
+            ) / (2 * h)
             assert_allclose([s.d_stiffness[i] for s in analytic], fd, rtol=1e-6, atol=1e-8)
         up_l, down_l = lengths.copy(), lengths.copy()
         up_l[i] += h
