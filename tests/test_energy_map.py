@@ -8,8 +8,8 @@ from numpy.testing import assert_allclose
 
 from stiffchain import Chain, InputError
 from stiffchain.model.files import load_model
-from stiffchain.model.kinematics import joint_distance, tip_position
-from stiffchain.results import Equilibrium, unloaded_tip
+from stiffchain.model.kinematics import joint_distance, tip_position, unloaded_tip
+from stiffchain.results import Equilibrium
 from stiffchain.search import all_equilibria
 from stiffchain.search.energy_map import energy_map, energy_map_3link, relaxed_slice
 

@@ -8,8 +8,7 @@ from numpy.testing import assert_allclose
 
 from stiffchain import Chain, InputError
 from stiffchain.model.files import load_model
-from stiffchain.model.kinematics import tip_jacobian, tip_position
-from stiffchain.results import unloaded_tip
+from stiffchain.model.kinematics import tip_jacobian, tip_position, unloaded_tip
 from stiffchain.search import (
     all_equilibria,
     equilibrium_near,
@@ -108,7 +107,9 @@ def test_five_links_reduced_matches_multistart() -> None:
 
 
 def _lagrangian_gradient(chain: Chain, q: np.ndarray, force: np.ndarray) -> np.ndarray:
-    return chain.joint_stiffness * (q - chain.initial_angles) - tip_jacobian(chain.link_lengths, q).T @ force
+    return np.asarray(
+        chain.joint_stiffness * (q - chain.initial_angles) - tip_jacobian(chain.link_lengths, q).T @ force
+    )
 
 
 @pytest.mark.parametrize("name", ["paper-three-link-z", "paper-four-link-u", "paper-four-link-z"])
@@ -210,6 +211,7 @@ def test_paper_three_link_z_symmetric_branch_bifurcates() -> None:
     # independent check: the symmetric branch changes index across the located point
     start = equilibrium_near(chain, chain.initial_angles, dx=0.0)
     before, _ = track_branch(chain, start, bif.dx - 1e-4, 0.0, require_stable=False)
+    assert before is not None
     after, _ = track_branch(chain, before, bif.dx + 1e-4, 0.0, require_stable=False)
     assert before is not None and after is not None
     assert (before.index, after.index) == (0, 1)

@@ -286,7 +286,7 @@ def test_without_a_guess_the_stable_loaded_state_is_found() -> None:
     """Loading the four-link Z chain to dx = 0.4 in one step lands on an unstable state
     (fx = -1.629, index 1); finer load steps reach the stable one the followed path has."""
     from stiffchain.continuation import curve
-    from stiffchain.results import unloaded_tip
+    from stiffchain.model.kinematics import unloaded_tip
 
     chain = load_model("paper-four-link-z").chain
     x0, y0 = unloaded_tip(chain)

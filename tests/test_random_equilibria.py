@@ -17,7 +17,7 @@ from scipy.special import ellipe, ellipk
 
 import stiffchain as sc
 from stiffchain.model.chain import Chain
-from stiffchain.results import unloaded_tip
+from stiffchain.model.kinematics import unloaded_tip
 
 
 def reference_free(chain: Chain, force: np.ndarray, q: np.ndarray, steps: int = 8) -> np.ndarray:

@@ -16,8 +16,8 @@ from scipy.optimize import brentq
 
 import stiffchain as sc
 from stiffchain.model.chain import Chain
+from stiffchain.model.kinematics import unloaded_tip
 from stiffchain.model.reach import check_shortening
-from stiffchain.results import unloaded_tip
 from stiffchain.search.energy_map import energy_map
 
 FACTORS = (1e-6, 1e-3, 1.0, 1e3, 1e6)
@@ -178,12 +178,12 @@ def test_global_and_followed_paths_are_scale_invariant(ck: float, cl: float) -> 
     # a chain with a jump under displacement control, loaded and unloaded
     chain = load_model("paper-four-link-z").chain
     big = scaled(chain, ck, cl)
-    a = sc.hysteresis(chain, 1.2, points=7)
-    b = sc.hysteresis(big, 1.2 * cl, points=7)
-    same_branch(a.loading, b.loading, ck, cl)
-    same_branch(a.unloading, b.unloading, ck, cl)
-    assert np.isclose(b.jump_energy / ck, a.jump_energy, rtol=1e-6, atol=1e-9)
-    assert len(a.intervals) == len(b.intervals)
+    loop_a = sc.hysteresis(chain, 1.2, points=7)
+    loop_b = sc.hysteresis(big, 1.2 * cl, points=7)
+    same_branch(loop_a.loading, loop_b.loading, ck, cl)
+    same_branch(loop_a.unloading, loop_b.unloading, ck, cl)
+    assert np.isclose(loop_b.jump_energy / ck, loop_a.jump_energy, rtol=1e-6, atol=1e-9)
+    assert len(loop_a.intervals) == len(loop_b.intervals)
 
 
 @pytest.mark.parametrize("ck,cl", quick(SOME_PAIRS, 3))
