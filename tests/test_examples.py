@@ -12,8 +12,9 @@ from numpy.testing import assert_allclose
 
 import stiffchain as sc
 from stiffchain.continuation import curve
-from stiffchain.paper.report import constrained_index
+from stiffchain.model.kinematics import tip_jacobian
 from stiffchain.search import global_path
+from stiffchain.search.reference import hessian, null_space
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -39,8 +40,15 @@ def test_buckling_custom_chain() -> None:
     # on the inertia of the dense linearised problem (eq. 29-30)
     chain = _load("buckling_custom_chain").build_chain()
     q = np.zeros(chain.n)
-    assert constrained_index(chain, q, [-(value * (1 - 1e-6)), 0.0])[0] == 0
-    assert constrained_index(chain, q, [-(value * (1 + 1e-6)), 0.0])[0] == 1
+    assert _dense_roller_index(chain, q, -(value * (1 - 1e-6))) == 0
+    assert _dense_roller_index(chain, q, -(value * (1 + 1e-6))) == 1
+
+
+def _dense_roller_index(chain: sc.Chain, q: np.ndarray, fx: float) -> int:
+    """Negative eigenvalues of the reference (dense, relative-angle) Hessian on the roller's constraint."""
+    basis = null_space(tip_jacobian(chain.link_lengths, q)[1:])
+    values = np.linalg.eigvalsh(basis.T @ hessian(chain, q, np.array([fx, 0.0])) @ basis)
+    return int(np.sum(values < 0.0))
 
 
 def test_curve_with_events() -> None:

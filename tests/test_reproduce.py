@@ -5,6 +5,7 @@ from __future__ import annotations
 import ast
 import csv
 import math
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -27,6 +28,7 @@ from stiffchain.paper.branches import continued_branches, merge_mirror_pairs
 from stiffchain.paper.report import (
     PAPER,
     TABLE3_SIGNS,
+    classified,
     compare,
     constrained_index,
     paper_shape_name,
@@ -52,8 +54,8 @@ def test_two_link_eq1_is_an_equilibrium_and_virtual_work_holds(alpha: float, len
         assert_allclose(p.fy, 0.0, atol=1e-14)
     # dE/dDelta = F along the curve (E = 2 k q^2), by central differences
     h = 1e-6
-    energy = lambda a: 2 * k * a**2  # noqa: E731
-    delta = lambda a: 2 * length * (math.cos(alpha) - math.cos(alpha + a))  # noqa: E731
+    energy: Callable[[float], float] = lambda a: 2 * k * a**2  # noqa: E731
+    delta: Callable[[float], float] = lambda a: 2 * length * (math.cos(alpha) - math.cos(alpha + a))  # noqa: E731
     for a, p in zip(q, branch.points, strict=True):
         slope = (energy(a + h) - energy(a - h)) / (delta(a + h) - delta(a - h))
         assert_allclose(-p.fx, slope, rtol=1e-7)
@@ -63,20 +65,20 @@ def test_two_link_eq1_is_an_equilibrium_and_virtual_work_holds(alpha: float, len
 @pytest.mark.parametrize("alpha", [0.0, math.pi / 6])
 def test_two_link_stability_is_the_sign_of_v_second_derivative(alpha: float) -> None:
     """Under a dead load the constrained Hessian is V''(q) of eq. 3 up to a positive factor."""
-    chain = Chain([1.0, 1.0], [0.0, 1.0], [alpha, -2 * alpha])  # type: ignore[arg-type]
+    chain = Chain([1.0, 1.0], [0.0, 1.0], [alpha, -2 * alpha])
     for force in (0.5, 1.9, 2.1, 4.0):
         for a in (0.0, 0.3) if alpha == 0.0 else (0.3,):
             q = np.array([alpha + a, -2 * (alpha + a)])
             if a == 0.0 or alpha != 0.0:
-                index, _ = constrained_index(chain, q, [-force, 0.0])
+                index, _ = classified(chain, q, np.array([-force, 0.0]), "roller")
                 second = 4.0 - 2.0 * force * math.cos(alpha + a)  # V''(q) with k = L = 1
                 assert index == (1 if second < 0 else 0)
 
 
 def test_straight_two_link_critical_force_eq2() -> None:
     chain = Chain([1.0, 1.0], [0.0, 1.0])
-    assert constrained_index(chain, [0.0, 0.0], [-1.999, 0.0])[0] == 0
-    assert constrained_index(chain, [0.0, 0.0], [-2.001, 0.0])[0] == 1
+    assert classified(chain, np.zeros(2), np.array([-1.999, 0.0]), "roller")[0] == 0
+    assert classified(chain, np.zeros(2), np.array([-2.001, 0.0]), "roller")[0] == 1
     assert_allclose(-two_link_branch(0.0, [1e-5]).points[0].fx, 2.0, rtol=1e-9)
 
 
@@ -96,8 +98,9 @@ def test_three_link_exact_u_branch() -> None:
 
 def test_constrained_index_position_and_bad_loading() -> None:
     chain = Chain([1.0, 1.0], [0.0, 1.0])
-    assert constrained_index(chain, [0.1, -0.2], [-2.0, 0.0], "position") == (0, math.inf)
-    with pytest.raises(InputError, match="loading"):
+    with pytest.warns(DeprecationWarning, match="constrained_index"):
+        assert constrained_index(chain, [0.1, -0.2], [-2.0, 0.0], "position") == (0, math.inf)
+    with pytest.warns(DeprecationWarning), pytest.raises(InputError, match="loading"):
         constrained_index(chain, [0.1, -0.2], [-2.0, 0.0], "fixed")  # type: ignore[arg-type]
 
 
@@ -366,7 +369,9 @@ def test_fig7_figure_draws_four_named_curves(tmp_path: Path) -> None:
     branches = continued_branches(load_model("paper-three-link-u").chain, 0.0, 0.6)
     ax = Figure().add_subplot()
     plot_force_deflection(branches, ax=ax)
-    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    box = ax.get_legend()
+    assert box is not None
+    legend = [t.get_text() for t in box.get_texts()]
     assert [t for t in legend if t[0] in "UZ"] == ["U+", "U-", "Z+", "Z-"]
     assert {"stable (solid)", "unstable (dashed)"} <= set(legend)
     assert not ax.texts  # names in the legend, none written over the curves

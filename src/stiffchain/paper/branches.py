@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 from stiffchain.continuation import trace_path
 from stiffchain.model.chain import Chain
 from stiffchain.model.kinematics import tip_position
-from stiffchain.paper.report import constrained_index, paper_shape_name
+from stiffchain.paper.report import classified, paper_shape_name
 from stiffchain.results import Branch, Equilibrium
 from stiffchain.search import all_equilibria
 
@@ -35,7 +35,7 @@ def straight_branch(chain: Chain, forces: ArrayLike, label: str = "straight") ->
     """The unbuckled straight chain under axial loads ``forces : (m,)`` (magnitudes), stability checked.
 
     Each point has ``q = 0`` and the tip force ``(-f, 0)``; its index is that of a dead
-    axial load (:func:`stiffchain.paper.report.constrained_index`, tip on its roller).
+    axial load (:func:`stiffchain.paper.report.classified`, tip on its roller).
 
     >>> branch = straight_branch(Chain([1.0, 1.0], [0.0, 1.0]), [1.0, 3.0])
     >>> [p.stable for p in branch.points]
@@ -45,7 +45,7 @@ def straight_branch(chain: Chain, forces: ArrayLike, label: str = "straight") ->
     points = []
     for f in np.atleast_1d(np.asarray(forces, dtype=float)):
         force = np.array([-float(f), 0.0])
-        index, smallest = constrained_index(chain, q, force, "roller")
+        index, smallest = classified(chain, q, force, "roller")
         points.append(
             Equilibrium(
                 chain=chain,

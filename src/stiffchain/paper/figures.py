@@ -34,8 +34,8 @@ from stiffchain.paper.recorder import Recorder, new_figure
 from stiffchain.paper.report import (
     PAPER,
     Comparison,
+    classified,
     compare,
-    constrained_index,
     paper_shape_name,
     reduced_energy,
     three_link_u_branch,
@@ -484,7 +484,7 @@ def step_fig7(rec: Recorder) -> None:
     )
     for b in curves:
         if b.label == "U-":
-            dead = [constrained_index(chain, p.joint_angles, p.force, "roller")[0] for p in b.points]
+            dead = [classified(chain, p.joint_angles, p.force, "roller")[0] for p in b.points]
             unstable = [p.dx for p, i in zip(b.points, dead, strict=True) if i > 0]
             if unstable:
                 rec.note(

@@ -29,6 +29,7 @@ from __future__ import annotations
 import base64
 import html
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,8 +38,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from stiffchain.errors import InputError
+from stiffchain.mechanics.stability import stability
 from stiffchain.model.chain import Chain
-from stiffchain.model.kinematics import tip_jacobian, tip_position
+from stiffchain.model.kinematics import inverse_kinematics, tip_jacobian, tip_position, wrap_angle
 from stiffchain.output import write_file
 from stiffchain.results import Branch, Equilibrium, Loading
 
@@ -48,6 +50,7 @@ __all__ = [
     "Comparison",
     "FigureReport",
     "PaperValue",
+    "classified",
     "compare",
     "comparison_summary",
     "constrained_index",
@@ -223,48 +226,43 @@ def compare(
 def constrained_index(
     chain: Chain, q: ArrayLike, force: ArrayLike, loading: Loading = "roller"
 ) -> tuple[int, float]:
-    """Stability index of an equilibrium, by dense algebra (small n; for checking closed forms).
+    """Deprecated: the stability index and smallest reduced eigenvalue from the core.
 
-    The Hessian of the Lagrangian ``E(q) - f . p(q)`` (``f`` the tip force; the parts
-    held by a constraint are its reactions) restricted to the tangent space of the
-    constraints: ``y = const`` for ``"roller"`` (a dead axial load), ``x, y = const``
-    for ``"position"`` (the tip held, the paper's energy method), none for ``"free"``.
-    Returns the number of negative eigenvalues and the smallest one (``inf`` when no
-    direction is left).  O(n^3).
+    Use :func:`stiffchain.mechanics.stability.stability` (absolute angles ``theta``); this
+    name kept for one release calls it.  The eigenvalue is in the core's metric (link
+    angles ``theta``), no longer in relative angles ``q``; ``inf`` when no direction is
+    left free.
+    """
+    warnings.warn(
+        "stiffchain.paper.report.constrained_index is deprecated and will be removed in the next "
+        "release: use stiffchain.mechanics.stability.stability",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    if loading not in ("roller", "position", "free"):
+        raise InputError("loading", loading, "must be 'roller', 'position' or 'free'")
+    return classified(chain, np.asarray(q, dtype=float), np.asarray(force, dtype=float), loading)
 
-    >>> constrained_index(Chain([1.0, 1.0], [0.0, 1.0]), [0.0, 0.0], [-1.0, 0.0])
-    (0, 0.4)
-    >>> constrained_index(Chain([1.0, 1.0], [0.0, 1.0]), [0.0, 0.0], [-3.0, 0.0])[0]
+
+def classified(chain: Chain, q: FloatArray, force: FloatArray, loading: Loading) -> tuple[int, float]:
+    """Index and smallest reduced eigenvalue of an equilibrium by the core's one classification.
+
+    ``q`` relative joint angles, ``force`` the total tip force (given or reaction);
+    ``inf`` for the eigenvalue when the constraints leave no direction free.
+
+    >>> classified(Chain([1.0, 1.0], [0.0, 1.0]), np.zeros(2), np.array([-3.0, 0.0]), "roller")[0]
     1
     """
-    qv = np.asarray(q, dtype=float)
-    f = np.asarray(force, dtype=float)
-    theta = np.cumsum(qv)
-    lengths = chain.link_lengths
-    curvature = lengths * (f[0] * np.cos(theta) + f[1] * np.sin(theta))
-    c = np.tril(np.ones((chain.n, chain.n)))
-    hessian = np.diag(chain.joint_stiffness) + c.T @ np.diag(curvature) @ c
-    jac = tip_jacobian(lengths, qv)
-    rows = {"roller": jac[1:], "position": jac, "free": jac[:0]}.get(loading)
-    if rows is None:
-        raise InputError("loading", loading, "must be 'roller', 'position' or 'free'")
-    if rows.shape[0]:
-        _, _, vt = np.linalg.svd(rows)
-        basis = vt[rows.shape[0] :].T
-    else:
-        basis = np.eye(chain.n)
-    if basis.shape[1] == 0:
-        return 0, math.inf
-    values = np.linalg.eigvalsh(basis.T @ hessian @ basis)
-    scale = max(float(np.max(chain.joint_stiffness)), 1e-300)
-    return int(np.sum(values < -1e-10 * scale)), round(float(values.min()), 14)
+    report = stability(chain, np.cumsum(q), force, loading, stiffness=False)
+    smallest = report.min_eigenvalue
+    return report.index, math.inf if math.isnan(smallest) else smallest
 
 
 def _equilibrium(chain: Chain, q: FloatArray, force: FloatArray, loading: Loading) -> Equilibrium:
     grad = chain.joint_stiffness * (q - chain.initial_angles)
     residual = grad - tip_jacobian(chain.link_lengths, q).T @ force
     scale = max(float(np.max(np.abs(grad))), float(np.max(chain.joint_stiffness)) * 1e-3, 1e-300)
-    index, smallest = constrained_index(chain, q, force, loading)
+    index, smallest = classified(chain, q, force, loading)
     return Equilibrium(
         chain=chain,
         joint_angles=q,
@@ -295,7 +293,7 @@ def two_link_branch(
     Each point is a checked :class:`~stiffchain.results.Equilibrium` of the two-link chain
     (module docstring) with joint angles ``(alpha+q, -2(alpha+q))`` and tip force
     ``(-F, 0)``; its stability is that of ``loading`` (default a dead load on a roller,
-    the paper's Fig. 2b; :func:`constrained_index`).  ``q`` must keep ``0 < alpha + q < pi`` (``q != 0``
+    the paper's Fig. 2b; :func:`classified`).  ``q`` must keep ``0 < alpha + q < pi`` (``q != 0``
     when ``alpha = 0``, where eq. 1 is the buckled branch).
 
     >>> b = two_link_branch(0.0, [0.5])
@@ -363,15 +361,16 @@ def reduced_energy(chain: Chain, dx: float, dy: float, leading: ArrayLike) -> Fl
     """Strain energy with the tip held at ``(x0 - dx, y0 + dy)``, over the first ``n - 2`` joint angles.
 
     The paper's reduction (eq. 9-10, section 3.2): the first ``n - 2`` relative joint
-    angles ``leading : (m, n - 2)`` are free; the last two follow from the inverse
-    kinematics of the last two links, with both elbow solutions.  Each spring's turn
-    ``q_i - q0_i`` is taken in ``(-pi, pi]``.
+    angles ``leading : (m, n - 2)`` are free; the last two follow from the one inverse
+    kinematics (:func:`~stiffchain.model.kinematics.inverse_kinematics`), with both elbow
+    solutions.  Each spring's turn ``q_i - q0_i`` is taken within half a turn
+    (:func:`~stiffchain.model.kinematics.wrap_angle`).
 
     Returns
     -------
     (2, m)
         Energy for the elbow ``q_n >= 0`` (row 0) and ``q_n <= 0`` (row 1); ``nan`` where
-        the last two links cannot reach the tip.
+        the last two links cannot reach the tip (beyond ``REACH_SLACK``).
 
     Examples
     --------
@@ -390,33 +389,11 @@ def reduced_energy(chain: Chain, dx: float, dy: float, leading: ArrayLike) -> Fl
     lengths, k, q0 = chain.link_lengths, chain.joint_stiffness, chain.initial_angles
     x0, y0 = tip_position(lengths, q0)
     target = np.array([x0 - dx, y0 + dy])
-    theta = np.cumsum(lead, axis=1)
-    base = np.stack([np.cos(theta) @ lengths[: n - 2], np.sin(theta) @ lengths[: n - 2]], axis=1)
-    rel = target - base
-    dist2 = np.sum(rel**2, axis=1)
-    a, b = lengths[n - 2], lengths[n - 1]
-    cos_last = (dist2 - a * a - b * b) / (2.0 * a * b)
-    reach = np.abs(cos_last) <= 1.0
-    last = np.arccos(np.clip(cos_last, -1.0, 1.0))
     out = np.full((2, lead.shape[0]), np.nan)
-    turn_lead = _wrap(lead - q0[: n - 2])
-    energy_lead = 0.5 * (turn_lead**2) @ k[: n - 2]
-    previous = theta[:, -1]
-    for row, sign in enumerate((1.0, -1.0)):
-        qn = sign * last
-        link = np.arctan2(rel[:, 1], rel[:, 0]) - np.arctan2(b * np.sin(qn), a + b * np.cos(qn))
-        qm = link - previous
-        energy = (
-            energy_lead
-            + 0.5 * k[n - 2] * _wrap(qm - q0[n - 2]) ** 2
-            + 0.5 * k[n - 1] * _wrap(qn - q0[n - 1]) ** 2
-        )
-        out[row] = np.where(reach, energy, np.nan)
+    for row, elbow in enumerate((1, -1)):
+        q = inverse_kinematics(lengths, lead, target, elbow)  # nan rows where it cannot reach
+        out[row] = 0.5 * (wrap_angle(q - q0) ** 2) @ k
     return out
-
-
-def _wrap(angle: FloatArray) -> FloatArray:
-    return np.asarray(np.pi - np.mod(np.pi - angle, 2.0 * np.pi), dtype=float)
 
 
 # --- the HTML report ------------------------------------------------------------------
