@@ -26,6 +26,7 @@ from stiffchain.cli import build_parser, main
 from stiffchain.output import branch_rows, cell, check_target, csv_text
 from stiffchain.paper.recorder import Recorder
 from stiffchain.paper.runner import BUILDING, MARKER, STEPS, Step, reproduce
+from stiffchain.results import Status
 
 # --- reproduce: fast steps -----------------------------------------------------------------
 
@@ -260,7 +261,7 @@ def test_csv_is_not_written_when_the_command_fails(
     monkeypatch.setattr(
         curve_cli,
         "_followed",
-        lambda chain, values: replace(real(chain, values), status=1, message="did not finish"),
+        lambda chain, values: replace(real(chain, values), status=Status.UNCERTAIN, message="did not finish"),
     )
     target = tmp_path / "c.csv"
     assert main(_curve("--csv", str(target))) == 1
@@ -309,7 +310,7 @@ def test_csv_write_failure_keeps_the_old_file(
         def fail(fd: int, code: int = code) -> None:
             raise OSError(code, os.strerror(code))
 
-        monkeypatch.setattr(output_module.os, "fsync", fail)
+        monkeypatch.setattr("stiffchain.output.os.fsync", fail)
         assert main(_curve("--csv", str(target))) == 1
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and f"c.csv: {os.strerror(code)}" in err

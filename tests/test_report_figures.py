@@ -443,7 +443,7 @@ def test_reproduce_closes_only_the_figures_it_made(tmp_path: Path) -> None:
     import matplotlib.pyplot as plt
 
     mine = plt.figure()
-    made: list[int] = []
+    made: list[int | str] = []  # matplotlib types a figure number as int | str
 
     def step(rec: Recorder) -> None:
         made.append(plt.figure().number)
