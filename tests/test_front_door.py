@@ -162,7 +162,8 @@ def test_functions_named_like_old_modules_survive_their_import() -> None:
     assert sc.buckling(sc.Chain.uniform(4)).critical_force == pytest.approx(0.924027591295903, rel=1e-12)
     with pytest.warns(DeprecationWarning):
         sys.modules.pop("stiffchain.buckling", None)
-        from stiffchain.buckling import BucklingResult
+        # the old module exists only at run time, made by the legacy finder: mypy cannot see it
+        from stiffchain.buckling import BucklingResult  # type: ignore[import-not-found]
     assert BucklingResult is sc.BucklingResult
 
 

@@ -49,7 +49,7 @@ def test_every_result_has_status_success_and_message(results: dict[str, object])
 
 def test_status_table_values() -> None:
     assert [int(s) for s in Status] == [0, 1, 2]
-    assert Status(0) is Status.SUCCESS and Status.UNCERTAIN == 1
+    assert Status(0) is Status.SUCCESS and int(Status.UNCERTAIN) == 1
 
 
 def test_array_holding_results_compare_by_identity_and_hash(results: dict[str, object]) -> None:
