@@ -564,7 +564,7 @@ def plot_mode_shapes(
     return ax
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class EnergyCurve:
     """One curve of an energy plot: ``energy : (m,)`` against ``deflection : (m,)``.
 

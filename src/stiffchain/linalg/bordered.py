@@ -78,7 +78,7 @@ def tri_matvec(d: FloatArray, e: FloatArray, x: FloatArray) -> FloatArray:
 # --- bordered solves ------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TridiagonalFactor:
     """An LU factorisation of ``T + shift I`` (LAPACK ``dgttrf``; a dense inverse for ``n <= 2``)."""
 

@@ -43,7 +43,7 @@ def suffix_sums(values: FloatArray) -> FloatArray:
     return np.cumsum(values[::-1], axis=0)[::-1]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class FlexibilityOperator:
     """``H = R^T C^T M C R`` and the maps ``R`` (reduced -> joint angles) and ``R^T``.
 

@@ -35,7 +35,7 @@ def norm(a: FloatArray) -> float:
     return float(np.sqrt(inner(a, a)))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LanczosResult:
     """Eigenvalues (descending), eigenvectors ``(dim, k)``, relative residuals, operator products."""
 

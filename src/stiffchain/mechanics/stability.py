@@ -181,7 +181,7 @@ def classify(
     return classify_matrix(d, e, b, eigenvalue=eigenvalue, guess=guess)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class StabilityReport:
     """Stability of one equilibrium (the classification and the tangent stiffness).
 
