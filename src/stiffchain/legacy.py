@@ -4,7 +4,8 @@
 and raise a :class:`DeprecationWarning` naming the new home.  One mechanism does it: a
 meta-path finder (:class:`AliasFinder`, installed by :func:`install` when the package is
 imported) that answers only for the old names in :data:`OLD_MODULES` and gives an alias
-module whose attributes are looked up, on first use, in the new modules listed for it.
+module whose attributes are looked up, on first use, in the new modules listed for it
+(then in the package's own names).
 Real modules are always found first (the finder sits at the end of ``sys.meta_path``).
 
 Two old module names, ``stiffchain.buckling`` and ``stiffchain.energy_map``, are also
@@ -69,11 +70,12 @@ class AliasModule(types.ModuleType):
         self.__targets__ = tuple(targets)
 
     def _modules(self) -> list[types.ModuleType]:
-        return [importlib.import_module(t) for t in self.__targets__]
+        # the package's front door last: a name that moved on again is still found there
+        return [importlib.import_module(t) for t in (*self.__targets__, PACKAGE)]
 
     def _names(self) -> list[str]:
         names: list[str] = []
-        for module in self._modules():
+        for module in self._modules()[:-1]:  # the old module's own names, not the package's
             names += [n for n in getattr(module, "__all__", ()) if n not in names]
         return names
 
