@@ -41,24 +41,35 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from stiffchain.errors import InputError
+from stiffchain.mechanics import (
+    KKTSystem,
+    LinearConstraints,
+    NewtonOptions,
+    NewtonResult,
+    Potential,
+    classify,
+    newton,
+)
 from stiffchain.model.chain import Chain
 from stiffchain.model.kinematics import (
+    absolute_angles,
     inverse_kinematics,
     joint_distance,
-    tip_jacobian,
-    tip_position,
+    relative_angles,
     unloaded_tip,
     wrap_angle,
 )
 from stiffchain.results import Equilibrium
-from stiffchain.search import reference
-from stiffchain.search.equilibria import SAME_TOL, all_equilibria, held_tip, polish
+from stiffchain.search.equilibria import SAME_TOL, all_equilibria, held_potential, held_tip, polish
 
 __all__ = ["CriticalPoint", "EnergyMap", "energy_map", "energy_map_3link", "relaxed_slice"]
 
 FloatArray = NDArray[np.float64]
 Kind = Literal["minimum", "maximum", "saddle"]
 KINDS: dict[int, Kind] = {0: "minimum", 1: "saddle", 2: "maximum"}
+RELAXED_NEWTON = NewtonOptions(max_iter=30, max_angle_step=0.3, line_search=False)
+"""The core Newton's step control for a node of a relaxed slice: started from a solved
+neighbour, so full (limited) steps without a line search, as few as a corrector takes."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -466,58 +477,15 @@ def _relaxed_newton(
     values: FloatArray,
     q_start: FloatArray,
     force_start: FloatArray,
-    max_iter: int = 30,
-) -> tuple[FloatArray, FloatArray, bool]:
-    """Newton on the KKT system with ``q[fixed] = values`` added as constraints."""
-    n = chain.n
+) -> tuple[FloatArray, FloatArray, bool, Potential, NewtonResult]:
+    """The core Newton with the tip pinned at ``target`` and the rows ``q[fixed] = values``."""
     q = q_start.copy()
     q[list(fixed)] = values
-    force = force_start.copy()
-    sel = np.zeros((2, n))
-    sel[0, fixed[0]] = sel[1, fixed[1]] = 1.0
-    mu = np.zeros(2)
-    kscale = float(max(np.max(chain.joint_stiffness), 1e-300))
-    lscale = float(np.max(chain.link_lengths))
-    for _ in range(max_iter):
-        jac = tip_jacobian(chain.link_lengths, q)
-        r = np.concatenate(
-            [
-                chain.joint_stiffness * (q - chain.initial_angles) - jac.T @ force - sel.T @ mu,
-                tip_position(chain.link_lengths, q) - target,
-                q[list(fixed)] - values,
-            ]
-        )
-        if max(float(np.max(np.abs(r[:n]))) / kscale, float(np.max(np.abs(r[n:]))) / lscale) < 1e-11:
-            return q, force, True
-        kkt = np.zeros((n + 4, n + 4))
-        kkt[:n, :n] = reference.hessian(chain, q, force)
-        kkt[:n, n : n + 2] = -jac.T
-        kkt[:n, n + 2 :] = -sel.T
-        kkt[n : n + 2, :n] = jac
-        kkt[n + 2 :, :n] = sel
-        try:
-            step = np.linalg.solve(kkt, -r)
-        except np.linalg.LinAlgError:
-            return q, force, False
-        big = float(np.max(np.abs(step[:n])))
-        if big > 0.3:
-            step *= 0.3 / big
-        q, force, mu = q + step[:n], force + step[n : n + 2], mu + step[n + 2 :]
-    return q, force, False
-
-
-def _relaxed_is_min(chain: Chain, q: FloatArray, force: FloatArray, fixed: tuple[int, int]) -> bool:
-    jac = tip_jacobian(chain.link_lengths, q)
-    sel = np.zeros((2, chain.n))
-    sel[0, fixed[0]] = sel[1, fixed[1]] = 1.0
-    cons = np.vstack([jac, sel])
-    _, s, vt = np.linalg.svd(cons)
-    rank = int(np.sum(s > 1e-10 * s[0]))
-    z = vt[rank:].T
-    if z.shape[1] == 0:
-        return True
-    values = np.linalg.eigvalsh(z.T @ reference.hessian(chain, q, force) @ z)
-    return bool(values[0] > -1e-9 * float(max(np.max(chain.joint_stiffness), 1e-300)))
+    extra = LinearConstraints.fixed_joints(chain.n, list(fixed), values)
+    potential = held_potential(chain, target, extra)
+    z = np.concatenate([-force_start, np.zeros(2)])
+    out = newton(KKTSystem(potential), absolute_angles(q), z, RELAXED_NEWTON)
+    return relative_angles(out.theta), potential.tip_force(out.z), out.converged, potential, out
 
 
 def relaxed_slice(
@@ -575,9 +543,11 @@ def relaxed_slice(
         if (a, b) in tried:
             continue
         tried.add((a, b))
-        q, f, ok = _relaxed_newton(chain, target, (i, j), np.array([x[a], y[b]]), q_from, f_from)
-        if not ok or not _relaxed_is_min(chain, q, f, (i, j)):
-            continue
+        q, f, ok, potential, out = _relaxed_newton(
+            chain, target, (i, j), np.array([x[a], y[b]]), q_from, f_from
+        )
+        if not ok or classify(potential, out.theta, out.z, eigenvalue=False).index != 0:
+            continue  # Newton failed, or the relaxed angles are not at a minimum
         configs[(a, b)] = (q, f)
         energy[b, a] = chain.strain_energy(q)
         for da, db in ((1, 0), (-1, 0), (0, 1), (0, -1)):

@@ -9,14 +9,13 @@ strain energy ``E(q) = 1/2 sum k_i (q_i - q0_i)^2`` on the constraint set
 
     K (q - q_0) - J(q)^T F = 0, \\qquad p(q) - p^* = 0 .
 
-Kernels (dense, meant for small chains, ``n`` up to about 10):
-
-* a damped Newton iteration on this KKT system, with the Hessian of the Lagrangian
-  ``H_ab = k_a delta_ab + sum_{j >= max(a, b)} L_j (F_x cos theta_j + F_y sin theta_j)``;
-* the stability index: negative eigenvalues of ``Z^T H Z``, ``Z`` an orthonormal basis of
-  the null space of the ``2 x n`` constraint Jacobian ``J``;
-* the tangent stiffness ``d fx / d x`` at fixed ``y`` from the KKT sensitivity
-  ``[[H, -J^T], [J, 0]] [dq; dF] = [0; e_x]``.
+Every seed is polished and classified by the mechanics core (:mod:`stiffchain.mechanics`),
+in absolute angles ``theta`` with the tip pinned at ``p*`` (:func:`held_potential`): the
+one Newton (:func:`solve_held`, step control :data:`SEARCH_NEWTON`), its residual norm,
+the one stability classification (index by Sylvester's law, smallest reduced eigenvalue
+in the metric of ``theta``, one neutral threshold) and the tangent stiffness
+``d fx / d x`` at fixed ``y`` (:func:`equilibrium_at`).  The dense relative-angle versions
+of the same are kept only as the tests' reference (:mod:`stiffchain.search.reference`).
 
 Search domain: every elastic joint within half a turn of its unloaded angle,
 ``|q_i - q0_i| <= pi``; passive joints (``k_i = 0``) are identified modulo ``2 pi``.
@@ -59,27 +58,43 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from stiffchain.errors import ConvergenceError, InputError
+from stiffchain.mechanics import (
+    KKTSystem,
+    LinearConstraints,
+    LoadCase,
+    NewtonOptions,
+    NewtonResult,
+    Potential,
+    classify,
+    newton,
+    tangent_stiffness,
+)
 from stiffchain.model.chain import Chain, as_scalar, as_vector
 from stiffchain.model.kinematics import (
     REACH_SLACK,
+    absolute_angles,
     inverse_kinematics,
     joint_distance,
     project_to_tip,
+    relative_angles,
     tip_jacobian,
     unloaded_tip,
     wrap_angle,
 )
-from stiffchain.results import Equilibrium
-from stiffchain.search import reference
+from stiffchain.results import Equilibrium, Status
 
 __all__ = [
     "EquilibriumSet",
+    "HeldSolution",
     "all_equilibria",
     "equilibrium_at",
     "equilibrium_near",
+    "held_potential",
     "held_tip",
     "normalised",
     "polish",
+    "solve_held",
+    "start_force",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -89,9 +104,9 @@ SAME_TOL = 1e-6
 """Two configurations closer than this (rad, :func:`~stiffchain.model.kinematics.joint_distance`) are one."""
 DOMAIN_SLACK = 1e-9
 """Rad an elastic joint may be wound past half a turn and still be in the search domain."""
-ALONG_X = 1e-13
-"""``|dx/dq|`` below this fraction of the longest link: the chain lies along ``x`` (no
-first-order shortening; the tangent stiffness is infinite)."""
+SEARCH_NEWTON = NewtonOptions(max_iter=60, max_angle_step=0.5)
+"""The core Newton's step control for polishing a seed of the search (the core's tolerance
+and residual norm; a seed may be far, so more steps than a path's corrector)."""
 
 
 # --------------------------------------------------------------------------- results
@@ -188,18 +203,79 @@ def normalised(chain: Chain, q: FloatArray) -> FloatArray | None:
     return np.asarray(chain.initial_angles + d, dtype=float)
 
 
+def held_potential(chain: Chain, target: FloatArray, extra: LinearConstraints | None = None) -> Potential:
+    """The core's :class:`~stiffchain.mechanics.Potential` of ``chain`` with the tip pinned at
+    ``target`` (both force components are reactions), plus ``extra`` rows (held joints)."""
+    return Potential(chain, LoadCase("pinned", point=target), extra)
+
+
+def start_force(chain: Chain, q: FloatArray) -> FloatArray:
+    """Least-squares tip force ``F : (2,)`` of ``J^T F = K (q - q0)`` (eq. 8 of the paper): the
+    multiplier a Newton start at ``q`` begins with."""
+    jac = tip_jacobian(chain.link_lengths, q)
+    sol = np.linalg.lstsq(jac.T, chain.joint_stiffness * (q - chain.initial_angles), rcond=None)[0]
+    return np.asarray(sol, dtype=float)
+
+
+@dataclass(frozen=True, eq=False)
+class HeldSolution:
+    """What the core Newton reached with the tip held at a point.
+
+    Attributes
+    ----------
+    q : (n,)
+        Relative joint angles.
+    force : (2,)
+        Tip force (the reaction of the holder, ``-nu``).
+    result : NewtonResult
+        The core's result (``theta``, multipliers ``z``, residual, iterations).
+    """
+
+    q: FloatArray
+    force: FloatArray
+    result: NewtonResult
+
+    @property
+    def converged(self) -> bool:
+        return self.result.converged
+
+    @property
+    def residual(self) -> float:
+        return self.result.residual
+
+
+def solve_held(
+    chain: Chain,
+    target: FloatArray,
+    q: FloatArray,
+    force: FloatArray | None = None,
+    *,
+    options: NewtonOptions = SEARCH_NEWTON,
+) -> HeldSolution:
+    """The core Newton from ``q : (n,)`` (and tip force ``(2,)``, default :func:`start_force`)
+    with the tip pinned at ``target``, in absolute angles."""
+    potential = held_potential(chain, target)
+    f0 = start_force(chain, q) if force is None else np.asarray(force, dtype=float)
+    theta, nu = absolute_angles(q), -f0
+    out = newton(KKTSystem(potential), theta, nu, options)
+    if not out.converged:
+        start = potential.residual_norm(theta, nu)
+        if start <= options.tol:  # an exact start where the KKT matrix is singular (full reach)
+            why = "the start meets the tolerance (the Newton matrix is singular there)"
+            out = NewtonResult(theta, nu, start, 0, True, 0.0, Status.SUCCESS, why)
+    return HeldSolution(relative_angles(out.theta), potential.tip_force(out.z), out)
+
+
 def equilibrium_at(chain: Chain, q: FloatArray, force: FloatArray, target: FloatArray) -> Equilibrium:
     """The :class:`~stiffchain.results.Equilibrium` of ``q : (n,)`` under tip force ``(2,)``
-    with the tip held at ``target``: residual, index, smallest reduced eigenvalue and the
-    tangent stiffness ``d fx / d x`` at fixed ``y``."""
-    residual = reference.residual(chain, q, force, target)[1]
-    index, min_eig, _ = reference.stability(chain, q, force)
-    _, dforce = reference.sensitivity(chain, q, force, np.array([1.0, 0.0]))
-    stiffness = float(dforce[0])
-    if float(np.max(np.abs(tip_jacobian(chain.link_lengths, q)[0]))) <= ALONG_X * float(
-        np.max(chain.link_lengths)
-    ):
-        stiffness = math.inf  # dx/dq = 0: a chain straight along x does not shorten to first order
+    with the tip held at ``target``, classified by the core: its residual norm, index and
+    smallest reduced eigenvalue (metric of ``theta``), and the tangent stiffness
+    ``d fx / d x`` at fixed ``y`` (``inf`` for a chain straight along ``x``)."""
+    potential = held_potential(chain, target)
+    theta = absolute_angles(q)
+    nu = -np.asarray(force, dtype=float)
+    residual = potential.residual_norm(theta, nu)
+    cls = classify(potential, theta, nu)
     angles = q.copy()
     angles.setflags(write=False)
     return Equilibrium(
@@ -209,9 +285,9 @@ def equilibrium_at(chain: Chain, q: FloatArray, force: FloatArray, target: Float
         force=force.copy(),
         loading="position",
         residual=float(residual),
-        index=index,
-        min_eigenvalue=min_eig,
-        tangent_stiffness=stiffness,
+        index=cls.index,
+        min_eigenvalue=cls.min_eigenvalue,
+        tangent_stiffness=tangent_stiffness(chain, theta, force),
     )
 
 
@@ -220,7 +296,7 @@ def polish(
 ) -> Equilibrium | None:
     """The equilibrium Newton reaches from ``q`` with the tip at ``target``, in the search
     domain (:func:`normalised`); None if Newton fails or the state is outside the domain."""
-    solve = reference.newton(chain, target, q, force)
+    solve = solve_held(chain, target, q, force)
     if not solve.converged:
         return None
     qn = normalised(chain, solve.q)
@@ -236,7 +312,7 @@ def _at_full_reach(chain: Chain, target: FloatArray) -> bool:
 def equilibrium_near(chain: Chain, q: ArrayLike, *, dx: float, dy: float = 0.0) -> Equilibrium:
     """The equilibrium that Newton reaches from ``q : (n,)`` with the tip held at ``(dx, dy)``.
 
-    A small dense solver (independent of :mod:`stiffchain.mechanics.equilibrium`); raises
+    The core Newton with the tip pinned (:func:`solve_held`); raises
     :class:`~stiffchain.errors.ConvergenceError` if Newton does not converge.
 
     Examples
@@ -248,7 +324,7 @@ def equilibrium_near(chain: Chain, q: ArrayLike, *, dx: float, dy: float = 0.0) 
     """
     target = held_tip(chain, dx, dy)
     start = as_vector("q", q, chain.n)
-    solve = reference.newton(chain, target, start)
+    solve = solve_held(chain, target, start)
     if not solve.converged:
         raise ConvergenceError(f"Newton did not converge at dx={dx}, dy={dy}: residual {solve.residual:.3g}")
     return equilibrium_at(chain, solve.q, solve.force, target)
@@ -465,7 +541,7 @@ def all_equilibria(
     Returns
     -------
     EquilibriumSet
-        Sorted by energy.  Every entry passed the Newton tolerance (residual ``< 1e-11``).
+        Sorted by energy.  Every entry passed the core Newton's tolerance (residual ``<= 1e-12``).
 
     Examples
     --------
@@ -526,7 +602,7 @@ def all_equilibria(
 
     def settle(q: FloatArray) -> None:
         nonlocal failed
-        solve = reference.newton(chain, target, q)
+        solve = solve_held(chain, target, q)
         if not solve.converged:
             failed += 1
             return

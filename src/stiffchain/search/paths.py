@@ -6,7 +6,9 @@ paper's observed path, with Maxwell jumps), :func:`followed_path` follows the cu
 minimum by Newton and records where it must jump (:func:`jump_target`: the stable state
 the energy descends to past a fold), and :func:`hysteresis` loads and unloads to measure
 the energy a cycle dissipates.  Every candidate state comes from
-:func:`stiffchain.search.equilibria.all_equilibria` and its small dense KKT Newton.
+:func:`stiffchain.search.equilibria.all_equilibria`; branches are followed by the core
+Newton (tangent predictor, :data:`TRACK_NEWTON`) and a jump lands by the core's landing
+algorithm (:func:`stiffchain.mechanics.land`).
 """
 
 from __future__ import annotations
@@ -18,22 +20,29 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import minimize
 
 from stiffchain.critical.modes import critical_force
 from stiffchain.errors import ConvergenceError, InputError
+from stiffchain.linalg.bordered import bordered_solve
+from stiffchain.mechanics import LandingOptions, NewtonOptions, classify, land
 from stiffchain.model.chain import Chain, as_scalar, as_vector
-from stiffchain.model.kinematics import joint_distance, project_to_tip, tip_jacobian, tip_position
+from stiffchain.model.kinematics import (
+    absolute_angles,
+    joint_distance,
+    project_to_tip,
+    relative_angles,
+    tip_jacobian,
+)
 from stiffchain.model.reach import pinned_base_shortening
 from stiffchain.results import Branch, Equilibrium, Event
-from stiffchain.search import reference
 from stiffchain.search.equilibria import (
     Method,
     all_equilibria,
     equilibrium_at,
+    held_potential,
     held_tip,
     normalised,
-    polish,
+    solve_held,
 )
 
 __all__ = [
@@ -50,6 +59,11 @@ Direction = Literal["loading", "unloading"]
 JUMP_TOL = 1e-6  # bisection width of jumps and shape changes, relative to the chain's length
 TIE_TOL = 1e-9  # energy difference (of the larger of |E| and max k) below which minima tie
 BRANCHING_DISTANCE = 0.05  # rad: a "jump" closer than this is a continuous branching
+LANDING = LandingOptions()
+"""The core landing algorithm's options for a jump of a followed path (its defaults)."""
+TRACK_NEWTON = NewtonOptions(max_iter=25, max_angle_step=0.2)
+"""The core Newton's step control for the corrector of :func:`track_branch` (a predicted
+start is close: fewer steps, shorter steps, so it stays on its branch)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,6 +107,27 @@ class Hysteresis:
         return tuple(e for e in (*self.loading.events, *self.unloading.events) if e.kind == "jump")
 
 
+def _tip_motion(
+    chain: Chain, q: FloatArray, force: FloatArray, tip: FloatArray, target: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """First-order change ``(dq, dF)`` of an equilibrium when its held tip moves to ``target``.
+
+    The core's KKT matrix in ``theta`` (one bordered solve):
+    ``[[H, B^T], [B, 0]] [dtheta; dnu] = [0; target - tip]``, ``dF = -dnu``; ``nan`` where
+    the matrix is singular (a straight chain at full reach).
+    """
+    potential = held_potential(chain, tip)
+    theta = absolute_angles(q)
+    nu = -np.asarray(force, dtype=float)
+    d, e = potential.hessian(theta, nu)
+    rows = potential.constraint_rows(theta)
+    try:
+        dtheta, dnu = bordered_solve(d, e, rows.T, rows, np.zeros((2, 2)), np.zeros(chain.n), target - tip)
+    except ConvergenceError:
+        return np.full(chain.n, np.nan), np.full(2, np.nan)
+    return relative_angles(dtheta), -dnu
+
+
 def track_branch(
     chain: Chain,
     start: Equilibrium,
@@ -124,12 +159,12 @@ def track_branch(
             target = None
         if target is not None:
             q, f = current.joint_angles, current.force
-            dq, dfo = reference.sensitivity(chain, q, f, target - current.tip)
+            dq, dfo = _tip_motion(chain, q, f, current.tip, target)
             if np.all(np.isfinite(dq)) and float(np.max(np.abs(dq))) < 0.5:
                 q_pred, f_pred = q + dq, f + dfo
             else:
                 q_pred, f_pred = q.copy(), f.copy()
-            solve = reference.newton(chain, target, q_pred, f_pred, max_iter=25, max_step=0.2)
+            solve = solve_held(chain, target, q_pred, f_pred, options=TRACK_NEWTON)
             if solve.converged:
                 moved = joint_distance(chain, solve.q, q_pred)
                 scale = joint_distance(chain, q_pred, q)
@@ -339,41 +374,34 @@ def _shape_event(chain: Chain, a: Equilibrium, b: Equilibrium, dy: float) -> Eve
 
 
 def _descend(chain: Chain, start: Equilibrium, dx: float, dy: float) -> Equilibrium | None:
-    """Stable equilibrium reached by lowering the energy from a point past a fold."""
+    """Stable equilibrium the core's landing algorithm reaches from a point past a fold.
+
+    ``start`` pushed both ways along its critical direction (the eigenvector of its
+    smallest reduced eigenvalue) by the landing's ``offset``, each side landed separately
+    at the tip ``(dx, dy)``; of the stable ends the lowest, mirror images (equal energies
+    past a pitchfork) in a fixed order of their joint angles.
+    """
     target = held_tip(chain, dx, dy)
-    _, _, vector = reference.stability(chain, start.joint_angles, start.force)
-    grad = (
-        chain.joint_stiffness * (start.joint_angles - chain.initial_angles)
-        - tip_jacobian(chain.link_lengths, start.joint_angles).T @ start.force
-    )
+    theta = absolute_angles(start.joint_angles)
+    nu = -np.asarray(start.force, dtype=float)
+    vector = classify(held_potential(chain, start.tip), theta, nu).eigenvector
+    if vector is None:
+        starts = [theta]
+    else:
+        push = LANDING.offset * vector / float(np.max(np.abs(vector)))
+        starts = [theta + push, theta - push]
+    potential = held_potential(chain, target)
     results = []
-    for sign in (1.0, -1.0):
-        if float(np.dot(vector, grad)) * sign > 1e-14 * float(np.max(chain.joint_stiffness)):
-            continue  # this side climbs
-        q_start = project_to_tip(chain.link_lengths, start.joint_angles + sign * 0.05 * vector, target)
-        if q_start is None:
-            continue
-
-        def constraint(q: FloatArray) -> FloatArray:
-            return np.asarray(tip_position(chain.link_lengths, q) - target, dtype=float)
-
-        res = minimize(
-            chain.strain_energy,
-            q_start,
-            jac=lambda q: chain.joint_stiffness * (q - chain.initial_angles),
-            constraints=[
-                {"type": "eq", "fun": constraint, "jac": lambda q: tip_jacobian(chain.link_lengths, q)}
-            ],
-            method="SLSQP",
-            options={"ftol": 1e-14, "maxiter": 500},
-        )
-        eq = polish(chain, target, np.asarray(res.x, dtype=float))
-        if eq is not None and eq.stable:
-            results.append(eq)
+    for t0 in starts:
+        landing = land(potential, t0, nu, None, LANDING)
+        q = None if landing is None else normalised(chain, relative_angles(landing.theta))
+        if landing is not None and q is not None:
+            eq = equilibrium_at(chain, q, potential.tip_force(landing.nu), target)
+            if eq.stable:
+                results.append(eq)
     if not results:
         return None
-    # the lowest; mirror images (equal energies past a pitchfork) in a fixed order of the angles
-    kscale = float(max(np.max(chain.joint_stiffness), 1e-300))
+    kscale = float(max(np.max(chain.joint_stiffness), np.finfo(float).tiny))
     return min(
         results,
         key=lambda e: (
@@ -454,11 +482,10 @@ def followed_path(
             current = min(
                 found.stable, key=lambda e: joint_distance(chain, e.joint_angles, chain.initial_angles)
             )
-            projected = project_to_tip(
-                chain.link_lengths, chain.initial_angles, held_tip(chain, values[0], dy)
-            )
+            first = held_tip(chain, values[0], dy)
+            projected = project_to_tip(chain.link_lengths, chain.initial_angles, first)
             if projected is not None:
-                solve = reference.newton(chain, held_tip(chain, values[0], dy), projected)
+                solve = solve_held(chain, first, projected)
                 qn = normalised(chain, solve.q) if solve.converged else None
                 if qn is not None:
                     near = [e for e in found.stable if joint_distance(chain, e.joint_angles, qn) < 1e-6]

@@ -1,9 +1,9 @@
 """The dense reference implementation: Newton and stability in relative joint angles.
 
-An independent check of the O(n) core, kept for the tests and used by no solver path.
-Everything is dense (``O(n^3)``, meant for ``n`` up to about 50), in relative angles
-``q`` instead of the core's absolute angles ``theta``, with the tip held at a point
-``p*`` (displacement control of both coordinates):
+An independent check of the O(n) core (:mod:`stiffchain.mechanics`), kept for the tests
+and used by no solver path.  Everything is dense (``O(n^3)``, meant for ``n`` up to about
+50) and posed in relative angles ``q`` instead of the core's absolute angles ``theta``,
+with the tip held at a point ``p*`` (displacement control of both coordinates):
 
 .. math::
 
@@ -12,10 +12,18 @@ Everything is dense (``O(n^3)``, meant for ``n`` up to about 50), in relative an
 * :func:`hessian`: the Hessian of the Lagrangian ``E - F . (p - p*)``,
   ``H_ab = k_a delta_ab + sum_{j >= max(a, b)} L_j (F_x cos theta_j + F_y sin theta_j)``;
 * :func:`newton`: damped Newton on this KKT system with a backtracking line search;
-* :func:`stability`: the index as the count of negative eigenvalues of ``Z^T H Z``, ``Z`` an
-  orthonormal basis of the null space of the ``2 x n`` tip Jacobian;
+* :func:`stability`: the index as the count of negative eigenvalues of ``Z^T H_theta Z``
+  by a dense eigen-decomposition, with ``H_theta = D^T H D`` (``q = D theta``) and ``Z`` an
+  orthonormal basis of the null space of the tip Jacobian in ``theta``;
 * :func:`sensitivity`: ``(dq, dF)`` per unit tip motion from
   ``[[H, -J^T], [J, 0]] [dq; dF] = [0; dp]``.
+
+Its tolerances, norm and neutral threshold are the core's, so that a configuration gets
+the same residual and index from both: Newton stops at the core's
+:class:`~stiffchain.mechanics.NewtonOptions` ``tol`` of the residual norm of
+:meth:`~stiffchain.mechanics.Potential.residual_norm` (written again here, in ``q``);
+eigenvalues are in the metric of ``theta`` and neutral above
+``-NEUTRAL * max |H_theta|`` (:data:`stiffchain.mechanics.stability.NEUTRAL`).
 """
 
 from __future__ import annotations
@@ -25,17 +33,26 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from stiffchain.mechanics import NewtonOptions
+from stiffchain.mechanics.stability import NEGLIGIBLE_ROW, NEUTRAL
 from stiffchain.model.chain import Chain
-from stiffchain.model.kinematics import tip_jacobian, tip_position
+from stiffchain.model.kinematics import absolute_angles, tip_jacobian, tip_jacobian_theta, tip_position
 
-__all__ = ["ReferenceSolve", "hessian", "multiplier", "newton", "residual", "sensitivity", "stability"]
+__all__ = [
+    "ReferenceSolve",
+    "hessian",
+    "hessian_theta",
+    "multiplier",
+    "newton",
+    "residual",
+    "sensitivity",
+    "stability",
+]
 
 FloatArray = NDArray[np.float64]
 
-NEWTON_TOL = 1e-11
-"""Scaled KKT residual (see :func:`residual`) accepted as converged."""
-EIG_TOL = 1e-9
-"""Neutral threshold: eigenvalues below ``-EIG_TOL * max(k)`` count as unstable."""
+NEWTON_TOL = NewtonOptions().tol
+"""Residual norm (see :func:`residual`) accepted as converged: the core Newton's."""
 MAX_ITER = 60
 """Newton iterations at most."""
 MAX_STEP = 0.5
@@ -65,6 +82,13 @@ def hessian(chain: Chain, q: FloatArray, force: FloatArray) -> FloatArray:
 def _scales(chain: Chain) -> tuple[float, float]:
     kscale = float(max(np.max(chain.joint_stiffness), TINY))
     return kscale, float(np.max(chain.link_lengths))
+
+
+def hessian_theta(chain: Chain, q: FloatArray, force: FloatArray) -> FloatArray:
+    """The same Hessian in absolute angles, ``D^T H D`` ``(n, n)`` (``q = D theta``), dense."""
+    n = q.size
+    diff = np.eye(n) - np.eye(n, k=-1)
+    return np.asarray(diff.T @ hessian(chain, q, force) @ diff, dtype=float)
 
 
 def residual(chain: Chain, q: FloatArray, force: FloatArray, target: FloatArray) -> tuple[FloatArray, float]:
@@ -170,14 +194,20 @@ def null_space(rows: FloatArray) -> FloatArray:
 
 
 def stability(chain: Chain, q: FloatArray, force: FloatArray) -> tuple[int, float, FloatArray]:
-    """Index, smallest eigenvalue and its eigenvector (in ``q``) of the reduced Hessian."""
-    z = null_space(tip_jacobian(chain.link_lengths, q))
+    """Index, smallest eigenvalue and its eigenvector (in ``theta``) of the reduced Hessian.
+
+    The metric and neutral threshold are the core's (see the module docstring); a tip row
+    that vanishes (a straight chain) does not constrain, as in the core.
+    """
+    rows = tip_jacobian_theta(chain.link_lengths, absolute_angles(q))
+    live = np.max(np.abs(rows), axis=1) > NEGLIGIBLE_ROW * float(np.max(chain.link_lengths))
+    z = null_space(rows[live])
     if z.shape[1] == 0:
         return 0, float("nan"), np.zeros(q.size)
-    reduced = z.T @ hessian(chain, q, force) @ z
+    h = hessian_theta(chain, q, force)
+    reduced = z.T @ h @ z
     values, vectors = np.linalg.eigh(0.5 * (reduced + reduced.T))
-    kscale, _ = _scales(chain)
-    index = int(np.sum(values < -EIG_TOL * kscale))
+    index = int(np.sum(values < -NEUTRAL * float(np.max(np.abs(h)))))
     return index, float(values[0]), np.asarray(z @ vectors[:, 0], dtype=float)
 
 
