@@ -20,7 +20,7 @@ from stiffchain.continuation.arclength import advance, check_steps, check_target
 from stiffchain.continuation.tracer import Node, TraceOptions, Tracer, make_tracer
 from stiffchain.critical.modes import BucklingMode, buckling
 from stiffchain.errors import InputError
-from stiffchain.mechanics.stability import bordered_solve, constraint_rows, lagrangian_hessian
+from stiffchain.linalg.bordered import bordered_solve
 from stiffchain.model.chain import Chain, as_scalar
 from stiffchain.model.kinematics import absolute_angles
 from stiffchain.model.reach import at_pinned_base, check_shortening
@@ -279,9 +279,9 @@ def critical_direction(tr: Tracer, u: FloatArray, lam: float) -> FloatArray:
     """Null direction ``(dtheta, dnu, dfx)`` of the reduced Hessian at a bifurcation point."""
     chain = tr.problem.chain
     theta = u[:-1]
-    force = tr.problem.force(u, lam)
-    d, e = lagrangian_hessian(chain, theta, force)
-    b = constraint_rows(chain, theta, "position")
+    potential, nu = tr.potential(u, lam, "position")  # the tip held at its point
+    d, e = potential.hessian(theta, nu)
+    b = potential.constraint_rows(theta)
     scale = float(np.max(np.abs(d))) + 1e-300
     shift = NULL_SHIFT * scale
     x = np.cos(np.arange(chain.n) * 0.7) + 0.1  # a start with a part along every mode

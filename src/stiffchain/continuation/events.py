@@ -25,7 +25,8 @@ from scipy.optimize import brentq, minimize_scalar
 
 from stiffchain.continuation.tracer import Node, Tracer
 from stiffchain.errors import ConvergenceError
-from stiffchain.mechanics.stability import constraint_rows, lagrangian_hessian, reduced_eigenvalue
+from stiffchain.linalg.bordered import reduced_eigenvalue
+from stiffchain.mechanics.stability import active_rows
 from stiffchain.results import Equilibrium, Event, EventKind, Status
 
 __all__ = ["NOT_REFINED", "quasi_buckling_events", "record_events"]
@@ -51,12 +52,12 @@ def _control_slope(tr: Tracer, a: Node, b: Node, u: FloatArray, lam: float) -> f
 
 
 def _reduced(tr: Tracer, u: FloatArray, lam: float, k: int) -> float:
-    chain = tr.problem.chain
+    """The ``k``-th smallest reduced eigenvalue at ``(u, lam)``, on the core's constraint set."""
     theta = u[:-1]
-    d, e = lagrangian_hessian(chain, theta, tr.problem.force(u, lam))
-    b = constraint_rows(chain, theta, tr.loading)
-    if tr.loading == "position" and float(np.max(np.abs(b[0]))) <= 1e-13 * float(np.max(chain.link_lengths)):
-        b = b[1:]
+    potential, nu = tr.potential(u, lam)
+    d, e = potential.hessian(theta, nu)
+    b = potential.constraint_rows(theta)
+    b = active_rows(b, float(np.max(potential.chain.link_lengths)), potential.case.constraint_count)
     return reduced_eigenvalue(d, e, b, k)
 
 

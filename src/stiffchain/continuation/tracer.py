@@ -21,9 +21,12 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from stiffchain.errors import ConvergenceError, InputError
-from stiffchain.mechanics.problem import RollerProblem
-from stiffchain.mechanics.stability import lagrangian_hessian, stability, tangent_stiffness
+from stiffchain.errors import InputError
+from stiffchain.mechanics.loading import LoadCase, Potential
+from stiffchain.mechanics.newton import NewtonOptions, newton
+from stiffchain.mechanics.problem import CorrectorSystem, RollerProblem
+from stiffchain.mechanics.stability import classify
+from stiffchain.mechanics.stiffness import tangent_stiffness
 from stiffchain.model.chain import Chain
 from stiffchain.model.kinematics import relative_angles, unloaded_tip
 from stiffchain.results import Equilibrium, Event
@@ -33,7 +36,6 @@ __all__ = ["Control", "Node", "TraceOptions", "Tracer", "make_tracer"]
 FloatArray = NDArray[np.float64]
 Control = Literal["dx", "force"]
 EXTRA_TOL = 1e-12  # the corrector's extra (dimensionless) equation is met to this
-EXTRA_TOL_LAST = 1e-10  # ... or to this, with the residual within 100 tolerances, after the last step
 
 
 @dataclass(frozen=True)
@@ -55,9 +57,6 @@ class TraceOptions:
         rounding of sums, ``4 n eps``, on long chains.
     max_corrector : int
         Newton iterations of one correction.
-    settled : float
-        A Newton step this small (rad, and force scales) leaves only rounding for the next:
-        the corrector stops there.
     corrector_reach : float
         Largest change of a link angle (rad) one correction may make before it is refused.
     first_step, min_step, max_step : float
@@ -100,7 +99,6 @@ class TraceOptions:
 
     corrector_tol: float = 1e-13
     max_corrector: int = 12
-    settled: float = 1e-8
     corrector_reach: float = 0.6
     first_step: float = 0.05
     min_step: float = 1e-9
@@ -205,9 +203,29 @@ class Tracer:
         g = np.append(self.problem.chain.link_lengths * np.sin(u[:-1]), 0.0)
         return g, 0.0
 
+    def potential(
+        self, u: FloatArray, lam: float, loading: Literal["position", "roller"] | None = None
+    ) -> tuple[Potential, FloatArray]:
+        """The point ``(u, lam)`` through the core's loading seam: its potential and multipliers.
+
+        ``loading`` (default the tracer's): ``"position"``, the tip held at its point (both
+        force components are reactions: ``control="dx"``), or ``"roller"``, the tip on its
+        roller line under the dead axial force ``lam`` (``fy`` the reaction:
+        ``control="force"``).  The Hessian of either is that of the total tip force
+        ``(lam, -nu)``.
+        """
+        chain, theta = self.problem.chain, u[:-1]
+        y_line = self.problem.y_line
+        if (loading or self.loading) == "position":
+            tip = (float(np.dot(chain.link_lengths, np.cos(theta))), y_line)
+            return Potential(chain, LoadCase("pinned", point=tip)), -self.problem.force(u, lam)
+        case = LoadCase("roller", force=(lam, 0.0), point=(self.x0, y_line))
+        return Potential(chain, case), np.array([u[-1]])
+
     def hessian_size(self, u: FloatArray, lam: float) -> float:
         """A bound on the norm of the Hessian of the energy at ``(u, lam)`` (the eigenvalue scale)."""
-        d, e = lagrangian_hessian(self.problem.chain, u[:-1], self.problem.force(u, lam))
+        potential, nu = self.potential(u, lam)
+        d, e = potential.hessian(u[:-1], nu)
         return float(np.abs(d).max() + 2.0 * np.abs(e).max(initial=0.0))
 
     def dot(self, a: FloatArray, b: FloatArray) -> float:
@@ -231,69 +249,35 @@ class Tracer:
     ) -> tuple[FloatArray, float] | None:
         """Newton on ``R = 0, extra = 0`` from ``(u, lam)``; None if it fails.
 
-        ``extra`` is dimensionless (``row`` its gradient).  Converged when every joint's
-        torque imbalance is below :attr:`tol` of that joint's torques,
-        ``|extra| <= EXTRA_TOL`` and Newton gains no more: the last step was at most
-        ``options.settled`` (the next would be rounding) or it did not lower the residual
-        tenfold; a further step that spoils a converged point (at a singular point, where
-        steps only wander) is undone.  A correction that moves a link angle by more than
-        ``options.corrector_reach`` fails.  The linear solves skip their own residual check;
-        if Newton fails that way it is run again with checked (refined) solves.
+        The core Newton (:func:`stiffchain.mechanics.newton.newton`) on the
+        :class:`~stiffchain.mechanics.problem.CorrectorSystem`: full steps (a corrector
+        that needs damping is off its branch: the step loop shortens the step instead), at
+        most ``options.max_corrector`` of them, none moving a link angle farther than
+        ``options.corrector_reach`` from the start.  ``extra`` is dimensionless (``row``
+        its gradient).  Converged when every joint's torque imbalance is below :attr:`tol`
+        of that joint's torques and ``|extra| <= EXTRA_TOL``; the next correction is then
+        applied unless it raises the residual above that (at a singular point, where further
+        steps only wander), and Newton stops.  The linear solves skip their own residual
+        check; if Newton fails that way it is run again with checked (refined) solves.
         """
-        for check in (False, True):
-            solved = self._newton(u, lam, extra, row, check)
-            if solved is not None:
-                return solved
-        return None
-
-    def _newton(
-        self,
-        u: FloatArray,
-        lam: float,
-        extra: Callable[[FloatArray, float], float],
-        row: Callable[[FloatArray, float], tuple[FloatArray, float]],
-        check: bool,
-    ) -> tuple[FloatArray, float] | None:
-        prob = self.problem
         opts = self.options
-        u, lam = u.copy(), float(lam)
-        start = u[:-1].copy()
-        tol = self.tol
-        last = np.inf  # size of the last Newton step
-        before = np.inf  # residual before it
-        kept: tuple[FloatArray, float] | None = None  # a converged point that Newton may still improve
-        for _ in range(opts.max_corrector):
-            r = prob.residual(u, lam)
-            res = prob.residual_norm(u, lam, r)
-            ex = extra(u, lam)
-            if not np.isfinite(res):
-                return kept
-            if res <= tol and abs(ex) <= EXTRA_TOL:
-                # go on while Newton still gains (one step short of rounding is not enough)
-                if last <= opts.settled or res > 0.1 * before:
-                    return u, lam
-                kept = (u, lam)
-            elif kept is not None:  # the extra step spoiled a converged point (a singular direction)
-                return kept
-            before = res
-            ru, rl = row(u, lam)
-            try:
-                du, dl = prob.solve(u, lam, ru, rl, -r, -ex, check=check)
-            except ConvergenceError:
-                return kept
-            self.newton_iterations += 1
-            u, lam = u + du, lam + dl
-            last = max(
-                float(np.abs(du[:-1]).max()),
-                abs(float(du[-1])) / self.force_scale,
-                abs(dl) / self.force_scale,
+        system = CorrectorSystem(self.problem, extra, row, extra_scale=EXTRA_TOL / self.tol)
+        theta, z = u[:-1], np.array([u[-1], lam])
+        for check in (False, True):
+            control = NewtonOptions(
+                tol=self.tol,
+                max_iter=opts.max_corrector,
+                max_angle_step=float("inf"),
+                line_search=False,
+                settled_step=float("inf"),  # met the tolerance: one more (guarded) correction
+                max_travel=opts.corrector_reach,
+                check_solves=check,
             )
-            if not np.isfinite(last) or float(np.abs(u[:-1] - start).max()) > opts.corrector_reach:
-                return kept
-        res = prob.residual_norm(u, lam)
-        if res <= 100 * tol and abs(extra(u, lam)) <= EXTRA_TOL_LAST:
-            return u, lam
-        return kept
+            out = newton(system, theta, z, control)
+            self.newton_iterations += out.iterations
+            if out.converged:
+                return np.append(out.theta, out.z[0]), float(out.z[1])
+        return None
 
     def equilibrium(
         self,
@@ -330,8 +314,9 @@ class Tracer:
                 residual=prob.residual_norm(u, lam),
                 index=-1,
             )
-        rep = stability(chain, theta, force, self.loading, guess=guess, stiffness=tangent is None)
-        kt = rep.tangent_stiffness
+        potential, nu = self.potential(u, lam)
+        rep = classify(potential, theta, nu, guess=guess)
+        kt = tangent_stiffness(chain, theta, force) if tangent is None else float("nan")
         if tangent is not None:
             dx_ds = float(np.dot(-chain.link_lengths * np.sin(theta), tangent[:-2]))
             kt = float(tangent[-1]) / dx_ds if dx_ds != 0.0 else float("inf")
