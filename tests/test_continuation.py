@@ -17,7 +17,8 @@ from stiffchain.continuation import (
     trace_path,
 )
 from stiffchain.continuation import events as event_module
-from stiffchain.mechanics.equilibrium import energy, solve_equilibrium
+from stiffchain.continuation.solve import solve_equilibrium
+from stiffchain.mechanics.equilibrium import energy
 from stiffchain.model.kinematics import unloaded_tip
 from stiffchain.results import Branch, Event, Status
 

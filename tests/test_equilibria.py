@@ -296,7 +296,7 @@ def test_no_hysteresis_without_jumps() -> None:
 
 
 def test_agrees_with_solve_equilibrium() -> None:
-    equilibrium = pytest.importorskip("stiffchain.mechanics.equilibrium")
+    equilibrium = pytest.importorskip("stiffchain.continuation.solve")
     for name, dx in [("paper-four-link-u", 0.4), ("paper-four-link-z", 0.4), ("paper-three-link-u", 0.5)]:
         chain = _model(name)
         for e in all_equilibria(chain, dx=dx).equilibria:

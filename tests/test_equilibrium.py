@@ -9,7 +9,8 @@ from scipy.linalg import null_space
 from scipy.optimize import root
 
 from stiffchain import Chain, ConvergenceError, InputError, load_model
-from stiffchain.mechanics.equilibrium import energy, equilibrium_residual, solve_equilibrium
+from stiffchain.continuation.solve import solve_equilibrium
+from stiffchain.mechanics.equilibrium import energy, equilibrium_residual
 from stiffchain.mechanics.stability import (
     bordered_solve,
     constraint_rows,

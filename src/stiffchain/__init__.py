@@ -34,6 +34,7 @@ import sys
 
 from stiffchain import legacy
 from stiffchain.continuation import buckled_branches, curve, trace_path
+from stiffchain.continuation.solve import solve_equilibrium
 from stiffchain.critical.modes import BucklingMode, BucklingResult, buckling, critical_force
 from stiffchain.critical.sensitivity import (
     ModeSensitivity,
@@ -42,7 +43,6 @@ from stiffchain.critical.sensitivity import (
     tolerance_band,
 )
 from stiffchain.errors import ConvergenceError, InputError, ModelFileError, StiffchainError
-from stiffchain.mechanics.equilibrium import solve_equilibrium
 from stiffchain.model.chain import Chain
 from stiffchain.model.files import ModelFile, bundled_models, load_model
 from stiffchain.results import Branch, Equilibrium, Event, Outcome, Status

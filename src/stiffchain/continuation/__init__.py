@@ -76,7 +76,10 @@ their names with each other, not with the rest of the package):
 :mod:`stiffchain.continuation.branching`
     :func:`buckled_branches`, :func:`bifurcation_branches`;
 :mod:`stiffchain.continuation.followed_curve`
-    :func:`curve` (the chain's history) and :func:`snap_target`.
+    :func:`curve` (the chain's history) and :func:`snap_target`;
+:mod:`stiffchain.continuation.solve`
+    :func:`solve_equilibrium`, one equilibrium reached by loading from rest (a straight
+    chain held past its critical load seeded from its first buckling mode).
 
 Every tuning constant of path following is a field of :class:`TraceOptions` (the old
 module constants ``FORCE_LIMIT``, ``QUASI_BUCKLING_FRACTION``, ... still read, with a
@@ -90,6 +93,7 @@ import warnings
 from stiffchain.continuation.arclength import trace_path
 from stiffchain.continuation.branching import bifurcation_branches, buckled_branches
 from stiffchain.continuation.followed_curve import curve, snap_target
+from stiffchain.continuation.solve import solve_equilibrium
 from stiffchain.continuation.tracer import Control, TraceOptions
 from stiffchain.mechanics.problem import ContinuationProblem, RollerProblem
 
@@ -102,6 +106,7 @@ __all__ = [
     "buckled_branches",
     "curve",
     "snap_target",
+    "solve_equilibrium",
     "trace_path",
 ]
 

@@ -25,10 +25,10 @@ from stiffchain.continuation.arclength import (
     with_unrefined,
 )
 from stiffchain.continuation.branching import buckled_branches, critical_direction, switch_at
+from stiffchain.continuation.solve import solve_equilibrium
 from stiffchain.continuation.tracer import TraceOptions, make_tracer
 from stiffchain.critical.modes import buckling
 from stiffchain.errors import ConvergenceError, InputError
-from stiffchain.mechanics.equilibrium import solve_equilibrium
 from stiffchain.mechanics.landing import land
 from stiffchain.mechanics.loading import LoadCase, Potential
 from stiffchain.model.chain import Chain, as_scalar

@@ -13,15 +13,14 @@ module                   what it holds
 ``stiffness``            :func:`tip_stiffness`: the loaded Cartesian stiffness
                          ``(J H^-1 J^T)^-1``; :func:`tangent_stiffness` its ``xx`` entry
 ``landing``              :func:`land`: the stable state a snap lands on
-``equilibrium``          :func:`solve_equilibrium`, the front door (moving to
-                         continuation)
+``equilibrium``          :func:`solve_case`, the engine behind the front door
+                         :func:`stiffchain.solve_equilibrium` (in continuation)
 ``problem``              :class:`RollerProblem`, the roller chain's continuation problem
 =======================  ===========================================================
 """
 
 from __future__ import annotations
 
-from stiffchain.mechanics.equilibrium import solve_equilibrium
 from stiffchain.mechanics.landing import Landing, LandingOptions, land
 from stiffchain.mechanics.loading import LinearConstraints, LoadCase, Potential, TipCondition, load_case
 from stiffchain.mechanics.newton import (
@@ -54,7 +53,6 @@ __all__ = [
     "land",
     "load_case",
     "newton",
-    "solve_equilibrium",
     "tangent_stiffness",
     "tip_stiffness",
 ]

@@ -47,7 +47,6 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import eigh_tridiagonal
 from scipy.optimize import minimize
 
-from stiffchain.critical.modes import buckling
 from stiffchain.errors import ConvergenceError, InputError
 from stiffchain.linalg.flexibility import suffix_sums
 from stiffchain.mechanics.loading import LoadCase, Potential, constraint_rows, lagrangian_hessian, load_case
@@ -57,7 +56,7 @@ from stiffchain.model.chain import Chain, as_vector
 from stiffchain.model.kinematics import absolute_angles, relative_angles, tip_position, unloaded_tip
 from stiffchain.results import Equilibrium, Status
 
-__all__ = ["LOADINGS", "energy", "equilibrium_residual", "legacy_case", "solve_case", "solve_equilibrium"]
+__all__ = ["LOADINGS", "energy", "equilibrium_residual", "legacy_case", "solve_case"]
 
 FloatArray = NDArray[np.float64]
 LoadingName = Literal["position", "roller", "free"]
@@ -191,7 +190,7 @@ def legacy_case(
     axial_force: float | None = None,
     force: ArrayLike | None = None,
 ) -> LoadCase:
-    """The :class:`LoadCase` of :func:`solve_equilibrium`'s arguments, validated.
+    """The :class:`LoadCase` of :func:`stiffchain.solve_equilibrium`'s arguments, validated.
 
     ``tip=`` pins the tip there (``"position"``), ``axial_force=`` puts it on a roller at
     the unloaded tip's ``y`` under a dead ``fx`` (``"roller"``), ``force=`` loads a free tip
@@ -231,93 +230,6 @@ def _mode_guess(case: _Case, mode: FloatArray | None) -> FloatArray:
     return np.asarray(min(amplitude, 1.0 / max(float(np.max(np.abs(theta))), 1e-300)) * theta)
 
 
-def solve_equilibrium(
-    chain: Chain,
-    *,
-    tip: ArrayLike | None = None,
-    axial_force: float | None = None,
-    force: ArrayLike | None = None,
-    loading: LoadingName | None = None,
-    initial_guess: ArrayLike | None = None,
-    tol: float = 1e-12,
-    max_iter: int = 50,
-    analyse: bool = True,
-) -> Equilibrium:
-    """An equilibrium of ``chain`` under one tip loading, checked and classified.
-
-    Parameters
-    ----------
-    chain
-    tip : (2,), optional
-        Tip position ``(x, y)`` (``loading="position"``).
-    axial_force : float, optional
-        ``fx`` with the tip on a roller at the unloaded tip's ``y`` (``loading="roller"``);
-        compression is negative.
-    force : (2,), optional
-        Tip force ``(fx, fy)`` on a free tip (``loading="free"``).
-    loading : {"position", "roller", "free"}, optional
-        Implied by which of the three is given.
-    initial_guess : (n,), optional
-        Relative joint angles to start Newton from.  Without it the load is applied in
-        increments from the unloaded chain (a held tip moves in polar coordinates about
-        the base, so it stays within reach; a straight chain held at a point starts from
-        its first buckling mode).
-    tol : float
-        Tolerance on the dimensionless KKT residual: each joint's torque imbalance over
-        its own rotational stiffness ``k_i + |F| R_i`` (an angle), tip gaps over the total
-        length.  Met, and followed by one last Newton correction below
-        :data:`POLISH_STEP`, for ``status = 0``; the residual is reported.
-    max_iter : int
-        Newton iterations per increment.
-    analyse : bool
-        Compute the stability index, smallest reduced eigenvalue and tangent stiffness.
-
-    Returns
-    -------
-    Equilibrium
-        ``status = 1`` when the point converged far from its guess (maybe another branch),
-        when a guess under a dead load (free tip, roller) converged to an unstable state,
-        or when, without a guess, loading from the unloaded chain does not end stable.
-        Then the energy is lowered from where loading ended (along the unstable mode past
-        a bifurcation, e.g. a cantilever past buckling) and the stable state reached is
-        returned, still at ``status = 1``: the chain buckled or snapped on the way.
-
-    Raises
-    ------
-    InputError
-        Unreachable tip positions, non-finite values, a loading that does not fit.
-    ConvergenceError
-        Newton did not reach ``tol``; the message names the load and the residual.
-
-    Examples
-    --------
-    The two-link chain of the paper (eq. 1) at ``q = 0.5`` of the spring:
-
-    >>> from stiffchain.model.files import load_model
-    >>> chain = load_model("paper-two-link").chain
-    >>> eq = solve_equilibrium(chain, tip=(2 * np.cos(0.5), 0.0), initial_guess=[0.5, -1.0])
-    >>> print(round(-eq.fx, 12), round(float(2 * 0.5 / np.sin(0.5)), 12))
-    2.085829642933 2.085829642933
-    """
-    case = _validate(chain, loading, tip, axial_force, force)
-    _check_controls(tol, max_iter)
-    mode = None
-    if initial_guess is None and case.loading == "position" and chain.is_straight:
-        try:
-            mode = buckling(chain, modes=1).modes[0].joint_angles
-        except InputError:
-            mode = None
-    return solve_case(
-        chain,
-        case.potential.case,
-        initial_guess=initial_guess,
-        mode=mode,
-        tol=tol,
-        max_iter=max_iter,
-        analyse=analyse,
-    )
-
-
 def _check_controls(tol: float, max_iter: int) -> None:
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
         raise InputError("max_iter", max_iter, "must be a positive whole number")
@@ -337,7 +249,8 @@ def solve_case(
 ) -> Equilibrium:
     """The equilibrium of ``chain`` under ``load`` (a :class:`LoadCase`), checked and classified.
 
-    The engine behind :func:`solve_equilibrium` (which maps the old loading names onto a
+    The engine behind :func:`stiffchain.solve_equilibrium` (the front door in
+    :mod:`stiffchain.continuation.solve`, which maps the old loading names onto a
     :class:`LoadCase`, see :func:`legacy_case`, and supplies ``mode``); the same parameters.
 
     Parameters
