@@ -52,6 +52,7 @@ from stiffchain.mechanics import (
 )
 from stiffchain.model.chain import Chain
 from stiffchain.model.kinematics import (
+    REACH_SLACK,
     absolute_angles,
     inverse_kinematics,
     joint_distance,
@@ -60,7 +61,14 @@ from stiffchain.model.kinematics import (
     wrap_angle,
 )
 from stiffchain.results import Equilibrium
-from stiffchain.search.equilibria import SAME_TOL, all_equilibria, held_potential, held_tip, polish
+from stiffchain.search.equilibria import (
+    DOMAIN_SLACK,
+    SAME_TOL,
+    all_equilibria,
+    held_potential,
+    held_tip,
+    polish,
+)
 
 __all__ = ["CriticalPoint", "EnergyMap", "energy_map", "energy_map_3link", "relaxed_slice"]
 
@@ -70,6 +78,13 @@ KINDS: dict[int, Kind] = {0: "minimum", 1: "saddle", 2: "maximum"}
 RELAXED_NEWTON = NewtonOptions(max_iter=30, max_angle_step=0.3, line_search=False)
 """The core Newton's step control for a node of a relaxed slice: started from a solved
 neighbour, so full (limited) steps without a line search, as few as a corrector takes."""
+CELL_REACH = 2.5
+"""A polished critical point farther than this many cells from its seed cell belongs to
+another cell (the ``"q1-q2"`` map) ..."""
+SLICE_REACH = 1.5
+"""... the same for a relaxed slice (from its cell's centre) ..."""
+ROW_REACH = 2
+"""... and for a row of a ``"dx-phi"`` map (steps of ``phi``)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -336,9 +351,9 @@ def energy_map(
         if eq is None:
             continue
         qe = eq.joint_angles
-        if elbow * math.sin(float(qe[3])) < -1e-9:
+        if elbow * math.sin(float(qe[3])) < -DOMAIN_SLACK:
             continue  # Newton left this elbow branch
-        if abs(qe[0] - cq[0]) > 2.5 * hx or abs(qe[1] - cq[1]) > 2.5 * hy:
+        if abs(qe[0] - cq[0]) > CELL_REACH * hx or abs(qe[1] - cq[1]) > CELL_REACH * hy:
             continue  # converged to another critical point; that one has its own cell
         _add_point(points, chain, (float(qe[0]), float(qe[1])), eq)
     points.sort(key=lambda p: p.energy)
@@ -438,14 +453,14 @@ def energy_map_3link(
                 continue
             if edge or g[j] == 0 or g[j] * g[j + 1] < 0:
                 eq = polish(chain, target, np.array([y[j], q2[j, i], q3[j, i]]))
-                if eq is None or elbow * math.sin(float(eq.joint_angles[2])) < -1e-9:
+                if eq is None or elbow * math.sin(float(eq.joint_angles[2])) < -DOMAIN_SLACK:
                     continue
                 phi_e = float(eq.joint_angles[0])
                 phi_e = float(wrap_angle(phi_e, y[0] + np.pi)) if k[0] == 0 else phi_e
-                if abs(phi_e - y[j]) > 2 * h:
+                if abs(phi_e - y[j]) > ROW_REACH * h:
                     continue
                 if any(
-                    abs(p.coordinates[0] - d) < 1e-12 * chain.total_length
+                    abs(p.coordinates[0] - d) < REACH_SLACK * chain.total_length
                     and joint_distance(chain, eq.joint_angles, p.equilibrium.joint_angles) < SAME_TOL
                     for p in points
                 ):
@@ -564,7 +579,7 @@ def relaxed_slice(
         if eq is None:
             continue
         qe = eq.joint_angles
-        if abs(qe[i] - x[a] - 0.5 * hx) > 1.5 * hx or abs(qe[j] - y[b] - 0.5 * hy) > 1.5 * hy:
+        if abs(qe[i] - x[a] - 0.5 * hx) > SLICE_REACH * hx or abs(qe[j] - y[b] - 0.5 * hy) > SLICE_REACH * hy:
             continue
         _add_point(points, chain, (float(qe[i]), float(qe[j])), eq)
     points.sort(key=lambda p: p.energy)

@@ -103,10 +103,28 @@ Method = Literal["reduced", "multistart"]
 SAME_TOL = 1e-6
 """Two configurations closer than this (rad, :func:`~stiffchain.model.kinematics.joint_distance`) are one."""
 DOMAIN_SLACK = 1e-9
-"""Rad an elastic joint may be wound past half a turn and still be in the search domain."""
+"""Angle slack (rad) of the search's tests: an elastic joint may be wound this far past half a
+turn and stay in the search domain; a loop of configurations this close is one point; a
+polished point this far past its elbow branch is still on it (energy maps)."""
 SEARCH_NEWTON = NewtonOptions(max_iter=60, max_angle_step=0.5)
 """The core Newton's step control for polishing a seed of the search (the core's tolerance
 and residual norm; a seed may be far, so more steps than a path's corrector)."""
+FLAT_LOOP = 1e-14
+"""Energy spread around a loop, relative to its largest energy, below which it is flat."""
+NEIGHBOUR_CELLS = 4
+"""A stationary point at a neighbouring grid node is the same one within this many cells ..."""
+NEIGHBOUR_SLACK = 0.5
+"""... plus this (rad)."""
+MIN_SHORTENING = 1e-4
+"""Smallest relative shortening the half-wave starts are scaled to (a straight start)."""
+HALF_WAVE_GAIN = 2.0
+"""Half-wave start amplitude over ``sqrt(dx / L)`` (the buckled shape's order of size)."""
+ENERGY_DIGITS = 10
+"""Energies (over ``max k``) equal to this many decimals tie: ordered by their angles ..."""
+ANGLE_DIGITS = 6
+"""... rounded to this many decimals (mirror images in a fixed order)."""
+FULL_REACH_ULPS = 8
+"""A target within this many roundings per link of the chain's length is at full reach."""
 
 
 # --------------------------------------------------------------------------- results
@@ -306,7 +324,7 @@ def polish(
 def _at_full_reach(chain: Chain, target: FloatArray) -> bool:
     """True if ``target`` is as far from the base as the chain reaches, to rounding."""
     gap = chain.total_length - float(np.hypot(*target))
-    return bool(gap <= 8 * chain.n * np.finfo(float).eps * chain.total_length)
+    return bool(gap <= FULL_REACH_ULPS * chain.n * np.finfo(float).eps * chain.total_length)
 
 
 def equilibrium_near(chain: Chain, q: ArrayLike, *, dx: float, dy: float = 0.0) -> Equilibrium:
@@ -353,13 +371,13 @@ def _loops(chain: Chain, head: FloatArray, target: FloatArray, samples: int) -> 
     psi = math.atan2(d[1], d[0])
     arcs: list[tuple[float, float]] = []
     full = False
-    if rho < 1e-12 * chain.total_length:
+    if rho < REACH_SLACK * chain.total_length:
         full = (a - b) ** 2 <= l1 * l1 <= (a + b) ** 2
     else:
         c_lo = (rho * rho + l1 * l1 - (a + b) ** 2) / (2 * l1 * rho)
         c_hi = (rho * rho + l1 * l1 - (a - b) ** 2) / (2 * l1 * rho)
         lo_all, hi_all = c_lo <= -1, c_hi >= 1
-        if c_lo > 1 + 1e-12 or c_hi < -1 - 1e-12:
+        if c_lo > 1 + REACH_SLACK or c_hi < -1 - REACH_SLACK:
             return []
         c_lo, c_hi = min(c_lo, 1.0), max(c_hi, -1.0)  # the tip exactly at the edge of reach
         outer = math.pi if lo_all else math.acos(c_lo)  # |u| <= outer
@@ -398,8 +416,8 @@ def _loop_extrema(chain: Chain, loop: list[FloatArray]) -> list[FloatArray]:
     e = np.array([chain.strain_energy(q) for q in loop])
     prev, nxt = np.roll(e, 1), np.roll(e, -1)
     spread = float(np.max(e) - np.min(e))
-    if spread <= 1e-14 * float(np.max(np.abs(e))):
-        if max(float(np.max(np.abs(q - loop[0]))) for q in loop) < 1e-9:
+    if spread <= FLAT_LOOP * float(np.max(np.abs(e))):
+        if max(float(np.max(np.abs(q - loop[0]))) for q in loop) < DOMAIN_SLACK:
             return [loop[0]]  # the loop is one point: the tip at the edge of reach
         return []  # energy constant on the loop (no spring is strained along it)
     is_ext = ((e >= prev) & (e > nxt)) | ((e <= prev) & (e < nxt))
@@ -462,7 +480,7 @@ def _reduced_seeds(chain: Chain, target: FloatArray, samples: int, outer: int) -
                     dist = joint_distance(chain, q, q2)
                     if dist < best_d:
                         best, best_d = g2, dist
-                if best is not None and best_d < 4 * step + 0.5:
+                if best is not None and best_d < NEIGHBOUR_CELLS * step + NEIGHBOUR_SLACK:
                     grads.append(best)
             gs = np.array(grads)
             if edge or not np.all(np.isfinite(gs)):  # no sign test across the edge: seed it
@@ -491,7 +509,7 @@ def _multistart_seeds(
 ) -> list[FloatArray]:
     n = chain.n
     s = (np.arange(1, n + 1) - 0.5) / n
-    amplitude = math.sqrt(max(abs(dx) / chain.total_length, 1e-4)) * 2.0
+    amplitude = math.sqrt(max(abs(dx) / chain.total_length, MIN_SHORTENING)) * HALF_WAVE_GAIN
     raw = [chain.initial_angles.copy()]
     for mode in range(1, n):
         # link directions of m half-waves of lateral deflection sin(m pi s): theta ~ cos(m pi s)
@@ -620,8 +638,13 @@ def all_equilibria(
         for _, e in list(found):
             settle(-e.joint_angles)
     # by energy; equal energies (mirror images, to 1e-10 of max k) in a fixed order of the angles
-    escale = float(max(np.max(chain.joint_stiffness), 1e-300))
-    found.sort(key=lambda item: (round(item[0] / escale, 10), tuple(np.round(item[1].joint_angles, 6))))
+    escale = float(max(np.max(chain.joint_stiffness), np.finfo(float).tiny))
+    found.sort(
+        key=lambda item: (
+            round(item[0] / escale, ENERGY_DIGITS),
+            tuple(np.round(item[1].joint_angles, ANGLE_DIGITS)),
+        )
+    )
     message = f"{len(found)} equilibria by {how}; {len(seeds)} seeds, {failed} did not converge"
     return EquilibriumSet(
         equilibria=tuple(e for _, e in found),

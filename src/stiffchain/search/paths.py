@@ -36,6 +36,9 @@ from stiffchain.model.kinematics import (
 from stiffchain.model.reach import pinned_base_shortening
 from stiffchain.results import Branch, Equilibrium, Event
 from stiffchain.search.equilibria import (
+    ANGLE_DIGITS,
+    ENERGY_DIGITS,
+    SAME_TOL,
     Method,
     all_equilibria,
     equilibrium_at,
@@ -64,6 +67,32 @@ LANDING = LandingOptions()
 TRACK_NEWTON = NewtonOptions(max_iter=25, max_angle_step=0.2)
 """The core Newton's step control for the corrector of :func:`track_branch` (a predicted
 start is close: fewer steps, shorter steps, so it stays on its branch)."""
+REACHED = 1e-15
+"""A followed branch is at its target ``dx`` within this (relative to the length)."""
+MIN_STEP = 1e-7
+"""Shortest sub-step of :func:`track_branch` (relative to the length); also how far either
+side of a pinned base the global path's turn-over is looked at."""
+MAX_PREDICTION = 0.5
+"""A tangent prediction that turns a joint farther (rad) is not used (start from the point)."""
+CORRECTOR_DRIFT = 2e-2
+"""A corrector may move the prediction this far (rad) ..."""
+CORRECTOR_RATIO = 0.5
+"""... or this fraction of the predicted step, whichever is more, and stay on its branch."""
+SAME_BRANCH = 1e-5
+"""Two points of paths closer than this (rad) are the same state."""
+LEAVE_FRACTION = 1e-3
+"""Where a path leaves a singular start: this fraction of the way to the next point."""
+END_MIN_STEP = 1e-9
+"""Shortest sub-step (relative to the length) while the end of a stable branch is bisected ..."""
+END_STEP_FRACTION = 0.05
+"""... or this fraction of the bisected interval, whichever is more."""
+AT_START = 1e-12
+"""A given start within this (relative to the length) of the first ``dx`` is already there."""
+SINGULAR_JACOBIAN = 1e-9
+"""Smallest singular value of the tip Jacobian (over the longest link) below which the
+constraint is singular (the chain along a line through the base)."""
+CANCEL_ULPS = 8
+"""Roundings per trapezoid term that a reversible cycle's work may show (reported as 0)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,8 +173,8 @@ def track_branch(
     ``require_stable``) and ``last`` the farthest point reached.  ``min_step``: the
     shortest sub-step (default ``1e-7`` of the chain's length).
     """
-    done = 1e-15 * chain.total_length
-    min_step = 1e-7 * chain.total_length if min_step is None else min_step
+    done = REACHED * chain.total_length
+    min_step = MIN_STEP * chain.total_length if min_step is None else min_step
     current = start
     dx_now = start.dx
     h = dx_to - dx_now
@@ -160,7 +189,7 @@ def track_branch(
         if target is not None:
             q, f = current.joint_angles, current.force
             dq, dfo = _tip_motion(chain, q, f, current.tip, target)
-            if np.all(np.isfinite(dq)) and float(np.max(np.abs(dq))) < 0.5:
+            if np.all(np.isfinite(dq)) and float(np.max(np.abs(dq))) < MAX_PREDICTION:
                 q_pred, f_pred = q + dq, f + dfo
             else:
                 q_pred, f_pred = q.copy(), f.copy()
@@ -168,7 +197,7 @@ def track_branch(
             if solve.converged:
                 moved = joint_distance(chain, solve.q, q_pred)
                 scale = joint_distance(chain, q_pred, q)
-                if moved <= max(2e-2, 0.5 * scale):
+                if moved <= max(CORRECTOR_DRIFT, CORRECTOR_RATIO * scale):
                     cand = equilibrium_at(chain, solve.q, solve.force, target)
                     if not require_stable or cand.stable:
                         accepted = cand
@@ -183,7 +212,7 @@ def track_branch(
 
 
 def _same(chain: Chain, a: Equilibrium, b: Equilibrium) -> bool:
-    return joint_distance(chain, a.joint_angles, b.joint_angles) < 1e-5
+    return joint_distance(chain, a.joint_angles, b.joint_angles) < SAME_BRANCH
 
 
 def _check_values(dx_values: ArrayLike, name: str = "dx_values") -> FloatArray:
@@ -248,7 +277,7 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
         if _singular(chain, a):
             # the tip at the edge of reach (a straight chain at dx = 0): no branch passes
             # through this point; the minimum leaves it on the branch of b (followed back)
-            near, _ = track_branch(chain, b, a.dx + 1e-3 * (b.dx - a.dx), dy, require_stable=True)
+            near, _ = track_branch(chain, b, a.dx + LEAVE_FRACTION * (b.dx - a.dx), dy, require_stable=True)
             events.append(_branching_event(_at_critical_force(chain, a), near or b))
             continue
         current = a
@@ -300,7 +329,7 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
 
 def _base_event(chain: Chain, a: Equilibrium, b: Equilibrium, x_base: float, dy: float) -> Event:
     """The ``jump`` of the global minimum where the tip passes a pinned base."""
-    gap = 1e-7 * chain.total_length
+    gap = MIN_STEP * chain.total_length
     before, _ = track_branch(chain, a, x_base - math.copysign(gap, b.dx - a.dx), dy, require_stable=False)
     after, _ = track_branch(chain, b, x_base + math.copysign(gap, b.dx - a.dx), dy, require_stable=False)
     left, right = before or a, after or b
@@ -329,7 +358,7 @@ def _stable_end(chain: Chain, last: Equilibrium, dx_to: float, dy: float) -> tup
             mid,
             dy,
             require_stable=True,
-            min_step=max(1e-9 * chain.total_length, 0.05 * abs(mid - good.dx)),
+            min_step=max(END_MIN_STEP * chain.total_length, END_STEP_FRACTION * abs(mid - good.dx)),
         )
         if got is None:
             bad = mid
@@ -405,8 +434,8 @@ def _descend(chain: Chain, start: Equilibrium, dx: float, dy: float) -> Equilibr
     return min(
         results,
         key=lambda e: (
-            round(chain.strain_energy(e.joint_angles) / kscale, 10),
-            tuple(np.round(e.joint_angles, 6)),
+            round(chain.strain_energy(e.joint_angles) / kscale, ENERGY_DIGITS),
+            tuple(np.round(e.joint_angles, ANGLE_DIGITS)),
         ),
     )
 
@@ -488,11 +517,11 @@ def followed_path(
                 solve = solve_held(chain, first, projected)
                 qn = normalised(chain, solve.q) if solve.converged else None
                 if qn is not None:
-                    near = [e for e in found.stable if joint_distance(chain, e.joint_angles, qn) < 1e-6]
+                    near = [e for e in found.stable if joint_distance(chain, e.joint_angles, qn) < SAME_TOL]
                     current = near[0] if near else current
     else:
         current = start
-        if abs(current.dx - values[0]) > 1e-12 * chain.total_length:
+        if abs(current.dx - values[0]) > AT_START * chain.total_length:
             reached, _ = track_branch(chain, current, float(values[0]), dy, require_stable=True)
             if reached is None:
                 raise InputError("start", start.dx, f"cannot be followed to dx={values[0]}")
@@ -558,7 +587,7 @@ def _singular(chain: Chain, point: Equilibrium) -> bool:
     """True where the ``2 x n`` constraint Jacobian loses rank (the chain lies along a line
     through the base)."""
     s = np.linalg.svd(tip_jacobian(chain.link_lengths, point.joint_angles), compute_uv=False)
-    return bool(s[-1] < 1e-9 * float(np.max(chain.link_lengths)))
+    return bool(s[-1] < SINGULAR_JACOBIAN * float(np.max(chain.link_lengths)))
 
 
 def _nearest_first(chain: Chain, e: Equilibrium, ref: Equilibrium) -> tuple[float, tuple[float, ...]]:
@@ -655,7 +684,7 @@ def hysteresis(
     work = _trapezoid(f1, x1) + _trapezoid(f2, x2)
     # a reversible cycle cancels to rounding: the sum of |terms| times eps per term bounds it
     bound = (
-        8
+        CANCEL_ULPS
         * (x1.size + x2.size)
         * np.finfo(float).eps
         * sum(float(np.sum(np.abs(0.5 * (f[1:] + f[:-1]) * np.diff(x)))) for x, f in ((x1, f1), (x2, f2)))
