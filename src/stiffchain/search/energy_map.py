@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -60,7 +60,7 @@ from stiffchain.model.kinematics import (
     unloaded_tip,
     wrap_angle,
 )
-from stiffchain.results import Equilibrium
+from stiffchain.results import Equilibrium, Outcome, Status
 from stiffchain.search.equilibria import (
     DOMAIN_SLACK,
     SAME_TOL,
@@ -109,7 +109,7 @@ class CriticalPoint:
 
 
 @dataclass(frozen=True, eq=False)
-class EnergyMap:
+class EnergyMap(Outcome):
     """Strain energy over a grid of two coordinates (see the module docstring).
 
     Attributes
@@ -128,6 +128,9 @@ class EnergyMap:
     critical_points : tuple of CriticalPoint
         Sorted by energy.
     message : str
+    status : Status
+        ``SUCCESS`` when at least one critical point was found and polished; ``UNCERTAIN``
+        when the map found none (derived; ``message`` says how the map was made).
     """
 
     chain: Chain
@@ -142,6 +145,10 @@ class EnergyMap:
     dy: float
     critical_points: tuple[CriticalPoint, ...]
     message: str
+    status: Status = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", Status.SUCCESS if self.critical_points else Status.UNCERTAIN)
 
     def __repr__(self) -> str:
         """One line: the coordinates, the grid, the tip, the critical points found."""

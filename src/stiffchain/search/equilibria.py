@@ -51,7 +51,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -81,7 +81,7 @@ from stiffchain.model.kinematics import (
     unloaded_tip,
     wrap_angle,
 )
-from stiffchain.results import Equilibrium, Status
+from stiffchain.results import Equilibrium, Outcome, Status
 
 __all__ = [
     "EquilibriumSet",
@@ -131,7 +131,7 @@ FULL_REACH_ULPS = 8
 
 
 @dataclass(frozen=True, eq=False)
-class EquilibriumSet:
+class EquilibriumSet(Outcome):
     """All equilibria found at one tip position, sorted by increasing strain energy.
 
     Energies equal to ``1e-10`` of the largest joint stiffness (mirror images) are
@@ -153,6 +153,9 @@ class EquilibriumSet:
     method : str
     dx, dy : float
         The tip displacement.
+    status : Status
+        ``SUCCESS`` when the set is complete, ``UNCERTAIN`` when the method may have
+        missed equilibria (derived from ``complete``).
     """
 
     equilibria: tuple[Equilibrium, ...]
@@ -162,6 +165,10 @@ class EquilibriumSet:
     method: str
     dx: float
     dy: float
+    status: Status = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", Status.SUCCESS if self.complete else Status.UNCERTAIN)
 
     def __repr__(self) -> str:
         """One line: where, how many equilibria (how many stable), how they were found."""

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -34,7 +34,7 @@ from stiffchain.model.kinematics import (
     tip_jacobian,
 )
 from stiffchain.model.reach import pinned_base_shortening
-from stiffchain.results import Branch, Equilibrium, Event
+from stiffchain.results import Branch, Equilibrium, Event, Outcome, Status
 from stiffchain.search.equilibria import (
     ANGLE_DIGITS,
     ENERGY_DIGITS,
@@ -96,7 +96,7 @@ CANCEL_ULPS = 8
 
 
 @dataclass(frozen=True, eq=False)
-class Hysteresis:
+class Hysteresis(Outcome):
     """A loading/unloading cycle under displacement control.
 
     Attributes
@@ -114,6 +114,8 @@ class Hysteresis:
     jump_energy : float
         Sum of the strain-energy drops at the jumps of both paths (the exact value the
         area approximates).
+    status : Status
+        The worse of the two paths' statuses (derived); ``message`` joins what they say.
     """
 
     loading: Branch
@@ -121,6 +123,18 @@ class Hysteresis:
     intervals: tuple[tuple[float, float], ...]
     dissipated_energy: float
     jump_energy: float
+    status: Status = field(init=False)
+    message: str = field(init=False)
+
+    def __post_init__(self) -> None:
+        status = max(Status(self.loading.status), Status(self.unloading.status))
+        message = (
+            "both paths completed"
+            if status == Status.SUCCESS
+            else f"loading: {self.loading.message}; unloading: {self.unloading.message}"
+        )
+        object.__setattr__(self, "status", Status(status))
+        object.__setattr__(self, "message", message)
 
     def __repr__(self) -> str:
         """One line: the two paths, the jumps, the dissipated energy."""
