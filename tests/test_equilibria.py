@@ -347,3 +347,15 @@ def test_reduced_refuses_long_chains_and_paths_validate() -> None:
     with pytest.raises(InputError) as info:
         followed_path(STRAIGHT3, [0.1, 0.2], direction="sideways")  # type: ignore[arg-type]
     assert info.value.argument == "direction"
+
+
+def test_search_strain_energy_is_a_deprecated_alias_of_the_chain_method() -> None:
+    import stiffchain.search as search
+
+    chain = _model("paper-three-link-u")
+    q = chain.initial_angles + np.array([0.1, -0.2, 0.3])
+    with pytest.warns(DeprecationWarning, match="chain.strain_energy"):
+        alias = search.strain_energy
+    assert alias(chain, q) == chain.strain_energy(q)
+    with pytest.raises(AttributeError):
+        _ = search.no_such_name

@@ -19,6 +19,7 @@ dense relative-angle Newton and stability that the tests compare the core with.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 
 from numpy.typing import ArrayLike
 
@@ -38,7 +39,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> object:
+def __getattr__(name: str) -> Callable[[Chain, ArrayLike], float]:
     """``strain_energy`` moved to :meth:`stiffchain.Chain.strain_energy` (deprecated here)."""
     if name == "strain_energy":
         warnings.warn(
