@@ -42,6 +42,9 @@ FloatArray = NDArray[np.float64]
 STRETCH = 1.3  # a step may stretch by this factor to land on the next target
 CONTROL_STEP_MARGIN = 1.5  # an arclength step moves the control by at most this many largest control steps
 STALL_FRACTION = 1e-3  # a stall: the control moved less than this fraction of what was asked
+LAST_RESORT_STEPS = 16  # within this many shortest steps an unsure step is judged without the strict checks
+START_POLISH_MOVE = 1e-6  # a given start polished by more than this (rad) is another point: not taken
+START_RESIDUAL = 1e-8  # a given start with a larger residual is no equilibrium on the roller line
 COMPLETED = "completed"  # the message of a path traced to its end
 UNREFINED_NOTE = "event(s) not refined"  # what a message says of events that could not be refined
 
@@ -100,7 +103,7 @@ def advance(
         before = tr.newton_iterations
         solved = tr.at_value(up, lp, target) if hit else tr.on_plane(up, lp, node.tangent)
         new = None if solved is None else _checked(tr, node, solved, up, lp, step)
-        if new == "unsure" and step <= 16 * ds_min:
+        if new == "unsure" and step <= LAST_RESORT_STEPS * ds_min:
             new = _checked(tr, node, solved, up, lp, step, strict=False)  # type: ignore[arg-type]
         if new is None or new == "unsure":
             ds = 0.5 * step
@@ -376,9 +379,9 @@ def trace_path(
         u, lam = np.append(theta, -start.fy), start.fx
         if tr.problem.residual_norm(u, lam) > tr.tol:  # polish it at its control value (other solvers' tests)
             polished = tr.at_value(u, lam, tr.value(u, lam))
-            if polished is not None and float(np.abs(polished[0][:-1] - theta).max()) <= 1e-6:
+            if polished is not None and float(np.abs(polished[0][:-1] - theta).max()) <= START_POLISH_MOVE:
                 u, lam = polished
-        if tr.problem.residual_norm(u, lam) > 1e-8:
+        if tr.problem.residual_norm(u, lam) > START_RESIDUAL:
             raise InputError("start", start.dx, "is not an equilibrium with the tip on the roller line")
     gu, gl = tr.gradient(u, lam)
     guess = np.append(gu, gl)

@@ -30,6 +30,13 @@ __all__ = ["bifurcation_branches", "buckled_branches", "critical_direction", "sw
 
 FloatArray = NDArray[np.float64]
 FIRST_SWITCH_STEP = 0.02  # first step (scaled arclength) off a bifurcation of a bent chain, halved on failure
+FIRST_MODE_STEP = 0.05  # the longest first step (scaled arclength) off the straight chain along a mode
+MODE_STEP_FLOOR = 1e-3  # ... and what is added to the step that shortens by one control step
+OFF_PATH_FRACTION = 0.1  # a first point off the straight path keeps this part of its predicted angles
+ALONG_FRACTION = 0.5  # a first point off a bent bifurcation moves at least this part of the step along it
+LEAVE_HALVINGS = 30  # halvings of the first step off the straight path before giving up
+SWITCH_HALVINGS = 20  # halvings of the first step off a bent chain's bifurcation before giving up
+FIRST_POINT_SHORTENINGS = 8  # shortenings of the first step until it stays short of the nearest target
 NULL_SHIFT = 1e-7  # inverse iteration for the null vector is shifted by this fraction of |H|
 NULL_ITERATIONS = 4  # inverse iterations for the null vector
 
@@ -134,12 +141,12 @@ def _switch(
     label = f"{mode.shape}{'+' if sign > 0 else '-'}"
     span = end
     # first step off the straight path along the mode (a pitchfork leaves it orthogonally)
-    ds = min(0.05, np.sqrt(2.0 * span / max(steps, 1) / chain.total_length) + 1e-3)
+    ds = min(FIRST_MODE_STEP, np.sqrt(2.0 * span / max(steps, 1) / chain.total_length) + MODE_STEP_FLOOR)
     solved = _leave(tr, u_b, lam_b, direction, ds)
     # the shortening grows like ds^2 off a pitchfork: a first point past the smallest
     # requested shortening would skip it, so shorten the first step until it does not
     nearest = min((t for t in [*goal, end] if t > 0), default=end)
-    for _ in range(8):
+    for _ in range(FIRST_POINT_SHORTENINGS):
         if solved is None or tr.value(*solved) < nearest:
             break
         ds *= float(np.sqrt(0.5 * nearest / tr.value(*solved)))
@@ -193,9 +200,10 @@ def _leave(
     forces, whose size follows the stiffness scale).
     """
     angles = float(np.max(np.abs(direction[:-2])))
-    for _ in range(30):
+    for _ in range(LEAVE_HALVINGS):
         solved = tr.on_plane(u_b + ds * direction[:-1], lam_b + ds * direction[-1], direction)
-        if solved is not None and float(np.max(np.abs(solved[0][:-1] - u_b[:-1]))) > 0.1 * ds * angles:
+        moved = float(np.max(np.abs(solved[0][:-1] - u_b[:-1]))) if solved is not None else 0.0
+        if solved is not None and moved > OFF_PATH_FRACTION * ds * angles:
             return solved
         ds *= 0.5
     return None
@@ -319,11 +327,11 @@ def switch_at(
     direction = sign * critical_direction(tr, u_b, lam_b)
     ds = FIRST_SWITCH_STEP
     solved = None
-    for _ in range(20):
+    for _ in range(SWITCH_HALVINGS):
         solved = tr.on_plane(u_b + ds * direction[:-1], lam_b + ds * direction[-1], direction)
         if solved is not None:
             step = np.append(*solved) - np.append(u_b, lam_b)
-            if tr.dot(step, direction) > 0.5 * ds:
+            if tr.dot(step, direction) > ALONG_FRACTION * ds:
                 break
         solved = None
         ds *= 0.5

@@ -36,6 +36,8 @@ NOT_REFINED = "not refined (the corrector failed between the points): reported a
 REFINE_TOL = 1e-13  # brentq's tolerance on the fraction of the segment between two points
 SHAPE_BISECTIONS = 40  # at most this many bisections locate a shape change ...
 SHAPE_TOL = 1e-8  # ... to this fraction of the segment
+REFINE_ITERATIONS = 100  # brentq's iterations at most
+EXTREMUM_TOL = 1e-10  # Brent's absolute tolerance on the control at an eigenvalue extremum, per control unit
 
 
 def _segment(tr: Tracer, a: Node, b: Node, tau: float) -> tuple[FloatArray, float] | None:
@@ -82,7 +84,7 @@ def _refine(
         elif fb == 0.0 or fa * fb > 0:
             tau = 1.0 if abs(fb) < abs(fa) else 0.0
         else:
-            tau = brentq(g, 0.0, 1.0, xtol=REFINE_TOL, rtol=REFINE_TOL, maxiter=100)
+            tau = brentq(g, 0.0, 1.0, xtol=REFINE_TOL, rtol=REFINE_TOL, maxiter=REFINE_ITERATIONS)
         solved = _segment(tr, a, b, tau)
     except (ConvergenceError, ValueError):
         solved = None
@@ -221,7 +223,7 @@ def _extremum(tr: Tracer, a: Node, m: Node, b: Node, sign: float) -> Equilibrium
     the extremum found lies strictly inside (a minimum at an end is not a local one).
     """
     ca, cm, cb = (tr.value(nd.u, nd.lam) for nd in (a, m, b))
-    tol = 1e-10 * max(tr.unit, abs(cm))
+    tol = EXTREMUM_TOL * max(tr.unit, abs(cm))
     if not (min(ca, cb) + tol < cm < max(ca, cb) - tol):
         return None
     cache: dict[float, tuple[FloatArray, float]] = {}
