@@ -270,6 +270,7 @@ def test_hysteresis_loop_area_equals_the_energy_dropped_at_the_jumps() -> None:
         assert SNAP.strain_energy(e.target.joint_angles) < SNAP.strain_energy(e.point.joint_angles)
 
 
+@pytest.mark.slow  # two hysteresis loops of 31 and 121 points: seconds
 def test_hysteresis_area_converges_with_the_grid() -> None:
     coarse = hysteresis(SNAP, 1.711, 31)
     fine = hysteresis(SNAP, 1.711, 121)

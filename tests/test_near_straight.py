@@ -39,7 +39,11 @@ def _cases(seed: int, count: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarr
     return cases
 
 
-@pytest.mark.parametrize("lengths,k,pattern,ck,cl", _cases(11, 6))
+# three cases in the default run (one with a single bent joint), all six in the slow run
+@pytest.mark.parametrize(
+    "lengths,k,pattern,ck,cl",
+    [case if i < 3 else pytest.param(*case, marks=pytest.mark.slow) for i, case in enumerate(_cases(11, 6))],
+)
 def test_imperfect_path_tends_to_the_perfect_branch(
     lengths: np.ndarray, k: np.ndarray, pattern: np.ndarray, ck: float, cl: float
 ) -> None:

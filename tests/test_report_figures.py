@@ -72,6 +72,10 @@ def _run(keys: tuple[str, ...], folder: Path) -> dict[str, KeepingRecorder]:
 
 FAILED: dict[str, str] = {}
 
+# every test here reads the module fixture ``steps``: one pytest-xdist worker runs them all, so
+# the steps run once
+pytestmark = pytest.mark.xdist_group("report_figures")
+
 
 @pytest.fixture(scope="module", params=["fast", pytest.param("all", marks=pytest.mark.slow)])
 def steps(

@@ -160,6 +160,11 @@ def _rows(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(handle))
 
 
+# the tests that read the one full report share a pytest-xdist group: they run in one worker,
+# so the report is built once (each worker builds its own copy of a module fixture)
+FULL_REPORT = pytest.mark.xdist_group("full_report")
+
+
 @pytest.fixture(scope="module")
 def full_report(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object, list[str]]:
     out = tmp_path_factory.mktemp("full") / "report"
@@ -168,6 +173,7 @@ def full_report(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object,
     return out, result, lines
 
 
+@FULL_REPORT
 def test_reproduce_everything(full_report: tuple[Path, object, list[str]]) -> None:
     out, result, lines = full_report
     assert (out / "report.html").is_file() and (out / MARKER).is_file()
@@ -187,6 +193,7 @@ def test_reproduce_everything(full_report: tuple[Path, object, list[str]]) -> No
     assert result.seconds < 120  # type: ignore[attr-defined]
 
 
+@FULL_REPORT
 def test_report_numbers_equal_the_api(full_report: tuple[Path, object, list[str]]) -> None:
     out, _, _ = full_report
     rows = {(r["figure"], r["quantity"]): r for r in _rows(out / "comparisons.csv")}
@@ -377,6 +384,7 @@ def test_fig7_figure_draws_four_named_curves(tmp_path: Path) -> None:
     assert not ax.texts  # names in the legend, none written over the curves
 
 
+@FULL_REPORT
 def test_report_gives_the_paper_shape_names(full_report: tuple[Path, object, list[str]]) -> None:
     out, _, _ = full_report
     rows = {(r["figure"], r["quantity"]): r for r in _rows(out / "comparisons.csv")}

@@ -36,7 +36,15 @@ def refused(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
 # --- 1. the force axis of `plot` --------------------------------------------------------------
 
 
-@pytest.mark.parametrize(("k", "length"), [(1.0, 1.0), (500.0, 0.3), (1e-6, 1e6), (1e6, 1e-6)])
+@pytest.mark.parametrize(
+    ("k", "length"),
+    [
+        (1.0, 1.0),
+        (1e-6, 1e6),
+        pytest.param(500.0, 0.3, marks=pytest.mark.slow),
+        pytest.param(1e6, 1e-6, marks=pytest.mark.slow),
+    ],
+)
 def test_plot_force_axis_ends_near_the_critical_forces(k: float, length: float) -> None:
     """The Z branch locks up near dx = 2L (thousands of k/L); the frame still shows every branch."""
     chain = Chain.uniform(4, length=length, stiffness=k)

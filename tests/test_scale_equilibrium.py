@@ -162,7 +162,7 @@ def same_branch(a: sc.Branch, b: sc.Branch, ck: float, cl: float) -> None:
         assert np.isclose(eb.fx * cl / ck, ea.fx, rtol=1e-4)
 
 
-@pytest.mark.parametrize("ck,cl", quick(SOME_PAIRS, 2))
+@pytest.mark.parametrize("ck,cl", quick(SOME_PAIRS, 1))  # one corner: each pair takes seconds
 def test_global_and_followed_paths_are_scale_invariant(ck: float, cl: float) -> None:
     from stiffchain.model.files import load_model
 
