@@ -58,8 +58,10 @@ class Status(IntEnum):
                          residual limit; a path that stopped short of its end; a search that
                          may have missed an equilibrium)
     2       TURNED_BACK  a path traced as far as its branch goes: the branch turned back
-                         past its start, so it never reaches the requested end (``message``
-                         says where); the points are checked, the end was not reached
+                         past its start, or it locks up (the tip force passes the trace's
+                         ``force_limit`` times the force scale near full extension), so it
+                         never reaches the requested end (``message`` says where); the
+                         points are checked, the end was not reached
     ======  ===========  =================================================================
     """
 

@@ -138,7 +138,7 @@ class TraceOptions:
             )
 
 
-@dataclass
+@dataclass(eq=False)
 class Node:
     """One accepted point of a trace: ``(u, lam)``, its oriented unit tangent and its classification."""
 
@@ -154,7 +154,7 @@ class Node:
         self.shape = self.point.shape
 
 
-@dataclass
+@dataclass(eq=False)
 class Tracer:
     """The state of one trace: problem, control, metric, step control, events and work counts."""
 

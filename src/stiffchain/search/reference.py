@@ -114,7 +114,7 @@ def multiplier(chain: Chain, q: FloatArray) -> FloatArray:
     return np.asarray(sol, dtype=float)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ReferenceSolve:
     """What :func:`newton` reached: angles ``q : (n,)``, tip force ``(2,)``, scaled residual."""
 
