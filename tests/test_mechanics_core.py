@@ -251,3 +251,25 @@ def test_corrector_system_solves_the_roller_chain_at_a_force() -> None:
     eq = solve_equilibrium(chain, axial_force=-0.5, initial_guess=chain.initial_angles)
     assert_allclose(relative_angles(out.theta), eq.joint_angles, atol=1e-12)
     assert_allclose(-out.z[0], eq.fy, atol=1e-12)
+
+
+def test_newton_accepts_an_exact_start_where_its_matrix_is_singular() -> None:
+    """A straight chain held at its full reach: residual 0, the KKT matrix singular there."""
+    chain = Chain.uniform(4)
+    pot = Potential(chain, LoadCase("pinned", point=(4.0, 0.0)))
+    out = newton(KKTSystem(pot), np.zeros(4), np.zeros(2))
+    assert out.converged and out.success and out.iterations == 0
+    assert out.residual <= NewtonOptions().tol and "singular" in out.message
+
+
+def test_newton_counts_every_correction() -> None:
+    """The last (settled) correction is counted: one step fewer does not converge."""
+    chain = Chain.uniform(3)
+    pot = Potential(chain, LoadCase("pinned", point=(2.9, 0.3)))
+    start = np.array([0.1, 0.0, 0.0])
+    out = newton(KKTSystem(pot), start, np.zeros(2))
+    assert out.converged and out.iterations >= 2
+    again = newton(KKTSystem(pot), start, np.zeros(2), NewtonOptions(max_iter=out.iterations))
+    assert again.converged and np.array_equal(again.theta, out.theta)
+    short = newton(KKTSystem(pot), start, np.zeros(2), NewtonOptions(max_iter=out.iterations - 1))
+    assert not short.converged and short.iterations == out.iterations - 1

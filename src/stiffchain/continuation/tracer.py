@@ -66,7 +66,9 @@ class TraceOptions:
         Factors of the next step after a correction of at most ``few_iterations`` or at
         least ``many_iterations`` Newton iterations.
     few_iterations, many_iterations : int
-        See ``step_growth``.
+        See ``step_growth``.  Counted as :attr:`~stiffchain.mechanics.newton.NewtonResult.
+        iterations` counts, the last (settled) correction included: 4 and 7 are the 3 and 6
+        of the count that left that correction out (the step sequence is unchanged).
     max_turn : float
         Largest angle (rad, in the scaled metric) between successive tangents.
     max_correction : float
@@ -105,8 +107,8 @@ class TraceOptions:
     max_step: float = 0.25
     step_growth: float = 1.3
     step_shrink: float = 0.7
-    few_iterations: int = 3
-    many_iterations: int = 6
+    few_iterations: int = 4
+    many_iterations: int = 7
     max_turn: float = 0.35
     max_correction: float = 0.5
     max_eigen_change: float = 0.05

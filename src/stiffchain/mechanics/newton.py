@@ -19,7 +19,9 @@ sufficient fraction.  Newton stops *settled*: once the norm meets ``tol`` and th
 correction moves no link end by more than ``settled_step`` of the total length, that
 correction is applied (the error after it is of its square) unless it raises the norm
 above ``tol``.  A norm that meets ``tol`` but stalls (no step lowers it: rounding) also
-counts as converged; one that stalls above ``tol`` does not.
+counts as converged; one that stalls above ``tol`` does not, and so does a start that
+meets ``tol`` where the Newton matrix is singular (a straight chain held at its full reach:
+it is a solution, and no correction can be formed).
 """
 
 from __future__ import annotations
@@ -160,7 +162,8 @@ class NewtonResult(Outcome):
     residual : float
         The system's residual norm at ``(theta, z)``.
     iterations : int
-        Newton steps taken (``max_iter`` when it ran out).
+        Corrections applied to ``(theta, z)``, the last (settled) one included; 0 when
+        the start already met the tolerance where the Newton matrix is singular.
     converged : bool
         The norm met ``tol`` and Newton settled (or stalled at rounding below ``tol``).
     first_step : float
@@ -231,6 +234,7 @@ def newton(
     res = system.norm(theta, z)
     first = 0.0
     damped = False
+    steps = 0  # corrections applied to (theta, z)
     why = f"no convergence in {opt.max_iter} Newton steps"
     for it in range(opt.max_iter + 1):
         if it == opt.max_iter:
@@ -245,6 +249,9 @@ def newton(
                 jac.d, jac.e, jac.c, jac.r, jac.corner, -g, -h, check=opt.check_solves
             )
         except ConvergenceError:
+            if res <= opt.tol:  # already a solution where the matrix is singular (full reach)
+                why = "converged (the residual meets the tolerance; the Newton matrix is singular there)"
+                return _done(theta, z, res, steps, True, 0.0 if damped else first, why)
             why = "the Newton matrix is singular to working precision"
             break
         size = float(np.max(np.abs(dtheta)))
@@ -256,7 +263,8 @@ def newton(
             r_new = system.norm(t_new, z_new)
             if np.isfinite(r_new) and r_new <= max(res, opt.tol):
                 theta, z, res = t_new, z_new, r_new
-            return _done(theta, z, res, it, True, 0.0 if damped else first, "converged")
+                steps += 1
+            return _done(theta, z, res, steps, True, 0.0 if damped else first, "converged")
         alpha = min(1.0, opt.max_angle_step / size) if size > 0 else 1.0
         accepted = not opt.line_search
         if opt.line_search:
@@ -274,7 +282,7 @@ def newton(
         if not accepted:
             if res <= opt.tol:  # stalled at rounding level
                 return _done(
-                    theta, z, res, it, True, 0.0 if damped else first, "converged (stalled at rounding)"
+                    theta, z, res, steps, True, 0.0 if damped else first, "converged (stalled at rounding)"
                 )
             why = f"the line search found no lower residual than {res:.3g}"
             break
@@ -282,4 +290,5 @@ def newton(
             why = f"a link angle moved more than {opt.max_travel:g} rad from the start"
             break
         theta, z, res = t_new, z_new, r_new
-    return _done(theta, z, res, opt.max_iter, False, first, why)
+        steps += 1
+    return _done(theta, z, res, steps, False, first, why)

@@ -283,11 +283,6 @@ def solve_held(
     f0 = start_force(chain, q) if force is None else np.asarray(force, dtype=float)
     theta, nu = absolute_angles(q), -f0
     out = newton(KKTSystem(potential), theta, nu, options)
-    if not out.converged:
-        start = potential.residual_norm(theta, nu)
-        if start <= options.tol:  # an exact start where the KKT matrix is singular (full reach)
-            why = "the start meets the tolerance (the Newton matrix is singular there)"
-            out = NewtonResult(theta, nu, start, 0, True, 0.0, Status.SUCCESS, why)
     return HeldSolution(relative_angles(out.theta), potential.tip_force(out.z), out)
 
 
