@@ -203,7 +203,7 @@ def _checked(
         or np.sqrt(tr.dot(moved, moved)) > tr.options.max_correction * step
     ):
         return "unsure"
-    point = tr.equilibrium(u_new, l_new, node.vector, t_new)
+    point = tr.equilibrium(u_new, l_new, node.vector)
     change = abs(point.min_eigenvalue - node.point.min_eigenvalue)
     limit = tr.options.max_eigen_change * tr.hessian_size(node.u, node.lam)
     if strict and np.isfinite(change) and change > limit:

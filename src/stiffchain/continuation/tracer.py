@@ -286,11 +286,12 @@ class Tracer:
         u: FloatArray,
         lam: float,
         guess: FloatArray | None = None,
-        tangent: FloatArray | None = None,
         *,
         light: bool = False,
     ) -> Equilibrium:
-        """The classified point; with the path ``tangent`` its stiffness is ``dfx/ds / (dx/ds)``.
+        """The classified point; its tangent stiffness is the core's
+        (:func:`~stiffchain.mechanics.stiffness.tangent_stiffness`, ``d fx / d x`` at fixed
+        ``y``), the slope of the path where the path is smooth (they agree to rounding).
 
         ``light=True`` skips the stability analysis (``index = -1``): for bisections that
         only look at the shape.
@@ -318,14 +319,7 @@ class Tracer:
             )
         potential, nu = self.potential(u, lam)
         rep = classify(potential, theta, nu, guess=guess)
-        kt = tangent_stiffness(chain, theta, force) if tangent is None else float("nan")
-        if tangent is not None:
-            dx_ds = float(np.dot(-chain.link_lengths * np.sin(theta), tangent[:-2]))
-            kt = float(tangent[-1]) / dx_ds if dx_ds != 0.0 else float("inf")
-            if not np.isfinite(kt) or abs(dx_ds) <= 1e-9 * chain.total_length * float(
-                np.abs(tangent[:-2]).max(initial=0.0)
-            ):
-                kt = tangent_stiffness(chain, theta, force)
+        kt = tangent_stiffness(chain, theta, force)
         self.last_vector = rep.eigenvector
         q = relative_angles(theta)
         tip = np.array(
