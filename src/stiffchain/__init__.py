@@ -7,7 +7,8 @@ its tip.  Start from :class:`Chain` (or :func:`load_model` for a model file); th
 job                                function                                              returns
 =================================  ====================================================  ===========
 critical forces and mode shapes    :func:`buckling` (:func:`critical_force`: the first)  BucklingResult
-their derivatives and tolerances   :func:`force_sensitivities`, :func:`tolerance_band`   ModeSensitivity
+their derivatives                  :func:`force_sensitivities`                           ModeSensitivity
+the force's tolerance band         :func:`tolerance_band`                                ToleranceBand
 one equilibrium under a load       :func:`solve_equilibrium`                             Equilibrium
 a force-deflection path            :func:`solve_path` (``path=`` picks the method)       Branch
   - the chain's history, any n     :func:`curve` (``path="followed"``)                   Branch
