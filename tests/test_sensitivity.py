@@ -80,3 +80,10 @@ def test_tolerance_band_contains_perturbed_chains() -> None:
 def test_tolerance_band_rejects_bad_tolerance(bad: float) -> None:
     with pytest.raises(InputError, match="stiffness_tolerance"):
         tolerance_band(Chain.uniform(3), stiffness_tolerance=bad)
+
+
+@pytest.mark.parametrize("name", ["stiffness_tolerance", "length_tolerance"])
+@pytest.mark.parametrize("bad", ["a", None, [0.1, 0.2]])
+def test_tolerance_band_names_a_tolerance_of_the_wrong_type(name: str, bad: object) -> None:
+    with pytest.raises(InputError, match=name):
+        tolerance_band(Chain.uniform(3), **{name: bad})  # type: ignore[arg-type]

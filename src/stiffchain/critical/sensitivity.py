@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stiffchain.critical.modes import BucklingMode, BucklingResult, Method, buckling
-from stiffchain.model.chain import Chain
+from stiffchain.model.chain import Chain, as_scalar
 from stiffchain.results import Outcome, Status, deprecated_name
 
 __all__ = ["ModeSensitivity", "ToleranceBand", "force_sensitivities", "tolerance_band"]
@@ -200,9 +200,13 @@ def tolerance_band(
     """
     from stiffchain.errors import InputError
 
+    checked: dict[str, float] = {}
     for name, value in (("stiffness_tolerance", stiffness_tolerance), ("length_tolerance", length_tolerance)):
-        if not (np.isfinite(value) and 0.0 <= value < 1.0):
+        number = as_scalar(name, value)  # a string, None or a list is refused by name
+        if not 0.0 <= number < 1.0:
             raise InputError(name, value, "must be a relative tolerance in [0, 1)")
+        checked[name] = number
+    stiffness_tolerance, length_tolerance = checked["stiffness_tolerance"], checked["length_tolerance"]
     (s,) = force_sensitivities(chain, modes=1, method=method)
     spread = np.concatenate(
         [
