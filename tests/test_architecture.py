@@ -25,6 +25,7 @@ import stiffchain
 PACKAGE = "stiffchain"
 SOURCE = Path(__file__).resolve().parents[1] / "src" / PACKAGE
 ROOT = SOURCE if SOURCE.is_dir() else Path(stiffchain.__file__).resolve().parent
+SELF_NAMES = ("self", "cls")  # the instance and class names of methods, by convention
 
 
 def module_name(path: Path, root: Path, package: str = PACKAGE) -> str:
@@ -95,6 +96,50 @@ def private_uses(root: Path, package: str = PACKAGE) -> list[str]:
     return found
 
 
+def private_members(tree: ast.Module) -> set[str]:
+    """Private names a module gives its classes: methods and attributes in a class body, and
+    ``self._x = ...`` / ``cls._x = ...`` assignments."""
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ClassDef):
+            for item in node.body:
+                if isinstance(item, ast.FunctionDef | ast.AsyncFunctionDef):
+                    names.add(item.name)
+                elif isinstance(item, ast.Assign | ast.AnnAssign):
+                    targets = item.targets if isinstance(item, ast.Assign) else [item.target]
+                    names.update(t.id for t in targets if isinstance(t, ast.Name))
+        elif (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.ctx, ast.Store)
+            and isinstance(node.value, ast.Name)
+            and node.value.id in SELF_NAMES
+        ):
+            names.add(node.attr)
+    return {name for name in names if is_private(name)}
+
+
+def private_member_uses(root: Path, package: str = PACKAGE) -> list[str]:
+    """Every ``obj._name`` in a module where ``_name`` is a private member of another module's
+    class and of none of its own (``self._x`` and ``cls._x`` are always the module's own)."""
+    trees = {
+        name: ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+        for name, path in modules(root, package).items()
+    }
+    members = {name: private_members(tree) for name, tree in trees.items()}
+    found: list[str] = []
+    for name, tree in trees.items():
+        elsewhere = set().union(*(m for other, m in members.items() if other != name)) - members[name]
+        for node in ast.walk(tree):
+            if (
+                isinstance(node, ast.Attribute)
+                and node.attr in elsewhere
+                and not (isinstance(node.value, ast.Name) and node.value.id in SELF_NAMES)
+            ):
+                where = modules(root, package)[name].relative_to(root.parent)
+                found.append(f"{where}:{node.lineno}: .{node.attr} (a private member of another module)")
+    return found
+
+
 def bound_names(tree: ast.Module) -> set[str]:
     """Names a module binds at its top level (imports, definitions, assignments)."""
     names: set[str] = set()
@@ -154,6 +199,11 @@ def test_no_module_uses_a_private_name_of_another() -> None:
     assert not found, f"{len(found)} private names used across modules:\n" + "\n".join(found)
 
 
+def test_no_module_calls_a_private_member_of_another_modules_class() -> None:
+    found = private_member_uses(ROOT)
+    assert not found, f"{len(found)} private members used across modules:\n" + "\n".join(found)
+
+
 def test_every_subpackage_declares_its_public_face() -> None:
     problems = public_face_problems(ROOT)
     assert not problems, "\n".join(problems)
@@ -164,7 +214,10 @@ def test_every_subpackage_declares_its_public_face() -> None:
 BROKEN = {
     "__init__.py": "",
     "core/__init__.py": '__all__ = ["solve", "gone"]\nfrom fake.core.solver import solve\n',
-    "core/solver.py": "def solve() -> None: ...\ndef _step() -> None: ...\n_TOL = 1e-9\n",
+    "core/solver.py": (
+        "def solve() -> None: ...\ndef _step() -> None: ...\n_TOL = 1e-9\n"
+        "class Box:\n    def _peek(self) -> None: ...\n\nBox()._peek()\n"
+    ),
     "core/_hidden.py": "X = 1\n",
     "app/__init__.py": "",
     "app/absolute.py": "from fake.core.solver import _step\n",
@@ -172,6 +225,7 @@ BROKEN = {
     "app/attribute.py": "import fake.core.solver as s\n\nY = s._TOL\n",
     "app/module.py": "from fake.core import solver\n\nZ = solver._step\n",
     "app/hidden.py": "from fake.core._hidden import X\n",
+    "app/member.py": "from fake.core.solver import Box\n\nV = Box()._peek()\n",
     "app/fine.py": "from fake.core.solver import solve\nfrom fake import __doc__\n_own = 1\nW = _own\n",
 }
 
@@ -191,6 +245,12 @@ def test_private_uses_are_found_in_every_spelling(broken: Path) -> None:
         assert f"app/{path}.py" in found, path
     assert "fine.py" not in found
     assert "core/solver.py" not in found  # a module may use its own private names
+
+
+def test_private_members_of_another_modules_class_are_found(broken: Path) -> None:
+    found = "\n".join(private_member_uses(broken, "fake"))
+    assert "app/member.py:3: ._peek" in found
+    assert "core/solver.py" not in found  # a module may call its own classes' private members
 
 
 def test_missing_public_faces_are_found(broken: Path) -> None:

@@ -287,7 +287,7 @@ def buckling(chain: Chain, *, modes: int | None = None, method: Method = "struct
     # the problem is homogeneous (P scales as k/L, the mode shapes not at all): solve it in
     # units of the stiffest joint and the mean link, so that no method depends on the units
     k_ref, l_ref = float(chain.joint_stiffness.max()), chain.total_length / chain.n
-    forces, angles, residuals, products, solver = solvers(chain._in_units(l_ref, k_ref), int(modes))
+    forces, angles, residuals, products, solver = solvers(chain.in_units(l_ref, k_ref), int(modes))
     forces = forces * (k_ref / l_ref)
     resolved = np.isfinite(forces) & (forces > 0)
     forces = np.where(resolved, forces, np.nan)  # no eigen-force is negative or infinite

@@ -223,9 +223,24 @@ class Chain:
         """Build a chain from plain sequences (the arrays are validated and copied)."""
         return cls(link_lengths, joint_stiffness, initial_angles, tip)
 
-    def _in_units(self, length: float, stiffness: float) -> Chain:
+    def in_units(self, length: float, stiffness: float) -> Chain:
         """The same chain with lengths in units of ``length`` and stiffnesses in units of ``stiffness``.
 
+        Solvers of homogeneous problems use it (the buckling force scales as ``k/L``, the
+        mode shapes not at all) to work in units of the chain's own scales.
+
+        Parameters
+        ----------
+        length, stiffness : float
+            The units, both positive and finite (not checked: a solver's own scales).
+
+        Returns
+        -------
+        Chain
+            ``link_lengths / length``, ``joint_stiffness / stiffness``, the same angles and tip.
+
+        Notes
+        -----
         Not validated again on purpose: a positive scaling keeps every property checked at
         construction, and the scaled values of a chain with a wide spread of its own may fall
         outside ``MAGNITUDE_RANGE`` (which bounds what a user gives, not what a solver uses).
