@@ -11,7 +11,9 @@ import numpy as np
 import pytest
 
 import stiffchain as sc
+from stiffchain.continuation.tracer import TraceOptions
 from stiffchain.legacy import OLD_MODULES
+from stiffchain.mechanics.newton import NewtonOptions
 
 #: The public names of every module of the flat layout (their ``__all__`` before the layer folders).
 OLD_NAMES: dict[str, tuple[str, ...]] = {
@@ -173,6 +175,24 @@ def test_unknown_old_name_says_where_it_looked() -> None:
         module = importlib.import_module("stiffchain.io")
     with pytest.raises(AttributeError, match=re.escape("stiffchain.model.files")):
         module.no_such_name  # noqa: B018
+
+
+@pytest.mark.parametrize(
+    ("name", "field", "value"),
+    [
+        ("CORRECTOR_TOL", "TraceOptions().corrector_tol", TraceOptions().corrector_tol),
+        ("MAX_CORRECTOR", "TraceOptions().max_corrector", TraceOptions().max_corrector),
+        ("SETTLED", "NewtonOptions().settled_step", NewtonOptions().settled_step),
+    ],
+)
+def test_old_tracer_constants_read_as_their_option_fields(name: str, field: str, value: object) -> None:
+    sys.modules.pop("stiffchain.tracer", None)
+    with pytest.warns(DeprecationWarning):
+        module = importlib.import_module("stiffchain.tracer")
+    with pytest.warns(DeprecationWarning, match=re.escape(field)):
+        assert getattr(module, name) == value
+    with pytest.raises(AttributeError, match=re.escape("stiffchain.continuation.tracer")):
+        module.NO_SUCH_CONSTANT  # noqa: B018
 
 
 def test_not_an_old_module_is_still_not_found() -> None:

@@ -25,7 +25,15 @@ import types
 import warnings
 from collections.abc import Sequence
 
-__all__ = ["OLD_MODULES", "AliasFinder", "AliasModule", "Package", "install"]
+__all__ = [
+    "MOVED_CONSTANTS",
+    "OLD_MODULES",
+    "AliasFinder",
+    "AliasModule",
+    "Package",
+    "install",
+    "moved_constant",
+]
 
 PACKAGE = "stiffchain"
 
@@ -61,6 +69,38 @@ OLD_MODULES: dict[str, tuple[str, ...]] = {
     "tracer": ("stiffchain.continuation.tracer",),
 }
 
+#: Module constants of old modules that became option fields: old module -> constant ->
+#: (module, options class, field).  They read as the field's default, with a warning naming it.
+MOVED_CONSTANTS: dict[str, dict[str, tuple[str, str, str]]] = {
+    "tracer": {
+        "CORRECTOR_TOL": ("stiffchain.continuation.tracer", "TraceOptions", "corrector_tol"),
+        "MAX_CORRECTOR": ("stiffchain.continuation.tracer", "TraceOptions", "max_corrector"),
+        # the core Newton's settled step; the tracer now takes one guarded correction instead
+        "SETTLED": ("stiffchain.mechanics.newton", "NewtonOptions", "settled_step"),
+    },
+}
+
+
+def moved_constant(old: str, name: str) -> object:
+    """The default of the option field that the constant ``name`` of old module ``old`` became.
+
+    Raises
+    ------
+    AttributeError
+        When ``name`` is no such constant.
+    """
+    target = MOVED_CONSTANTS.get(old, {}).get(name)
+    if target is None:
+        raise AttributeError(name)
+    module, options, field = target
+    warnings.warn(
+        f"{PACKAGE}.{old}.{name} is deprecated and will be removed in the next release: "
+        f"use {module}.{options}().{field} (pass {options}(...) to change it)",
+        DeprecationWarning,
+        stacklevel=3,  # past this function and the module's __getattr__
+    )
+    return getattr(getattr(importlib.import_module(module), options)(), field)
+
 
 class AliasModule(types.ModuleType):
     """An old module path: each attribute is looked up in the new modules ``targets``."""
@@ -87,6 +127,9 @@ class AliasModule(types.ModuleType):
         for module in self._modules():
             if hasattr(module, name):
                 return getattr(module, name)
+        old = self.__name__.rpartition(".")[2]
+        if name in MOVED_CONSTANTS.get(old, {}):
+            return moved_constant(old, name)
         raise AttributeError(
             f"{self.__name__} (deprecated) has no {name!r}: it is not in {', '.join(self.__targets__)}"
         )
