@@ -240,6 +240,9 @@ def test_solve_path_traced_and_branches() -> None:
         ({"path": "followed", "dx_max": 0.3}, "dx_max"),
         ({"path": "global", "points": 1}, "points"),
         ({"path": "global", "points": 2.5}, "points"),
+        ({"path": "followed", "points": 1}, "points"),
+        ({"path": "traced", "points": 5}, "points"),
+        ({"path": "branches", "points": 5}, "points"),
     ],
 )
 def test_solve_path_names_every_bad_argument(kwargs: dict[str, object], named: str) -> None:
@@ -258,6 +261,22 @@ def test_solve_path_refuses_a_list_where_one_number_is_traced() -> None:
     with pytest.raises(sc.InputError) as info:
         sc.solve_path("chain", 0.1)  # type: ignore[arg-type]
     assert info.value.argument == "chain"
+
+
+@pytest.mark.parametrize("path", ["followed", "global", "history"])
+def test_solve_path_refuses_points_with_a_list_and_a_bool_dx(path: str) -> None:
+    with pytest.raises(sc.InputError) as info:
+        sc.solve_path(CHAIN, [0.1, 0.2], path=path, points=5)
+    assert info.value.argument == "points"
+    with pytest.raises(sc.InputError) as info:
+        sc.solve_path(CHAIN, True, path=path)
+    assert info.value.argument == "dx"
+
+
+def test_solve_path_points_spread_one_dx_for_the_followed_curve_too() -> None:
+    branch = sc.solve_path(CHAIN, 0.3, path="followed", points=4)
+    assert isinstance(branch, sc.Branch)
+    np.testing.assert_allclose(branch.array("dx")[-3:], [0.1, 0.2, 0.3], rtol=0, atol=1e-12)
 
 
 def test_every_method_is_in_the_table_of_the_front_door() -> None:

@@ -18,6 +18,10 @@ are today's functions, which keep working on their own:
 ``"followed"``, ``"global"`` and ``"history"`` then report ``points`` values from 0 to it (51
 unless given), ``"traced"`` and ``"branches"`` trace to it.  ``"traced"`` and ``"branches"``
 take one number only (their points are where the tracer stepped; ``targets=`` adds exact ones).
+``points`` only spreads one number: with a list of shortenings it is refused, and so is
+``dx=True`` (a bool is not a shortening).  The points of ``"followed"`` and ``"global"`` come
+in the order of the given ``dx``; those of ``"history"`` in the order the chain is loaded
+(increasing ``dx``; decreasing with ``direction="unloading"``).
 """
 
 from __future__ import annotations
@@ -98,29 +102,29 @@ def solve_path(
     if not isinstance(chain, Chain):
         raise InputError("chain", chain, "must be a stiffchain.Chain")
     accepted = _keywords(method.function)
-    points = options.pop("points", None) if method.takes == "values" else None
+    points = options.pop("points", None) if method.takes in ("values", "curve") else None
     for name in options:
         if name not in accepted or name in {"dx_values", "dx_max"}:
             raise InputError(
                 name, options[name], f"is not an option of path={path!r} ({method.function.__name__})"
             )
+    if isinstance(dx, (bool, np.bool_)):
+        raise InputError("dx", dx, "must be a shortening or a list of them, not a bool")
     scalar = np.ndim(dx) == 0
     if method.takes == "max":
         if not scalar:
             raise InputError("dx", dx, f"path={path!r} traces to one largest shortening: give one number")
         return method.function(chain, dx_max=as_scalar("dx", dx), **options)
-    if method.takes == "curve":
-        if scalar:
-            return method.function(chain, dx_max=as_scalar("dx", dx), **options)
+    if not scalar:
+        if points is not None:
+            raise InputError("points", points, "only spreads a single dx: give dx as one number")
         return method.function(chain, dx, **options)
-    if scalar:
-        count = DEFAULT_POINTS if points is None else points
-        if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 2:
-            raise InputError("points", count, "must be a whole number of at least 2")
-        dx = np.linspace(0.0, as_scalar("dx", dx), int(count))
-    elif points is not None:
-        raise InputError("points", points, "only spreads a single dx: give dx as one number")
-    return method.function(chain, dx, **options)
+    count = DEFAULT_POINTS if points is None else points
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 2:
+        raise InputError("points", count, "must be a whole number of at least 2")
+    if method.takes == "curve":
+        return method.function(chain, dx_max=as_scalar("dx", dx), points=int(count), **options)
+    return method.function(chain, np.linspace(0.0, as_scalar("dx", dx), int(count)), **options)
 
 
 def _keywords(function: Callable[..., object]) -> set[str]:
