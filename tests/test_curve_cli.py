@@ -217,14 +217,21 @@ def test_followed_json_records_the_fold_and_the_jump(capsys: pytest.CaptureFixtu
     assert isinstance(points, list) and len(points) == 6 and all(p["stable"] for p in points)
 
 
-def test_global_path_for_larger_chains(capsys: pytest.CaptureFixture[str]) -> None:
+def test_global_path_for_larger_chains(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     assert main(["curve", "--links", "30", "--stiffness", "1", "--path", "global"]) == 2
     err = capsys.readouterr().err
     assert "--path" in err and "at most 20" in err
-    data = _json(
-        capsys, "--links", "6", "--stiffness", "1", "--base-stiffness", "0", "--path", "global", "--at", "0.5"
-    )
+    # a multistart search may miss the global minimum: status 1 (UNCERTAIN), exit code 1 and no
+    # CSV, as for every result of curve that is not SUCCESS; the JSON document still says what it found
+    argv = ["--links", "6", "--stiffness", "1", "--base-stiffness", "0", "--path", "global", "--at", "0.5"]
+    assert main(["curve", *argv, "--json"]) == 1
+    data: dict[str, Any] = json.loads(capsys.readouterr().out)
+    assert data["status"] == 1
     assert "incomplete" in str(data["message"])
+    csv = tmp_path / "global.csv"
+    assert main(["curve", *argv, "--csv", str(csv)]) == 1
+    assert not csv.exists()
+    capsys.readouterr()
     points = data["points"]
     assert isinstance(points, list) and points[0]["stable"]
 

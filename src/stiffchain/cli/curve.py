@@ -23,13 +23,11 @@ from stiffchain.model.limits import MAX_POINTS, check_points
 from stiffchain.model.reach import at_pinned_base, check_shortening
 from stiffchain.output import branch_rows, check_target, json_text, write_csv
 from stiffchain.results import Branch
-from stiffchain.search.paths import global_path
+from stiffchain.search.paths import GLOBAL_MAX_LINKS, global_path
 
 from .options import add_chain_options, chain_from_args, check_dx_max
 
 __all__ = ["register", "run"]
-
-GLOBAL_MAX_LINKS = 20  # --path global: multistart (dense Newton, ~1 s a point) up to this many links
 
 
 def register(sub: Any) -> None:
@@ -170,6 +168,8 @@ def _global(chain: Chain, values: np.ndarray) -> Branch:
     if chain.n <= 5:
         result: Branch = global_path(chain, values)
         return result
+    # status UNCERTAIN (global_path says so): the command exits 1 and writes no CSV, as for
+    # every result that is not SUCCESS; the JSON document carries status 1 and this note
     found: Branch = global_path(chain, values, method="multistart")
     return replace(
         found,

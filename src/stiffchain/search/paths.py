@@ -93,6 +93,20 @@ SINGULAR_JACOBIAN = 1e-9
 constraint is singular (the chain along a line through the base)."""
 CANCEL_ULPS = 8
 """Roundings per trapezoid term that a reversible cycle's work may show (reported as 0)."""
+GLOBAL_MAX_LINKS = 20
+"""Longest chain :func:`global_path` takes (the multistart search of a global minimum costs
+about a second a point at this size and is less likely to find it on longer chains)."""
+
+
+def _uncertain(status: Status, message: str, where: Sequence[float]) -> tuple[Status, str]:
+    """``status`` and ``message`` of a path, made ``UNCERTAIN`` if a state was picked from an
+    equilibrium set that may be incomplete (at the shortenings ``where``)."""
+    if not where:
+        return status, message
+    listed = ", ".join(f"{d:.6g}" for d in sorted(set(where)))
+    return max(status, Status.UNCERTAIN), (
+        f"{message}; uncertain: the equilibrium search may be incomplete (multistart) at dx = {listed}"
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -255,17 +269,33 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
     changes along one branch, a ``"shape_change"`` event is bisected the same way.
     Equal-energy mirror-image minima are resolved by continuity with the previous point.
 
+    The search at each ``dx`` is :func:`all_equilibria` with ``method``: ``"reduced"``
+    (``n <= 5``) is complete up to its grid; ``"multistart"`` may miss the global minimum,
+    and the path then says so (status ``UNCERTAIN``, the shortenings in its message).
+    Chains of more than :data:`GLOBAL_MAX_LINKS` (20) links are refused, as on the
+    command line.
+
     Returns
     -------
     Branch
         ``label="global minimum"``; ``points`` at ``dx_values`` exactly.
     """
+    if chain.n > GLOBAL_MAX_LINKS:
+        raise InputError(
+            "chain",
+            chain,
+            f"the global-minimum search handles at most {GLOBAL_MAX_LINKS} links (the chain has {chain.n}); "
+            "use followed_path or stiffchain.curve",
+        )
     values = _check_values(dx_values)
     points: list[Equilibrium] = []
+    unsure: list[float] = []  # shortenings whose minimum came from a set that may be incomplete
     for d in values:
         found = all_equilibria(chain, dx=float(d), dy=dy, method=method)
         if not found.equilibria:
             raise ConvergenceError(f"no equilibrium found at dx={d}")
+        if not found.success:
+            unsure.append(float(d))
         low = float(found.energies[0])
         ties = [
             e
@@ -298,9 +328,11 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
         reached, last = track_branch(chain, current, b.dx, dy, require_stable=True)
         if reached is None:  # the minimum loses stability on the way: branching or a fold?
             good, bad = _stable_end(chain, last, b.dx, dy)
-            target = jump_target(chain, good, bad, dy, method)
+            target, picked = _jump(chain, good, bad, dy, method)
             if joint_distance(chain, good.joint_angles, target.joint_angles) < BRANCHING_DISTANCE:
                 events.append(_branching_event(good, target))
+                if picked:
+                    unsure.append(bad)
                 current = target
                 reached, _ = track_branch(chain, current, b.dx, dy, require_stable=True)
         if reached is not None and not _same(chain, reached, b) and reached.stable:
@@ -332,12 +364,14 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
                 detail=f"global minimum {left.shape} -> {right.shape}",
             )
         )
+    status, message = _uncertain(Status.SUCCESS, f"global minimum at {len(points)} shortenings", unsure)
     return Branch(
         points=tuple(points),
         events=tuple(events),
         label="global minimum",
         steps=len(points),
-        message=f"global minimum at {len(points)} shortenings",
+        status=status,
+        message=message,
     )
 
 
@@ -459,21 +493,30 @@ def jump_target(chain: Chain, fold: Equilibrium, dx_past: float, dy: float, meth
 
     The energy is descended from ``fold`` at the new tip position and the state reached
     is identified among :func:`all_equilibria` there; without a descent, the lowest stable
-    equilibrium below the fold's energy is taken.  Used by :func:`followed_path` and by
-    :func:`stiffchain.continuation.snap_target`.
+    equilibrium below the fold's energy is taken.  Used by :func:`followed_path` and
+    :func:`global_path`.
     """
+    return _jump(chain, fold, dx_past, dy, method)[0]
+
+
+def _jump(
+    chain: Chain, fold: Equilibrium, dx_past: float, dy: float, method: Method
+) -> tuple[Equilibrium, bool]:
+    """:func:`jump_target` and whether its state was picked from a set that may be incomplete
+    (only without a descent: a descended state is reached, whatever the set holds)."""
     descended = _descend(chain, fold, dx_past, dy)
     found = all_equilibria(chain, dx=dx_past, dy=dy, method=method if chain.n <= 5 else "multistart")
     if descended is not None:
         for e in found.stable:
             if _same(chain, e, descended):
-                return e
-        return descended
+                return e, False
+        return descended, False
     e_fold = chain.strain_energy(fold.joint_angles)
     below = [e for e in found.stable if chain.strain_energy(e.joint_angles) < e_fold]
     if not below:
         raise ConvergenceError(f"no stable equilibrium to jump to at dx={dx_past}")
-    return max(below, key=lambda e: chain.strain_energy(e.joint_angles))  # nearest energy below
+    # nearest energy below
+    return max(below, key=lambda e: chain.strain_energy(e.joint_angles)), not found.success
 
 
 def followed_path(
@@ -503,6 +546,14 @@ def followed_path(
     events.  A start where the constraint is singular (a straight chain at ``dx = 0``)
     leaves on the nearest stable equilibrium at the next value (``"bifurcation"``).
 
+    A state picked from an equilibrium set that may be incomplete (``"multistart"``, always
+    for ``n > 5``: the start when Newton from the unloaded shape does not identify it, the
+    state after a singular start, a jump target without a descent) makes the path
+    ``UNCERTAIN``, its message naming those shortenings.  At a symmetric pitchfork the two
+    mirror branches have equal energies; which one the path takes is a fixed convention
+    (the landing's order of joint angles), not a property of the chain, and may differ from
+    :func:`stiffchain.continuation.curve`'s (it leaves a straight chain on U+).
+
     Returns
     -------
     Branch
@@ -513,6 +564,7 @@ def followed_path(
     values = np.sort(_check_values(dx_values))
     if direction == "unloading":
         values = values[::-1]
+    unsure: list[float] = []  # shortenings where a state was picked from a possibly incomplete set
     if start is None:
         found = all_equilibria(
             chain, dx=float(values[0]), dy=dy, method=method if chain.n <= 5 else "multistart"
@@ -520,6 +572,7 @@ def followed_path(
         if not found.stable:
             raise ConvergenceError(f"no stable equilibrium at dx={values[0]}")
         current = found.stable[0]
+        reached_by_newton = False
         if direction == "loading":
             # the state reached from the unloaded chain: Newton from the projected unloaded shape
             current = min(
@@ -533,6 +586,9 @@ def followed_path(
                 if qn is not None:
                     near = [e for e in found.stable if joint_distance(chain, e.joint_angles, qn) < SAME_TOL]
                     current = near[0] if near else current
+                    reached_by_newton = bool(near)
+        if not reached_by_newton and not found.success:
+            unsure.append(float(values[0]))
     else:
         current = start
         if abs(current.dx - values[0]) > AT_START * chain.total_length:
@@ -549,6 +605,8 @@ def followed_path(
             nxt = all_equilibria(chain, dx=float(d), dy=dy, method=method if chain.n <= 5 else "multistart")
             if nxt.stable:
                 chosen = min(nxt.stable, key=lambda e: _nearest_first(chain, e, current))
+                if not nxt.success:
+                    unsure.append(float(d))
                 at = _at_critical_force(chain, current)
                 events.append(
                     Event(
@@ -568,7 +626,9 @@ def followed_path(
             if reached is not None:
                 break
             good, bad = _stable_end(chain, last, float(d), dy)
-            target = jump_target(chain, good, bad, dy, method)
+            target, picked = _jump(chain, good, bad, dy, method)
+            if picked:
+                unsure.append(bad)
             if joint_distance(chain, good.joint_angles, target.joint_angles) < BRANCHING_DISTANCE:
                 events.append(_branching_event(good, target))
             else:
@@ -588,12 +648,16 @@ def followed_path(
         current = reached
         points.append(current)
     jumps = sum(e.kind == "jump" for e in events)
+    status, message = _uncertain(
+        Status.SUCCESS, f"followed over {len(points)} shortenings, {jumps} jumps", unsure
+    )
     return Branch(
         points=tuple(points),
         events=tuple(events),
         label=direction,
         steps=len(points),
-        message=f"followed over {len(points)} shortenings, {jumps} jumps",
+        status=status,
+        message=message,
     )
 
 
