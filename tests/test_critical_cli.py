@@ -113,6 +113,16 @@ def test_model_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
         (["nonsense"], "invalid choice"),
         (["critical", "paper-four-link", "--tolerance", "0.05", "1.5"], "--tolerance"),
         (["critical", "paper-four-link", "--tolerance", "0.05"], "--tolerance"),
+        # the passive base of a cantilever is what --base-stiffness 0 did, not --stiffness
+        (
+            ["critical", "--links", "3", "--stiffness", "1", "--tip", "free", "--base-stiffness", "0"],
+            "--base-stiffness=0",
+        ),
+        (
+            ["critical", "--lengths", "1", "1", "--stiffness", "1", "--tip", "free", "--base-stiffness", "0"],
+            "--base-stiffness=0",
+        ),
+        (["critical", "--lengths", "1", "1", "--stiffness", "0", "1", "--tip", "free"], "--stiffness"),
     ],
 )
 def test_bad_input_one_line_exit_2(capsys: pytest.CaptureFixture[str], argv: list[str], words: str) -> None:

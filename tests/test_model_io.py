@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from stiffchain import Chain, InputError, ModelFileError, bundled_models, load_model
+from stiffchain import Chain, InputError, ModelFileError, bundled_models, load_model, solve_equilibrium
 from stiffchain.model.kinematics import tip_position
 
 
@@ -300,3 +300,13 @@ def test_odd_model_paths(tmp_path: Path) -> None:
     bom = tmp_path / "bom.json"
     bom.write_bytes(b"\xef\xbb\xbf" + json.dumps({"links": 3, "stiffness": 1}).encode())
     assert load_model(bom).chain.n == 3
+
+
+def test_a_wrong_size_says_what_one_entry_is() -> None:
+    """Chain vectors are per joint; a tip point is not per anything (it said "one per link")."""
+    with pytest.raises(InputError, match="must have 2 entries, one per joint, not 3"):
+        Chain([1.0, 1.0], [1.0, 1.0, 1.0])
+    with pytest.raises(InputError, match=r"tip=\(1, 2, 3\): must have 2 entries, not 3$"):
+        solve_equilibrium(Chain.uniform(3), tip=(1, 2, 3))
+    with pytest.raises(InputError, match="base_stiffness"):
+        Chain.uniform(3, tip="free", base_stiffness=0.0)

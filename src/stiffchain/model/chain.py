@@ -55,8 +55,13 @@ def as_vector(
     *,
     positive: bool = False,
     nonnegative: bool = False,
+    per: str = "",
 ) -> FloatArray:
-    """Validate ``value`` as a finite 1-D float vector; raise :class:`InputError` naming ``name``."""
+    """Validate ``value`` as a finite 1-D float vector; raise :class:`InputError` naming ``name``.
+
+    ``per`` says what one entry stands for (``"link"``, ``"joint"``) in the message on a wrong
+    size; a vector that is not per link (a tip point, a force) leaves it empty.
+    """
     try:
         array: FloatArray = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -66,7 +71,10 @@ def as_vector(
     if array.ndim != 1:
         raise InputError(name, value, "must be a one-dimensional list of numbers")
     if size is not None and array.size != size:
-        raise InputError(name, value, f"must have {size} entries, one per link, not {array.size}")
+        entries = "1 entry" if size == 1 else f"{size} entries"
+        raise InputError(
+            name, value, f"must have {entries}{f', one per {per}' if per else ''}, not {array.size}"
+        )
     bad = ~np.isfinite(array)
     if bad.any():
         raise InputError(name, value, f"entry {int(np.argmax(bad)) + 1} is not finite")
@@ -139,14 +147,14 @@ class Chain:
         if n == 0:
             raise InputError("link_lengths", link_lengths, "a chain needs at least one link")
         check_links("link_lengths", n)
-        stiffness = as_vector("joint_stiffness", joint_stiffness, n, nonnegative=True)
+        stiffness = as_vector("joint_stiffness", joint_stiffness, n, nonnegative=True, per="joint")
         _check_magnitudes("link_lengths", lengths)
         _check_magnitudes("joint_stiffness", stiffness)
         if initial_angles is None:
             angles = np.zeros(n)
             angles.setflags(write=False)
         else:
-            angles = as_vector("initial_angles", initial_angles, n)
+            angles = as_vector("initial_angles", initial_angles, n, per="joint")
         if tip not in TIP_CONDITIONS:
             raise InputError("tip", tip, f"must be one of {', '.join(TIP_CONDITIONS)}")
         object.__setattr__(self, "link_lengths", lengths)
@@ -199,8 +207,8 @@ class Chain:
         """
         size = check_links("links", links)
 
-        def one(name: str, value: ArrayLike, **sign: bool) -> float:
-            checked = as_vector(name, value, 1, **sign)
+        def one(name: str, value: ArrayLike, *, positive: bool = False, nonnegative: bool = False) -> float:
+            checked = as_vector(name, value, 1, positive=positive, nonnegative=nonnegative)
             _check_magnitudes(name, checked)
             return float(checked[0])
 
@@ -210,7 +218,13 @@ class Chain:
         lengths = np.full(size, one("length", length, positive=True))
         if initial_angles is not None and np.ndim(initial_angles) == 0:
             initial_angles = np.full(size, as_vector("initial_angles", initial_angles, 1)[0])
-        return cls(lengths, k, initial_angles, tip)
+        try:
+            return cls(lengths, k, initial_angles, tip)
+        except InputError as exc:
+            if exc.argument == "joint_stiffness" and base_stiffness is not None and k[0] == 0 and k[1:].all():
+                # only the base joint is passive, and base_stiffness made it so: name that
+                raise InputError("base_stiffness", base_stiffness, exc.why) from None
+            raise
 
     @classmethod
     def from_lists(

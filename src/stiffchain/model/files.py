@@ -139,7 +139,11 @@ def build_chain(
         key = {"link_lengths": "length" if uniform else "lengths", "joint_stiffness": "stiffness"}.get(
             exc.argument, exc.argument
         )
-        given = {"length": length, "stiffness": stiffness}.get(key)  # one number: shown as written
+        if key == "stiffness" and base_stiffness is not None and k[0] == 0 and k[1:].all():
+            key = "base_stiffness"  # only the base joint is passive, and base_stiffness made it so
+        given = {"length": length, "stiffness": stiffness, "base_stiffness": base_stiffness}.get(
+            key
+        )  # one number: shown as written
         value = given if _is_number(given) else exc.value
         why = one_value_reason(exc.why) if _is_number(given) else exc.why
         raise InputError(named(key), value, why) from None
@@ -351,8 +355,8 @@ def _vector(
             raise InputError(name, value, "must be positive" if positive else "must be zero or positive")
         value = np.full(n or 1, number)
     if isinstance(value, np.ndarray) and value.dtype.kind == "f":
-        return as_vector(name, value, n, positive=positive, nonnegative=nonnegative)
+        return as_vector(name, value, n, positive=positive, nonnegative=nonnegative, per="link")
     if not isinstance(value, (list, tuple, np.ndarray)) or any(not _is_number(v) for v in value):
         raise InputError(name, value, "must be a number or a list of numbers")
     value = [_float(name, v) for v in value]  # an integer too large for a float names its key
-    return as_vector(name, value, n, positive=positive, nonnegative=nonnegative)
+    return as_vector(name, value, n, positive=positive, nonnegative=nonnegative, per="link")
