@@ -84,13 +84,13 @@ class ModeSensitivity(Outcome):
         return self.load
 
     def __repr__(self) -> str:
-        """One line: the force and the joint and link it is most sensitive to."""
+        """One line: the force, the joint and link it is most sensitive to, the status."""
         joint = int(np.argmax(np.abs(self.d_stiffness)))
         link = int(np.argmax(np.abs(self.d_length)))
         return (
             f"ModeSensitivity(load={self.load:.6g}, {self.d_stiffness.size} joints, largest dP/dk at "
             f"joint {joint + 1}: {self.d_stiffness[joint]:.4g}, largest |dP/dL| at link {link + 1}: "
-            f"{self.d_length[link]:.4g}, repeated={self.repeated})"
+            f"{self.d_length[link]:.4g}, repeated={self.repeated}, status={int(self.status)})"
         )
 
     def to_dict(self, *, per_joint: bool = True) -> dict[str, object]:
@@ -169,6 +169,13 @@ class ToleranceBand(Outcome):
     std: float
     status: Status = Status.SUCCESS
     message: str = "simple eigen-force"
+
+    def __repr__(self) -> str:
+        """One line: the four bounds and the status (as a number, like every other result)."""
+        return (
+            f"ToleranceBand(nominal={self.nominal:.6g}, worst_low={self.worst_low:.6g}, "
+            f"worst_high={self.worst_high:.6g}, std={self.std:.6g}, status={int(self.status)})"
+        )
 
     def to_dict(self) -> dict[str, object]:
         """Plain data for JSON output: the four bounds."""

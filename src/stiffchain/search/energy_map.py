@@ -89,7 +89,9 @@ ROW_REACH = 2
 
 @dataclass(frozen=True, eq=False)
 class CriticalPoint:
-    """A critical point of an energy map.
+    """A critical point of an energy map: a record inside :class:`EnergyMap`, which carries the
+    status of the map and its search (this record has no status of its own; its
+    ``equilibrium`` has that of its Newton polish).
 
     Attributes
     ----------
@@ -151,11 +153,12 @@ class EnergyMap(Outcome):
         object.__setattr__(self, "status", Status.SUCCESS if self.critical_points else Status.UNCERTAIN)
 
     def __repr__(self) -> str:
-        """One line: the coordinates, the grid, the tip, the critical points found."""
+        """One line: the coordinates, the grid, the tip, the critical points found, the status."""
         kinds = ", ".join(f"{self.count(k)} {k}" for k in ("minimum", "saddle", "maximum") if self.count(k))
         return (
             f"EnergyMap({self.coordinates!r}, grid {self.x.size} x {self.y.size}, dx={self.dx:.6g}, "
-            f"dy={self.dy:.6g}, elbow={self.elbow}, critical points: {kinds or 'none'})"
+            f"dy={self.dy:.6g}, elbow={self.elbow}, critical points: {kinds or 'none'}, "
+            f"status={int(self.status)})"
         )
 
     def count(self, kind: Kind) -> int:

@@ -151,11 +151,11 @@ class Hysteresis(Outcome):
         object.__setattr__(self, "message", message)
 
     def __repr__(self) -> str:
-        """One line: the two paths, the jumps, the dissipated energy."""
+        """One line: the two paths, the jumps, the dissipated energy, the status."""
         return (
             f"Hysteresis({len(self.loading.points)} loading and {len(self.unloading.points)} unloading "
             f"points, {len(self.jumps)} jumps, {len(self.intervals)} intervals, "
-            f"dissipated_energy={self.dissipated_energy:.6g})"
+            f"dissipated_energy={self.dissipated_energy:.6g}, status={int(self.status)})"
         )
 
     @property
