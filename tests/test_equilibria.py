@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose
 
 from stiffchain import Chain, InputError
 from stiffchain.model.files import load_model
-from stiffchain.model.kinematics import tip_jacobian, tip_position, unloaded_tip
+from stiffchain.model.kinematics import joint_distance, tip_jacobian, tip_position, unloaded_tip
 from stiffchain.search import (
     all_equilibria,
     equilibrium_near,
@@ -101,6 +101,77 @@ def test_five_links_reduced_matches_multistart() -> None:
     assert len(reduced) >= 2
     assert_allclose(reduced.energies, multi.energies, rtol=1e-9)
     assert [e.index for e in reduced.equilibria] == [e.index for e in multi.equilibria]
+
+
+# a pair of index-1 equilibria born at a fold of the inner-stationary set between two outer
+# grid nodes (review R2 F1): the sign test had no match for them and the set said complete
+FOLD_PAIR = Chain(
+    [0.8180031978622823, 0.61271699172287, 1.126611819328121, 1.2974581753663332],
+    [1.1470479744060584, 2.629584934280584, 2.45224266468455, 0.6486724419806769],
+    None,
+    "roller",
+)
+FOLD_DX, FOLD_DY = 1.4780405750595886, 0.014854342913497038
+
+
+def test_reduced_finds_a_pair_born_between_grid_nodes() -> None:
+    found = all_equilibria(FOLD_PAIR, dx=FOLD_DX, dy=FOLD_DY)
+    assert found.complete and found.success
+    assert len(found) == 8
+    for guess in ([0.63181556, 2.56162622, 2.67523984, 0.42777173], [-0.619, -2.560, -2.676, -0.427]):
+        e = equilibrium_near(FOLD_PAIR, guess, dx=FOLD_DX, dy=FOLD_DY)
+        assert e.index == 1
+        assert min(joint_distance(FOLD_PAIR, e.joint_angles, f.joint_angles) for f in found.equilibria) < 1e-6
+
+
+def _random_case(rng: np.random.Generator, trial: int) -> tuple[Chain, float, float] | None:
+    """A random 3- or 4-link roller chain (straight or bent, SI or unit scale, a passive base
+    every fifth) and a reachable tip displacement (lateral every fourth but one), or None."""
+    n = int(rng.integers(3, 5))
+    length, stiffness = (0.3, 500.0) if trial % 2 else (1.0, 1.0)
+    lengths = length * rng.uniform(0.5, 1.5, n)
+    k = stiffness * rng.uniform(0.3, 3.0, n)
+    if trial % 5 == 0:
+        k[0] = 0.0
+    q0 = rng.normal(0.0, 0.3, n) if trial % 3 else np.zeros(n)
+    chain = Chain(lengths, k, q0, "roller")
+    x0, y0 = unloaded_tip(chain)
+    dx = rng.uniform(0.0, 0.6) * chain.total_length
+    dy = rng.normal(0.0, 0.1) * chain.total_length if trial % 4 else 0.0
+    reach = float(np.hypot(x0 - dx, y0 + dy))
+    if reach > chain.total_length or reach < max(0.0, 2 * float(np.max(lengths)) - chain.total_length):
+        return None
+    return chain, dx, dy
+
+
+def _check_complete_against_multistart(seed: int, trials: int, starts: int) -> int:
+    """Every equilibrium a many-start multistart finds is in the reduced set, which says
+    complete; returns how many cases were tried."""
+    rng = np.random.default_rng(seed)
+    tried = 0
+    for trial in range(trials):
+        case = _random_case(rng, trial)
+        if case is None:
+            continue
+        chain, dx, dy = case
+        tried += 1
+        reduced = all_equilibria(chain, dx=dx, dy=dy)
+        brute = all_equilibria(chain, dx=dx, dy=dy, method="multistart", starts=starts, seed=trial)
+        assert reduced.complete and reduced.success
+        for e in brute.equilibria:
+            nearest = min(joint_distance(chain, e.joint_angles, f.joint_angles) for f in reduced.equilibria)
+            assert nearest < 1e-5, (seed, trial, e.joint_angles)
+    return tried
+
+
+def test_reduced_is_complete_on_random_chains() -> None:
+    assert _check_complete_against_multistart(seed=21, trials=6, starts=300) >= 4
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [11, 12, 13, 14])
+def test_reduced_is_complete_on_many_random_chains(seed: int) -> None:
+    assert _check_complete_against_multistart(seed=seed, trials=40, starts=1000) >= 25
 
 
 # ----------------------------------------------------------------- derivatives by finite differences
@@ -250,6 +321,7 @@ def test_paper_four_link_z_quasi_buckling_and_global_switch() -> None:
 # ----------------------------------------------------------------- hysteresis
 
 
+@pytest.mark.slow  # about 5 s: in the slow run
 def test_hysteresis_loop_area_equals_the_energy_dropped_at_the_jumps() -> None:
     cycle = hysteresis(SNAP, 1.711, 121)
     loading = [e for e in cycle.loading.events if e.kind == "jump"]

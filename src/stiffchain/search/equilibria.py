@@ -31,8 +31,9 @@ Methods of :func:`all_equilibria`:
     that makes the loop smooth), so that every sign change of the energy's derivative
     is seen; the outer free angles (``n = 4``: one, ``n = 5``: two) are gridded, and
     cells of that grid where the outer reduced gradient changes sign, and cells cut by
-    the edge of the feasible set or of the search domain (no sign test is possible
-    there), seed the Newton
+    the edge of the feasible set or of the search domain or where the number of inner
+    stationary points changes (a pair born at a fold of the inner-stationary set between
+    two nodes: no sign test is possible for them), seed the Newton
     polish, together with the deterministic starts of ``"multistart"`` (they catch a
     minimum in a valley narrower than the grid).  ``n = 2`` is the inverse kinematics
     alone.  Complete up to the resolution (``samples``, ``outer``).
@@ -466,7 +467,10 @@ def _reduced_seeds(chain: Chain, target: FloatArray, samples: int, outer: int) -
             edge = False  # a neighbouring node off the feasible set: the cell is cut by its edge
             for off in itertools.product((-1, 0, 1), repeat=m):
                 corner = tuple((i + o) % outer for i, o in zip(idx, off, strict=True))
-                edge = edge or not nodes[corner]
+                # so is a cell where the number of inner-stationary points changes: a pair is
+                # born (or dies) at a fold of the inner-stationary set between the two nodes,
+                # and the new pair has no match at the other node to compare signs with
+                edge = edge or len(nodes[corner]) != len(nodes[idx])
                 # so is a cell across half a turn of an elastic joint (its torque jumps there):
                 # seed the node also as the same shape wound the other way
                 for a, (i, o) in enumerate(zip(idx, off, strict=True)):
