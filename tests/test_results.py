@@ -70,14 +70,8 @@ def test_reprs_of_a_thousand_link_result_are_short(long_chain: sc.Chain, results
         assert len(text) < REPR_LIMIT and "\n" not in text, (name, len(text))
 
 
-# EquilibriumSet's one line is still to gain its status (search/equilibria.py, mid-edit)
-STATUS_IN_REPR_EXCEPT = {"EquilibriumSet"}
-
-
 def test_reprs_show_the_status_as_a_number(results: dict[str, object]) -> None:
     for name, result in results.items():
-        if name in STATUS_IN_REPR_EXCEPT:
-            continue
         text = repr(result)
         assert f"status={int(result.status)}" in text, (name, text)  # type: ignore[attr-defined]
 

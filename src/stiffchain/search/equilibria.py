@@ -172,10 +172,11 @@ class EquilibriumSet(Outcome):
         object.__setattr__(self, "status", Status.SUCCESS if self.complete else Status.UNCERTAIN)
 
     def __repr__(self) -> str:
-        """One line: where, how many equilibria (how many stable), how they were found."""
+        """One line: where, how many equilibria (how many stable), how they were found, the status."""
         return (
             f"EquilibriumSet(dx={self.dx:.6g}, dy={self.dy:.6g}, {len(self.equilibria)} equilibria "
-            f"({len(self.stable)} stable), method={self.method!r}, complete={self.complete})"
+            f"({len(self.stable)} stable), method={self.method!r}, complete={self.complete}, "
+            f"status={int(self.status)})"
         )
 
     @property
