@@ -241,6 +241,9 @@ def test_global_path_for_larger_chains(capsys: pytest.CaptureFixture[str], tmp_p
     [
         (["curve", "paper-four-link", "--dx-max", "0"], "--dx-max=0.0"),
         (["curve", "paper-four-link", "--branches", "--path", "global"], "--path='global'"),
+        # --points spreads --dx-max: it was silently ignored with --at and with --branches
+        (["curve", "paper-four-link-z", "--at", "0.1", "--points", "5"], "--points=5"),
+        (["curve", "paper-four-link", "--branches", "--points", "7", "--dx-max", "0.3"], "--points=7"),
     ],
 )
 def test_meaningless_combinations_are_refused(

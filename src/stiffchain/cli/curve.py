@@ -29,6 +29,8 @@ from .options import add_chain_options, chain_from_args, check_dx_max
 
 __all__ = ["register", "run"]
 
+DEFAULT_POINTS = 21  # --points when not given: the grid from 0 to --dx-max
+
 
 def register(sub: Any) -> None:
     """Add the ``curve`` parser to the subcommand set ``sub``."""
@@ -50,9 +52,10 @@ def register(sub: Any) -> None:
     parser.add_argument(
         "--points",
         type=int,
-        default=21,
+        default=None,
         metavar="N",
-        help="number of evenly spaced points from 0 to --dx-max (default 21)",
+        help=f"number of evenly spaced points from 0 to --dx-max (default {DEFAULT_POINTS}; "
+        "not with --at or --branches)",
     )
     parser.add_argument(
         "--at",
@@ -105,6 +108,13 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--at", args.at, "give --at or --dx-max/--points, not both")
     if args.points is not None:  # from the number alone, before any grid is built
         check_points("--points", args.points)
+        if args.at is not None:
+            raise InputError("--points", args.points, "spreads --dx-max; it does not combine with --at")
+        if args.branches:
+            raise InputError(
+                "--points", args.points, "--branches reports where the tracer stepped: give --dx-max only"
+            )
+    points = DEFAULT_POINTS if args.points is None else args.points
     if args.at is not None and len(args.at) > MAX_POINTS:
         raise InputError("--at", f"{len(args.at)} values", f"at most {MAX_POINTS:,} shortenings are served")
     if args.at is not None:
@@ -112,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         dx_max = default_dx_max(chain) if args.dx_max is None else float(args.dx_max)
         check_dx_max(chain, dx_max)
-        values = np.linspace(0.0, dx_max, args.points) if args.points > 1 else np.array([dx_max])
+        values = np.linspace(0.0, dx_max, points) if points > 1 else np.array([dx_max])
     flag = "--at" if args.at is not None else "--dx-max"
     if not np.all(np.isfinite(values)):
         raise InputError(flag, values.tolist(), "must be finite")
