@@ -225,9 +225,11 @@ def test_pinned_base_singular_block() -> None:
 
 @pytest.mark.parametrize("force,index", [(-0.99, 0), (-1.01, 1), (-2.99, 1), (-3.01, 2)])
 def test_three_link_straight_index_under_dead_load(force: float, index: int) -> None:
-    """Eigen-forces 1 and 3 k/L of the pinned three-link chain (eq. 16 and 20)."""
+    """Eigen-forces 1 and 3 k/L of the pinned three-link chain (eq. 16 and 20): the index of
+    the straight state (asked for by its guess; without one, past 1 k/L the solver returns
+    the buckled state the chain lands in)."""
     chain = load_model("paper-three-link").chain
-    eq = solve_equilibrium(chain, axial_force=force)
+    eq = solve_equilibrium(chain, axial_force=force, initial_guess=np.zeros(3))
     assert eq.index == index
 
 

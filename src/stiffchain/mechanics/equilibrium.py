@@ -32,28 +32,35 @@ from the unloaded state, so the solution found is the one connected to the unloa
 chain; a converged point far from its guess (more than ``JUMP_RATIO`` full Newton steps,
 or beyond the step limit after damped steps) is flagged (``status = 1``) because it may
 sit on another branch.  Where loading ends unstable or fails (a bifurcation or a fold on
-the way), the potential is minimised from there and the stable state reached is
-returned, flagged.
+the way), the chain is loaded again from rest in :data:`GRADUAL_STEPS` steps and, wherever
+it is unstable on the way, landed by the core's one landing algorithm
+(:func:`stiffchain.mechanics.landing.land`, both sides of the critical direction, a fixed
+choice among the stable ends); the state so reached is returned, flagged.
 """
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import eigh_tridiagonal
-from scipy.optimize import minimize
 
 from stiffchain.errors import ConvergenceError, InputError
-from stiffchain.linalg.flexibility import suffix_sums
-from stiffchain.mechanics.loading import LoadCase, Potential, constraint_rows, lagrangian_hessian, load_case
+from stiffchain.linalg.bordered import project_null
+from stiffchain.mechanics.landing import LandingOptions, land
+from stiffchain.mechanics.loading import LoadCase, Potential, load_case
 from stiffchain.mechanics.newton import KKTSystem, NewtonOptions, newton
-from stiffchain.mechanics.stability import stability
+from stiffchain.mechanics.stability import active_rows, classify, stability
 from stiffchain.model.chain import Chain, as_vector
-from stiffchain.model.kinematics import absolute_angles, relative_angles, tip_position, unloaded_tip
+from stiffchain.model.kinematics import (
+    absolute_angles,
+    relative_angles,
+    tip_position,
+    unloaded_tip,
+    wrap_angle,
+)
 from stiffchain.results import Equilibrium, Status
 
 __all__ = ["LOADINGS", "energy", "equilibrium_residual", "legacy_case", "solve_case"]
@@ -63,8 +70,7 @@ LoadingName = Literal["position", "roller", "free"]
 LOADINGS: tuple[str, ...] = ("position", "roller", "free")
 MAX_ANGLE_STEP = NewtonOptions.max_angle_step  # largest change of a link angle in one Newton step (rad)
 JUMP_RATIO = 4.0  # converged distance / first Newton step above which a point is flagged
-DESCENT_MAX_LINKS = 200  # the constrained descent (SLSQP, dense) is refused beyond this size
-DESCENT_OFFSET = 0.05  # rad: the largest link rotation of the start off an unstable equilibrium
+GRADUAL_STEPS = 256  # load steps from rest when the direct ramp meets a bifurcation or a fold
 POLISH_STEP = NewtonOptions.settled_step  # a last correction moving link ends by at most this is the last
 
 
@@ -211,7 +217,7 @@ def _start(case: _Case, t: float) -> _Case:
         start = unloaded_tip(case.chain)
         r0, r1 = float(np.hypot(*start)), float(np.hypot(*case.target))
         a0, a1 = float(np.arctan2(start[1], start[0])), float(np.arctan2(case.target[1], case.target[0]))
-        turn = (a1 - a0 + np.pi) % (2.0 * np.pi) - np.pi
+        turn = float(wrap_angle(a1 - a0))
         r, a = r0 + t * (r1 - r0), a0 + t * turn
         point = case.target if t == 1.0 else np.array([r * np.cos(a), r * np.sin(a)])
         return _Case(replace(case.potential, case=replace(case.potential.case, point=point)))
@@ -297,9 +303,12 @@ def solve_case(
             unstable = unstable or (theta, nu, res)
     if ok and flagged != 0.0 and unstable is None:
         return _finish(case, theta, nu, res, analyse, None, 0.0, note=flagged)
-    # the load path from rest meets a bifurcation or a fold: lower the energy from where it ends
-    start, from_equilibrium = (unstable[:2], True) if unstable is not None else (reached, False)
-    found = _descend(case, start[0], start[1], from_equilibrium, tol, max_iter)
+    # the load path from rest meets a bifurcation or a fold: load again in fine steps and
+    # land wherever the chain loses stability on the way; failing that, land from the end
+    found = _gradual(case, theta_start, mode_angles, straight_held, tol, max_iter)
+    if found is None:
+        start, from_equilibrium = (unstable[:2], True) if unstable is not None else (reached, False)
+        found = _land(case, start[0], start[1], from_equilibrium, tol, max_iter)
     if found is not None:
         theta, nu, res = found
         return _finish(case, theta, nu, res, analyse, None, 0.0, descended=True)
@@ -313,121 +322,81 @@ def solve_case(
     )
 
 
-def _potential_load(case: _Case) -> FloatArray:
-    """The given (dead) part of the tip force: all of it for a free tip, ``fx`` on a roller."""
-    return np.array(case.potential.case.force, dtype=np.float64)
+def _critical_direction(potential: Potential, theta: FloatArray, nu: FloatArray) -> FloatArray | None:
+    """The eigenvector of the smallest reduced eigenvalue (in ``theta``) at ``(theta, nu)``.
+
+    :func:`~stiffchain.mechanics.stability.classify`'s; where it has none (two links, or
+    Rayleigh-quotient iteration not verified) the lowest eigenvector of the tridiagonal
+    Hessian projected on the constraint set.
+    """
+    vector = classify(potential, theta, nu).eigenvector
+    if vector is not None:
+        return vector
+    d, e = potential.hessian(theta, nu)
+    if d.size == 1:
+        return None
+    _, lowest = eigh_tridiagonal(d, e, select="i", select_range=(0, 0))
+    rows = potential.constraint_rows(theta)
+    rows = active_rows(rows, float(np.max(potential.chain.link_lengths)), potential.case.constraint_count)
+    v = project_null(rows, lowest[:, 0])
+    return None if float(np.max(np.abs(v))) == 0.0 else np.asarray(v, dtype=np.float64)
 
 
-def _descend(
+def _land(
     case: _Case, theta: FloatArray, nu: FloatArray, from_equilibrium: bool, tol: float, max_iter: int
 ) -> tuple[FloatArray, FloatArray, float] | None:
-    """A stable equilibrium of ``case`` reached by lowering its potential from ``theta``.
+    """The stable state the chain snaps or buckles into from ``theta``: the core's landing.
 
-    From an unstable equilibrium the descent starts a little to both sides along its
-    most unstable mode (a buckling mode past a bifurcation).  The potential is
-    ``E - F . p`` with the dead load; the held coordinates are constraints.  A free tip
-    is minimised by a trust-region Newton-Krylov method in relative angles (O(n) Hessian
-    products, any size),
-    the constrained loadings by SLSQP (dense, up to :data:`DESCENT_MAX_LINKS` links).
-    Each minimum is polished by :func:`_newton` and must be stable; the lowest is kept.
+    From an unstable equilibrium :func:`stiffchain.mechanics.landing.land` starts a little
+    to both sides along its critical direction (the eigenvector of the smallest reduced
+    eigenvalue, :func:`~stiffchain.mechanics.stability.classify`: the buckling mode past a
+    bifurcation) and keeps, of the stable ends, the first in its fixed order
+    (:func:`~stiffchain.mechanics.landing.landing_order`: lowest potential, then joint
+    angles); from a point where loading failed it descends from that point itself.  The
+    polish is the core Newton with this call's ``tol`` and ``max_iter``.
     """
-    chain = case.chain
-    if case.m > 0 and chain.n > DESCENT_MAX_LINKS:
+    direction = _critical_direction(case.potential, theta, nu) if from_equilibrium else None
+    if from_equilibrium and direction is None:
         return None
-    load = _potential_load(case)
-    starts = [theta]
-    if from_equilibrium:
-        d, e = lagrangian_hessian(chain, theta, case.force(nu))
-        b = constraint_rows(chain, theta, case.loading)
-        _, vec = eigh_tridiagonal(d, e, select="i", select_range=(0, 0))
-        v = vec[:, 0]
-        if b.shape[0]:
-            v = v - b.T @ np.linalg.lstsq(b @ b.T, b @ v, rcond=None)[0]
-        big = float(np.max(np.abs(v)))
-        if big == 0.0:
+    options = LandingOptions(newton=NewtonOptions(tol=tol, max_iter=max_iter))
+    landing = land(case.potential, theta, nu, direction, options)
+    if landing is None:
+        return None
+    return landing.solution.theta, landing.solution.z, landing.solution.residual
+
+
+def _gradual(
+    case: _Case,
+    theta: FloatArray,
+    mode: FloatArray | None,
+    straight_held: bool,
+    tol: float,
+    max_iter: int,
+) -> tuple[FloatArray, FloatArray, float] | None:
+    """The state reached by loading from rest in :data:`GRADUAL_STEPS` steps, snapping on the way.
+
+    After each step the state is classified; where it is unstable (past a bifurcation or a
+    fold) the chain buckles or snaps: it is landed there (:func:`_land`, both sides of its
+    critical direction) and loading goes on from the landed state; where Newton fails (a
+    fold passed within the step) the previous state is landed at the new load.  None when
+    a landing finds no stable state.
+    """
+    nu = np.zeros(case.m)
+    res = 0.0
+    for i in range(1, GRADUAL_STEPS + 1):
+        sub = _start(case, i / GRADUAL_STEPS)
+        guess = _mode_guess(sub, mode) if straight_held and i == 1 else theta
+        t1, n1, res, _, _, ok = _newton(sub, guess, nu, tol, max_iter)
+        if not ok:
+            landed = _land(sub, guess, nu, False, tol, max_iter)
+        elif classify(sub.potential, t1, n1, eigenvalue=False).index > 0:
+            landed = _land(sub, t1, n1, True, tol, max_iter)
+        else:
+            landed = (t1, n1, res)
+        if landed is None:
             return None
-        starts = [theta + DESCENT_OFFSET * v / big, theta - DESCENT_OFFSET * v / big]
-
-    # the minimisers' tolerances are absolute: work with the potential over a torque unit
-    # and the constraint gaps over the length
-    unit, length = _torque_unit(case), chain.total_length
-
-    def potential(t: FloatArray) -> float:
-        # measured from ``theta`` with differences formed without cancellation: the
-        # minimiser compares values that differ in their last digits on long chains
-        q, q_ref = relative_angles(t), relative_angles(theta)
-        dq = q - q_ref
-        strain = 0.5 * float(np.sum(chain.joint_stiffness * dq * (q + q_ref - 2 * chain.initial_angles)))
-        half, mean = 0.5 * (t - theta), 0.5 * (t + theta)
-        dp = 2.0 * np.sin(half) * np.array([-np.sin(mean), np.cos(mean)])
-        return (strain - float(load @ (dp @ chain.link_lengths))) / unit
-
-    def gradient(t: FloatArray) -> FloatArray:
-        return equilibrium_residual(chain, t, load) / unit
-
-    def hessp(t: FloatArray, x: FloatArray) -> FloatArray:
-        d, e = lagrangian_hessian(chain, t, load)
-        y: FloatArray = d * x
-        y[:-1] += e * x[1:]
-        y[1:] += e * x[:-1]
-        return y / unit
-
-    def gap(t: FloatArray) -> FloatArray:
-        return case.potential.constraints(t) / length
-
-    best: tuple[float, tuple[FloatArray, FloatArray, float]] | None = None
-    for t0 in starts:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            if case.m == 0:  # in relative angles: the Hessian is k plus a small load term there
-                out = minimize(
-                    lambda q: potential(np.cumsum(q)),
-                    relative_angles(t0),
-                    jac=lambda q: suffix_sums(gradient(np.cumsum(q))),
-                    hessp=lambda q, x: suffix_sums(hessp(np.cumsum(q), np.cumsum(x))),
-                    method="trust-krylov",
-                    options={"gtol": 1e-10, "maxiter": 500},
-                )
-                out.x = np.cumsum(out.x)
-            else:
-                out = minimize(
-                    potential,
-                    t0,
-                    jac=gradient,
-                    method="SLSQP",
-                    constraints=[
-                        {
-                            "type": "eq",
-                            "fun": gap,
-                            "jac": lambda t: constraint_rows(chain, t, case.loading) / length,
-                        }
-                    ],
-                    options={"ftol": 1e-15, "maxiter": 500},
-                )
-        t1 = np.asarray(out.x, dtype=np.float64)
-        if not np.all(np.isfinite(t1)):
-            continue
-        g0 = equilibrium_residual(chain, t1, _potential_load(case))
-        b = constraint_rows(chain, t1, case.loading)
-        n1 = -np.linalg.lstsq(b.T, g0, rcond=None)[0] if case.m else np.zeros(0)
-        t2, n2, res, _, _, ok = _newton(case, t1, n1, tol, max_iter)
-        if (
-            not ok
-            or stability(chain, t2, case.force(n2), case.loading, eigenvalue=False, stiffness=False).index
-            != 0
-        ):
-            continue
-        value = potential(t2)
-        if best is None or value < best[0]:
-            best = (value, (t2, n2, res))
-    return None if best is None else best[1]
-
-
-def _torque_unit(case: _Case) -> float:
-    """A torque scale of the problem (for the minimiser's tolerances): ``max(k, |F| L)``."""
-    chain = case.chain
-    f = float(np.hypot(*_potential_load(case)))
-    return max(float(np.max(chain.joint_stiffness)), f * chain.total_length, np.finfo(float).tiny)
+        theta, nu, res = landed
+    return theta, nu, res
 
 
 def _jump(theta: FloatArray, guess: FloatArray, first: float) -> float:

@@ -14,7 +14,11 @@ little (``offset``) to both sides along its critical direction:
 2. *polish* by the core :func:`~stiffchain.mechanics.newton.newton`, and
 3. *keep* the end if :func:`~stiffchain.mechanics.stability.classify` finds it stable.
 
-Of the stable ends the one of lowest potential is returned.
+Of the stable ends one is returned by a fixed rule (:func:`landing_order`): the lowest
+potential, compared to :data:`ENERGY_DIGITS` digits of the torque scale, and between ends
+of equal potential (the two sides of a mirror pair past a pitchfork) the one whose relative
+joint angles, rounded to :data:`ANGLE_DIGITS` digits, come first in lexicographic order; so
+the choice does not hang on rounding.
 """
 
 from __future__ import annotations
@@ -31,9 +35,11 @@ from stiffchain.mechanics.newton import KKTSystem, NewtonOptions, NewtonResult, 
 from stiffchain.mechanics.stability import Stability, classify
 from stiffchain.model.kinematics import absolute_angles, relative_angles
 
-__all__ = ["Landing", "LandingOptions", "land"]
+__all__ = ["ANGLE_DIGITS", "ENERGY_DIGITS", "Landing", "LandingOptions", "land", "landing_order"]
 
 FloatArray = NDArray[np.float64]
+ENERGY_DIGITS = 10  # potentials of two landings equal to this many digits of the torque scale tie
+ANGLE_DIGITS = 6  # digits (rad) of the joint angles that break a tie in a fixed order
 
 
 @dataclass(frozen=True)
@@ -96,8 +102,23 @@ class Landing:
         return self.solution.theta
 
     @property
+    def joint_angles(self) -> FloatArray:
+        """Relative joint angles ``q`` of the state reached, ``(n,)``."""
+        return relative_angles(self.solution.theta)
+
+    @property
     def nu(self) -> FloatArray:
         return self.solution.z
+
+
+def landing_order(landing: Landing, scale: float) -> tuple[float, tuple[float, ...]]:
+    """The sort key of a stable end: potential over ``scale`` (a torque) rounded to
+    :data:`ENERGY_DIGITS`, then the joint angles rounded to :data:`ANGLE_DIGITS`; the
+    smallest key is the one kept."""
+    return (
+        round(landing.energy / max(scale, float(np.finfo(float).tiny)), ENERGY_DIGITS),
+        tuple(float(a) for a in np.round(landing.joint_angles, ANGLE_DIGITS)),
+    )
 
 
 def _descend(
@@ -127,7 +148,14 @@ def _descend(
         try:
             dtheta, dnu = bordered_solve(d + sigma, e, b.T, b, np.zeros((m, m)), -g, -c)
         except ConvergenceError:
-            return None
+            # nearly dependent tip rows (a chain at the edge of its reach): the unrefined
+            # step still descends, and the polish checks where the descent ends
+            try:
+                dtheta, dnu = bordered_solve(d + sigma, e, b.T, b, np.zeros((m, m)), -g, -c, check=False)
+            except ConvergenceError:
+                return None
+            if not (np.all(np.isfinite(dtheta)) and np.all(np.isfinite(dnu))):
+                return None
         big = float(np.abs(dtheta).max())
         t = min(1.0, opt.step_limit / big) if big > 0 else 1.0
         theta = theta + t * dtheta
@@ -162,7 +190,8 @@ def land(
     Returns
     -------
     Landing or None
-        None when no side ends in a stable, converged equilibrium.
+        The first in :func:`landing_order` of the stable ends; None when no side ends in a
+        stable, converged equilibrium.
 
     Examples
     --------
@@ -203,12 +232,14 @@ def land(
         # the polish starts from the relative angles of the descent's end, as a user's guess would
         t1 = absolute_angles(relative_angles(reached[0]))
         sol = newton(KKTSystem(potential), t1, np.zeros(potential.m), opt.newton)
+        if not sol.converged:  # e.g. nearly dependent tip rows: start from the descent's multipliers
+            sol = newton(KKTSystem(potential), reached[0], reached[1], opt.newton)
         if not sol.converged:
             continue
         cls = classify(potential, sol.theta, sol.z, eigenvalue=False)
         if cls.index != 0:
             continue
-        value = potential.energy(sol.theta)
-        if best is None or value < best.energy:
-            best = Landing(sol, cls, value, sign)
+        found = Landing(sol, cls, potential.energy(sol.theta), sign)
+        if best is None or landing_order(found, scale) < landing_order(best, scale):
+            best = found
     return best
