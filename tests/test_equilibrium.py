@@ -296,3 +296,17 @@ def test_without_a_guess_the_stable_loaded_state_is_found() -> None:
     eq = solve_equilibrium(chain, tip=(x0 - 0.4, y0))
     assert eq.index == 0 and eq.status == 0
     assert_allclose(eq.fx, curve(chain, [0.4]).points[-1].fx, rtol=1e-10)
+
+
+def test_roller_load_on_a_free_tip_chain_is_refused_by_name() -> None:
+    # R1 F11: a free-tip chain was solved as a roller chain (status 0)
+    free = Chain.uniform(3, tip="free")
+    with pytest.raises(InputError, match="tip is free") as info:
+        solve_equilibrium(free, axial_force=-0.5)
+    assert info.value.argument == "axial_force"
+    # a dead load on the free tip (tension: it stays straight) and the roller on a roller chain are solved
+    pulled = solve_equilibrium(free, force=(0.5, 0.0))
+    assert pulled.status == 0 and pulled.loading == "free" and abs(pulled.dy) < 1e-12
+    roller = Chain.uniform(3, tip="roller")
+    eq = solve_equilibrium(roller, axial_force=-0.5)
+    assert eq.status == 0 and abs(eq.fx + 0.5) < 1e-12

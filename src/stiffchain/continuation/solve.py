@@ -83,7 +83,9 @@ def solve_equilibrium(
     Raises
     ------
     InputError
-        Unreachable tip positions, non-finite values, a loading that does not fit.
+        Unreachable tip positions, non-finite values, a loading that does not fit (e.g.
+        ``axial_force=`` on a chain with ``tip="free"``: a free tip has no roller; the
+        error names ``axial_force``).
     ConvergenceError
         Newton did not reach ``tol``; the message names the load and the residual.
 

@@ -180,6 +180,14 @@ def _validate(
             )
         return _Case(Potential(chain, LoadCase("pinned", point=target)))
     if loading == "roller":
+        if chain.tip == "free":
+            # a free tip has no roller to ride on: solving it as a roller chain would be another chain
+            raise InputError(
+                "axial_force",
+                axial_force,
+                "needs a roller tip, but this chain's tip is free (Chain.tip='free'): "
+                "give force=(fx, 0.0) for a dead load on the free tip",
+            )
         fx = as_vector("axial_force", axial_force, 1)  # type: ignore[arg-type]
         return _Case(Potential(chain, load_case(chain, "roller", force=(float(fx[0]), 0.0))))
     if chain.tip != "free" and chain.joint_stiffness[0] == 0.0:
