@@ -336,6 +336,7 @@ SNAPPING = Chain(
 )
 
 
+@pytest.mark.slow  # about 4 s: in the slow run
 def test_followed_curve_snaps_at_folds_like_the_reduced_search() -> None:
     from stiffchain.search import followed_path
 

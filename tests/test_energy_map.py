@@ -115,7 +115,7 @@ def test_dx_phi_map_is_the_front_door_option() -> None:
     assert via.coordinates == "dx-phi" and np.isnan(via.dx)
 
 
-@pytest.mark.parametrize("coords", [(0, 1), (1, 3)])
+@pytest.mark.parametrize("coords", [(0, 1), pytest.param((1, 3), marks=pytest.mark.slow)])
 def test_relaxed_slice_critical_points_are_equilibria(coords: tuple[int, int]) -> None:
     chain = Chain.uniform(5, initial_angles=[0.3, -0.2, 0.25, -0.35, 0.1])
     dx = 0.3
@@ -135,6 +135,7 @@ def test_relaxed_slice_critical_points_are_equilibria(coords: tuple[int, int]) -
     assert np.isfinite(emap.energy).sum() > 20
 
 
+@pytest.mark.slow  # about 3 s: in the slow run
 def test_relaxed_slice_of_four_links_agrees_with_the_ik_map() -> None:
     # with four links nothing is left to relax: the slice is the q1-q2 map on its sheets
     chain = _model("paper-four-link-u")

@@ -94,6 +94,7 @@ def test_reduced_and_multistart_find_the_same_set() -> None:
             assert_allclose(a.force, b.force, rtol=1e-8, atol=1e-10)
 
 
+@pytest.mark.slow  # about 3 s: in the slow run
 def test_five_links_reduced_matches_multistart() -> None:
     chain = Chain.uniform(5, initial_angles=[0.3, -0.2, 0.25, -0.35, 0.1])
     reduced = all_equilibria(chain, dx=0.3)
@@ -164,6 +165,7 @@ def _check_complete_against_multistart(seed: int, trials: int, starts: int) -> i
     return tried
 
 
+@pytest.mark.slow  # about 12 s of CPU: in the slow run, beside its 4 x 40 trials below
 def test_reduced_is_complete_on_random_chains() -> None:
     assert _check_complete_against_multistart(seed=21, trials=6, starts=300) >= 4
 

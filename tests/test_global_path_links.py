@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import stiffchain as sc
-from stiffchain.cli.curve import GLOBAL_MAX_LINKS
+from stiffchain.search.paths import GLOBAL_MAX_LINKS
 
 
 def check_straight_start(n: int, points: int) -> None:
@@ -22,6 +22,7 @@ def check_straight_start(n: int, points: int) -> None:
         assert chain.strain_energy(p.joint_angles) <= min(found.energies) * (1 + 1e-9)
 
 
+@pytest.mark.slow  # about 4.5 s: in the slow run
 def test_straight_start_leaves_on_the_minimum_without_a_false_jump() -> None:
     check_straight_start(6, 3)
 

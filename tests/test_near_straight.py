@@ -39,10 +39,16 @@ def _cases(seed: int, count: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarr
     return cases
 
 
-# three cases in the default run (one with a single bent joint), all six in the slow run
+# one case in the default run, all six in the slow run
+DEFAULT_CASES = 1
+
+
 @pytest.mark.parametrize(
     "lengths,k,pattern,ck,cl",
-    [case if i < 3 else pytest.param(*case, marks=pytest.mark.slow) for i, case in enumerate(_cases(11, 6))],
+    [
+        case if i < DEFAULT_CASES else pytest.param(*case, marks=pytest.mark.slow)
+        for i, case in enumerate(_cases(11, 6))
+    ],
 )
 def test_imperfect_path_tends_to_the_perfect_branch(
     lengths: np.ndarray, k: np.ndarray, pattern: np.ndarray, ck: float, cl: float

@@ -373,10 +373,10 @@ def test_the_reported_chains_follow_their_own_path(steps: int | None) -> None:
     assert stats["points"] == 4 * len(chains)
 
 
-@pytest.mark.parametrize("count", [60, pytest.param(500, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("count", [30, pytest.param(500, marks=pytest.mark.slow)])
 def test_random_bent_chains_follow_their_own_path(count: int) -> None:
     """``count`` chains, 4 points each, few steps (long predictor steps are the hard case); the
-    default run takes the first 60 of the slow run's 500, and at least 95 % of the points of
+    default run takes the first 30 of the slow run's 500, and at least 95 % of the points of
     either must be compared (1900 of 500 x 4)."""
     stats = compare(random_chains(count, seed=20261215), steps=8)
     assert stats["points"] > 0.95 * FRACTIONS.size * count

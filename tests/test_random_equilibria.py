@@ -130,6 +130,7 @@ def check_held_tips(seed: int, count: int, compare_up_to: int) -> None:
     assert listed > count // 4
 
 
+@pytest.mark.slow  # about 5 s: in the slow run
 def test_random_held_tips_find_a_stable_equilibrium() -> None:
     """Issue 7.6: about one random reachable tip in ten raised ConvergenceError (the tip
     moved on a straight line through the hole around the base, or across a fold).  Each
@@ -178,6 +179,7 @@ def test_guess_on_an_unstable_dead_load_state_is_flagged() -> None:
     assert eq.index >= 1 and eq.status == 1 and "unstable" in eq.message
 
 
+@pytest.mark.slow  # about 4 s: in the slow run
 def test_passive_joints_at_tiny_loads_converge() -> None:
     """Per-joint residuals: a passive joint is measured against |F| R alone, so its torque
     must carry only its own rounding, also when the load is tiny."""

@@ -161,7 +161,9 @@ def _rows(path: Path) -> list[dict[str, str]]:
 
 
 # the tests that read the one full report share a pytest-xdist group: they run in one worker,
-# so the report is built once (each worker builds its own copy of a module fixture)
+# so the report is built once (each worker builds its own copy of a module fixture); the report
+# takes about 20 s of CPU, so they are in the slow run (CI also runs `stiffchain reproduce`
+# itself, and tests/test_report_figures runs every kind of step in the default run)
 FULL_REPORT = pytest.mark.xdist_group("full_report")
 
 
@@ -173,6 +175,7 @@ def full_report(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object,
     return out, result, lines
 
 
+@pytest.mark.slow
 @FULL_REPORT
 def test_reproduce_everything(full_report: tuple[Path, object, list[str]]) -> None:
     out, result, lines = full_report
@@ -193,6 +196,7 @@ def test_reproduce_everything(full_report: tuple[Path, object, list[str]]) -> No
     assert result.seconds < 120  # type: ignore[attr-defined]
 
 
+@pytest.mark.slow
 @FULL_REPORT
 def test_report_numbers_equal_the_api(full_report: tuple[Path, object, list[str]]) -> None:
     out, _, _ = full_report
@@ -384,6 +388,7 @@ def test_fig7_figure_draws_four_named_curves(tmp_path: Path) -> None:
     assert not ax.texts  # names in the legend, none written over the curves
 
 
+@pytest.mark.slow
 @FULL_REPORT
 def test_report_gives_the_paper_shape_names(full_report: tuple[Path, object, list[str]]) -> None:
     out, _, _ = full_report

@@ -235,6 +235,7 @@ def test_curve_table_header_says_what_it_reports(capsys: pytest.CaptureFixture[s
     assert kt > 0 and abs((-(fx[1] - fx[0]) / 0.01) - kt) < 1e-3
 
 
+@pytest.mark.slow  # about 4 s: in the slow run
 def test_plot_frame_keeps_curves_that_do_not_lock_up() -> None:
     """Without a force at an event (lateral force, a bent chain) a smooth curve is never clipped."""
     chain = Chain.uniform(4, length=1.0, stiffness=1.0)

@@ -136,7 +136,7 @@ def test_solve_equilibrium_is_scale_invariant(ck: float, cl: float) -> None:
     same_equilibrium(a, b, ck, cl, rtol=1e-6)
 
 
-@pytest.mark.parametrize("ck,cl", quick(SOME_PAIRS, 3))
+@pytest.mark.parametrize("ck,cl", quick(SOME_PAIRS, 1))
 def test_all_equilibria_is_scale_invariant(ck: float, cl: float) -> None:
     chain = bent_chain(5, 3)
     big = scaled(chain, ck, cl)
@@ -162,7 +162,7 @@ def same_branch(a: sc.Branch, b: sc.Branch, ck: float, cl: float) -> None:
         assert np.isclose(eb.fx * cl / ck, ea.fx, rtol=1e-4)
 
 
-@pytest.mark.parametrize("ck,cl", quick(SOME_PAIRS, 1))  # one corner: each pair takes seconds
+@pytest.mark.parametrize("ck,cl", quick(SOME_PAIRS, 0))  # each pair takes seconds: the slow run
 def test_global_and_followed_paths_are_scale_invariant(ck: float, cl: float) -> None:
     from stiffchain.model.files import load_model
 

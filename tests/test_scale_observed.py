@@ -100,6 +100,7 @@ def test_straight_start_is_unloaded_and_infinitely_stiff(path: object) -> None:
     assert math.isclose(-event.fx, 0.9240275913 * 500 / 0.3, rel_tol=1e-9)
 
 
+@pytest.mark.slow  # about 2.5 s: in the slow run
 def test_hysteresis_of_a_reversible_cycle_is_not_negative() -> None:
     """No jumps: the work over the cycle is zero, never negative (straight chains gave
     -0.02 .. -0.5: the loading curve left the straight start from zero force, not the
