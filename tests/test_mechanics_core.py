@@ -273,3 +273,34 @@ def test_newton_counts_every_correction() -> None:
     assert again.converged and np.array_equal(again.theta, out.theta)
     short = newton(KKTSystem(pot), start, np.zeros(2), NewtonOptions(max_iter=out.iterations - 1))
     assert not short.converged and short.iterations == out.iterations - 1
+
+
+def test_one_vanishing_tip_row_rule() -> None:
+    # R2 F3: the stability test, the tip stiffness and the roller stiffness drop the same rows
+    import ast
+    from pathlib import Path
+
+    from stiffchain.mechanics.loading import NEGLIGIBLE_ROW, active_rows, live_rows
+    from stiffchain.mechanics.stiffness import tangent_stiffness, tip_stiffness
+
+    chain = Chain.uniform(3, stiffness=1.0, base_stiffness=0.0)
+    pot = Potential(chain, LoadCase("pinned", point=(3.0, 0.0)))
+    straight = np.zeros(3)
+    rows = pot.constraint_rows(straight)
+    assert live_rows(rows, 1.0) == [1]  # x does not move to first order, y does
+    assert active_rows(rows, 1.0).shape == (1, 3)
+    assert np.isinf(tip_stiffness(pot, straight, np.zeros(2)).matrix[0, 0])
+    assert np.isinf(tangent_stiffness(chain, straight, np.zeros(2)))
+    # a row just above the threshold counts; held-joint rows past tip_rows always do
+    tiny = np.array([[2.0 * NEGLIGIBLE_ROW, 0.0], [0.0, 0.0]])
+    assert live_rows(tiny, 1.0) == [0] and live_rows(tiny, 1.0, tip_rows=1) == [0, 1]
+    # the threshold is defined once in the package
+    src = Path(__file__).resolve().parents[1] / "src" / "stiffchain"
+    defined = [
+        path.name
+        for path in src.rglob("*.py")
+        for node in ast.walk(ast.parse(path.read_text()))
+        if isinstance(node, ast.Assign)
+        and any(isinstance(t, ast.Name) and t.id == "NEGLIGIBLE_ROW" for t in node.targets)
+    ]
+    assert defined == ["loading.py"]

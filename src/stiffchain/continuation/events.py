@@ -26,7 +26,7 @@ from scipy.optimize import brentq, minimize_scalar
 from stiffchain.continuation.tracer import Node, Tracer
 from stiffchain.errors import ConvergenceError
 from stiffchain.linalg.bordered import reduced_eigenvalue
-from stiffchain.mechanics.stability import active_rows
+from stiffchain.mechanics.loading import active_rows
 from stiffchain.results import Equilibrium, Event, EventKind, Status
 
 __all__ = ["NOT_REFINED", "quasi_buckling_events", "record_events"]

@@ -50,9 +50,9 @@ from scipy.linalg import eigh_tridiagonal
 from stiffchain.errors import ConvergenceError, InputError
 from stiffchain.linalg.bordered import project_null
 from stiffchain.mechanics.landing import LandingOptions, land
-from stiffchain.mechanics.loading import LoadCase, Potential, load_case
+from stiffchain.mechanics.loading import LoadCase, Potential, active_rows, load_case
 from stiffchain.mechanics.newton import KKTSystem, NewtonOptions, newton
-from stiffchain.mechanics.stability import active_rows, classify, stability
+from stiffchain.mechanics.stability import classify, stability
 from stiffchain.model.chain import Chain, as_vector
 from stiffchain.model.kinematics import (
     absolute_angles,

@@ -36,13 +36,16 @@ from stiffchain.model.chain import Chain, as_vector
 from stiffchain.model.kinematics import relative_angles, tip_jacobian_theta, tip_position, unloaded_tip
 
 __all__ = [
+    "NEGLIGIBLE_ROW",
     "TIP_CONDITIONS",
     "LinearConstraints",
     "LoadCase",
     "Potential",
     "TipCondition",
+    "active_rows",
     "constraint_rows",
     "lagrangian_hessian",
+    "live_rows",
     "load_case",
 ]
 
@@ -50,6 +53,7 @@ FloatArray = NDArray[np.float64]
 TipCondition = Literal["free", "roller", "pinned"]
 TIP_CONDITIONS: tuple[str, ...] = ("free", "roller", "pinned")
 LegacyLoading = Literal["position", "roller", "free"]
+NEGLIGIBLE_ROW = 1e-13  # a tip row below this times the longest link vanishes (a straight chain along it)
 
 
 def _frozen(values: ArrayLike, name: str, size: int | None = None) -> FloatArray:
@@ -384,3 +388,24 @@ def constraint_rows(chain: Chain, theta: FloatArray, loading: LegacyLoading) -> 
     if loading not in _LEGACY_TIPS:
         raise InputError("loading", loading, "must be one of position, roller, free")
     return Potential(chain, LoadCase(_LEGACY_TIPS[loading])).constraint_rows(theta)
+
+
+def live_rows(b: FloatArray, length: float, tip_rows: int | None = None) -> list[int]:
+    """Indices of the constraint rows that constrain to first order: the one vanishing-row rule.
+
+    The first ``tip_rows`` rows (default all) are tip rows in length units; one whose
+    largest entry is at most :data:`NEGLIGIBLE_ROW` times ``length`` (the longest link)
+    vanishes: a chain straight along that direction cannot move its tip there to first
+    order, so the row neither constrains the stability test nor has a finite stiffness.
+    Rows past ``tip_rows`` (held joints) always count.
+    """
+    count = b.shape[0] if tip_rows is None else tip_rows
+    return [
+        i for i in range(b.shape[0]) if i >= count or float(np.max(np.abs(b[i]))) > NEGLIGIBLE_ROW * length
+    ]
+
+
+def active_rows(b: FloatArray, length: float, tip_rows: int | None = None) -> FloatArray:
+    """The rows of ``b`` that :func:`live_rows` keeps (``b`` itself when none vanishes)."""
+    keep = live_rows(b, length, tip_rows)
+    return b if len(keep) == b.shape[0] else b[keep]

@@ -22,7 +22,7 @@ The **smallest reduced eigenvalue** is found by interlacing plus a secular equat
 from a nearby eigenvector (a path's previous point).
 
 A straight chain held at a point does not move its tip along its axis to first order: the
-tip rows that vanish (largest entry below ``NEGLIGIBLE_ROW`` times the longest link) are
+tip rows that vanish (:func:`stiffchain.mechanics.loading.live_rows`, the one rule) are
 left out of the constraint set on which the energy is tested.
 """
 
@@ -42,16 +42,20 @@ from stiffchain.linalg.bordered import (
     reduced_eigenvalue,
     tridiagonal_eigenvalues,
 )
-from stiffchain.mechanics.loading import LegacyLoading, Potential, constraint_rows, lagrangian_hessian
+from stiffchain.mechanics.loading import (
+    LegacyLoading,
+    Potential,
+    active_rows,
+    constraint_rows,
+    lagrangian_hessian,
+)
 from stiffchain.mechanics.stiffness import tangent_stiffness
 from stiffchain.model.chain import Chain
 
 __all__ = [
-    "NEGLIGIBLE_ROW",
     "NEUTRAL",
     "Stability",
     "StabilityReport",
-    "active_rows",
     "bordered_solve",
     "classify",
     "classify_matrix",
@@ -67,7 +71,6 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 NEUTRAL = 1e-11  # reduced eigenvalues above -NEUTRAL * matrix_scale(H) are neutral, not unstable
-NEGLIGIBLE_ROW = 1e-13  # a tip row below this times the longest link does not constrain (straight chain)
 VERIFY_RELATIVE = 2e-9  # margin (relative to mu) above which a verified smallest eigenvalue proves index 0
 VERIFY_SCALE = 2e-10  # the same margin relative to the Hessian's scale
 INVERSE_SHIFT = 1e-6  # inverse iteration starts a shift this far (relative) below the eigenvalue
@@ -98,19 +101,6 @@ class Stability:
     @property
     def stable(self) -> bool:
         return self.index == 0
-
-
-def active_rows(b: FloatArray, length: float, tip_rows: int | None = None) -> FloatArray:
-    """The constraint rows that constrain to first order: vanishing tip rows are dropped.
-
-    ``tip_rows`` (default all) are the rows in length units; a tip row whose largest entry
-    is at most :data:`NEGLIGIBLE_ROW` times ``length`` (the longest link) is left out.
-    """
-    count = b.shape[0] if tip_rows is None else tip_rows
-    keep = [
-        i for i in range(b.shape[0]) if i >= count or float(np.max(np.abs(b[i]))) > NEGLIGIBLE_ROW * length
-    ]
-    return b if len(keep) == b.shape[0] else b[keep]
 
 
 def classify_matrix(

@@ -16,9 +16,9 @@ regular: at a bifurcation ``K`` is singular and ``C`` does not exist (reported a
 With no load it is the classical ``(J K^{-1} J^T)^{-1}`` (in relative angles).  The roller's
 tangent stiffness ``d f_x / d x`` at fixed ``y`` is ``K[0, 0]``.
 
-A tip row of ``J`` that vanishes (a chain straight along that direction cannot move its
-tip there to first order) has infinite stiffness: its row and column are left out of the
-solve, the diagonal entry is ``inf``.
+A tip row of ``J`` that vanishes (:func:`~stiffchain.mechanics.loading.live_rows`: a chain
+straight along that direction cannot move its tip there to first order) has infinite
+stiffness: its row and column are left out of the solve, the diagonal entry is ``inf``.
 """
 
 from __future__ import annotations
@@ -30,14 +30,13 @@ from numpy.typing import NDArray
 
 from stiffchain.errors import ConvergenceError
 from stiffchain.linalg.bordered import bordered_solve
-from stiffchain.mechanics.loading import Potential, lagrangian_hessian
+from stiffchain.mechanics.loading import Potential, lagrangian_hessian, live_rows
 from stiffchain.model.chain import Chain
 from stiffchain.model.kinematics import tip_jacobian_theta
 
 __all__ = ["COMPLIANCE_RCOND", "TipStiffness", "stiffness_matrix", "tangent_stiffness", "tip_stiffness"]
 
 FloatArray = NDArray[np.float64]
-NEGLIGIBLE_ROW = 1e-13  # a tip row below this times the longest link is taken as rigid (infinite stiffness)
 COMPLIANCE_RCOND = 1e-12  # a stiffness matrix with a smaller reciprocal condition number has no compliance
 
 
@@ -122,7 +121,7 @@ def tip_stiffness(
     rows = _tip_rows(chain, theta, orientation)
     size = rows.shape[0]
     length = float(np.max(chain.link_lengths))
-    live = [i for i in range(size) if i >= 2 or float(np.max(np.abs(rows[i]))) > NEGLIGIBLE_ROW * length]
+    live = live_rows(rows, length, tip_rows=2)
     out = np.zeros((size, size))
     for i in set(range(size)) - set(live):
         out[i, i] = np.inf
@@ -147,7 +146,7 @@ def tangent_stiffness(chain: Chain, theta: FloatArray, force: FloatArray) -> flo
     lengths = chain.link_lengths
     d, e = lagrangian_hessian(chain, theta, force)
     jac = tip_jacobian_theta(lengths, theta)
-    if float(np.max(np.abs(jac[0]))) <= NEGLIGIBLE_ROW * float(np.max(lengths)):
+    if not live_rows(jac[:1], float(np.max(lengths))):
         return float("inf")
     try:
         column = stiffness_matrix(d, e, jac, columns=0)

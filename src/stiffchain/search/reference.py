@@ -34,7 +34,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stiffchain.mechanics import NewtonOptions
-from stiffchain.mechanics.stability import NEGLIGIBLE_ROW, NEUTRAL
+from stiffchain.mechanics.loading import NEGLIGIBLE_ROW
+from stiffchain.mechanics.stability import NEUTRAL
 from stiffchain.model.chain import Chain
 from stiffchain.model.kinematics import absolute_angles, tip_jacobian, tip_jacobian_theta, tip_position
 
