@@ -304,3 +304,33 @@ def test_one_vanishing_tip_row_rule() -> None:
         and any(isinstance(t, ast.Name) and t.id == "NEGLIGIBLE_ROW" for t in node.targets)
     ]
     assert defined == ["loading.py"]
+
+
+def test_every_equilibrium_reports_the_core_residual_norm(monkeypatch: pytest.MonkeyPatch) -> None:
+    # R3 F2: path points, the paper's closed forms and the engine all report Potential.residual_norm
+    from stiffchain.continuation import curve
+    from stiffchain.mechanics.loading import residual_at
+    from stiffchain.model.files import load_model
+    from stiffchain.paper.report import two_link_branch
+
+    seen: list[float] = []
+    norm = Potential.residual_norm
+
+    def spy(self: Potential, theta: NDArray[np.float64], nu: NDArray[np.float64]) -> float:
+        seen.append(norm(self, theta, nu))
+        return seen[-1]
+
+    monkeypatch.setattr(Potential, "residual_norm", spy)
+    chain = load_model("paper-four-link-z").chain
+    points = list(curve(chain, dx_max=0.4, points=5).points)
+    points += list(two_link_branch(0.3, [0.1, 0.5, 1.0]).points)
+    points.append(solve_equilibrium(chain, axial_force=-0.3))
+    assert sum(p.residual > 0 for p in points) >= 5
+    for p in points:
+        assert p.residual in seen
+        # the same state (up to the rounding of q -> theta) gets the same size of residual
+        assert residual_at(p.chain, absolute_angles(p.joint_angles), p.force) < 1e-15
+    # off equilibrium, residual_at is the norm with the tip held where it is
+    off = np.array([0.1, -0.2, 0.3, 0.0])
+    held = Potential(chain, LoadCase("pinned", point=Potential(chain, LoadCase("free")).tip(off)))
+    assert residual_at(chain, off, (-0.5, 0.0)) == norm(held, off, np.array([0.5, 0.0])) > 1e-3

@@ -28,7 +28,7 @@ from stiffchain.mechanics.problem import CorrectorSystem, RollerProblem
 from stiffchain.mechanics.stability import classify
 from stiffchain.mechanics.stiffness import tangent_stiffness
 from stiffchain.model.chain import Chain
-from stiffchain.model.kinematics import relative_angles, unloaded_tip
+from stiffchain.model.kinematics import relative_angles, tip_position, unloaded_tip
 from stiffchain.results import Equilibrium, Event
 
 __all__ = ["Control", "Node", "TraceOptions", "Tracer", "make_tracer"]
@@ -219,7 +219,7 @@ class Tracer:
         chain, theta = self.problem.chain, u[:-1]
         y_line = self.problem.y_line
         if (loading or self.loading) == "position":
-            tip = (float(np.dot(chain.link_lengths, np.cos(theta))), y_line)
+            tip = (float(tip_position(chain.link_lengths, relative_angles(theta))[0]), y_line)
             return Potential(chain, LoadCase("pinned", point=tip)), -self.problem.force(u, lam)
         case = LoadCase("roller", force=(lam, 0.0), point=(self.x0, y_line))
         return Potential(chain, case), np.array([u[-1]])
@@ -300,41 +300,32 @@ class Tracer:
         chain = prob.chain
         theta = u[:-1]
         force = prob.force(u, lam)
+        # the residual reported is the core's one norm of the point's potential (the
+        # corrector converges on RollerProblem.residual_norm, which is not reported)
+        potential, nu = self.potential(u, lam)
+        q = relative_angles(theta)
+        tip = potential.tip(theta)
+        residual = potential.residual_norm(theta, nu)
         if light:
-            q = relative_angles(theta)
-            tip = np.array(
-                [
-                    float(np.dot(chain.link_lengths, np.cos(theta))),
-                    float(np.dot(chain.link_lengths, np.sin(theta))),
-                ]
-            )
             return Equilibrium(
                 chain=chain,
                 joint_angles=q,
                 tip=tip,
                 force=force,
                 loading=self.loading,
-                residual=prob.residual_norm(u, lam),
+                residual=residual,
                 index=-1,
             )
-        potential, nu = self.potential(u, lam)
         rep = classify(potential, theta, nu, guess=guess)
         kt = tangent_stiffness(chain, theta, force)
         self.last_vector = rep.eigenvector
-        q = relative_angles(theta)
-        tip = np.array(
-            [
-                float(np.dot(chain.link_lengths, np.cos(theta))),
-                float(np.dot(chain.link_lengths, np.sin(theta))),
-            ]
-        )
         return Equilibrium(
             chain=chain,
             joint_angles=q,
             tip=tip,
             force=force,
             loading=self.loading,
-            residual=prob.residual_norm(u, lam),
+            residual=residual,
             index=rep.index,
             min_eigenvalue=rep.min_eigenvalue,
             tangent_stiffness=kt,

@@ -47,6 +47,7 @@ __all__ = [
     "lagrangian_hessian",
     "live_rows",
     "load_case",
+    "residual_at",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -409,3 +410,22 @@ def active_rows(b: FloatArray, length: float, tip_rows: int | None = None) -> Fl
     """The rows of ``b`` that :func:`live_rows` keeps (``b`` itself when none vanishes)."""
     keep = live_rows(b, length, tip_rows)
     return b if len(keep) == b.shape[0] else b[keep]
+
+
+def residual_at(chain: Chain, theta: FloatArray, force: ArrayLike) -> float:
+    """:meth:`Potential.residual_norm` of a state given by its link angles and total tip force.
+
+    The tip is taken as held where it is, the force as its reaction: the torque part is
+    then that of every tip condition with this total force (the tip gaps are zero), so a
+    state gets the same residual whichever solver or closed form produced it.
+
+    >>> from stiffchain.model.chain import Chain
+    >>> residual_at(Chain.uniform(2), np.zeros(2), (-1.0, 0.0))
+    0.0
+    """
+    theta = np.asarray(theta, dtype=np.float64)
+    total = as_vector("force", force, 2)
+    held = Potential(
+        chain, LoadCase("pinned", point=tip_position(chain.link_lengths, relative_angles(theta)))
+    )
+    return held.residual_norm(theta, -total)

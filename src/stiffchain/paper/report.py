@@ -38,9 +38,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from stiffchain.errors import InputError
+from stiffchain.mechanics.loading import residual_at
 from stiffchain.mechanics.stability import stability
 from stiffchain.model.chain import Chain
-from stiffchain.model.kinematics import inverse_kinematics, tip_jacobian, tip_position, wrap_angle
+from stiffchain.model.kinematics import absolute_angles, inverse_kinematics, tip_position, wrap_angle
 from stiffchain.output import write_file
 from stiffchain.results import Branch, Equilibrium, Loading
 
@@ -259,9 +260,6 @@ def classified(chain: Chain, q: FloatArray, force: FloatArray, loading: Loading)
 
 
 def _equilibrium(chain: Chain, q: FloatArray, force: FloatArray, loading: Loading) -> Equilibrium:
-    grad = chain.joint_stiffness * (q - chain.initial_angles)
-    residual = grad - tip_jacobian(chain.link_lengths, q).T @ force
-    scale = max(float(np.max(np.abs(grad))), float(np.max(chain.joint_stiffness)) * 1e-3, 1e-300)
     index, smallest = classified(chain, q, force, loading)
     return Equilibrium(
         chain=chain,
@@ -269,7 +267,7 @@ def _equilibrium(chain: Chain, q: FloatArray, force: FloatArray, loading: Loadin
         tip=tip_position(chain.link_lengths, q),
         force=force,
         loading=loading,
-        residual=float(np.max(np.abs(residual)) / scale),
+        residual=residual_at(chain, absolute_angles(q), force),  # the core's one norm
         index=index,
         min_eigenvalue=smallest,
     )
