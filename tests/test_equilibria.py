@@ -125,6 +125,22 @@ def test_reduced_finds_a_pair_born_between_grid_nodes() -> None:
         assert min(joint_distance(FOLD_PAIR, e.joint_angles, f.joint_angles) for f in found.equilibria) < 1e-6
 
 
+def test_reduced_finds_a_branch_that_crosses_the_domain_edge_between_grid_nodes() -> None:
+    """An inner branch wound past half a turn of joint 2 between two outer nodes: the nodes
+    keep their count, but the nearest-point match is not mutual (found by the class test)."""
+    chain = Chain(
+        [0.292570067893756, 0.2275677036940167, 0.2261505619107343, 0.43616627768253124],
+        [573.9056930869613, 1322.2612210860786, 952.9486274283297, 1473.7015732323478],
+        [-0.20633682726846217, -0.1482271857494325, -0.05366616628132267, -0.43358316619960324],
+        "roller",
+    )
+    dx, dy = 0.502914438707057, 0.058258785284524404
+    found = all_equilibria(chain, dx=dx, dy=dy)
+    e = equilibrium_near(chain, [-1.149, -2.977, -2.617, -0.358], dx=dx, dy=dy)
+    assert e.index == 1 and len(found) == 10
+    assert min(joint_distance(chain, e.joint_angles, f.joint_angles) for f in found.equilibria) < 1e-6
+
+
 def _random_case(rng: np.random.Generator, trial: int) -> tuple[Chain, float, float] | None:
     """A random 3- or 4-link roller chain (straight or bent, SI or unit scale, a passive base
     every fifth) and a reachable tip displacement (lateral every fourth but one), or None."""

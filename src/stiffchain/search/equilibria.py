@@ -33,7 +33,9 @@ Methods of :func:`all_equilibria`:
     cells of that grid where the outer reduced gradient changes sign, and cells cut by
     the edge of the feasible set or of the search domain or where the number of inner
     stationary points changes (a pair born at a fold of the inner-stationary set between
-    two nodes: no sign test is possible for them), seed the Newton
+    two nodes) or where a point's nearest match at the neighbouring node is missing or not
+    mutual (a branch crossing the domain's edge, two branches swapping): no sign test is
+    possible there, so they seed the Newton
     polish, together with the deterministic starts of ``"multistart"`` (they catch a
     minimum in a valley narrower than the grid).  ``n = 2`` is the inverse kinematics
     alone.  Complete up to the resolution (``samples``, ``outer``).
@@ -482,13 +484,20 @@ def _reduced_seeds(chain: Chain, target: FloatArray, samples: int, outer: int) -
                         seeds.append(q + turn)
                 if min(off) < 0 or not any(off):
                     continue
-                best, best_d = None, np.inf
+                best, best_d, partner = None, np.inf, q
                 for q2, g2 in nodes[corner]:
                     dist = joint_distance(chain, q, q2)
                     if dist < best_d:
-                        best, best_d = g2, dist
+                        best, best_d, partner = g2, dist, q2
                 if best is not None and best_d < NEIGHBOUR_CELLS * step + NEIGHBOUR_SLACK:
                     grads.append(best)
+                    # and so is a cell where the match is not mutual (the partner's nearest point
+                    # back at this node is another one): an inner branch crossed the edge of the
+                    # search domain, or two branches swapped, between the nodes
+                    back = min(nodes[idx], key=lambda item: joint_distance(chain, partner, item[0]))[0]
+                    edge = edge or back is not q
+                else:
+                    edge = True  # no match at all: the branch ends between the nodes
             gs = np.array(grads)
             if edge or not np.all(np.isfinite(gs)):  # no sign test across the edge: seed it
                 seeds.append(q)
