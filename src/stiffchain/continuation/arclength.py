@@ -33,6 +33,7 @@ __all__ = [
     "check_steps",
     "check_targets",
     "completed",
+    "default_max_steps",
     "make_branch",
     "trace_path",
     "with_unrefined",
@@ -47,6 +48,15 @@ START_POLISH_MOVE = 1e-6  # a given start polished by more than this (rad) is an
 START_RESIDUAL = 1e-8  # a given start with a larger residual is no equilibrium on the roller line
 COMPLETED = "completed"  # the message of a path traced to its end
 UNREFINED_NOTE = "event(s) not refined"  # what a message says of events that could not be refined
+STEP_ALLOWANCE = (
+    20  # a trace may take this many accepted steps per planned step (steps shrink near events) ...
+)
+STEP_RESERVE = 200  # ... plus this many, before it gives up
+
+
+def default_max_steps(steps: int) -> int:
+    """The accepted steps a trace of ``steps`` planned steps may take at most before it gives up."""
+    return STEP_ALLOWANCE * steps + STEP_RESERVE
 
 
 def advance(
@@ -322,7 +332,7 @@ def trace_path(
     start : Equilibrium, optional
         An equilibrium on the roller line to start from (default: the unloaded chain).
     max_steps : int, optional
-        Give up after this many accepted steps (default ``20 * steps + 200``).
+        Give up after this many accepted steps (default :func:`default_max_steps`).
     options : TraceOptions, optional
         The step control (default ``TraceOptions()``).
 
@@ -346,7 +356,7 @@ def trace_path(
         raise InputError("chain", chain, "must be a stiffchain.Chain")
     tr = make_tracer(chain, control, options)
     steps = check_steps(steps)
-    max_steps = 20 * steps + 200 if max_steps is None else check_steps(max_steps, "max_steps")
+    max_steps = default_max_steps(steps) if max_steps is None else check_steps(max_steps, "max_steps")
     if control == "dx":
         if dx_max is None:
             raise InputError("dx_max", None, "control='dx' needs dx_max")

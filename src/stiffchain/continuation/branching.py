@@ -16,7 +16,14 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stiffchain.continuation.arclength import advance, check_steps, check_targets, make_branch, trace_path
+from stiffchain.continuation.arclength import (
+    advance,
+    check_steps,
+    check_targets,
+    default_max_steps,
+    make_branch,
+    trace_path,
+)
 from stiffchain.continuation.tracer import Node, TraceOptions, Tracer, make_tracer
 from stiffchain.critical.modes import BucklingMode, buckling
 from stiffchain.errors import InputError
@@ -109,7 +116,7 @@ def buckled_branches(
         raise InputError("dx_max", dx_max, "a buckled branch shortens the chain: dx_max must be positive")
     check_shortening(chain, end, "dx_max")
     steps = check_steps(steps)
-    max_steps = 20 * steps + 200 if max_steps is None else check_steps(max_steps, "max_steps")
+    max_steps = default_max_steps(steps) if max_steps is None else check_steps(max_steps, "max_steps")
     goal = check_targets(targets)
     if not signs or any(s not in (1, -1) for s in signs):
         raise InputError("signs", signs, "must be a non-empty selection of 1 and -1")
@@ -237,7 +244,7 @@ def bifurcation_branches(
         return buckled_branches(chain, dx_max=dx_max, steps=steps, max_steps=max_steps, options=options)
     end = as_scalar("dx_max", dx_max)
     steps = check_steps(steps)
-    max_steps = 20 * steps + 200 if max_steps is None else check_steps(max_steps, "max_steps")
+    max_steps = default_max_steps(steps) if max_steps is None else check_steps(max_steps, "max_steps")
     main = trace_path(chain, control="dx", dx_max=end, steps=steps, max_steps=max_steps, options=options)
     followed = Branch(
         points=main.points,

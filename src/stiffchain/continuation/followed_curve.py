@@ -21,6 +21,7 @@ from stiffchain.continuation.arclength import (
     check_not_tilted,
     check_steps,
     completed,
+    default_max_steps,
     trace_path,
     with_unrefined,
 )
@@ -210,7 +211,7 @@ def _follow(
     the points on the targets, the events, and a note when the path had to stop."""
     direction = 1.0 if end > 0 else -1.0
     unit = chain.total_length  # tolerances on dx are relative to it
-    max_steps = 20 * steps + 200
+    max_steps = default_max_steps(steps)
     branch = (
         first
         if first is not None
