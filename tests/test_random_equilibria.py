@@ -144,6 +144,7 @@ def test_random_held_tips_campaign() -> None:
     check_held_tips(11, 1000, 4)
 
 
+@pytest.mark.slow  # about 2 s of CPU: in the slow run
 def test_cantilever_past_buckling_is_buckled_not_straight() -> None:
     """F5/D4: a free tip above its buckling load came back straight (index 1), at status 0
     from a small guess; the advice pointed at tools that refuse free tips."""

@@ -40,7 +40,7 @@ def refused(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
     ("k", "length"),
     [
         (1.0, 1.0),
-        (1e-6, 1e6),
+        pytest.param(1e-6, 1e6, marks=pytest.mark.slow),
         pytest.param(500.0, 0.3, marks=pytest.mark.slow),
         pytest.param(1e6, 1e-6, marks=pytest.mark.slow),
     ],
@@ -63,6 +63,7 @@ def test_plot_force_axis_ends_near_the_critical_forces(k: float, length: float) 
     assert not any(t.startswith(("U±", "ZU±")) and "leaves" in t for t in labels)
 
 
+@pytest.mark.slow  # about 2-3 s of CPU: in the slow run
 def test_plot_force_axis_holds_data_that_fit() -> None:
     """A short curve stays whole: no clipping and no note when the data lie inside the frame."""
     rng = np.random.default_rng(7)
