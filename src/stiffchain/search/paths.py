@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from stiffchain.critical.modes import critical_force
 from stiffchain.errors import ConvergenceError, InputError
 from stiffchain.linalg.bordered import bordered_solve
-from stiffchain.mechanics import LandingOptions, NewtonOptions, classify, land
+from stiffchain.mechanics import LandingOptions, NewtonOptions, land_from
 from stiffchain.model.chain import Chain, as_scalar, as_vector
 from stiffchain.model.kinematics import (
     absolute_angles,
@@ -36,8 +36,6 @@ from stiffchain.model.kinematics import (
 from stiffchain.model.reach import pinned_base_shortening
 from stiffchain.results import Branch, Equilibrium, Event, Outcome, Status
 from stiffchain.search.equilibria import (
-    ANGLE_DIGITS,
-    ENERGY_DIGITS,
     SAME_TOL,
     Method,
     all_equilibria,
@@ -98,14 +96,22 @@ GLOBAL_MAX_LINKS = 20
 about a second a point at this size and is less likely to find it on longer chains)."""
 
 
+LISTED_SHORTENINGS = 6
+"""An uncertain path's message lists up to this many shortenings, else their count and range."""
+
+
 def _uncertain(status: Status, message: str, where: Sequence[float]) -> tuple[Status, str]:
     """``status`` and ``message`` of a path, made ``UNCERTAIN`` if a state was picked from an
     equilibrium set that may be incomplete (at the shortenings ``where``)."""
     if not where:
         return status, message
-    listed = ", ".join(f"{d:.6g}" for d in sorted(set(where)))
+    at = sorted(set(where))
+    if len(at) > LISTED_SHORTENINGS:
+        listed = f"{len(at)} shortenings, dx = {at[0]:.6g} to {at[-1]:.6g}"
+    else:
+        listed = "dx = " + ", ".join(f"{d:.6g}" for d in at)
     return max(status, Status.UNCERTAIN), (
-        f"{message}; uncertain: the equilibrium search may be incomplete (multistart) at dx = {listed}"
+        f"{message}; uncertain: the equilibrium search may be incomplete (multistart) at {listed}"
     )
 
 
@@ -451,41 +457,23 @@ def _shape_event(chain: Chain, a: Equilibrium, b: Equilibrium, dy: float) -> Eve
 
 
 def _descend(chain: Chain, start: Equilibrium, dx: float, dy: float) -> Equilibrium | None:
-    """Stable equilibrium the core's landing algorithm reaches from a point past a fold.
+    """Stable equilibrium the core's landing entry reaches from a point past a fold.
 
-    ``start`` pushed both ways along its critical direction (the eigenvector of its
-    smallest reduced eigenvalue) by the landing's ``offset``, each side landed separately
-    at the tip ``(dx, dy)``; of the stable ends the lowest, mirror images (equal energies
-    past a pitchfork) in a fixed order of their joint angles.
+    :func:`stiffchain.mechanics.landing.land_from`: ``start``'s critical direction (held
+    where it is), both sides landed at the tip ``(dx, dy)``, one pick
+    (:func:`~stiffchain.mechanics.landing.landing_order`); None when the state reached is
+    outside the search domain.
     """
     target = held_tip(chain, dx, dy)
     theta = absolute_angles(start.joint_angles)
     nu = -np.asarray(start.force, dtype=float)
-    vector = classify(held_potential(chain, start.tip), theta, nu).eigenvector
-    if vector is None:
-        starts = [theta]
-    else:
-        push = LANDING.offset * vector / float(np.max(np.abs(vector)))
-        starts = [theta + push, theta - push]
     potential = held_potential(chain, target)
-    results = []
-    for t0 in starts:
-        landing = land(potential, t0, nu, None, LANDING)
-        q = None if landing is None else normalised(chain, relative_angles(landing.theta))
-        if landing is not None and q is not None:
-            eq = equilibrium_at(chain, q, potential.tip_force(landing.nu), target)
-            if eq.stable:
-                results.append(eq)
-    if not results:
+    landing = land_from(held_potential(chain, start.tip), theta, nu, potential, LANDING)
+    q = None if landing is None else normalised(chain, relative_angles(landing.theta))
+    if landing is None or q is None:
         return None
-    kscale = float(max(np.max(chain.joint_stiffness), np.finfo(float).tiny))
-    return min(
-        results,
-        key=lambda e: (
-            round(chain.strain_energy(e.joint_angles) / kscale, ENERGY_DIGITS),
-            tuple(np.round(e.joint_angles, ANGLE_DIGITS)),
-        ),
-    )
+    eq = equilibrium_at(chain, q, potential.tip_force(landing.nu), target)
+    return eq if eq.stable else None
 
 
 def jump_target(chain: Chain, fold: Equilibrium, dx_past: float, dy: float, method: Method) -> Equilibrium:
