@@ -98,13 +98,13 @@ def test_a_snap_with_nowhere_to_land_stops_the_followed_curve(monkeypatch: pytes
     assert jumps and normal.status == Status.SUCCESS
     snap_dx = jumps[0].dx
 
-    monkeypatch.setattr(followed_curve_module, "land", lambda *args, **kwargs: None)
+    monkeypatch.setattr(followed_curve_module, "land_from", lambda *args, **kwargs: None)
     stopped = sc.curve(chain, targets)
     assert not any(e.kind == "jump" for e in stopped.events)
     assert stopped.status == Status.UNCERTAIN and not stopped.success
-    # (the message names a target not reached; the note on the failed landing is overwritten by
-    # it, a gap reported to the continuation layer)
+    # the message names a target not reached and keeps the reason (the failed landing)
     assert "did not reach" in stopped.message
+    assert "no stable state was found to snap to" in stopped.message
     assert all(p.dx <= snap_dx * (1 + 1e-9) and p.stable for p in stopped.points)
     before = [p for p in normal.points if p.dx <= snap_dx]
     assert_allclose([p.fx for p in stopped.points], [p.fx for p in before], rtol=1e-12)

@@ -334,3 +334,32 @@ def test_every_equilibrium_reports_the_core_residual_norm(monkeypatch: pytest.Mo
     off = np.array([0.1, -0.2, 0.3, 0.0])
     held = Potential(chain, LoadCase("pinned", point=Potential(chain, LoadCase("free")).tip(off)))
     assert residual_at(chain, off, (-0.5, 0.0)) == norm(held, off, np.array([0.5, 0.0])) > 1e-3
+
+
+def test_every_snap_lands_through_the_one_landing_entry(monkeypatch: pytest.MonkeyPatch) -> None:
+    # R3 F5: the followed curve's snaps, the search paths' jumps and the engine's buckling
+    # all find the critical direction and pick the landing in mechanics.landing.land_from
+    from stiffchain.continuation import curve
+    from stiffchain.mechanics import landing
+    from stiffchain.search.paths import jump_target
+
+    calls: list[int] = []
+    direction = landing.critical_direction
+
+    def spy(potential: Potential, theta: NDArray[np.float64], nu: NDArray[np.float64]) -> object:
+        calls.append(potential.n)
+        return direction(potential, theta, nu)
+
+    monkeypatch.setattr(landing, "critical_direction", spy)
+    snapping = Chain(np.ones(3), np.array([3.794, 0.258, 0.301]), np.array([0.637, -0.504, -0.161]))
+    jumps = [e for e in curve(snapping, dx_max=2.9, points=13).events if e.kind == "jump"]
+    assert jumps and all(e.target is not None and e.target.stable for e in jumps)
+    assert len(calls) >= len(jumps)
+    calls.clear()
+    fold = jumps[0].point
+    assert fold is not None
+    assert jump_target(snapping, fold, fold.dx + 0.03, 0.0, "reduced").stable and calls
+    calls.clear()
+    cantilever = Chain.uniform(3, tip="free")
+    buckled = solve_equilibrium(cantilever, force=(-0.5, 0.0))
+    assert buckled.stable and calls

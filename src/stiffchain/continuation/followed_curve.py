@@ -25,15 +25,14 @@ from stiffchain.continuation.arclength import (
     trace_path,
     with_unrefined,
 )
-from stiffchain.continuation.branching import buckled_branches, critical_direction, switch_at
-from stiffchain.continuation.solve import solve_equilibrium
+from stiffchain.continuation.branching import buckled_branches, switch_at
 from stiffchain.continuation.tracer import TraceOptions, make_tracer
 from stiffchain.critical.modes import buckling
-from stiffchain.errors import ConvergenceError, InputError
-from stiffchain.mechanics.landing import land
+from stiffchain.errors import InputError
+from stiffchain.mechanics.landing import land_from
 from stiffchain.mechanics.loading import LoadCase, Potential
 from stiffchain.model.chain import Chain, as_scalar
-from stiffchain.model.kinematics import absolute_angles, relative_angles, unloaded_tip
+from stiffchain.model.kinematics import absolute_angles, unloaded_tip
 from stiffchain.model.reach import at_pinned_base, check_shortening
 from stiffchain.results import Branch, Equilibrium, Event, Status
 
@@ -169,7 +168,9 @@ def curve(
         tol = 1e-9 * max(chain.total_length, abs(v))
         found = chosen[0.0] if v == 0 else [_nearest(landed, landed_dx, float(v), tol)]
         if not found or found[0] is None:
-            status, message = Status.UNCERTAIN, f"the path did not reach dx={v:g}"
+            # keep why the path stopped (a snap with nowhere to land, too many switches)
+            reason = "".join(f"; {note}" for note in notes)
+            status, message = Status.UNCERTAIN, f"the path did not reach dx={v:g}{reason}"
             continue
         out.extend(p for p in found if p is not None)
     for branch in finals:  # the earlier traces were left at a switch or a jump
@@ -371,24 +372,18 @@ def snap_target(
 def land_at(chain: Chain, point: Equilibrium, dx: float) -> Equilibrium | None:
     """The lowest stable equilibrium with the tip held at shortening ``dx`` reached from ``point``.
 
-    ``point`` is pushed to both sides along its critical direction (the null vector of the
-    reduced Hessian, :func:`~stiffchain.continuation.branching.critical_direction`) and
-    landed by :func:`stiffchain.mechanics.landing.land`; the state reached is returned as
-    :func:`solve_equilibrium` classifies it.
+    The core's one landing entry (:func:`stiffchain.mechanics.landing.land_from`): ``point``,
+    held where it is, gives the critical direction; both sides of it are landed with the
+    tip held at ``dx``.  The polished state is returned as a path point (classified, the
+    core's residual), with no second Newton.
     """
     x0, y0 = unloaded_tip(chain)
     target = np.array([x0 - dx, y0])
     theta_p = absolute_angles(point.joint_angles)
-    u_p = np.append(theta_p, -point.fy)
-    try:
-        v = critical_direction(make_tracer(chain, "dx"), u_p, point.fx)[: chain.n]
-    except (ConvergenceError, np.linalg.LinAlgError):
-        return None
-    potential = Potential(chain, LoadCase("pinned", point=target))
-    landing = land(potential, theta_p, -np.asarray(point.force, dtype=float), v)
+    here = Potential(chain, LoadCase("pinned", point=np.asarray(point.tip, dtype=float)))
+    there = Potential(chain, LoadCase("pinned", point=target))
+    landing = land_from(here, theta_p, -np.asarray(point.force, dtype=float), there)
     if landing is None:
         return None
-    try:
-        return solve_equilibrium(chain, tip=target, initial_guess=relative_angles(landing.theta))
-    except (ConvergenceError, InputError):
-        return None
+    fx, fy = there.tip_force(landing.nu)
+    return make_tracer(chain, "dx").equilibrium(np.append(landing.theta, -fy), float(fx))

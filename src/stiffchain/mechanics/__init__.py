@@ -21,7 +21,7 @@ module                   what it holds
 
 from __future__ import annotations
 
-from stiffchain.mechanics.landing import Landing, LandingOptions, land
+from stiffchain.mechanics.landing import Landing, LandingOptions, land, land_from
 from stiffchain.mechanics.loading import LinearConstraints, LoadCase, Potential, TipCondition, load_case
 from stiffchain.mechanics.newton import (
     BorderedMatrix,
@@ -51,6 +51,7 @@ __all__ = [
     "TipStiffness",
     "classify",
     "land",
+    "land_from",
     "load_case",
     "newton",
     "tangent_stiffness",

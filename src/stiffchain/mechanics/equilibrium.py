@@ -45,12 +45,10 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import eigh_tridiagonal
 
 from stiffchain.errors import ConvergenceError, InputError
-from stiffchain.linalg.bordered import project_null
-from stiffchain.mechanics.landing import LandingOptions, land
-from stiffchain.mechanics.loading import LoadCase, Potential, active_rows, load_case
+from stiffchain.mechanics.landing import LandingOptions, land, land_from
+from stiffchain.mechanics.loading import LoadCase, Potential, load_case
 from stiffchain.mechanics.newton import KKTSystem, NewtonOptions, newton
 from stiffchain.mechanics.stability import classify, stability
 from stiffchain.model.chain import Chain, as_vector
@@ -330,26 +328,6 @@ def solve_case(
     )
 
 
-def _critical_direction(potential: Potential, theta: FloatArray, nu: FloatArray) -> FloatArray | None:
-    """The eigenvector of the smallest reduced eigenvalue (in ``theta``) at ``(theta, nu)``.
-
-    :func:`~stiffchain.mechanics.stability.classify`'s; where it has none (two links, or
-    Rayleigh-quotient iteration not verified) the lowest eigenvector of the tridiagonal
-    Hessian projected on the constraint set.
-    """
-    vector = classify(potential, theta, nu).eigenvector
-    if vector is not None:
-        return vector
-    d, e = potential.hessian(theta, nu)
-    if d.size == 1:
-        return None
-    _, lowest = eigh_tridiagonal(d, e, select="i", select_range=(0, 0))
-    rows = potential.constraint_rows(theta)
-    rows = active_rows(rows, float(np.max(potential.chain.link_lengths)), potential.case.constraint_count)
-    v = project_null(rows, lowest[:, 0])
-    return None if float(np.max(np.abs(v))) == 0.0 else np.asarray(v, dtype=np.float64)
-
-
 def _land(
     case: _Case, theta: FloatArray, nu: FloatArray, from_equilibrium: bool, tol: float, max_iter: int
 ) -> tuple[FloatArray, FloatArray, float] | None:
@@ -363,11 +341,11 @@ def _land(
     angles); from a point where loading failed it descends from that point itself.  The
     polish is the core Newton with this call's ``tol`` and ``max_iter``.
     """
-    direction = _critical_direction(case.potential, theta, nu) if from_equilibrium else None
-    if from_equilibrium and direction is None:
-        return None
     options = LandingOptions(newton=NewtonOptions(tol=tol, max_iter=max_iter))
-    landing = land(case.potential, theta, nu, direction, options)
+    if from_equilibrium:
+        landing = land_from(case.potential, theta, nu, options=options)
+    else:
+        landing = land(case.potential, theta, nu, None, options)
     if landing is None:
         return None
     return landing.solution.theta, landing.solution.z, landing.solution.residual

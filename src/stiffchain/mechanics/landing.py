@@ -19,6 +19,12 @@ potential, compared to :data:`ENERGY_DIGITS` digits of the torque scale, and bet
 of equal potential (the two sides of a mirror pair past a pitchfork) the one whose relative
 joint angles, rounded to :data:`ANGLE_DIGITS` digits, come first in lexicographic order; so
 the choice does not hang on rounding.
+
+:func:`land_from` is the one entry for a snap or a buckle from a point that lost
+stability: the critical direction there (:func:`critical_direction`), both sides, one
+pick.  The engine (:func:`stiffchain.mechanics.equilibrium.solve_case`), the followed
+curve's snaps (:func:`stiffchain.continuation.snap_target`) and the search paths' jumps
+all land through it.
 """
 
 from __future__ import annotations
@@ -27,15 +33,25 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg import eigh_tridiagonal
 
 from stiffchain.errors import ConvergenceError, InputError
-from stiffchain.linalg.bordered import bordered_solve, reduced_count
-from stiffchain.mechanics.loading import Potential
+from stiffchain.linalg.bordered import bordered_solve, project_null, reduced_count
+from stiffchain.mechanics.loading import Potential, active_rows
 from stiffchain.mechanics.newton import KKTSystem, NewtonOptions, NewtonResult, newton
 from stiffchain.mechanics.stability import Stability, classify
 from stiffchain.model.kinematics import absolute_angles, relative_angles
 
-__all__ = ["ANGLE_DIGITS", "ENERGY_DIGITS", "Landing", "LandingOptions", "land", "landing_order"]
+__all__ = [
+    "ANGLE_DIGITS",
+    "ENERGY_DIGITS",
+    "Landing",
+    "LandingOptions",
+    "critical_direction",
+    "land",
+    "land_from",
+    "landing_order",
+]
 
 FloatArray = NDArray[np.float64]
 ENERGY_DIGITS = 10  # potentials of two landings equal to this many digits of the torque scale tie
@@ -243,3 +259,44 @@ def land(
         if best is None or landing_order(found, scale) < landing_order(best, scale):
             best = found
     return best
+
+
+def critical_direction(potential: Potential, theta: FloatArray, nu: FloatArray) -> FloatArray | None:
+    """The critical direction at ``(theta, nu)``: the eigenvector of the smallest reduced eigenvalue.
+
+    :func:`~stiffchain.mechanics.stability.classify`'s (in ``theta``); where it has none
+    (two links, or Rayleigh-quotient iteration not verified) the lowest eigenvector of the
+    tridiagonal Hessian projected on the constraint set; None when that vanishes too.
+    """
+    vector = classify(potential, theta, nu).eigenvector
+    if vector is not None:
+        return vector
+    d, e = potential.hessian(theta, nu)
+    if d.size == 1:
+        return None
+    _, lowest = eigh_tridiagonal(d, e, select="i", select_range=(0, 0))
+    rows = potential.constraint_rows(theta)
+    rows = active_rows(rows, float(np.max(potential.chain.link_lengths)), potential.case.constraint_count)
+    v = project_null(rows, lowest[:, 0])
+    return None if float(np.max(np.abs(v))) == 0.0 else np.asarray(v, dtype=np.float64)
+
+
+def land_from(
+    here: Potential,
+    theta: FloatArray,
+    nu: FloatArray,
+    there: Potential | None = None,
+    options: LandingOptions | None = None,
+) -> Landing | None:
+    """The stable state a chain snaps or buckles into from the point ``(theta, nu)`` of ``here``.
+
+    The one landing policy: the critical direction at the point under its own loading
+    ``here`` (:func:`critical_direction`), both signs of it, each landed by :func:`land`
+    under ``there`` (default ``here``; e.g. the tip held a little past a fold), and of the
+    stable ends the first in :func:`landing_order`.  None when the point has no critical
+    direction or no side ends stable.
+    """
+    direction = critical_direction(here, theta, nu)
+    if direction is None:
+        return None
+    return land(here if there is None else there, theta, nu, direction, options)
