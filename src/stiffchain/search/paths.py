@@ -96,14 +96,22 @@ GLOBAL_MAX_LINKS = 20
 about a second a point at this size and is less likely to find it on longer chains)."""
 
 
+LISTED_SHORTENINGS = 6
+"""An uncertain path's message lists up to this many shortenings, else their count and range."""
+
+
 def _uncertain(status: Status, message: str, where: Sequence[float]) -> tuple[Status, str]:
     """``status`` and ``message`` of a path, made ``UNCERTAIN`` if a state was picked from an
     equilibrium set that may be incomplete (at the shortenings ``where``)."""
     if not where:
         return status, message
-    listed = ", ".join(f"{d:.6g}" for d in sorted(set(where)))
+    at = sorted(set(where))
+    if len(at) > LISTED_SHORTENINGS:
+        listed = f"{len(at)} shortenings, dx = {at[0]:.6g} to {at[-1]:.6g}"
+    else:
+        listed = "dx = " + ", ".join(f"{d:.6g}" for d in at)
     return max(status, Status.UNCERTAIN), (
-        f"{message}; uncertain: the equilibrium search may be incomplete (multistart) at dx = {listed}"
+        f"{message}; uncertain: the equilibrium search may be incomplete (multistart) at {listed}"
     )
 
 
