@@ -27,7 +27,7 @@ from stiffchain.continuation.arclength import (
 from stiffchain.continuation.tracer import Node, TraceOptions, Tracer, make_tracer
 from stiffchain.critical.modes import BucklingMode, buckling
 from stiffchain.errors import InputError
-from stiffchain.linalg.bordered import bordered_solve
+from stiffchain.linalg.bordered import bordered_solve, tri_matvec
 from stiffchain.model.chain import Chain, as_scalar
 from stiffchain.model.kinematics import absolute_angles
 from stiffchain.model.reach import at_pinned_base, check_shortening
@@ -304,9 +304,7 @@ def critical_direction(tr: Tracer, u: FloatArray, lam: float) -> FloatArray:
     for _ in range(NULL_ITERATIONS):
         y, _ = bordered_solve(d - shift, e, b.T, b, zero, x, np.zeros(2))
         x = y / float(np.linalg.norm(y))
-    hx = d * x
-    hx[:-1] += e * x[1:]
-    hx[1:] += e * x[:-1]
+    hx = tri_matvec(d, e, x)
     nu = -np.linalg.solve(b @ b.T, b @ hx)  # H x + B^T nu = 0 (up to the tiny eigenvalue)
     direction = np.concatenate([x, [nu[1], -nu[0]]])
     return np.asarray(direction / np.sqrt(tr.dot(direction, direction)))

@@ -75,6 +75,11 @@ POLISH_STEP = NewtonOptions.settled_step  # a last correction moving link ends b
 def energy(chain: Chain, q: ArrayLike) -> float:
     """Strain energy ``E = 1/2 sum k (q - q0)^2`` of the relative joint angles ``q``.
 
+    The springs' energy only, :meth:`~stiffchain.model.chain.Chain.strain_energy` (use
+    that); kept because the old ``stiffchain.equilibrium.energy`` path resolves here.  Not
+    :meth:`~stiffchain.mechanics.loading.Potential.energy`, the total potential (strain
+    energy minus the work of the dead loads).
+
     >>> round(energy(Chain.uniform(2, stiffness=2.0), [0.1, -0.2]), 12)
     0.05
     """

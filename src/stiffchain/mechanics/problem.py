@@ -132,6 +132,17 @@ class RollerProblem:
         *,
         check: bool = True,
     ) -> tuple[FloatArray, float]:
+        m = self.bordered(u, lam, row_u, row_lam)
+        last = np.array([rhs[-1], rhs_last])
+        x, z = bordered_solve(m.d, m.e, m.c, m.r, m.corner, rhs[:-1], last, check=check)
+        return np.append(x, z[0]), float(z[1])
+
+    def bordered(self, u: FloatArray, lam: float, row_u: FloatArray, row_lam: float) -> BorderedMatrix:
+        """``[[R_u, R_lam], [row_u^T, row_lam]]`` as a bordered tridiagonal matrix, built once here.
+
+        The Hessian of the Lagrangian, bordered by the roller row ``dy/dtheta`` and the
+        parameter column ``dR/dfx``; the last row is ``(row_u, row_lam)``.
+        """
         theta = u[:-1]
         lengths = self.chain.link_lengths
         d, e = lagrangian_hessian(self.chain, theta, self.force(u, lam))
@@ -139,8 +150,7 @@ class RollerProblem:
         c = np.column_stack([jy, lengths * np.sin(theta)])
         r = np.vstack([jy, row_u[:-1]])
         corner = np.array([[0.0, 0.0], [row_u[-1], row_lam]])
-        x, z = bordered_solve(d, e, c, r, corner, rhs[:-1], np.array([rhs[-1], rhs_last]), check=check)
-        return np.append(x, z[0]), float(z[1])
+        return BorderedMatrix(d, e, c, r, corner)
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,14 +180,7 @@ class CorrectorSystem:
 
     def jacobian(self, theta: FloatArray, z: FloatArray) -> BorderedMatrix:
         u, lam = np.append(theta, z[0]), float(z[1])
-        lengths = self.problem.chain.link_lengths
-        d, e = lagrangian_hessian(self.problem.chain, theta, self.problem.force(u, lam))
-        jy = lengths * np.cos(theta)
-        ru, rl = self.row(u, lam)
-        c = np.column_stack([jy, lengths * np.sin(theta)])
-        r = np.vstack([jy, ru[:-1]])
-        corner = np.array([[0.0, 0.0], [ru[-1], rl]])
-        return BorderedMatrix(d, e, c, r, corner)
+        return self.problem.bordered(u, lam, *self.row(u, lam))
 
     def norm(self, theta: FloatArray, z: FloatArray) -> float:
         u, lam = np.append(theta, z[0]), float(z[1])
