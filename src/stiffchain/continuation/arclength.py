@@ -48,9 +48,11 @@ START_POLISH_MOVE = 1e-6  # a given start polished by more than this (rad) is an
 START_RESIDUAL = 1e-8  # a given start with a larger residual is no equilibrium on the roller line
 COMPLETED = "completed"  # the message of a path traced to its end
 UNREFINED_NOTE = "event(s) not refined"  # what a message says of events that could not be refined
-STEP_ALLOWANCE = (
-    20  # a trace may take this many accepted steps per planned step (steps shrink near events) ...
-)
+SAME_TARGET = 1e-14  # targets (and the end) closer than this times the control's size are one
+MIN_CONTROL_STEP = 1e-12  # control steps at least this times the control's size; flatter slopes do not aim
+HIT_SLACK = 1e-15  # a stretched step short of a target by less than this (times the size) reaches it
+CONFIRM_SLACK = 1e-9  # relative slack of the step test that confirms a suspected event
+STEP_ALLOWANCE = 20  # accepted steps a trace may take per planned step (steps shrink near events) ...
 STEP_RESERVE = 200  # ... plus this many, before it gives up
 
 
@@ -82,14 +84,14 @@ def advance(
     c_first = tr.value(first.u, first.lam)
     direction = 1.0 if end >= c_first else -1.0
     pending: list[float] = []
-    ahead = (t for t in targets if direction * (t - c_first) > 1e-14 * unit)
+    ahead = (t for t in targets if direction * (t - c_first) > SAME_TARGET * unit)
     for t in sorted(ahead, key=lambda t: direction * t):
-        if not pending or abs(t - pending[-1]) > 1e-14 * max(unit, abs(t)):
+        if not pending or abs(t - pending[-1]) > SAME_TARGET * max(unit, abs(t)):
             pending.append(t)  # repeated targets are one point (else a zero step, a duplicate point)
-    if not pending or abs(pending[-1] - end) > 1e-14 * max(unit, abs(end)):
+    if not pending or abs(pending[-1] - end) > SAME_TARGET * max(unit, abs(end)):
         pending.append(end)
     span = abs(end - c_first)
-    dc_max = max(span / max(steps, 1), 1e-12 * unit)
+    dc_max = max(span / max(steps, 1), MIN_CONTROL_STEP * unit)
     ds = opts.first_step
     ds_min = opts.min_step
     ds_max = opts.max_step
@@ -100,13 +102,14 @@ def advance(
         c_now = tr.value(node.u, node.lam)
         gu, gl = tr.gradient(node.u, node.lam)
         slope = float(np.dot(gu, node.tangent[:-1]) + gl * node.tangent[-1])  # dc/ds
-        if abs(slope) > 1e-12 * unit:
+        if abs(slope) > MIN_CONTROL_STEP * unit:
             ds = min(ds, CONTROL_STEP_MARGIN * dc_max / abs(slope))
         # relative step control where the force is large (near full extension or lock-up)
         ds = min(max(ds, ds_min), ds_max * max(1.0, float(np.hypot(node.lam, node.u[-1])) / tr.force_scale))
         target = pending[0]
         # would this step (stretched by at most STRETCH) pass the next target? then aim at it
-        hit = direction * slope > 0 and direction * (c_now + STRETCH * ds * slope - target) >= -1e-15 * unit
+        reach = direction * (c_now + STRETCH * ds * slope - target)
+        hit = direction * slope > 0 and reach >= -HIT_SLACK * unit
         step = min(STRETCH * ds, (target - c_now) / slope) if hit else ds
         up = node.u + step * node.tangent[:-1]
         lp = node.lam + step * node.tangent[-1]
@@ -134,7 +137,7 @@ def advance(
             continue
         changed = folded or (index_a != index_b and min(index_a, index_b) >= 0)
         confirm, crossing = opts.fold_confirm, opts.crossing_step
-        if changed and (suspect is None or step > min(suspect / confirm * (1 + 1e-9), crossing)):
+        if changed and (suspect is None or step > min(suspect / confirm * (1 + CONFIRM_SLACK), crossing)):
             # unconfirmed fold or index change: home in on it (each sighting by a step longer
             # than crossing_step asks for one fold_confirm times shorter) until a step that
             # short, and fold_confirm times shorter than the last long sighting, still sees it

@@ -40,6 +40,9 @@ FIRST_SWITCH_STEP = 0.02  # first step (scaled arclength) off a bifurcation of a
 FIRST_MODE_STEP = 0.05  # the longest first step (scaled arclength) off the straight chain along a mode
 MODE_STEP_FLOOR = 1e-3  # ... and what is added to the step that shortens by one control step
 OFF_PATH_FRACTION = 0.1  # a first point off the straight path keeps this part of its predicted angles
+NULL_START_FREQUENCY = 0.7  # the null-vector iteration starts at cos(0.7 i) + 0.1: a part along every mode
+NULL_START_OFFSET = 0.1
+SCALE_FLOOR = 1e-300  # keeps the shift's scale positive for an all-zero Hessian
 ALONG_FRACTION = 0.5  # a first point off a bent bifurcation moves at least this part of the step along it
 LEAVE_HALVINGS = 30  # halvings of the first step off the straight path before giving up
 SWITCH_HALVINGS = 20  # halvings of the first step off a bent chain's bifurcation before giving up
@@ -297,9 +300,9 @@ def critical_direction(tr: Tracer, u: FloatArray, lam: float) -> FloatArray:
     potential, nu = tr.potential(u, lam, "position")  # the tip held at its point
     d, e = potential.hessian(theta, nu)
     b = potential.constraint_rows(theta)
-    scale = float(np.max(np.abs(d))) + 1e-300
+    scale = float(np.max(np.abs(d))) + SCALE_FLOOR
     shift = NULL_SHIFT * scale
-    x = np.cos(np.arange(chain.n) * 0.7) + 0.1  # a start with a part along every mode
+    x = np.cos(np.arange(chain.n) * NULL_START_FREQUENCY) + NULL_START_OFFSET
     zero = np.zeros((2, 2))
     for _ in range(NULL_ITERATIONS):
         y, _ = bordered_solve(d - shift, e, b.T, b, zero, x, np.zeros(2))

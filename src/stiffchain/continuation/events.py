@@ -38,6 +38,7 @@ SHAPE_BISECTIONS = 40  # at most this many bisections locate a shape change ...
 SHAPE_TOL = 1e-8  # ... to this fraction of the segment
 REFINE_ITERATIONS = 100  # brentq's iterations at most
 EXTREMUM_TOL = 1e-10  # Brent's absolute tolerance on the control at an eigenvalue extremum, per control unit
+FLAT_SLOPE = 1e-12  # a control slope below this times the control size takes no Newton step on it
 
 
 def _segment(tr: Tracer, a: Node, b: Node, tau: float) -> tuple[FloatArray, float] | None:
@@ -236,7 +237,7 @@ def _extremum(tr: Tracer, a: Node, m: Node, b: Node, sign: float) -> Equilibrium
         w = c - tr.value(start.u, start.lam)
         gu, gl = tr.gradient(start.u, start.lam)
         slope = float(np.dot(gu, start.tangent[:-1]) + gl * start.tangent[-1])
-        step = w / slope if abs(slope) > 1e-12 * tr.unit else 0.0
+        step = w / slope if abs(slope) > FLAT_SLOPE * tr.unit else 0.0
         solved = tr.at_value(start.u + step * start.tangent[:-1], start.lam + step * start.tangent[-1], c)
         if solved is not None:
             cache[c] = solved

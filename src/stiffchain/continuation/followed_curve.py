@@ -40,6 +40,8 @@ __all__ = ["DEFAULT_DX_FRACTION", "curve", "default_dx_max", "snap_target"]
 
 FloatArray = NDArray[np.float64]
 DEFAULT_DX_FRACTION = 0.5  # default range of curve(), `stiffchain curve` and `plot`: half the total length
+SAME_DX = 1e-9  # shortenings closer than this times the total length (or |dx|) are the same point or event
+BEFORE_DX = 1e-12  # a point or event at most this (times the length) past another counts as before it
 
 
 def default_dx_max(chain: Chain) -> float:
@@ -165,7 +167,7 @@ def curve(
     landed.sort(key=lambda p: p.dx)
     landed_dx = np.array([p.dx for p in landed])
     for v in values:
-        tol = 1e-9 * max(chain.total_length, abs(v))
+        tol = SAME_DX * max(chain.total_length, abs(v))
         found = chosen[0.0] if v == 0 else [_nearest(landed, landed_dx, float(v), tol)]
         if not found or found[0] is None:
             # keep why the path stopped (a snap with nowhere to land, too many switches)
@@ -239,7 +241,7 @@ def _follow(
                 for e in branch.events
                 if e.kind == "bifurcation"
                 and e.point is not None
-                and abs(e.dx - loss.dx) <= 1e-9 * max(unit, abs(loss.dx))
+                and abs(e.dx - loss.dx) <= SAME_DX * max(unit, abs(loss.dx))
             ),
             None,
         )
@@ -257,7 +259,7 @@ def _follow(
             events.extend(
                 e
                 for e in branch.events
-                if direction * (e.dx - bif.dx) <= 1e-12 * unit and e is not bif and e is not loss
+                if direction * (e.dx - bif.dx) <= BEFORE_DX * unit and e is not bif and e is not loss
             )
             detail = f"{bif.detail}; the path goes on along the stable branch {switched.label}"
             events.append(Event(kind="bifurcation", dx=bif.dx, fx=bif.fx, point=bif.point, detail=detail))
@@ -282,20 +284,20 @@ def _follow(
         landed.extend(
             p
             for i, p in zip(marked_idx, marked, strict=True)
-            if i <= cut and direction * (p.dx - loss.dx) <= 1e-12 * max(unit, abs(loss.dx))
+            if i <= cut and direction * (p.dx - loss.dx) <= BEFORE_DX * max(unit, abs(loss.dx))
         )
         kept = [
             e
             for e in branch.events
             if _order_in(branch.points, e.point) <= cut
-            and direction * (e.dx - loss.dx) <= 1e-9 * max(unit, abs(loss.dx))
+            and direction * (e.dx - loss.dx) <= SAME_DX * max(unit, abs(loss.dx))
         ]
         events.extend(kept)
         if direction * (end - loss.dx) <= 0:
             break
         target = snap_target(chain, loss.point, direction=int(direction), options=options)
         at_fold = any(
-            e.kind == "fold" and abs(e.dx - loss.dx) <= 1e-9 * max(unit, abs(loss.dx)) for e in kept
+            e.kind == "fold" and abs(e.dx - loss.dx) <= SAME_DX * max(unit, abs(loss.dx)) for e in kept
         )
         why = "a fold" if at_fold else "a bifurcation with no stable branch"
         if at_pinned_base(chain, loss.dx):
