@@ -12,6 +12,7 @@ step loop of :mod:`stiffchain.continuation.arclength`; the followed curve
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -184,19 +185,7 @@ def _switch(
     start = Node(u_b, lam_b, direction, bif_point)
     nodes, status, message = advance(tr, first, end, goal, steps, max_steps)
     branch = make_branch(tr, [start, *nodes], status, message, label=label, mode=mode_no, sign=sign)
-    return Branch(
-        points=branch.points,
-        events=(bif, *branch.events),
-        label=label,
-        mode=mode_no,
-        sign=sign,
-        status=branch.status,
-        message=branch.message,
-        steps=branch.steps,
-        newton_iterations=branch.newton_iterations,
-        targets=branch.targets,
-        trace=branch.trace,
-    )
+    return replace(branch, events=(bif, *branch.events))
 
 
 def _leave(
@@ -249,17 +238,7 @@ def bifurcation_branches(
     steps = check_steps(steps)
     max_steps = default_max_steps(steps) if max_steps is None else check_steps(max_steps, "max_steps")
     main = trace_path(chain, control="dx", dx_max=end, steps=steps, max_steps=max_steps, options=options)
-    followed = Branch(
-        points=main.points,
-        events=main.events,
-        label="followed",
-        status=main.status,
-        message=main.message,
-        steps=main.steps,
-        newton_iterations=main.newton_iterations,
-        targets=main.targets,
-        trace=main.trace,
-    )
+    followed = replace(main, label="followed", mode=None, sign=0)
     base = [e for e in main.events if e.kind == "bifurcation" and at_pinned_base(chain, e.dx)]
     if base:  # not a buckling: the loop closed at a pinned base turns freely (a continuum at one dx)
         note = (
@@ -272,16 +251,8 @@ def bifurcation_branches(
             else e
             for e in main.events
         )
-        followed = Branch(
-            points=main.points,
-            events=events,
-            label="followed",
-            status=main.status,
-            message=main.message + note,
-            steps=main.steps,
-            newton_iterations=main.newton_iterations,
-            targets=main.targets,
-            trace=main.trace,
+        followed = replace(
+            main, events=events, label="followed", mode=None, sign=0, message=main.message + note
         )
     out: list[Branch] = [followed]
     for event in main.events:
@@ -360,15 +331,4 @@ def switch_at(
     nodes, status, message = advance(tr, first, end, list(targets), steps, max_steps)
     label = f"{nodes[-1].shape}{'+' if sign > 0 else '-'}"
     branch = make_branch(tr, [start, *nodes], status, message, label=label, sign=sign)
-    return Branch(
-        points=branch.points,
-        events=(event, *branch.events),
-        label=label,
-        sign=sign,
-        status=branch.status,
-        message=branch.message,
-        steps=branch.steps,
-        newton_iterations=branch.newton_iterations,
-        targets=branch.targets,
-        trace=branch.trace,
-    )
+    return replace(branch, events=(event, *branch.events))
