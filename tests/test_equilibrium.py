@@ -10,17 +10,16 @@ from scipy.optimize import root
 
 from stiffchain import Chain, ConvergenceError, InputError, load_model
 from stiffchain.continuation.solve import solve_equilibrium
-from stiffchain.mechanics.equilibrium import energy, equilibrium_residual
-from stiffchain.mechanics.stability import (
+from stiffchain.linalg.bordered import (
     bordered_solve,
-    constraint_rows,
-    lagrangian_hessian,
     reduced_count,
     reduced_eigenpair_near,
     reduced_eigenvalue,
-    stability,
-    tangent_stiffness,
 )
+from stiffchain.mechanics.equilibrium import energy, equilibrium_residual
+from stiffchain.mechanics.loading import constraint_rows, lagrangian_hessian
+from stiffchain.mechanics.stability import stability
+from stiffchain.mechanics.stiffness import tangent_stiffness
 from stiffchain.model.kinematics import absolute_angles, tip_position
 
 

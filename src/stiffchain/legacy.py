@@ -65,7 +65,13 @@ OLD_MODULES: dict[str, tuple[str, ...]] = {
     "roller_problem": ("stiffchain.mechanics.problem", "stiffchain.mechanics"),
     "sensitivity": ("stiffchain.critical.sensitivity", "stiffchain.critical"),
     "shapes": ("stiffchain.model.shapes",),
-    "stability": ("stiffchain.mechanics.stability", "stiffchain.mechanics"),
+    "stability": (
+        "stiffchain.mechanics.stability",
+        "stiffchain.mechanics",
+        "stiffchain.mechanics.loading",
+        "stiffchain.mechanics.stiffness",
+        "stiffchain.linalg.bordered",
+    ),
     "tracer": ("stiffchain.continuation.tracer",),
 }
 

@@ -3,7 +3,7 @@
 A straight chain bifurcates at each eigen-force of :func:`stiffchain.critical.modes.buckling`;
 :func:`buckled_branches` leaves the straight path along ``+mode`` and ``-mode`` (a
 symmetric pitchfork).  At a bifurcation of a bent chain :func:`bifurcation_branches`
-leaves along the null vector of the reduced Hessian (:func:`critical_direction`, inverse
+leaves along the null vector of the reduced Hessian (:func:`bifurcation_direction`, inverse
 iteration on the bordered matrix), with both signs (:func:`switch_at`).  Each branch is then traced by the
 step loop of :mod:`stiffchain.continuation.arclength`; the followed curve
 (:mod:`stiffchain.continuation.followed_curve`) uses the same switch.
@@ -34,7 +34,7 @@ from stiffchain.model.kinematics import absolute_angles
 from stiffchain.model.reach import at_pinned_base, check_shortening
 from stiffchain.results import Branch, Event, Status
 
-__all__ = ["bifurcation_branches", "buckled_branches", "critical_direction", "switch_at"]
+__all__ = ["bifurcation_branches", "bifurcation_direction", "buckled_branches", "switch_at"]
 
 FloatArray = NDArray[np.float64]
 FIRST_SWITCH_STEP = 0.02  # first step (scaled arclength) off a bifurcation of a bent chain, halved on failure
@@ -264,7 +264,7 @@ def bifurcation_branches(
     return tuple(out)
 
 
-def critical_direction(tr: Tracer, u: FloatArray, lam: float) -> FloatArray:
+def bifurcation_direction(tr: Tracer, u: FloatArray, lam: float) -> FloatArray:
     """Null direction ``(dtheta, dnu, dfx)`` of the reduced Hessian at a bifurcation point."""
     chain = tr.problem.chain
     theta = u[:-1]
@@ -303,7 +303,7 @@ def switch_at(
     assert point is not None
     u_b = np.append(absolute_angles(point.joint_angles), -point.fy)
     lam_b = point.fx
-    direction = sign * critical_direction(tr, u_b, lam_b)
+    direction = sign * bifurcation_direction(tr, u_b, lam_b)
     ds = FIRST_SWITCH_STEP
     solved = None
     for _ in range(SWITCH_HALVINGS):

@@ -22,7 +22,7 @@ module                   what it holds
 from __future__ import annotations
 
 from stiffchain.mechanics.landing import Landing, LandingOptions, land, land_from
-from stiffchain.mechanics.loading import LinearConstraints, LoadCase, Potential, TipCondition, load_case
+from stiffchain.mechanics.loading import LinearConstraints, LoadCase, Potential, TipSupport, load_case
 from stiffchain.mechanics.newton import (
     BorderedMatrix,
     BorderedSystem,
@@ -47,8 +47,8 @@ __all__ = [
     "Potential",
     "Stability",
     "StabilityReport",
-    "TipCondition",
     "TipStiffness",
+    "TipSupport",
     "classify",
     "land",
     "land_from",

@@ -137,7 +137,7 @@ def landing_order(landing: Landing, scale: float) -> tuple[float, tuple[float, .
     )
 
 
-def _descend(
+def _shifted_descent(
     potential: Potential, theta: FloatArray, nu: FloatArray, scale: float, opt: LandingOptions
 ) -> tuple[FloatArray, FloatArray] | None:
     """Damped descent to a stationary point; None if it does not get there in ``max_iter`` steps."""
@@ -242,7 +242,7 @@ def land(
     scale = max(float(chain.joint_stiffness.max()), float(np.hypot(*force)) * l_max)
     best: Landing | None = None
     for sign, t0 in starts:
-        reached = _descend(potential, t0, nu.copy(), scale, opt)
+        reached = _shifted_descent(potential, t0, nu.copy(), scale, opt)
         if reached is None:
             continue
         # the polish starts from the relative angles of the descent's end, as a user's guess would

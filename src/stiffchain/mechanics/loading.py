@@ -37,11 +37,11 @@ from stiffchain.model.kinematics import relative_angles, tip_jacobian_theta, tip
 
 __all__ = [
     "NEGLIGIBLE_ROW",
-    "TIP_CONDITIONS",
+    "TIP_SUPPORTS",
     "LinearConstraints",
     "LoadCase",
     "Potential",
-    "TipCondition",
+    "TipSupport",
     "active_rows",
     "constraint_rows",
     "lagrangian_hessian",
@@ -51,8 +51,9 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-TipCondition = Literal["free", "roller", "pinned"]
-TIP_CONDITIONS: tuple[str, ...] = ("free", "roller", "pinned")
+#: How the tip is held in one load case (``Chain.tip``, roller or free, is the model's default).
+TipSupport = Literal["free", "roller", "pinned"]
+TIP_SUPPORTS: tuple[str, ...] = ("free", "roller", "pinned")
 LegacyLoading = Literal["position", "roller", "free"]
 NEGLIGIBLE_ROW = 1e-13  # a tip row below this times the longest link vanishes (a straight chain along it)
 
@@ -94,21 +95,21 @@ class LoadCase:
     1
     """
 
-    tip: TipCondition
+    tip: TipSupport
     force: FloatArray
     point: FloatArray
     roller_angle: float
 
     def __init__(
         self,
-        tip: TipCondition = "free",
+        tip: TipSupport = "free",
         force: ArrayLike = (0.0, 0.0),
         point: ArrayLike = (0.0, 0.0),
         roller_angle: float = 0.0,
     ) -> None:
         # written out so that callers may pass any array-like; the fields hold read-only arrays
-        if tip not in TIP_CONDITIONS:
-            raise InputError("tip", tip, f"must be one of {', '.join(TIP_CONDITIONS)}")
+        if tip not in TIP_SUPPORTS:
+            raise InputError("tip", tip, f"must be one of {', '.join(TIP_SUPPORTS)}")
         if not np.isfinite(roller_angle):
             raise InputError("roller_angle", roller_angle, "must be finite")
         object.__setattr__(self, "tip", tip)
@@ -381,7 +382,7 @@ def _hessian(
     return diag, -k[1:]
 
 
-_LEGACY_TIPS: dict[str, TipCondition] = {"position": "pinned", "roller": "roller", "free": "free"}
+_LEGACY_TIPS: dict[str, TipSupport] = {"position": "pinned", "roller": "roller", "free": "free"}
 
 
 def constraint_rows(chain: Chain, theta: FloatArray, loading: LegacyLoading) -> FloatArray:

@@ -40,7 +40,6 @@ from stiffchain.linalg.bordered import (
     reduced_count,
     reduced_eigenpair_near,
     reduced_eigenvalue,
-    tridiagonal_eigenvalues,
 )
 from stiffchain.mechanics.loading import (
     LegacyLoading,
@@ -56,17 +55,9 @@ __all__ = [
     "NEUTRAL",
     "Stability",
     "StabilityReport",
-    "bordered_solve",
     "classify",
     "classify_matrix",
-    "constraint_rows",
-    "lagrangian_hessian",
-    "reduced_count",
-    "reduced_eigenpair_near",
-    "reduced_eigenvalue",
     "stability",
-    "tangent_stiffness",
-    "tridiagonal_eigenvalues",
 ]
 
 FloatArray = NDArray[np.float64]

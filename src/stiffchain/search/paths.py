@@ -456,7 +456,7 @@ def _shape_event(chain: Chain, a: Equilibrium, b: Equilibrium, dy: float) -> Eve
     return Event("shape_change", dx=right.dx, fx=right.fx, point=right, detail=f"{a.shape} -> {b.shape}")
 
 
-def _descend(chain: Chain, start: Equilibrium, dx: float, dy: float) -> Equilibrium | None:
+def _landing_after_fold(chain: Chain, start: Equilibrium, dx: float, dy: float) -> Equilibrium | None:
     """Stable equilibrium the core's landing entry reaches from a point past a fold.
 
     :func:`stiffchain.mechanics.landing.land_from`: ``start``'s critical direction (held
@@ -492,7 +492,7 @@ def _jump(
 ) -> tuple[Equilibrium, bool]:
     """:func:`jump_target` and whether its state was picked from a set that may be incomplete
     (only without a descent: a descended state is reached, whatever the set holds)."""
-    descended = _descend(chain, fold, dx_past, dy)
+    descended = _landing_after_fold(chain, fold, dx_past, dy)
     found = all_equilibria(chain, dx=dx_past, dy=dy, method=method if chain.n <= 5 else "multistart")
     if descended is not None:
         for e in found.stable:
