@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import eigh_tridiagonal
+from scipy.linalg import eigh_tridiagonal, null_space
 
 from stiffchain.errors import ConvergenceError, InputError
 from stiffchain.linalg.bordered import bordered_solve, project_null, reduced_count
@@ -56,6 +56,9 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 ENERGY_DIGITS = 10  # potentials of two landings equal to this many digits of the torque scale tie
 ANGLE_DIGITS = 6  # digits (rad) of the joint angles that break a tie in a fixed order
+# chains up to this size get a fallback critical direction from their dense reduced Hessian
+# (the projected lowest eigenvector of H vanishes when it is a rigid motion the tip rows forbid)
+DENSE_DIRECTION_LINKS = 64
 
 
 @dataclass(frozen=True)
@@ -266,7 +269,9 @@ def critical_direction(potential: Potential, theta: FloatArray, nu: FloatArray) 
 
     :func:`~stiffchain.mechanics.stability.classify`'s (in ``theta``); where it has none
     (two links, or Rayleigh-quotient iteration not verified) the lowest eigenvector of the
-    tridiagonal Hessian projected on the constraint set; None when that vanishes too.
+    reduced Hessian, dense up to :data:`DENSE_DIRECTION_LINKS` links, beyond that the lowest
+    eigenvector of the tridiagonal Hessian projected on the constraint set; None when that
+    vanishes too.
     """
     vector = classify(potential, theta, nu).eigenvector
     if vector is not None:
@@ -274,9 +279,16 @@ def critical_direction(potential: Potential, theta: FloatArray, nu: FloatArray) 
     d, e = potential.hessian(theta, nu)
     if d.size == 1:
         return None
-    _, lowest = eigh_tridiagonal(d, e, select="i", select_range=(0, 0))
     rows = potential.constraint_rows(theta)
     rows = active_rows(rows, float(np.max(potential.chain.link_lengths)), potential.case.constraint_count)
+    if d.size <= DENSE_DIRECTION_LINKS:
+        basis = null_space(rows) if rows.size else np.eye(d.size)
+        if basis.shape[1] == 0:
+            return None
+        hessian = np.diag(d) + np.diag(e, 1) + np.diag(e, -1)
+        _, vectors = np.linalg.eigh(basis.T @ hessian @ basis)
+        return np.asarray(basis @ vectors[:, 0], dtype=np.float64)
+    _, lowest = eigh_tridiagonal(d, e, select="i", select_range=(0, 0))
     v = project_null(rows, lowest[:, 0])
     return None if float(np.max(np.abs(v))) == 0.0 else np.asarray(v, dtype=np.float64)
 
