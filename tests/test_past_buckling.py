@@ -36,3 +36,8 @@ def test_pinned_chains_land_on_their_exact_branch(n: int, scale: tuple[float, fl
     phi = brentq(lambda p: p / np.sin(p) - ratio, 1e-6, 3.0)
     assert e.index == 0
     assert_allclose(e.dx, 2.0 * length * (1.0 - np.cos(phi)), rtol=1e-10)
+
+
+def test_curve_refuses_dx_max_beside_dx_values() -> None:
+    with pytest.raises(sc.InputError, match="dx_max"):
+        sc.curve(sc.Chain.uniform(3), [0.1, 0.2], dx_max=1.0)

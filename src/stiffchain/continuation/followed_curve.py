@@ -108,6 +108,8 @@ def curve(
         points = check_steps(points, "points")
         values = np.linspace(0.0, end, points) if points > 1 else np.array([end])
     else:
+        if dx_max is not None:
+            raise InputError("dx_max", dx_max, "sets a range from 0 instead of dx_values: give one of them")
         try:
             values = np.atleast_1d(np.asarray(dx_values, dtype=float))
         except (TypeError, ValueError) as exc:
