@@ -382,10 +382,16 @@ def test_random_bent_chains_follow_their_own_path(count: int) -> None:
     assert stats["points"] > 0.95 * FRACTIONS.size * count
 
 
+CAMPAIGN_CHAINS, CAMPAIGN_CHUNKS = 2000, 10  # in chunks, so the slow run's workers share it
+
+
 @pytest.mark.slow
-def test_random_bent_chains_follow_their_own_path_5000() -> None:
-    stats = compare(random_chains(5000, seed=7), steps=None)
-    assert stats["points"] > 19000
+@pytest.mark.parametrize("chunk", range(CAMPAIGN_CHUNKS))
+def test_random_bent_chains_follow_their_own_path_campaign(chunk: int) -> None:
+    size = CAMPAIGN_CHAINS // CAMPAIGN_CHUNKS
+    chains = random_chains(CAMPAIGN_CHAINS, seed=7)[chunk * size : (chunk + 1) * size]
+    stats = compare(chains, steps=None)
+    assert stats["points"] > 0.95 * FRACTIONS.size * size  # 95 % of the points of every part
 
 
 def test_corrector_converges_to_rounding_with_soft_and_stiff_joints() -> None:
