@@ -1,17 +1,56 @@
-"""Command-line options shared by the subcommands that take a chain."""
+"""Command-line options shared by the subcommands that take a chain, and its loads.
+
+Angles on the command line are radians, as everywhere in stiffchain (``--initial-angles``,
+``--roller-angle``, ``--tip-angle``).
+"""
 
 from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Sequence
+from dataclasses import replace
+from typing import Any, cast
+
+import numpy as np
 
 from stiffchain.errors import InputError
-from stiffchain.model.chain import TIP_CONDITIONS, Chain
-from stiffchain.model.files import build_chain, load_model, one_value_reason
+from stiffchain.mechanics.loading import LoadCase
+from stiffchain.model.chain import TIP_CONDITIONS, Chain, TipCondition
+from stiffchain.model.files import (
+    TIP_SUPPORTS,
+    LoadSpec,
+    ModelFile,
+    build_chain,
+    load_model,
+    one_value_reason,
+)
+from stiffchain.model.kinematics import unloaded_tip
 from stiffchain.model.limits import check_links, check_path_links
 from stiffchain.model.reach import at_pinned_base, check_shortening
 
-__all__ = ["add_chain_options", "chain_from_args", "check_dx_max"]
+__all__ = [
+    "LOAD_FLAGS",
+    "add_chain_options",
+    "add_load_arguments",
+    "chain_from_args",
+    "check_dx_max",
+    "load_case_from_args",
+]
+
+#: The flag of each load argument (``args`` attribute -> flag), for messages.
+LOAD_FLAGS = {
+    "force": "--force",
+    "moment": "--moment",
+    "gravity": "--gravity",
+    "link_mass": "--link-mass",
+    "joint_mass": "--joint-mass",
+    "tip_mass": "--tip-mass",
+    "roller_angle": "--roller-angle",
+    "tip_point": "--at",
+    "tip_angle": "--tip-angle",
+}
+REACH_SLACK = 1e-9  # a held point this close (relative to the length) to the edge of the reach is at it
 
 FLAG_NAMES = {
     "lengths": "--lengths",
@@ -91,11 +130,16 @@ def chain_from_args(args: argparse.Namespace, *, path: bool = False) -> tuple[st
         chain = model.chain
         if path:
             check_path_links(f"{model.source}: links", chain.n)
-        if args.tip is not None and args.tip != chain.tip:
-            from dataclasses import replace
-
-            chain = replace(chain, tip=args.tip)
-        return model.name, chain
+        args.model_file = model  # for load_case_from_args: the file's [load] table and tip
+        _check_served(args, model)
+        tip = _chain_tip(args.tip)
+        if tip is not None and tip != chain.tip:
+            try:
+                chain = replace(chain, tip=tip)
+            except InputError as exc:  # the file's chain under the asked tip: a mechanism, too short
+                raise InputError("--tip", args.tip, f"{exc.why} ({model.source})") from None
+        return model.name, _with_axial(args, chain)
+    args.model_file = None
     if not flags:
         raise InputError("model", None, "give a model file, or --links/--lengths and --stiffness")
     lengths: list[float] | None = args.lengths
@@ -115,12 +159,15 @@ def chain_from_args(args: argparse.Namespace, *, path: bool = False) -> tuple[st
     check = check_path_links if path else check_links
     if links is not None:  # refused from the number alone, before any list is built
         check("--links", links)
-        if links < 2 and (args.tip or "roller") == "roller":
-            raise InputError("--links", links, "a chain with its tip on a roller needs at least two links")
+        if links < 2 and (args.tip or "roller") in ("roller", "pinned", "clamped"):
+            held = "on a roller" if (args.tip or "roller") == "roller" else args.tip
+            raise InputError("--links", links, f"a chain with its tip {held} needs at least two links")
     elif lengths is not None:
         check("--lengths", len(lengths))
     if lengths is None and len(stiffness) == 1 and (angles is None or len(angles) == 1):
-        chain = _uniform(links, length, stiffness[0], args.base_stiffness, angles, args.tip or "roller")
+        chain = _uniform(
+            links, length, stiffness[0], args.base_stiffness, angles, _chain_tip(args.tip) or "roller"
+        )
     else:
         chain = build_chain(
             lengths=lengths,
@@ -132,7 +179,291 @@ def chain_from_args(args: argparse.Namespace, *, path: bool = False) -> tuple[st
             tip=args.tip or "roller",
             names=FLAG_NAMES,
         )
-    return f"chain of {chain.n} link{'s' if chain.n != 1 else ''}", chain
+    return f"chain of {chain.n} link{'s' if chain.n != 1 else ''}", _with_axial(args, chain)
+
+
+def _chain_tip(tip: str | None) -> TipCondition | None:
+    """The ``Chain.tip`` that stands for a tip condition: a pinned or clamped tip is held like a roller's."""
+    return None if tip is None else cast(TipCondition, tip if tip in TIP_CONDITIONS else "roller")
+
+
+def _takes_loads(args: argparse.Namespace) -> bool:
+    return hasattr(args, "tip_point")
+
+
+def _check_served(args: argparse.Namespace, model: ModelFile) -> None:
+    """Refuse a model file's loads or held tip in a command that takes no loads (they would be ignored)."""
+    if _takes_loads(args):
+        return
+    spec = model.load
+    if spec.tip in ("pinned", "clamped") and args.tip is None:
+        raise InputError(
+            f"{model.source}: tip",
+            spec.tip,
+            f"stiffchain {args.command} serves a tip on a roller or free (give --tip roller or --tip free)",
+        )
+    given = spec.load_table()
+    if given:
+        raise InputError(
+            f"{model.source}: load",
+            None,
+            f"stiffchain {args.command} takes no loads (the [load] table gives {', '.join(given)}); "
+            "use stiffchain equilibrium or curve --control force",
+        )
+
+
+def _with_axial(args: argparse.Namespace, chain: Chain) -> Chain:
+    """``chain`` with the axial springs of ``--axial-stiffness`` (they override the model file's)."""
+    axial: list[float] | None = getattr(args, "axial_stiffness", None)
+    if axial is None:
+        return chain
+    values = _per_entry("--axial-stiffness", axial, chain.n, "link")
+    if not np.all(values > 0):
+        raise InputError("--axial-stiffness", _shown(axial), "must be positive (omit it for rigid links)")
+    try:
+        return replace(chain, axial_stiffness=values)
+    except InputError as exc:
+        raise InputError("--axial-stiffness", _shown(axial), one_value_reason(exc.why)) from None
+
+
+def add_load_arguments(parser: argparse.ArgumentParser, *, point_flag: str = "--at") -> None:
+    """Add the load flags and the tip conditions of :class:`~stiffchain.mechanics.loading.LoadCase`.
+
+    Widens the ``--tip`` of :func:`add_chain_options` (call that first) to every tip condition.
+    ``point_flag`` names the flag of the held point (``curve`` has its own ``--at``).  Every
+    flag defaults to ``None``: not given, so the model file's ``[load]`` table decides.
+    """
+    tip = parser._option_string_actions.get("--tip")  # the chain option, widened to every tip condition
+    if tip is None:
+        raise RuntimeError("add_chain_options must come before add_load_arguments")
+    tip.choices = TIP_SUPPORTS
+    tip.help = (
+        "tip condition: free, roller (on a line through the unloaded tip, --roller-angle), pinned "
+        "(held at a point, --at), clamped (held at a point and angle, --tip-angle); overrides the "
+        "model file (default its tip, else roller)"
+    ).replace("--at", point_flag)
+    group = parser.add_argument_group(
+        "loads (dead, in the base frame, all scaled by one load factor; they override the model "
+        "file's [load] table)"
+    )
+    group.add_argument(
+        "--force", nargs=2, type=float, metavar=("FX", "FY"), help="tip force (compression: FX < 0)"
+    )
+    group.add_argument("--moment", type=float, metavar="M", help="tip moment, counter-clockwise")
+    group.add_argument(
+        "--gravity", nargs=2, type=float, metavar=("GX", "GY"), help="acceleration acting on the masses"
+    )
+    group.add_argument(
+        "--link-mass",
+        nargs="+",
+        type=float,
+        metavar="M",
+        help="mass of each link, spread along it; one value stands for every link",
+    )
+    group.add_argument(
+        "--joint-mass",
+        nargs="+",
+        type=float,
+        metavar="M",
+        help="point mass at each joint (joint 1 sits on the base); one value stands for every joint",
+    )
+    group.add_argument("--tip-mass", type=float, metavar="M", help="payload mass at the tip")
+    group.add_argument(
+        "--axial-stiffness",
+        nargs="+",
+        type=float,
+        metavar="A",
+        help="axial (prismatic) spring of each link, force per length; one value stands for every "
+        "link (default rigid)",
+    )
+    held = parser.add_argument_group("tip condition details (angles in radians)")
+    held.add_argument(
+        "--roller-angle",
+        type=float,
+        metavar="RAD",
+        help="--tip roller: direction of the roller line from the x axis, radians (default 0, the "
+        "chain's axis)",
+    )
+    held.add_argument(
+        point_flag,
+        dest="tip_point",
+        nargs=2,
+        type=float,
+        metavar=("X", "Y"),
+        help="--tip pinned/clamped: the held point (default the unloaded tip)",
+    )
+    held.add_argument(
+        "--tip-angle",
+        type=float,
+        metavar="RAD",
+        help="--tip clamped: the held angle of the last link, radians (default its unloaded angle)",
+    )
+    parser.set_defaults(point_flag=point_flag)
+
+
+def load_case_from_args(
+    args: argparse.Namespace,
+    chain: Chain,
+    model: ModelFile | None = None,
+    *,
+    tips: Sequence[str] = TIP_SUPPORTS,
+) -> LoadCase:
+    """The load case of the flags over the model file's ``[load]`` table; errors name the flag or key.
+
+    ``model`` defaults to the file :func:`chain_from_args` read (``None`` for a chain given by
+    flags); ``tips`` are the tip conditions the command serves.  Refused: a tip condition not
+    in ``tips``, a detail flag of another condition (``--at`` with ``--tip free``), masses
+    without gravity and gravity without masses, negative masses, a mass list of the wrong
+    length, a held point beyond the reach of the links.
+    """
+    if model is None:
+        model = getattr(args, "model_file", None)
+    spec = model.load if model is not None else LoadSpec()
+    where = f"{model.source}: " if model is not None else ""
+    point_flag = getattr(args, "point_flag", "--at")
+    flags = dict(LOAD_FLAGS, tip_point=point_flag)
+
+    def pick(attr: str, file_value: Any, file_key: str) -> tuple[Any, str]:
+        given = getattr(args, attr, None)
+        if given is not None:
+            return given, flags[attr]
+        return file_value, f"{where}{file_key}"
+
+    tip, tip_name = (args.tip, "--tip") if args.tip is not None else (spec.tip or chain.tip, f"{where}tip")
+    if tip not in tips:
+        command = getattr(args, "command", None) or "this command"
+        raise InputError(
+            tip_name, tip, f"stiffchain {command} serves the tip conditions {', '.join(tips)}, not {tip}"
+        )
+    if tip == "clamped" and chain.n < 3:
+        raise InputError(tip_name, tip, f"a clamped tip needs at least three links (the chain has {chain.n})")
+    uses = {"roller_angle": ("roller",), "tip_point": ("pinned", "clamped"), "tip_angle": ("clamped",)}
+    for attr, conditions in uses.items():
+        if getattr(args, attr, None) is not None and tip not in conditions:
+            raise InputError(
+                flags[attr], getattr(args, attr), f"goes with --tip {' or '.join(conditions)}, not {tip}"
+            )
+    force, _ = pick("force", spec.force, "load.force")
+    moment, _ = pick("moment", spec.moment, "load.moment")
+    gravity, gravity_name = pick("gravity", spec.gravity, "load.gravity")
+    link_mass, link_name = pick("link_mass", spec.link_mass, "load.link_mass")
+    joint_mass, joint_name = pick("joint_mass", spec.joint_mass, "load.joint_mass")
+    tip_mass, tip_mass_name = pick("tip_mass", spec.tip_mass, "load.tip_mass")
+    for name, value in (("--force", force), ("--gravity", gravity), ("--moment", moment)):
+        if value is not None and not np.all(np.isfinite(value)):
+            raise InputError(name, _shown(value), "must be finite")
+    masses = {
+        link_name: None if link_mass is None else _per_entry(link_name, link_mass, chain.n, "link"),
+        joint_name: None if joint_mass is None else _per_entry(joint_name, joint_mass, chain.n, "joint"),
+        tip_mass_name: None if tip_mass is None else _per_entry(tip_mass_name, [tip_mass], 1, ""),
+    }
+    shown = {link_name: link_mass, joint_name: joint_mass, tip_mass_name: tip_mass}
+    for name, values in masses.items():
+        if values is not None and np.any(values < 0):
+            raise InputError(name, _shown(shown[name]), "masses must be zero or positive")
+    massive = [name for name, values in masses.items() if values is not None and np.any(values > 0)]
+    weighs = gravity is not None and bool(np.any(np.asarray(gravity) != 0))
+    if massive and not weighs:
+        name = massive[0]
+        raise InputError(
+            name, _shown(shown[name]), "masses without gravity carry no load: give --gravity GX GY"
+        )
+    if weighs and not massive:
+        raise InputError(
+            gravity_name,
+            _shown(gravity),
+            "gravity without masses carries no load: give --link-mass, --joint-mass or --tip-mass",
+        )
+    roller_angle, _ = pick("roller_angle", spec.roller_angle if spec.tip == tip else None, "tip.roller_angle")
+    point, point_name = pick("tip_point", spec.point if spec.tip == tip else None, "tip.point")
+    tip_angle, _ = pick("tip_angle", spec.tip_angle if spec.tip == tip else None, "tip.angle")
+    rest = unloaded_tip(chain)
+    held = rest if point is None else np.asarray(point, dtype=float)
+    if not np.all(np.isfinite(held)):
+        raise InputError(point_name, _shown(point), "must be finite")
+    angle = float(np.sum(chain.initial_angles)) if tip_angle is None else float(tip_angle)
+    if tip in ("pinned", "clamped") and point is not None:
+        _check_reach(chain, held, rest, point_name, angle if tip == "clamped" else None)
+    for name, value in (("--roller-angle", roller_angle), ("--tip-angle", tip_angle)):
+        if value is not None and not math.isfinite(value):
+            raise InputError(name, value, "must be finite")
+    return LoadCase(
+        tip,  # type: ignore[arg-type]
+        force=(0.0, 0.0) if force is None else tuple(force),
+        point=held if tip != "free" else (0.0, 0.0),
+        roller_angle=0.0 if roller_angle is None else float(roller_angle),
+        moment=0.0 if moment is None else float(moment),
+        gravity=(0.0, 0.0) if gravity is None else tuple(gravity),
+        link_mass=_or_zero(masses[link_name]),
+        joint_mass=_or_zero(masses[joint_name]),
+        tip_mass=float(_or_zero(masses[tip_mass_name])[0]),
+        tip_angle=angle,
+    )
+
+
+def _or_zero(values: np.ndarray | None) -> np.ndarray:
+    return np.zeros(1) if values is None else values
+
+
+def _per_entry(name: str, values: Any, n: int, per: str) -> np.ndarray:
+    """``values`` as ``n`` finite floats; one value stands for every entry."""
+    array = np.atleast_1d(np.asarray(values, dtype=float))
+    if array.size == 1:
+        array = np.full(n, float(array[0]))
+    elif array.size != n:
+        raise InputError(name, _shown(values), f"give one value or {n} (one per {per}), not {array.size}")
+    if not np.all(np.isfinite(array)):
+        raise InputError(name, _shown(values), "must be finite")
+    return array
+
+
+def _shown(value: Any) -> Any:
+    """A value as the user wrote it: one number alone, a short list as a list."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)) and len(value) == 1:
+        return value[0]
+    return list(value) if isinstance(value, tuple) else value
+
+
+def _check_reach(chain: Chain, point: np.ndarray, rest: np.ndarray, name: str, angle: float | None) -> None:
+    """Refuse a held point the rigid links cannot reach (with ``angle``: the last link held at it).
+
+    The unloaded tip is always reachable; elsewhere a point at the edge of the reach (the
+    chain fully stretched or folded) is refused too: the tip rows are dependent there.
+    """
+    tol = REACH_SLACK * chain.total_length
+    lengths = chain.link_lengths
+    target = point
+    if angle is not None:  # the last link is fixed: its start must be within reach of the others
+        target = point - lengths[-1] * np.array([math.cos(angle), math.sin(angle)])
+        lengths = lengths[:-1]
+        if (
+            np.allclose(point, rest, rtol=0, atol=tol)
+            and abs(angle - float(np.sum(chain.initial_angles))) <= 1e-12
+        ):
+            return
+    elif np.allclose(point, rest, rtol=0, atol=tol):
+        return
+    far, longest = float(np.sum(lengths)), float(np.max(lengths))
+    near = max(0.0, 2 * longest - far)
+    r = float(np.hypot(*target))
+    what = "its last link's start, " if angle is not None else ""
+    if r > far - tol:
+        raise InputError(
+            name,
+            _shown(point),
+            f"puts {what}the tip at distance {r:.6g} from the base, "
+            + ("beyond" if r > far + tol else "at the edge of")
+            + f" the reach {far:g} of the rigid links",
+        )
+    if r < near + tol:
+        raise InputError(
+            name,
+            _shown(point),
+            f"puts {what}the tip at distance {r:.6g} from the base, within the "
+            f"{near:g} that the longest link keeps it away from the base",
+        )
 
 
 def _uniform(

@@ -1,18 +1,37 @@
-"""Model files: a chain and its tip condition in TOML or JSON.
+"""Model files: a chain, its tip condition and its loads in TOML or JSON.
 
 A file gives the links either one by one or as a uniform chain::
 
     name = "four-link"           # optional
     description = "..."          # optional
-    tip = "roller"               # "roller" (default) or "free"
+    tip = "roller"               # "roller" (default), "free", "pinned" or "clamped"
     link_lengths = [1, 1, 1, 1]  # or: links = 4 and length = 1.0
     joint_stiffness = [1, 1, 1, 1]  # or one number for every joint: stiffness = 1.0
     base_stiffness = 0.0         # optional: sets joint 1 apart
     initial_angles = [0, 0, 0, 0]   # optional, radians; default straight
+    axial_stiffness = 1e4        # optional: axial (prismatic) spring per link; default rigid
 
-A single number given for ``link_lengths``, ``joint_stiffness`` or
-``initial_angles`` stands for every link or joint.  Unknown and repeated keys are
-errors, so a misspelt or doubled key never passes silently.  Whatever a file holds
+    [load]                       # optional: dead loads in the base frame (all scaled by one factor)
+    force = [-1.0, 0.0]          # tip force (fx, fy)
+    moment = 0.0                 # tip moment, counter-clockwise
+    gravity = [0.0, -9.81]       # acceleration (gx, gy), acting on the masses below
+    link_mass = 0.1              # per link (a list, or one number for every link), spread along it
+    joint_mass = 0.0             # per joint (joint 1, at the base, carries nothing)
+    tip_mass = 0.0               # a payload at the tip
+
+``tip`` may instead be a table giving where and how the tip is held::
+
+    [tip]
+    condition = "clamped"        # free | roller | pinned | clamped
+    point = [3.9, 0.1]           # pinned, clamped: the held point (default the unloaded tip)
+    angle = 0.0                  # clamped: the held tip angle, radians (default the unloaded one)
+    roller_angle = 0.0           # roller: direction of its line, radians (default 0, the x axis)
+
+A single number given for ``link_lengths``, ``joint_stiffness``, ``initial_angles``,
+``axial_stiffness``, ``link_mass`` or ``joint_mass`` stands for every link or joint.  Unknown
+and repeated keys are errors, so a misspelt or doubled key never passes silently.  The loads
+are read and checked one by one here; how they combine (masses need gravity) is checked where
+a command builds its load case.  Whatever a file holds
 (deep nesting, huge integers, control characters in strings), the loader answers
 with one :class:`~stiffchain.errors.ModelFileError` naming the key, never a crash,
 and the name and description are plain printable text.
@@ -26,15 +45,15 @@ import os
 import stat
 import sys
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from stiffchain.errors import InputError, ModelFileError
-from stiffchain.model.chain import TIP_CONDITIONS, Chain, as_vector
+from stiffchain.model.chain import TIP_CONDITIONS, Chain, TipCondition, as_vector
 from stiffchain.model.limits import MAX_LINKS, MAX_MODEL_FILE_BYTES, check_count
 
 if sys.version_info >= (3, 11):
@@ -42,7 +61,17 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["ModelFile", "build_chain", "bundled_models", "chain_from_mapping", "load_model"]
+__all__ = [
+    "LOAD_KEYS",
+    "TIP_KEYS",
+    "TIP_SUPPORTS",
+    "LoadSpec",
+    "ModelFile",
+    "build_chain",
+    "bundled_models",
+    "chain_from_mapping",
+    "load_model",
+]
 
 KEYS = (
     "name",
@@ -55,17 +84,94 @@ KEYS = (
     "stiffness",
     "base_stiffness",
     "initial_angles",
+    "axial_stiffness",
+    "load",
 )
+#: Keys of the ``[load]`` table.
+LOAD_KEYS = ("force", "moment", "gravity", "link_mass", "joint_mass", "tip_mass")
+#: Keys of the ``[tip]`` table.
+TIP_KEYS = ("condition", "point", "angle", "roller_angle")
+#: Every tip condition a file may name; ``Chain.tip`` holds only roller or free (see :class:`ModelFile`).
+TIP_SUPPORTS = ("free", "roller", "pinned", "clamped")
+
+
+@dataclass(frozen=True, eq=False)
+class LoadSpec:
+    """The tip condition and the ``[load]`` table of a model file: each entry checked, none combined.
+
+    ``None`` means "not given" (a command's flags or its defaults decide).  Angles are radians.
+    """
+
+    tip: str | None = None
+    point: tuple[float, float] | None = None
+    tip_angle: float | None = None
+    roller_angle: float | None = None
+    force: tuple[float, float] | None = None
+    moment: float | None = None
+    gravity: tuple[float, float] | None = None
+    link_mass: np.ndarray | None = None
+    joint_mass: np.ndarray | None = None
+    tip_mass: float | None = None
+
+    def tip_table(self) -> str | dict[str, object] | None:
+        """The file's ``tip`` entry: a string, a ``[tip]`` table when more than the condition is set."""
+        extra = {
+            "point": None if self.point is None else list(self.point),
+            "angle": self.tip_angle,
+            "roller_angle": self.roller_angle,
+        }
+        extra = {key: value for key, value in extra.items() if value is not None}
+        if not extra:
+            return self.tip
+        return {"condition": self.tip or "roller", **extra}
+
+    def load_table(self) -> dict[str, object]:
+        """The ``[load]`` table of the given entries (empty when the file gave none)."""
+        out: dict[str, object] = {
+            "force": None if self.force is None else list(self.force),
+            "moment": self.moment,
+            "gravity": None if self.gravity is None else list(self.gravity),
+            "link_mass": None if self.link_mass is None else self.link_mass.tolist(),
+            "joint_mass": None if self.joint_mass is None else self.joint_mass.tolist(),
+            "tip_mass": self.tip_mass,
+        }
+        return {key: value for key, value in out.items() if value is not None}
 
 
 @dataclass(frozen=True)
 class ModelFile:
-    """A chain read from a model file, with the file's name and description."""
+    """A chain read from a model file, with the file's name, description and loads.
+
+    ``chain.tip`` is the file's tip condition when it is ``roller`` or ``free``; a file that
+    pins or clamps the tip (``load.tip``) gets a chain with ``tip="roller"``, the condition
+    whose checks (at least two links, at most one passive joint) its chain must pass, and
+    commands that cannot hold a tip that way refuse the file by name.
+    """
 
     name: str
     description: str
     chain: Chain
     source: str
+    load: LoadSpec = field(default_factory=LoadSpec)
+
+    def to_dict(self) -> dict[str, object]:
+        """The mapping :func:`chain_from_mapping` reads back into the same model (the file's keys)."""
+        chain = self.chain.to_dict()
+        tip = self.load.tip_table()
+        out: dict[str, object] = {
+            "name": self.name,
+            "description": self.description,
+            "tip": chain["tip"] if tip is None else tip,
+            "link_lengths": chain["link_lengths"],
+            "joint_stiffness": chain["joint_stiffness"],
+            "initial_angles": chain["initial_angles"],
+        }
+        if "axial_stiffness" in chain:
+            out["axial_stiffness"] = chain["axial_stiffness"]
+        load = self.load.load_table()
+        if load:
+            out["load"] = load
+        return out
 
 
 def build_chain(
@@ -77,12 +183,15 @@ def build_chain(
     base_stiffness: Any = None,
     initial_angles: Any = None,
     tip: Any = "roller",
+    axial_stiffness: Any = None,
     names: Mapping[str, str] | None = None,
 ) -> Chain:
     """A chain from per-link lists or uniform values; errors name the caller's spelling.
 
     ``names`` maps the argument names used here to what the user typed (file keys or
-    command-line flags), so that one validation serves both.
+    command-line flags), so that one validation serves both.  ``tip`` may be any of
+    :data:`TIP_SUPPORTS`: a pinned or clamped tip gives a chain with ``tip="roller"``
+    (see :class:`ModelFile`).
     """
     label = dict(names or {}).get
 
@@ -110,13 +219,11 @@ def build_chain(
         lengths = np.full(size, 1.0 if length is None else _float(named("length"), length))
     lengths_v = _vector(named("lengths"), lengths, None, positive=True)
     n = lengths_v.size
-    if tip == "roller" and n < 2:
+    if tip in ("roller", "pinned", "clamped") and n < 2:
+        held = "on a roller" if tip == "roller" else tip
+        why = f"a chain with its tip {held} needs at least two links"
         raise (
-            InputError(named("links"), links, "a chain with its tip on a roller needs at least two links")
-            if uniform
-            else InputError(
-                named("lengths"), lengths, "a chain with its tip on a roller needs at least two links"
-            )
+            InputError(named("links"), links, why) if uniform else InputError(named("lengths"), lengths, why)
         )
     if stiffness is None:
         raise InputError(
@@ -131,19 +238,33 @@ def build_chain(
             )
         k[0] = float(base_stiffness)
     q0 = None if initial_angles is None else _vector(named("initial_angles"), initial_angles, n)
-    if tip not in TIP_CONDITIONS:
-        raise InputError(named("tip"), tip, f"must be one of {', '.join(TIP_CONDITIONS)}")
+    if not isinstance(tip, str) or tip not in TIP_SUPPORTS:
+        raise InputError(named("tip"), tip, f"must be one of {', '.join(TIP_SUPPORTS)}")
+    axial = None
+    if axial_stiffness is not None:
+        axial = _vector(named("axial_stiffness"), axial_stiffness, n, positive=True)
     try:
-        return Chain(lengths_v, k, q0, tip)
-    except InputError as exc:
-        key = {"link_lengths": "length" if uniform else "lengths", "joint_stiffness": "stiffness"}.get(
-            exc.argument, exc.argument
+        return Chain(
+            lengths_v,
+            k,
+            q0,
+            cast(TipCondition, tip if tip in TIP_CONDITIONS else "roller"),
+            axial_stiffness=axial,
         )
+    except InputError as exc:
+        key = {
+            "link_lengths": "length" if uniform else "lengths",
+            "joint_stiffness": "stiffness",
+            "axial_stiffness": "axial_stiffness",
+        }.get(exc.argument, exc.argument)
         if key == "stiffness" and base_stiffness is not None and k[0] == 0 and k[1:].all():
             key = "base_stiffness"  # only the base joint is passive, and base_stiffness made it so
-        given = {"length": length, "stiffness": stiffness, "base_stiffness": base_stiffness}.get(
-            key
-        )  # one number: shown as written
+        given = {
+            "length": length,
+            "stiffness": stiffness,
+            "base_stiffness": base_stiffness,
+            "axial_stiffness": axial_stiffness,
+        }.get(key)  # one number: shown as written
         value = given if _is_number(given) else exc.value
         why = one_value_reason(exc.why) if _is_number(given) else exc.why
         raise InputError(named(key), value, why) from None
@@ -168,6 +289,7 @@ def chain_from_mapping(data: Mapping[str, Any], where: str = "model") -> ModelFi
         "base_stiffness": "base_stiffness",
         "initial_angles": "initial_angles",
         "tip": "tip",
+        "axial_stiffness": "axial_stiffness",
     }
     if "joint_stiffness" in data and "stiffness" in data:
         raise ModelFileError(
@@ -180,6 +302,7 @@ def chain_from_mapping(data: Mapping[str, Any], where: str = "model") -> ModelFi
         if text_key in data:
             _check_text(f"{where}: {text_key}", data[text_key], name_field=text_key == "name")
     try:
+        tip_spec = _tip_spec(data.get("tip"), where)
         chain = build_chain(
             lengths=data.get("link_lengths"),
             links=data.get("links"),
@@ -187,9 +310,11 @@ def chain_from_mapping(data: Mapping[str, Any], where: str = "model") -> ModelFi
             stiffness=data.get("joint_stiffness", data.get("stiffness")),
             base_stiffness=data.get("base_stiffness"),
             initial_angles=data.get("initial_angles"),
-            tip=data.get("tip", "roller"),
+            tip=tip_spec.get("tip") or "roller",
+            axial_stiffness=data.get("axial_stiffness"),
             names=names,
         )
+        load = _load_spec(data.get("load"), where, chain.n, tip_spec)
     except ModelFileError:
         raise
     except InputError as exc:
@@ -199,7 +324,96 @@ def chain_from_mapping(data: Mapping[str, Any], where: str = "model") -> ModelFi
         description=str(data.get("description", "")),
         chain=chain,
         source=where,
+        load=load,
     )
+
+
+def _tip_spec(value: Any, where: str) -> dict[str, Any]:
+    """The ``tip`` entry, a condition name or a ``[tip]`` table, as LoadSpec fields (checked)."""
+    if value is None:
+        return {}
+    if isinstance(value, str):
+        if value not in TIP_SUPPORTS:
+            raise ModelFileError(f"{where}: tip", value, f"must be one of {', '.join(TIP_SUPPORTS)}")
+        return {"tip": value}
+    if not isinstance(value, Mapping):
+        raise ModelFileError(
+            f"{where}: tip", value, f"must be one of {', '.join(TIP_SUPPORTS)}, or a [tip] table"
+        )
+    unknown = sorted(set(value) - set(TIP_KEYS), key=str)
+    if unknown:
+        raise ModelFileError(
+            f"{where}: tip.{_show_key(unknown[0])}",
+            value[unknown[0]],
+            f"unknown key; known keys of [tip] are {', '.join(TIP_KEYS)}",
+        )
+    condition = value.get("condition")
+    if not isinstance(condition, str) or condition not in TIP_SUPPORTS:
+        why = "is missing: give" if condition is None else "must be"
+        raise ModelFileError(f"{where}: tip.condition", condition, f"{why} one of {', '.join(TIP_SUPPORTS)}")
+    uses = {"point": ("pinned", "clamped"), "angle": ("clamped",), "roller_angle": ("roller",)}
+    for key, conditions in uses.items():
+        if key in value and condition not in conditions:
+            raise ModelFileError(
+                f"{where}: tip.{key}", value[key], f"goes with condition {' or '.join(conditions)}"
+            )
+    out: dict[str, Any] = {"tip": condition}
+    if "point" in value:
+        out["point"] = _pair(f"{where}: tip.point", value["point"])
+    if "angle" in value:
+        out["tip_angle"] = _number(f"{where}: tip.angle", value["angle"])
+    if "roller_angle" in value:
+        out["roller_angle"] = _number(f"{where}: tip.roller_angle", value["roller_angle"])
+    return out
+
+
+def _load_spec(value: Any, where: str, n: int, tip: Mapping[str, Any]) -> LoadSpec:
+    """The ``[load]`` table as a :class:`LoadSpec` (each entry checked, ``n`` links)."""
+    if value is None:
+        return LoadSpec(**tip)
+    if not isinstance(value, Mapping):
+        raise ModelFileError(f"{where}: load", value, "must be a table ([load] with force, moment, ...)")
+    unknown = sorted(set(value) - set(LOAD_KEYS), key=str)
+    if unknown:
+        raise ModelFileError(
+            f"{where}: load.{_show_key(unknown[0])}",
+            value[unknown[0]],
+            f"unknown key; known keys of [load] are {', '.join(LOAD_KEYS)}",
+        )
+    name = f"{where}: load."
+    out: dict[str, Any] = dict(tip)
+    for key in ("force", "gravity"):
+        if key in value:
+            out[key] = _pair(name + key, value[key])
+    if "moment" in value:
+        out["moment"] = _number(name + "moment", value["moment"])
+    for key in ("link_mass", "joint_mass"):
+        if key in value:
+            out[key] = _vector(name + key, value[key], n, nonnegative=True, per=key.split("_")[0])
+    if "tip_mass" in value:
+        mass = _number(name + "tip_mass", value["tip_mass"])
+        if mass < 0:
+            raise ModelFileError(name + "tip_mass", value["tip_mass"], "must be zero or positive")
+        out["tip_mass"] = mass
+    return LoadSpec(**out)
+
+
+def _pair(name: str, value: Any) -> tuple[float, float]:
+    """Two finite numbers ``[x, y]`` (one number is refused: it would stand for both)."""
+    if _is_number(value):
+        raise InputError(name, value, "must be a pair [x, y]")
+    pair = _vector(name, value, 2, per="")
+    return float(pair[0]), float(pair[1])
+
+
+def _number(name: str, value: Any) -> float:
+    """One finite number, named ``name`` when it is not."""
+    if not _is_number(value):
+        raise InputError(name, value, "must be a number")
+    number = _float(name, value)
+    if not math.isfinite(number):
+        raise InputError(name, value, "must be finite")
+    return number
 
 
 def load_model(path: str | Path | Any) -> ModelFile:
@@ -344,7 +558,13 @@ def _is_number(value: Any) -> bool:
 
 
 def _vector(
-    name: str, value: Any, n: int | None, *, positive: bool = False, nonnegative: bool = False
+    name: str,
+    value: Any,
+    n: int | None,
+    *,
+    positive: bool = False,
+    nonnegative: bool = False,
+    per: str = "link",
 ) -> np.ndarray:
     """A vector of ``n`` entries (``None``: any length); one number stands for every entry."""
     if _is_number(value):  # one number: checked and named as the user wrote it, then repeated
@@ -355,8 +575,8 @@ def _vector(
             raise InputError(name, value, "must be positive" if positive else "must be zero or positive")
         value = np.full(n or 1, number)
     if isinstance(value, np.ndarray) and value.dtype.kind == "f":
-        return as_vector(name, value, n, positive=positive, nonnegative=nonnegative, per="link")
+        return as_vector(name, value, n, positive=positive, nonnegative=nonnegative, per=per)
     if not isinstance(value, (list, tuple, np.ndarray)) or any(not _is_number(v) for v in value):
         raise InputError(name, value, "must be a number or a list of numbers")
     value = [_float(name, v) for v in value]  # an integer too large for a float names its key
-    return as_vector(name, value, n, positive=positive, nonnegative=nonnegative, per="link")
+    return as_vector(name, value, n, positive=positive, nonnegative=nonnegative, per=per)
