@@ -85,7 +85,7 @@ def test_roller_along_the_axis_holds_y_exactly() -> None:
 
 def test_load_case_validates() -> None:
     with pytest.raises(InputError, match="tip"):
-        LoadCase("clamped")  # type: ignore[arg-type]
+        LoadCase("welded")  # type: ignore[arg-type]
     with pytest.raises(InputError, match="force"):
         LoadCase("free", force=(1.0, 2.0, 3.0))
     with pytest.raises(InputError, match="finite"):

@@ -30,7 +30,18 @@ from stiffchain.model.chain import Chain
 from stiffchain.model.kinematics import unloaded_tip
 from stiffchain.model.shapes import shape_label, sign_pattern
 
-__all__ = ["EVENT_KINDS", "Branch", "Equilibrium", "Event", "Loading", "Outcome", "Status", "deprecated_name"]
+__all__ = [
+    "EVENT_KINDS",
+    "Branch",
+    "CartesianStiffness",
+    "Equilibrium",
+    "Event",
+    "LoadedState",
+    "Loading",
+    "Outcome",
+    "Status",
+    "deprecated_name",
+]
 
 FloatArray = NDArray[np.float64]
 SIGNS_SHOWN = 24  # characters of a sign pattern a one-line repr shows (an ellipsis marks the cut)
@@ -358,3 +369,151 @@ class Branch(Outcome):
             "points": [p.to_dict() for p in self.points],
             "events": [e.to_dict() for e in self.events],
         }
+
+
+def _plain(matrix: FloatArray | None) -> list[list[float | None]] | None:
+    """A matrix as JSON-ready lists: ``None`` for the matrix when absent and for non-finite entries."""
+    if matrix is None:
+        return None
+    return [[float(v) if np.isfinite(v) else None for v in row] for row in np.asarray(matrix)]
+
+
+@dataclass(frozen=True, eq=False)
+class CartesianStiffness:
+    """The loaded stiffness of the tip at one equilibrium (``d(applied tip force)/d(tip position)``).
+
+    Attributes
+    ----------
+    matrix : (2, 2)
+        Over the tip position, the tip free to rotate.  ``inf`` on the diagonal of a
+        direction the chain cannot move its tip in to first order (a straight chain along
+        its axis, without axial springs).
+    matrix_3 : (3, 3)
+        Over ``(x, y, tip angle)``: force and moment.
+    compliance, compliance_3 : (2, 2), (3, 3) or None
+        Their inverses, ``J H^{-1} J^T`` (plus the axial springs' compliance); None where the
+        Hessian is singular (at a bifurcation), never a huge number.
+    elastic : (2, 2)
+        The same stiffness of the springs alone at the same pose (``(J K^{-1} J^T)^{-1}``).
+    geometric : (2, 2)
+        ``matrix - elastic``: the part the loads add (negative under compression).
+    principal_stiffness : (2,)
+        Eigenvalues of ``matrix``, ascending.
+    principal_directions : (2, 2)
+        Their unit eigenvectors as columns: column 0 is the weakest direction.
+    """
+
+    matrix: FloatArray
+    matrix_3: FloatArray
+    compliance: FloatArray | None
+    compliance_3: FloatArray | None
+    elastic: FloatArray
+    geometric: FloatArray
+    principal_stiffness: FloatArray
+    principal_directions: FloatArray
+
+    @property
+    def weakest_direction(self) -> FloatArray:
+        """The unit direction of the smallest principal stiffness."""
+        return np.asarray(self.principal_directions[:, 0])
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready keys (``null`` for an infinite entry or a missing compliance)."""
+        return {
+            "stiffness_matrix": _plain(self.matrix),
+            "stiffness_matrix_3": _plain(self.matrix_3),
+            "compliance_matrix": _plain(self.compliance),
+            "compliance_matrix_3": _plain(self.compliance_3),
+            "elastic_stiffness_matrix": _plain(self.elastic),
+            "geometric_stiffness_matrix": _plain(self.geometric),
+            "principal_stiffness": [float(v) if np.isfinite(v) else None for v in self.principal_stiffness],
+            "principal_directions": _plain(self.principal_directions),
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class LoadedState(Outcome):
+    """One checked equilibrium of a chain under general loads (a load case at a load factor).
+
+    Attributes
+    ----------
+    chain : Chain
+    load_factor : float
+        The factor on every load of the case.
+    theta, joint_angles : (n,)
+        Absolute link angles and relative joint angles ``q``.
+    extensions : (n,)
+        Axial extensions of the links (zeros for rigid links).
+    tip : (2,)
+        Tip position ``(x, y)``.
+    tip_angle : float
+        Absolute angle of the last link.
+    tip_force : (2,)
+        Total force on the tip: the dead force plus the reaction of the tip condition.
+    reactions : (m,)
+        Multipliers of the tip condition (position rows, then a clamp's moment row).
+    residual : float
+        :meth:`~stiffchain.mechanics.loading.Potential.residual_norm` reached.
+    index : int
+        Unstable directions (0 = stable).
+    min_eigenvalue : float
+        Smallest reduced eigenvalue (``nan`` if not computed).
+    stiffness : CartesianStiffness or None
+        The loaded tip stiffness (None if not computed).
+    """
+
+    chain: Chain
+    load_factor: float
+    theta: FloatArray
+    joint_angles: FloatArray
+    extensions: FloatArray
+    tip: FloatArray
+    tip_angle: float
+    tip_force: FloatArray
+    reactions: FloatArray
+    residual: float
+    index: int
+    min_eigenvalue: float = float("nan")
+    stiffness: CartesianStiffness | None = None
+    status: Status = Status.SUCCESS
+    message: str = "converged"
+
+    def __post_init__(self) -> None:
+        _as_status(self)
+
+    def __repr__(self) -> str:
+        return (
+            f"LoadedState(n={self.chain.n}, load_factor={_g(self.load_factor)}, "
+            f"tip=({_g(float(self.tip[0]))}, {_g(float(self.tip[1]))}), tip_angle={_g(self.tip_angle)}, "
+            f"index={self.index}, residual={self.residual:.2g}, status={int(self.status)})"
+        )
+
+    @property
+    def stable(self) -> bool:
+        """True when no direction lowers the energy (``index == 0``)."""
+        return self.index == 0
+
+    @property
+    def stability_index(self) -> int:
+        """The stability index (``index``), under the name the CLI's JSON uses."""
+        return self.index
+
+    def to_dict(self) -> dict[str, object]:
+        """The JSON keys of ``stiffchain equilibrium`` (``null`` for what is infinite or missing)."""
+        out: dict[str, object] = {
+            "load_factor": float(self.load_factor),
+            "tip_position": [float(v) for v in self.tip],
+            "tip_angle": float(self.tip_angle),
+            "joint_angles": [float(v) for v in self.joint_angles],
+            "extensions": [float(v) for v in self.extensions],
+            "tip_force": [float(v) for v in self.tip_force],
+            "stability_index": int(self.index),
+            "stable": self.stable,
+            "min_eigenvalue": float(self.min_eigenvalue) if np.isfinite(self.min_eigenvalue) else None,
+        }
+        stiffness = self.stiffness.to_dict() if self.stiffness is not None else {}
+        for key in ("stiffness_matrix", "stiffness_matrix_3", "compliance_matrix"):
+            out[key] = stiffness.get(key)
+        out.update({k: v for k, v in stiffness.items() if k not in out})
+        out.update({"residual": float(self.residual), "status": int(self.status), "message": self.message})
+        return out

@@ -316,7 +316,9 @@ def schur_complement(d: FloatArray, e: FloatArray, b: FloatArray, mu: float) -> 
     return np.asarray(0.5 * (s + s.T))
 
 
-def reduced_count(d: FloatArray, e: FloatArray, b: FloatArray, mu: float = 0.0) -> int:
+def reduced_count(
+    d: FloatArray, e: FloatArray, b: FloatArray, mu: float = 0.0, corner: FloatArray | None = None
+) -> int:
     """Number of eigenvalues of the reduced Hessian ``Z^T T Z`` below ``mu``.
 
     Parameters
@@ -326,6 +328,10 @@ def reduced_count(d: FloatArray, e: FloatArray, b: FloatArray, mu: float = 0.0) 
     b : (m, n)
         Constraint rows, full row rank; ``Z`` spans their null space.
     mu : float
+    corner : (m, m), optional
+        A negative semi-definite corner ``C`` of the bordered matrix ``[[T, B^T], [B, C]]``
+        (eliminated positive-definite unknowns, such as axial springs): the count is then
+        the negative inertia of that matrix minus ``m``, ``nu_-(T) + nu_+(S - C) - m``.
     """
     m = b.shape[0]
     if m == 0:
@@ -334,6 +340,8 @@ def reduced_count(d: FloatArray, e: FloatArray, b: FloatArray, mu: float = 0.0) 
     for nudge in (0.0, 1e-13, -1e-13, 1e-11):
         shifted = mu + nudge * scale
         s = schur_complement(d, e, b, shifted)
+        if corner is not None:
+            s = s - corner
         if np.all(np.isfinite(s)):
             positive = int(np.sum(np.linalg.eigvalsh(s) > 0.0))
             return int(count_below(d, e, shifted) + positive - m)

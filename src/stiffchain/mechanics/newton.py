@@ -136,13 +136,12 @@ class KKTSystem:
         return self.potential.chain.link_lengths
 
     def residual(self, theta: FloatArray, z: FloatArray) -> tuple[FloatArray, FloatArray]:
-        return self.potential.gradient(theta, z), self.potential.constraints(theta)
+        return self.potential.gradient(theta, z), self.potential.constraints(theta, z)
 
     def jacobian(self, theta: FloatArray, z: FloatArray) -> BorderedMatrix:
         d, e = self.potential.hessian(theta, z)
-        b = self.potential.constraint_rows(theta)
-        m = b.shape[0]
-        return BorderedMatrix(d, e, b.T, b, np.zeros((m, m)))
+        b = self.potential.constraint_rows(theta, z)
+        return BorderedMatrix(d, e, b.T, b, self.potential.corner(theta))
 
     def norm(self, theta: FloatArray, z: FloatArray) -> float:
         return self.potential.residual_norm(theta, z)

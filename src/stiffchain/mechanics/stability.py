@@ -157,7 +157,13 @@ def classify(
     1
     """
     d, e = potential.hessian(theta, nu)
-    b = potential.constraint_rows(theta)
+    b = potential.constraint_rows(theta, nu)
+    corner = potential.corner(theta)
+    if corner.any():
+        # axial springs under a held tip: the inertia of the bordered matrix with its corner;
+        # the reduced eigenvalue of the angles alone is not this problem's (nan)
+        neutral = NEUTRAL * matrix_scale(d, e)
+        return Stability(reduced_count(d, e, b, -neutral, corner), float("nan"), None, neutral)
     b = active_rows(b, float(np.max(potential.chain.link_lengths)), potential.case.constraint_count)
     return classify_matrix(d, e, b, eigenvalue=eigenvalue, guess=guess)
 

@@ -106,6 +106,27 @@ def _check_magnitudes(name: str, values: FloatArray) -> None:
         )
 
 
+def _axial(value: ArrayLike | None, n: int) -> FloatArray:
+    """Validated axial spring rates ``(n,)``: ``inf`` (rigid) by default or where given, one for all."""
+    if value is None:
+        out = np.full(n, np.inf)
+    else:
+        try:
+            raw = np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InputError("axial_stiffness", value, "must be a number or a list of numbers") from exc
+        if raw.ndim == 0:
+            raw = np.full(n, float(raw))
+        rigid = np.isposinf(raw) if raw.ndim == 1 else np.zeros(0, dtype=bool)
+        checked = as_vector(
+            "axial_stiffness", np.where(rigid, 1.0, raw).tolist(), n, positive=True, per="link"
+        )
+        _check_magnitudes("axial_stiffness", checked)
+        out = np.where(rigid, np.inf, checked)
+    out.setflags(write=False)
+    return out
+
+
 @dataclass(frozen=True, eq=False, init=False)
 class Chain:
     """A serial chain of ``n`` rigid links and ``n`` elastic joints, validated on construction.
@@ -120,6 +141,9 @@ class Chain:
         Unloaded relative joint angles ``q0`` in radians; default straight (all zero).
     tip : {"roller", "free"}
         Tip condition, see the module docstring.
+    axial_stiffness : (n,) or float, optional
+        Rate ``a_j > 0`` of an axial (prismatic) spring along each link (force per length);
+        one number stands for every link.  Default rigid (``inf``): the paper's chain.
 
     Examples
     --------
@@ -132,6 +156,7 @@ class Chain:
     joint_stiffness: FloatArray
     initial_angles: FloatArray
     tip: TipCondition
+    axial_stiffness: FloatArray
 
     def __init__(
         self,
@@ -139,6 +164,8 @@ class Chain:
         joint_stiffness: ArrayLike,
         initial_angles: ArrayLike | None = None,
         tip: TipCondition = "roller",
+        *,
+        axial_stiffness: ArrayLike | None = None,
     ) -> None:
         # written out (not the dataclass's own) so that callers may pass any array-like: the
         # fields hold validated read-only float arrays
@@ -161,6 +188,7 @@ class Chain:
         object.__setattr__(self, "joint_stiffness", stiffness)
         object.__setattr__(self, "initial_angles", angles)
         object.__setattr__(self, "tip", tip)
+        object.__setattr__(self, "axial_stiffness", _axial(axial_stiffness, n))
         self._check_not_a_mechanism()
 
     def _check_not_a_mechanism(self) -> None:
@@ -197,6 +225,7 @@ class Chain:
         base_stiffness: float | None = None,
         tip: TipCondition = "roller",
         initial_angles: ArrayLike | None = None,
+        axial_stiffness: float | None = None,
     ) -> Chain:
         """A chain of ``links`` equal links and equal joints; ``base_stiffness`` sets joint 1 apart.
 
@@ -219,7 +248,7 @@ class Chain:
         if initial_angles is not None and np.ndim(initial_angles) == 0:
             initial_angles = np.full(size, as_vector("initial_angles", initial_angles, 1)[0])
         try:
-            return cls(lengths, k, initial_angles, tip)
+            return cls(lengths, k, initial_angles, tip, axial_stiffness=axial_stiffness)
         except InputError as exc:
             if exc.argument == "joint_stiffness" and base_stiffness is not None and k[0] == 0 and k[1:].all():
                 # only the base joint is passive, and base_stiffness made it so: name that
@@ -251,7 +280,8 @@ class Chain:
         Returns
         -------
         Chain
-            ``link_lengths / length``, ``joint_stiffness / stiffness``, the same angles and tip.
+            ``link_lengths / length``, ``joint_stiffness / stiffness``, axial rates in units of
+            ``stiffness / length**2``, the same angles and tip.
 
         Notes
         -----
@@ -261,13 +291,15 @@ class Chain:
         """
         scaled = object.__new__(Chain)
         lengths, k = self.link_lengths / length, self.joint_stiffness / stiffness
-        lengths.setflags(write=False)
-        k.setflags(write=False)
+        axial = self.axial_stiffness * (length**2 / stiffness)
+        for array in (lengths, k, axial):
+            array.setflags(write=False)
         for name, value in (
             ("link_lengths", lengths),
             ("joint_stiffness", k),
             ("initial_angles", self.initial_angles),
             ("tip", self.tip),
+            ("axial_stiffness", axial),
         ):
             object.__setattr__(scaled, name, value)
         return scaled
@@ -281,6 +313,11 @@ class Chain:
     def total_length(self) -> float:
         """Sum of the link lengths."""
         return float(self.link_lengths.sum())
+
+    @property
+    def axially_rigid(self) -> bool:
+        """True when no link has an axial spring (the paper's chain)."""
+        return bool(np.all(np.isposinf(self.axial_stiffness)))
 
     @property
     def is_straight(self) -> bool:
@@ -303,6 +340,7 @@ class Chain:
             "joint_stiffness": self.joint_stiffness.tolist(),
             "initial_angles": self.initial_angles.tolist(),
             "tip": self.tip,
+            **({} if self.axially_rigid else {"axial_stiffness": self.axial_stiffness.tolist()}),
         }
 
     def __repr__(self) -> str:
@@ -315,5 +353,7 @@ class Chain:
         return (
             f"Chain(n={self.n}, link_lengths={short(self.link_lengths)}, "
             f"joint_stiffness={short(self.joint_stiffness)}, "
-            f"initial_angles={short(self.initial_angles)}, tip={self.tip!r})"
+            f"initial_angles={short(self.initial_angles)}, tip={self.tip!r}"
+            + ("" if self.axially_rigid else f", axial_stiffness={short(self.axial_stiffness)}")
+            + ")"
         )
