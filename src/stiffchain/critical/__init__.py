@@ -1,7 +1,8 @@
-"""Critical forces and buckling modes of straight chains (structured and dense), sensitivities."""
+"""Critical forces, critical load factors and buckling modes of straight chains, sensitivities."""
 
 from __future__ import annotations
 
+from stiffchain.critical.loads import LoadFactorMode, LoadFactorResult, critical_load_factor
 from stiffchain.critical.modes import BucklingMode, BucklingResult, buckling, critical_force
 from stiffchain.critical.sensitivity import (
     ModeSensitivity,
@@ -13,10 +14,13 @@ from stiffchain.critical.sensitivity import (
 __all__ = [
     "BucklingMode",
     "BucklingResult",
+    "LoadFactorMode",
+    "LoadFactorResult",
     "ModeSensitivity",
     "ToleranceBand",
     "buckling",
     "critical_force",
+    "critical_load_factor",
     "force_sensitivities",
     "tolerance_band",
 ]
