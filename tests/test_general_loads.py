@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
+import stiffchain
 from stiffchain.errors import InputError
 from stiffchain.mechanics.loading import LoadCase, Potential
 from stiffchain.mechanics.newton import KKTSystem, NewtonOptions, newton
@@ -85,7 +86,7 @@ def test_every_derivative_matches_finite_differences(
         b_fd = _fd(lambda t: pot.constraints(t, nu), theta, h)
         np.testing.assert_allclose(b, b_fd, rtol=1e-6, atol=1e-8)
         # the KKT matrix is symmetric: d(gradient)/d nu = B^T; d(constraints)/d nu = corner
-        hn = 1e-6 * k
+        hn = 1e-2 * k  # gradient and constraints are quadratic in nu: central differences are exact
         np.testing.assert_allclose(_fd(lambda v: pot.gradient(theta, v), nu, hn), b.T, rtol=1e-6, atol=1e-8)
         c_nu = _fd(lambda v: pot.constraints(theta, v), nu, hn)
         np.testing.assert_allclose(c_nu, pot.corner(theta), rtol=1e-6, atol=1e-12 / k)
@@ -195,4 +196,24 @@ def test_axial_stiffness_scales_with_the_units() -> None:
     np.testing.assert_allclose(unit.axial_stiffness, 2e5 * 0.09 / 500.0)
     with pytest.raises(InputError) as info:
         Chain.uniform(3, axial_stiffness=-1.0)
+    assert info.value.argument == "axial_stiffness"
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda c: stiffchain.buckling(c),
+        lambda c: stiffchain.curve(c, 0.5),
+        lambda c: stiffchain.trace_path(c, dx_max=0.5),
+        lambda c: stiffchain.solve_equilibrium(c, force=(-0.1, 0.0)),
+        lambda c: stiffchain.all_equilibria(c, dx=0.5),
+        lambda c: stiffchain.global_path(c, [0.1]),
+        lambda c: stiffchain.tolerance_band(c, stiffness_tolerance=0.05),
+    ],
+)
+def test_rigid_link_solvers_refuse_axial_springs(call: Callable[[Chain], object]) -> None:
+    """The paper's solvers model rigid links: axial springs are refused by name, not solved wrong."""
+    chain = Chain.uniform(3, axial_stiffness=1e3)
+    with pytest.raises(InputError) as info:
+        call(chain)
     assert info.value.argument == "axial_stiffness"

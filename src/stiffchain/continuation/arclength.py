@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from stiffchain.continuation.events import quasi_buckling_events, record_events
 from stiffchain.continuation.tracer import Control, Node, TraceOptions, Tracer, make_tracer
 from stiffchain.errors import ConvergenceError, InputError
-from stiffchain.model.chain import Chain, as_scalar
+from stiffchain.model.chain import Chain, as_scalar, require_rigid
 from stiffchain.model.kinematics import absolute_angles
 from stiffchain.model.reach import check_shortening
 from stiffchain.results import Branch, Equilibrium, Event, Status
@@ -355,6 +355,7 @@ def trace_path(
     >>> [(e.kind, round(e.fx, 9)) for e in branch.events if e.kind == "bifurcation"]
     [('bifurcation', -1.0), ('bifurcation', -3.0)]
     """
+    require_rigid(chain, "trace_path")
     if not isinstance(chain, Chain):
         raise InputError("chain", chain, "must be a stiffchain.Chain")
     tr = make_tracer(chain, control, options)

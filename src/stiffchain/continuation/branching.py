@@ -29,7 +29,7 @@ from stiffchain.continuation.tracer import Node, TraceOptions, Tracer, make_trac
 from stiffchain.critical.modes import BucklingMode, buckling
 from stiffchain.errors import InputError
 from stiffchain.linalg.bordered import bordered_solve, tri_matvec
-from stiffchain.model.chain import Chain, as_scalar
+from stiffchain.model.chain import Chain, as_scalar, require_rigid
 from stiffchain.model.kinematics import absolute_angles
 from stiffchain.model.reach import at_pinned_base, check_shortening
 from stiffchain.results import Branch, Event, Status
@@ -96,6 +96,7 @@ def buckled_branches(
     >>> u_plus.label, round(u_plus.points[0].fx, 9), u_plus.points[-1].index
     ('U+', -1.0, 0)
     """
+    require_rigid(chain, "buckled_branches")
     if not isinstance(chain, Chain):
         raise InputError("chain", chain, "must be a stiffchain.Chain")
     if not chain.is_straight:

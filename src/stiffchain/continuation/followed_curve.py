@@ -31,7 +31,7 @@ from stiffchain.critical.modes import buckling
 from stiffchain.errors import InputError
 from stiffchain.mechanics.landing import land_from
 from stiffchain.mechanics.loading import LoadCase, Potential
-from stiffchain.model.chain import Chain, as_scalar
+from stiffchain.model.chain import Chain, as_scalar, require_rigid
 from stiffchain.model.kinematics import absolute_angles, unloaded_tip
 from stiffchain.model.reach import at_pinned_base, check_shortening
 from stiffchain.results import Branch, Equilibrium, Event, Status
@@ -100,6 +100,7 @@ def curve(
     >>> [round(p.fx, 9) for p in branch.points] == [0.0, -1.0, round(-0.5 / np.sin(0.5), 9)]
     True
     """
+    require_rigid(chain, "curve")
     if not isinstance(chain, Chain):
         raise InputError("chain", chain, "must be a stiffchain.Chain")
     if dx_values is None:

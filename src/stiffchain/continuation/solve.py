@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 from stiffchain.critical.modes import buckling
 from stiffchain.errors import InputError
 from stiffchain.mechanics.equilibrium import LoadingName, legacy_case, solve_case
-from stiffchain.model.chain import Chain
+from stiffchain.model.chain import Chain, require_rigid
 from stiffchain.results import Equilibrium
 
 __all__ = ["solve_equilibrium"]
@@ -99,6 +99,7 @@ def solve_equilibrium(
     >>> print(round(-eq.fx, 12), round(float(2 * 0.5 / np.sin(0.5)), 12))
     2.085829642933 2.085829642933
     """
+    require_rigid(chain, "solve_equilibrium")
     load = legacy_case(chain, loading, tip=tip, axial_force=axial_force, force=force)
     mode: FloatArray | None = None
     if initial_guess is None and load.tip == "pinned" and chain.is_straight:

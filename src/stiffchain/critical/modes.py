@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from stiffchain.errors import InputError
 from stiffchain.linalg.flexibility import FlexibilityOperator, flexibility_operator, suffix_sums
 from stiffchain.linalg.lanczos import inner, largest_eigenpairs
-from stiffchain.model.chain import Chain
+from stiffchain.model.chain import Chain, require_rigid
 from stiffchain.model.limits import DENSE_MAX_LINKS, MEMORY_LIMIT
 from stiffchain.model.shapes import half_wave_runs, label_of_runs, sign_pattern
 from stiffchain.results import SIGNS_SHOWN, Outcome, Status, deprecated_name
@@ -267,6 +267,7 @@ def buckling(chain: Chain, *, modes: int | None = None, method: Method = "struct
     >>> [m.shape for m in result.modes]
     ['U', 'ZU', 'Z']
     """
+    require_rigid(chain, "buckling")
     if not isinstance(chain, Chain):
         raise InputError("chain", chain, "must be a stiffchain.Chain")
     if not chain.is_straight:

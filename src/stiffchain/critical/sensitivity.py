@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stiffchain.critical.modes import BucklingMode, BucklingResult, Method, buckling
-from stiffchain.model.chain import Chain, as_scalar
+from stiffchain.model.chain import Chain, as_scalar, require_rigid
 from stiffchain.results import Outcome, Status, deprecated_name
 
 __all__ = ["ModeSensitivity", "ToleranceBand", "force_sensitivities", "tolerance_band"]
@@ -142,6 +142,7 @@ def force_sensitivities(
     >>> np.round(s.d_stiffness, 12).tolist()
     [0.5, 0.5, 0.5]
     """
+    require_rigid(chain, "force_sensitivities")
     solved = result if result is not None else buckling(chain, modes=modes, method=method)
     forces = solved.forces
     out = []
@@ -205,6 +206,7 @@ def tolerance_band(
     >>> round(band.worst_low / band.nominal, 12), round(band.worst_high / band.nominal, 12)
     (0.95, 1.05)
     """
+    require_rigid(chain, "tolerance_band")
     from stiffchain.errors import InputError
 
     checked: dict[str, float] = {}

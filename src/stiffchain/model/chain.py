@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal, get_args
 
 import numpy as np
@@ -25,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from stiffchain.errors import InputError
 from stiffchain.model.limits import MAGNITUDE_RANGE, check_links
 
-__all__ = ["TIP_CONDITIONS", "Chain", "TipCondition", "as_scalar", "as_vector"]
+__all__ = ["TIP_CONDITIONS", "Chain", "TipCondition", "as_scalar", "as_vector", "require_rigid"]
 
 TipCondition = Literal["roller", "free"]
 TIP_CONDITIONS: tuple[str, ...] = get_args(TipCondition)
@@ -314,7 +315,7 @@ class Chain:
         """Sum of the link lengths."""
         return float(self.link_lengths.sum())
 
-    @property
+    @cached_property
     def axially_rigid(self) -> bool:
         """True when no link has an axial spring (the paper's chain)."""
         return bool(np.all(np.isposinf(self.axial_stiffness)))
@@ -356,4 +357,21 @@ class Chain:
             f"initial_angles={short(self.initial_angles)}, tip={self.tip!r}"
             + ("" if self.axially_rigid else f", axial_stiffness={short(self.axial_stiffness)}")
             + ")"
+        )
+
+
+def require_rigid(chain: Chain, function: str) -> None:
+    """Refuse a chain with axial springs in ``function``, which models rigid links only.
+
+    The paper's solvers (roller paths, equilibrium searches, energy maps, the buckling modes of
+    :func:`~stiffchain.critical.modes.buckling`) are written for rigid links; the general-loads
+    core (:class:`~stiffchain.mechanics.loading.Potential`, the load-controlled path and the
+    critical load factor) takes axial springs.  A silent rigid answer would be wrong.
+    """
+    if not chain.axially_rigid:
+        raise InputError(
+            "axial_stiffness",
+            chain.axial_stiffness.tolist() if chain.n <= 8 else f"[... {chain.n} values]",
+            f"{function} models rigid links: use the load-controlled solvers (load_path, "
+            "loaded_equilibrium, critical_load_factor) for a chain with axial springs",
         )

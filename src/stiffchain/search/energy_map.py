@@ -50,7 +50,7 @@ from stiffchain.mechanics import (
     classify,
     newton,
 )
-from stiffchain.model.chain import Chain
+from stiffchain.model.chain import Chain, require_rigid
 from stiffchain.model.kinematics import (
     REACH_SLACK,
     absolute_angles,
@@ -309,6 +309,7 @@ def energy_map(
     >>> m.count("minimum"), m.count("saddle"), m.count("maximum")
     (1, 1, 1)
     """
+    require_rigid(chain, "energy_map")
     if coordinates == "dx-phi":
         return energy_map_3link(chain, dx, dy=dy, phi_range=y_range, grid=grid, elbow=elbow)
     if coordinates == "relaxed":
@@ -540,6 +541,7 @@ def relaxed_slice(
         ``coordinates="relaxed"``, ``elbow=0``; ``nan`` where no relaxed minimum was
         reached.  See the module docstring for the continuation.
     """
+    require_rigid(chain, "relaxed_slice")
     if chain.n < 4:
         raise InputError("chain", chain, f"a relaxed slice needs at least four links, not {chain.n}")
     try:

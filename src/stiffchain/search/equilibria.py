@@ -72,7 +72,7 @@ from stiffchain.mechanics import (
     newton,
     tangent_stiffness,
 )
-from stiffchain.model.chain import Chain, as_scalar, as_vector
+from stiffchain.model.chain import Chain, as_scalar, as_vector, require_rigid
 from stiffchain.model.kinematics import (
     REACH_SLACK,
     absolute_angles,
@@ -587,6 +587,7 @@ def all_equilibria(
     >>> [(e.shape, e.index, round(-e.fx, 2)) for e in found.equilibria]
     [('U', 0, 1.0), ('U', 0, 1.0), ('Z', 1, 3.0), ('Z', 1, 3.0)]
     """
+    require_rigid(chain, "all_equilibria")
     target = held_tip(chain, dx, dy)
     if samples is None:
         samples = {4: 360, 5: 180}.get(chain.n, 1440)

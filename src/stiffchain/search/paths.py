@@ -25,7 +25,7 @@ from stiffchain.critical.modes import critical_force
 from stiffchain.errors import ConvergenceError, InputError
 from stiffchain.linalg.bordered import bordered_solve
 from stiffchain.mechanics import LandingOptions, NewtonOptions, land_from
-from stiffchain.model.chain import Chain, as_scalar, as_vector
+from stiffchain.model.chain import Chain, as_scalar, as_vector, require_rigid
 from stiffchain.model.kinematics import (
     absolute_angles,
     joint_distance,
@@ -286,6 +286,7 @@ def global_path(chain: Chain, dx_values: ArrayLike, *, dy: float = 0.0, method: 
     Branch
         ``label="global minimum"``; ``points`` at ``dx_values`` exactly.
     """
+    require_rigid(chain, "global_path")
     if chain.n > GLOBAL_MAX_LINKS:
         raise InputError(
             "chain",
@@ -547,6 +548,7 @@ def followed_path(
     Branch
         ``label`` is ``"loading"`` or ``"unloading"``; ``points`` at the visited ``dx``.
     """
+    require_rigid(chain, "followed_path")
     if direction not in ("loading", "unloading"):
         raise InputError("direction", direction, "must be 'loading' or 'unloading'")
     values = np.sort(_check_values(dx_values))
@@ -709,6 +711,7 @@ def hysteresis(
     -------
     Hysteresis
     """
+    require_rigid(chain, "hysteresis")
     top = as_scalar("dx_max", dx_max)
     if top == 0:
         raise InputError("dx_max", dx_max, "must be nonzero")
