@@ -17,6 +17,7 @@ quantity, so there only the tip position is compared with the arc.
 
 from __future__ import annotations
 
+import functools
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -25,6 +26,7 @@ from typing import Protocol
 import numpy as np
 import pytest
 from numpy.typing import NDArray
+from scipy.linalg import eigh
 
 import continuum
 from continuum import TipState
@@ -150,6 +152,7 @@ class Loading:
         """The magnitude of the axial load resultant at the clamp, ``|F| + |w| l``."""
         return float(np.hypot(*self.force) + np.hypot(*self.weight))
 
+    @functools.cache  # noqa: B019 (four module-level instances, each computed once)
     def reference(self) -> TipState:
         """The continuum tip (elliptic, closed form or, for the heavy column, shooting)."""
         if self.weight != (0.0, 0.0):
@@ -316,6 +319,44 @@ def test_every_case_converges_at_first_order_with_a_full_link_clamp(loading: Loa
     result = convergence(loading, SLOW_SIZES[1:], clamp=HALF_CLAMP)
     columns = [0, 1] if loading.moment else [0, 1, 2]  # the tip moment's last angle is exact here
     np.testing.assert_allclose(observed_orders(result.errors[:, columns]), 1.0, rtol=0, atol=0.2)
+
+
+def critical_load_factor(chain: Chain, case: LoadCase) -> float:
+    """The smallest ``lam`` at which the straight chain under ``lam * case`` loses stability.
+
+    The Hessian at the straight state is ``H(lam) = H(0) - lam G`` with ``G = H(0) - H(1)``
+    (the core's own Hessians), so ``lam`` is the least eigenvalue of ``H(0) x = lam G x``
+    (dense: an independent check, not the O(n) path).
+    """
+    straight, none = np.zeros(chain.n), np.zeros(0)
+
+    def dense(potential: Potential) -> FloatArray:
+        d, e = potential.hessian(straight, none)
+        matrix: FloatArray = np.diag(d) + np.diag(e, 1) + np.diag(e, -1)
+        return matrix
+
+    unloaded = dense(Potential(chain, LoadCase("free")))
+    geometric = unloaded - dense(Potential(chain, case))
+    return float(eigh(unloaded, geometric, eigvals_only=True, subset_by_index=[0, 0])[0])
+
+
+@pytest.mark.parametrize(("clamp", "order"), [(CLAMP, 2.0), (HALF_CLAMP, 1.0)], ids=["2EI/a", "EI/a"])
+@pytest.mark.parametrize("kind", ["tip load", "own weight"])
+def test_critical_loads_converge(kind: str, clamp: float, order: float) -> None:
+    # Euler's pi^2 EI / (4 l^2) and the heavy column's 7.837 EI / l^3 (Bessel)
+    errors = []
+    for n in SIZES:
+        chain = hencky_chain(n, clamp)
+        if kind == "tip load":
+            case, reference = LoadCase("free", force=(-1.0, 0.0)), continuum.axial_critical_load()
+        else:
+            a = float(chain.link_lengths[0])
+            case, reference = (
+                LoadCase("free", gravity=(-1.0, 0.0), link_mass=a),
+                continuum.HEAVY_COLUMN_CRITICAL,
+            )
+        errors.append(abs(critical_load_factor(chain, case) - reference))
+    np.testing.assert_allclose(observed_orders(np.array(errors)), order, rtol=0, atol=0.2)
 
 
 def test_straight_state_past_buckling_is_unstable() -> None:
