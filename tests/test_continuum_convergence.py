@@ -34,6 +34,7 @@ from stiffchain.mechanics.loading import LoadCase, Potential
 from stiffchain.mechanics.newton import KKTSystem, NewtonOptions, newton
 from stiffchain.mechanics.stability import classify
 from stiffchain.model.chain import Chain
+from stiffchain.results import Status
 
 # --- 1. the continuum references, each two ways ------------------------------------------
 
@@ -403,6 +404,8 @@ class LoadedStateLike(Protocol):
     def stable(self) -> bool: ...
     @property
     def message(self) -> str: ...
+    @property
+    def status(self) -> Status: ...
 
 
 def _loaded_equilibrium() -> Callable[[Chain, LoadCase], LoadedStateLike] | str:
@@ -424,7 +427,7 @@ def test_loaded_equilibrium_reaches_the_same_state(loading: Loading) -> None:
     mine = load_chain(loading, 20)
     chain = mine.potential.chain
     state = loaded_equilibrium(chain, chain_load(loading, chain, 1.0, 0.0))
-    assert state.stable, state.message
+    assert state.status == Status.SUCCESS and state.stable, state.message
     # a buckled column may bend to either side: the mirror image -theta is the same state
     theta = state.theta if not loading.buckles or state.theta[-1] * mine.theta[-1] > 0 else -state.theta
     np.testing.assert_allclose(theta, mine.theta, rtol=0, atol=AGREE_H1)
