@@ -32,10 +32,13 @@ from stiffchain.model.shapes import shape_label, sign_pattern
 
 __all__ = [
     "EVENT_KINDS",
+    "LOAD_EVENT_KINDS",
     "Branch",
     "CartesianStiffness",
     "Equilibrium",
     "Event",
+    "LoadEvent",
+    "LoadPath",
     "LoadedState",
     "Loading",
     "Outcome",
@@ -517,3 +520,135 @@ class LoadedState(Outcome):
         out.update({k: v for k, v in stiffness.items() if k not in out})
         out.update({"residual": float(self.residual), "status": int(self.status), "message": self.message})
         return out
+
+
+LoadEventKind = Literal["fold", "jump", "bifurcation"]
+LOAD_EVENT_KINDS: tuple[str, ...] = ("fold", "jump", "bifurcation")
+CriticalKind = Literal["fold", "bifurcation"]
+
+
+def _finite_or_none(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
+@dataclass(frozen=True, eq=False)
+class LoadEvent(Outcome):
+    """Something that happens on a load-controlled path (``stiffchain.continuation.loaded.load_path``).
+
+    Attributes
+    ----------
+    kind : {"fold", "jump", "bifurcation"}
+        ``fold``: the load factor reaches a maximum along the path; ``jump``: the chain
+        leaves the state where it lost stability for the one it lands on (``target``);
+        ``bifurcation``: the stability index changes while the load keeps growing (``target``
+        is the first point of the stable side taken, None when the chain jumps instead).
+    load_factor : float
+        Where it happens (refined).
+    point : LoadedState
+        The state there (for a ``jump``: the state jumped from).
+    detail : str
+        What changed and what the path did.
+    target : LoadedState or None
+        The state jumped to, or the first point of the branch switched to.
+    status, message
+        ``UNCERTAIN`` when the event could not be refined (then ``point`` is the step's end).
+    """
+
+    kind: LoadEventKind
+    load_factor: float
+    point: LoadedState
+    detail: str = ""
+    target: LoadedState | None = None
+    status: Status = Status.SUCCESS
+    message: str = "located"
+
+    def __post_init__(self) -> None:
+        _as_status(self)
+
+    def __repr__(self) -> str:
+        doubt = "" if self.success else f", status={int(self.status)}"
+        where = f"load_factor={_g(self.load_factor)}"
+        return f"LoadEvent({self.kind!r}, {where}, detail={_short(self.detail)!r}{doubt})"
+
+    def to_dict(self) -> dict[str, object]:
+        """Plain data for JSON output (the states as :meth:`LoadedState.to_dict`)."""
+        return {
+            "kind": self.kind,
+            "load_factor": float(self.load_factor),
+            "detail": self.detail,
+            "status": int(self.status),
+            "message": self.message,
+            "point": self.point.to_dict(),
+            "target": None if self.target is None else self.target.to_dict(),
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class LoadPath(Outcome):
+    """The history of a chain as the load factor grows from 0 (``continuation.loaded.load_path``).
+
+    Attributes
+    ----------
+    points : list of LoadedState
+        In the order reached: the followed path, event points and both ends of every jump.
+    events : list of LoadEvent
+        ``fold`` then ``jump``; ``bifurcation`` (then ``jump`` where no side is stable).
+    branches : list of list of LoadedState
+        With ``branches=True``: the sides of each bifurcation the history did not take, each
+        starting at the bifurcation point.
+    critical_load_factor : float
+        The first load factor at which the followed path loses stability (``inf`` if it
+        does not up to ``load_max``).
+    critical_kind : {"fold", "bifurcation"} or None
+        How it loses stability there.
+    critical_mode : (n,) or None
+        The critical mode there: a unit vector in the link angles ``theta``, its first
+        non-negligible entry positive.
+    steps, newton_iterations : int
+        Accepted steps and Newton iterations (work counts).
+    status, message
+        ``SUCCESS`` when ``load_max`` was reached and every event refined.
+    """
+
+    points: list[LoadedState]
+    events: list[LoadEvent]
+    branches: list[list[LoadedState]]
+    critical_load_factor: float
+    critical_kind: CriticalKind | None
+    critical_mode: FloatArray | None
+    steps: int = 0
+    newton_iterations: int = 0
+    status: Status = Status.SUCCESS
+    message: str = "completed"
+
+    def __post_init__(self) -> None:
+        _as_status(self)
+
+    def __repr__(self) -> str:
+        kinds = ", ".join(e.kind for e in self.events) or "none"
+        end = _g(self.points[-1].load_factor) if self.points else "-"
+        return (
+            f"LoadPath({len(self.points)} points to load_factor {end}, events: {kinds}, "
+            f"critical_load_factor={_g(self.critical_load_factor)}, status={int(self.status)}, "
+            f"message={_short(self.message)!r})"
+        )
+
+    @property
+    def load_factors(self) -> FloatArray:
+        """The load factor of every point, ``(len(points),)``."""
+        return np.array([p.load_factor for p in self.points], dtype=float)
+
+    def to_dict(self) -> dict[str, object]:
+        """Plain data for JSON output."""
+        return {
+            "critical_load_factor": _finite_or_none(self.critical_load_factor),
+            "critical_kind": self.critical_kind,
+            "critical_mode": None if self.critical_mode is None else [float(v) for v in self.critical_mode],
+            "status": int(self.status),
+            "message": self.message,
+            "steps": int(self.steps),
+            "newton_iterations": int(self.newton_iterations),
+            "points": [p.to_dict() for p in self.points],
+            "events": [e.to_dict() for e in self.events],
+            "branches": [[p.to_dict() for p in branch] for branch in self.branches],
+        }
