@@ -37,7 +37,9 @@ __all__ = [
     "ChainUnits",
     "EnergyCurve",
     "chain_units",
+    "compliance_ellipse",
     "critical_point_xy",
+    "plot_compliance_ellipses",
     "plot_energy_curves",
     "plot_energy_map",
     "plot_force_deflection",
@@ -774,3 +776,100 @@ def critical_point_xy(point: Any) -> tuple[float, float]:
     coords: ArrayLike = point.coordinates
     c = np.asarray(coords, dtype=float)
     return float(c[0]), float(c[1])
+
+
+ELLIPSE_SIZE = 0.12  # the largest ellipse's longest semi-axis, as a fraction of the drawing's extent
+
+
+def compliance_ellipse(compliance: ArrayLike, points: int = 73) -> FloatArray:
+    """The ellipse ``d^T C^{-1} d = 1`` of a 2x2 compliance ``C``, as ``(points, 2)`` offsets.
+
+    Its semi-axes lie along the principal directions with lengths ``sqrt`` of the principal
+    compliances: the tip displacements ``d`` with ``d^T K d = 1`` (half a unit of elastic energy
+    in the loaded stiffness ``K``).  A direction of zero compliance (a rigid one) gives a flat ellipse.
+
+    >>> e = compliance_ellipse([[4.0, 0.0], [0.0, 1.0]])
+    >>> round(float(e[:, 0].max()), 12), round(float(e[:, 1].max()), 3)
+    (2.0, 1.0)
+    """
+    c = np.asarray(compliance, dtype=float)
+    if c.shape != (2, 2) or not np.all(np.isfinite(c)):
+        raise InputError("compliance", c.tolist(), "must be a finite 2x2 matrix")
+    values, vectors = np.linalg.eigh(0.5 * (c + c.T))
+    semi = np.sqrt(np.clip(values, 0.0, None))
+    t = np.linspace(0.0, 2.0 * np.pi, points)
+    circle = np.stack([np.cos(t), np.sin(t)], axis=1)
+    out: FloatArray = (circle * semi) @ vectors.T
+    return out
+
+
+def plot_compliance_ellipses(
+    tips: ArrayLike,
+    compliances: Sequence[ArrayLike | None],
+    stable: Sequence[bool] | None = None,
+    *,
+    chain: Chain | None = None,
+    shapes: Sequence[ArrayLike] = (),
+    scale: float | None = None,
+    ax: Any = None,
+) -> Any:
+    """Compliance ellipses of the tip drawn at the tip positions along a path.
+
+    Parameters
+    ----------
+    tips : (k, 2)
+        Tip positions.
+    compliances
+        The 2x2 tip compliance at each (``None`` where there is none, e.g. at a bifurcation:
+        that point is marked, not drawn).
+    stable
+        Stability of each point (solid blue or dashed red ellipses); default all stable.
+    chain
+        The chain, for the axis units (:func:`chain_units`); default lengths as given.
+    shapes
+        Joint positions ``(n + 1, 2)`` of chain shapes to draw faintly beneath.
+    scale
+        Length per ``sqrt(compliance)`` unit; default: the largest ellipse's longest semi-axis
+        is :data:`ELLIPSE_SIZE` of the drawing's extent.  One scale for every ellipse, so
+        their sizes compare.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        With ``ax.compliance_scale`` set to the scale used.
+    """
+    xy = np.asarray(tips, dtype=float).reshape(-1, 2)
+    if len(compliances) != xy.shape[0]:
+        raise InputError("compliances", len(compliances), f"must have one entry per tip ({xy.shape[0]})")
+    flags = [True] * xy.shape[0] if stable is None else [bool(s) for s in stable]
+    unit = chain_units(chain).length if chain is not None else 1.0
+    symbol = chain_units(chain).length_symbol if chain is not None else ""
+    ax = _axes(ax)
+    for shape in shapes:
+        joints = np.asarray(shape, dtype=float) / unit
+        ax.plot(joints[:, 0], joints[:, 1], color="0.8", linewidth=1.0, zorder=1)
+    ellipses = [None if c is None else compliance_ellipse(c) for c in compliances]
+    reach = max((float(np.max(np.abs(e))) for e in ellipses if e is not None), default=0.0)
+    extent = float(np.ptp(np.vstack([xy, *(np.asarray(s, dtype=float) for s in shapes)]), axis=0).max())
+    extent = extent if extent > 0 else (chain.total_length if chain is not None else 1.0)
+    used = scale if scale is not None else (ELLIPSE_SIZE * extent / reach if reach > 0 else 1.0)
+    ax.plot(xy[:, 0] / unit, xy[:, 1] / unit, color="0.45", linewidth=1.0, zorder=2, label="tip path")
+    for shown in sorted(set(flags), reverse=True):
+        ax.plot([], [], **stability_style(shown), label="stable" if shown else "unstable")
+    missing = False
+    for tip, ellipse, ok in zip(xy, ellipses, flags, strict=True):
+        if ellipse is None:
+            ax.plot(tip[0] / unit, tip[1] / unit, marker="x", color="black", linestyle="none", zorder=4)
+            missing = True
+            continue
+        outline = (tip + used * ellipse) / unit
+        ax.plot(outline[:, 0], outline[:, 1], zorder=3, **stability_style(ok))
+    if missing:
+        ax.plot([], [], marker="x", color="black", linestyle="none", label="no compliance (singular)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel(rf"$x / {symbol}$" if symbol else "x")
+    ax.set_ylabel(rf"$y / {symbol}$" if symbol else "y")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="best", framealpha=0.85)
+    ax.compliance_scale = used
+    return ax

@@ -25,7 +25,8 @@ from stiffchain.output import branch_rows, check_target, json_text, write_csv
 from stiffchain.results import Branch
 from stiffchain.search.paths import GLOBAL_MAX_LINKS, global_path
 
-from .options import add_chain_options, chain_from_args, check_dx_max
+from .load_curve import check_displacement_args, register_force_arguments, run_force
+from .options import add_chain_options, add_load_arguments, chain_from_args, check_dx_max
 
 __all__ = ["register", "run"]
 
@@ -43,6 +44,8 @@ def register(sub: Any) -> None:
         "Forces are applied to the tip in the base frame: compression has fx < 0.",
     )
     add_chain_options(parser, initial_angles=True)
+    add_load_arguments(parser, point_flag="--point")  # --at is the shortenings' flag here
+    register_force_arguments(parser)
     parser.add_argument(
         "--dx-max",
         type=float,
@@ -102,6 +105,9 @@ def run(args: argparse.Namespace) -> int:
         )
     if args.csv is not None:
         check_target(args.csv, "--csv", inputs=inputs)  # refuse a bad target before computing
+    if args.control == "force":
+        return run_force(args, name, chain, inputs)
+    check_displacement_args(args)
     if chain.tip != "roller":
         raise InputError("--tip", chain.tip, "curve pushes the tip along its roller: use --tip roller")
     if args.at is not None and args.dx_max is not None:

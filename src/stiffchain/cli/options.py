@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import replace
 from typing import Any, cast
 
@@ -35,7 +36,10 @@ __all__ = [
     "add_load_arguments",
     "chain_from_args",
     "check_dx_max",
+    "check_has_loads",
     "load_case_from_args",
+    "load_flags_given",
+    "solver_errors",
 ]
 
 #: The flag of each load argument (``args`` attribute -> flag), for messages.
@@ -188,7 +192,24 @@ def _chain_tip(tip: str | None) -> TipCondition | None:
 
 
 def _takes_loads(args: argparse.Namespace) -> bool:
-    return hasattr(args, "tip_point")
+    return hasattr(args, "point_flag")
+
+
+def _load_value(args: argparse.Namespace, attr: str) -> Any:
+    """The value of a load flag by its :data:`LOAD_FLAGS` key (the held point is under its flag's name)."""
+    if attr == "tip_point":
+        attr = getattr(args, "point_flag", "--at").lstrip("-").replace("-", "_")
+    return getattr(args, attr, None)
+
+
+def load_flags_given(args: argparse.Namespace) -> dict[str, Any]:
+    """Every load, axial-spring and tip-detail flag given on the command line: ``{flag: value}``."""
+    flags = dict(
+        LOAD_FLAGS, tip_point=getattr(args, "point_flag", "--at"), axial_stiffness="--axial-stiffness"
+    )
+    return {
+        flag: _load_value(args, attr) for attr, flag in flags.items() if _load_value(args, attr) is not None
+    }
 
 
 def _check_served(args: argparse.Namespace, model: ModelFile) -> None:
@@ -286,7 +307,6 @@ def add_load_arguments(parser: argparse.ArgumentParser, *, point_flag: str = "--
     )
     held.add_argument(
         point_flag,
-        dest="tip_point",
         nargs=2,
         type=float,
         metavar=("X", "Y"),
@@ -324,7 +344,7 @@ def load_case_from_args(
     flags = dict(LOAD_FLAGS, tip_point=point_flag)
 
     def pick(attr: str, file_value: Any, file_key: str) -> tuple[Any, str]:
-        given = getattr(args, attr, None)
+        given = _load_value(args, attr)
         if given is not None:
             return given, flags[attr]
         return file_value, f"{where}{file_key}"
@@ -339,9 +359,9 @@ def load_case_from_args(
         raise InputError(tip_name, tip, f"a clamped tip needs at least three links (the chain has {chain.n})")
     uses = {"roller_angle": ("roller",), "tip_point": ("pinned", "clamped"), "tip_angle": ("clamped",)}
     for attr, conditions in uses.items():
-        if getattr(args, attr, None) is not None and tip not in conditions:
+        if _load_value(args, attr) is not None and tip not in conditions:
             raise InputError(
-                flags[attr], getattr(args, attr), f"goes with --tip {' or '.join(conditions)}, not {tip}"
+                flags[attr], _load_value(args, attr), f"goes with --tip {' or '.join(conditions)}, not {tip}"
             )
     force, _ = pick("force", spec.force, "load.force")
     moment, _ = pick("moment", spec.moment, "load.moment")
@@ -399,6 +419,34 @@ def load_case_from_args(
         tip_mass=float(_or_zero(masses[tip_mass_name])[0]),
         tip_angle=angle,
     )
+
+
+def check_has_loads(case: LoadCase) -> None:
+    """Refuse a load case with nothing to scale (a load factor on no load changes nothing)."""
+    if not case.has_loads:
+        raise InputError(
+            "loads",
+            None,
+            "none given: give --force, --moment or --gravity with masses (or a [load] table in the "
+            "model file)",
+        )
+
+
+@contextmanager
+def solver_errors(args: argparse.Namespace) -> Iterator[None]:
+    """Re-raise a solver's :class:`InputError` about the load case under the flag the user typed."""
+    try:
+        yield
+    except InputError as exc:
+        names = {
+            "case.point": getattr(args, "point_flag", "--at"),
+            "case": "loads",
+            "load_max": "--load-max",
+            "steps": "--steps",
+        }
+        if exc.argument not in names:
+            raise
+        raise InputError(names[exc.argument], exc.value, exc.why) from None
 
 
 def _or_zero(values: np.ndarray | None) -> np.ndarray:

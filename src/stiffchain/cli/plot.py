@@ -13,15 +13,20 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from stiffchain.continuation import buckled_branches, curve
 from stiffchain.continuation.followed_curve import default_dx_max
+from stiffchain.continuation.loaded import load_path
 from stiffchain.critical.modes import buckling, mode_count
 from stiffchain.errors import ConvergenceError, InputError
 from stiffchain.model.chain import Chain
+from stiffchain.model.kinematics import joint_positions
 from stiffchain.output import check_target, write_file
 from stiffchain.paper.branches import merge_mirror_pairs
 from stiffchain.paper.recorder import new_figure
 from stiffchain.plotting import (
+    plot_compliance_ellipses,
     plot_energy_map,
     plot_force_deflection,
     plot_mode_shapes,
@@ -32,7 +37,17 @@ from stiffchain.plotting import (
 from stiffchain.results import Branch
 from stiffchain.search.energy_map import energy_map
 
-from .options import add_chain_options, chain_from_args, check_dx_max
+from .load_curve import DEFAULT_LOAD_STEPS, register_force_arguments
+from .options import (
+    add_chain_options,
+    add_load_arguments,
+    chain_from_args,
+    check_dx_max,
+    check_has_loads,
+    load_case_from_args,
+    load_flags_given,
+    solver_errors,
+)
 
 __all__ = ["register", "run"]
 
@@ -46,9 +61,12 @@ def register(sub: Any) -> None:
         help="draw a chain's force-deflection curve, shapes, buckling modes and energy map",
         description="Draw, for a model file or a chain given by flags: the force-deflection curve "
         "(stable solid, unstable dashed, events marked), the shape evolution along it, the buckling "
-        "modes (straight chains) and the energy map (three- and four-link chains).",
+        "modes (straight chains) and the energy map (three- and four-link chains); with --control "
+        "force and loads, the tip's compliance ellipses along the load-controlled path.",
     )
     add_chain_options(parser, initial_angles=True)
+    add_load_arguments(parser)
+    register_force_arguments(parser)
     parser.add_argument("--out", required=True, metavar="DIR", help="folder for the images (created)")
     parser.add_argument(
         "--dx-max",
@@ -97,6 +115,7 @@ def _figure() -> tuple[Any, Any]:
     return fig, axes[0, 0]
 
 
+ELLIPSES = 12  # compliance ellipses drawn along a path (evenly thinned)
 FRAME = 3.0  # the force axis ends at 3x the largest critical force (the report's Fig. 7: 8 k/L at 2.3x)
 PLOTTED_MODES = 3  # buckled branches drawn for a straight chain (both signs of each)
 
@@ -112,6 +131,9 @@ def _paths(chain: Chain, dx_max: float, points: int) -> list[Branch]:
 def run(args: argparse.Namespace) -> int:
     """Compute and draw everything, then write the images; print their paths."""
     name, chain = chain_from_args(args, path=True)
+    if args.control == "force":
+        return _run_force(args, name, chain)
+    _refuse_loads(args)
     dx_max, map_dx = _check(args, chain)
     stem = Path(name).stem.replace(" ", "-")
     figures: dict[str, Any] = {}
@@ -141,6 +163,19 @@ def run(args: argparse.Namespace) -> int:
         plot_shapes(thin(main.points, 10), ax=ax)
         ax.set_title(f"{name}: shapes along '{main.label}'", fontsize=10)
         figures["shapes"] = fig
+        held = [p for p in thin(main.points, ELLIPSES) if getattr(p, "stiffness_matrix", None) is not None]
+        if held:  # the path's points carry their loaded stiffness
+            fig, ax = _figure()
+            plot_compliance_ellipses(
+                [joint_positions(chain.link_lengths, p.joint_angles)[-1] for p in held],
+                [_compliance(np.asarray(p.stiffness_matrix)) for p in held],
+                [p.stable for p in held],
+                chain=chain,
+                shapes=[joint_positions(chain.link_lengths, p.joint_angles) for p in held],
+                ax=ax,
+            )
+            ax.set_title(f"{name}: tip compliance ellipses along '{main.label}'", fontsize=10)
+            figures["compliance"] = fig
     else:
         skipped.append("force-deflection and shapes: path following needs the tip on a roller (--tip roller)")
     if chain.is_straight:
@@ -171,6 +206,103 @@ def run(args: argparse.Namespace) -> int:
         print(path)
     for line in skipped:
         print(f"stiffchain plot: skipped {line}", file=sys.stderr)
+    return 0
+
+
+def _refuse_loads(args: argparse.Namespace) -> None:
+    """Displacement control (the default) takes no loads: refuse the flags and a loaded or held file."""
+    given = load_flags_given(args)
+    given.update(
+        {
+            f: getattr(args, a)
+            for a, f in (("load_max", "--load-max"), ("steps", "--steps"))
+            if getattr(args, a)
+        }
+    )
+    for flag, value in given.items():
+        raise InputError(flag, value, "goes with --control force (a load-controlled path)")
+    if args.tip in ("pinned", "clamped"):
+        raise InputError("--tip", args.tip, "a held tip goes with --control force (a load-controlled path)")
+    model = getattr(args, "model_file", None)
+    if model is None:
+        return
+    if model.load.tip in ("pinned", "clamped") and args.tip is None:
+        raise InputError(
+            f"{model.source}: tip",
+            model.load.tip,
+            "a held tip goes with --control force (or give --tip roller)",
+        )
+    given = model.load.load_table()
+    if given:
+        raise InputError(
+            f"{model.source}: load",
+            None,
+            f"the [load] table ({', '.join(given)}) goes with --control force (a load-controlled path); "
+            "plot without it takes no loads",
+        )
+
+
+def _compliance(stiffness: np.ndarray) -> np.ndarray | None:
+    """The 2x2 compliance of a stiffness matrix: zero along a rigid (infinite) direction, None if singular."""
+    finite = np.isfinite(np.diag(stiffness))
+    out = np.zeros((2, 2))
+    if finite.any():
+        block = stiffness[np.ix_(finite, finite)]
+        if not np.all(np.isfinite(block)) or abs(np.linalg.det(block)) <= 1e-12 * np.max(np.abs(block)) ** 2:
+            return None
+        out[np.ix_(finite, finite)] = np.linalg.inv(block)
+    return out
+
+
+def _run_force(args: argparse.Namespace, name: str, chain: Chain) -> int:
+    """``--control force``: the compliance ellipses along the load-controlled path."""
+    for attr, flag in (("dx_max", "--dx-max"), ("map_dx", "--map-dx")):
+        if getattr(args, attr, None) is not None:
+            raise InputError(flag, getattr(args, attr), "goes with --control displacement (the default)")
+    if args.dpi < 20 or args.dpi > 1200:
+        raise InputError("--dpi", args.dpi, "must be from 20 to 1200")
+    out = Path(args.out)
+    if args.out == "":
+        raise InputError("--out", "", "give a folder name ('.' for the current folder)")
+    if out.exists() and not out.is_dir():
+        raise InputError("--out", args.out, "exists and is not a folder")
+    if not out.absolute().parent.is_dir():
+        raise InputError("--out", args.out, f"folder {str(out.absolute().parent)!r} does not exist")
+    case = load_case_from_args(args, chain)
+    check_has_loads(case)
+    load_max = 1.0 if args.load_max is None else float(args.load_max)
+    if not math.isfinite(load_max) or load_max <= 0:
+        raise InputError("--load-max", args.load_max, "must be a positive, finite load factor")
+    steps = DEFAULT_LOAD_STEPS if args.steps is None else args.steps
+    if not 1 <= steps <= 100_000:
+        raise InputError("--steps", steps, "must be a whole number from 1 to 100,000")
+    with solver_errors(args):
+        path = load_path(chain, case, load_max=load_max, steps=steps)
+    if path.status != 0:
+        raise ConvergenceError(f"the load-controlled path is uncertain, nothing drawn: {path.message}")
+    shown = [p for p in thin(path.points, ELLIPSES) if p.stiffness is not None]
+    if not shown:
+        raise ConvergenceError("no point of the load-controlled path carries its stiffness: nothing to draw")
+    fig, ax = _figure()
+    plot_compliance_ellipses(
+        [p.tip for p in shown],
+        [p.stiffness.compliance if p.stiffness is not None else None for p in shown],
+        [p.stable for p in shown],
+        chain=chain,
+        shapes=[joint_positions(chain.link_lengths + p.extensions, p.joint_angles) for p in shown],
+        ax=ax,
+    )
+    ax.set_title(f"{name}: tip compliance ellipses, load factor 0 to {load_max:g}", fontsize=10)
+    fig.supxlabel(
+        units_caption(chain)
+        + f"\nellipses: tip displacements d with d^T K d = 1, drawn {ax.compliance_scale:.3g} x their size",
+        fontsize=8,
+        color="0.3",
+    )
+    stem = Path(name).stem.replace(" ", "-")
+    for path_out in _write(out, stem, {"compliance": fig}, args.format, args.dpi):
+        print(path_out)
+    print("stiffchain plot: --control force draws the compliance ellipses only", file=sys.stderr)
     return 0
 
 
