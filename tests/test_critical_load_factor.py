@@ -432,3 +432,99 @@ def test_nonlinear_stability_changes_at_the_rigid_critical_factor(tip: str) -> N
     nu = np.zeros(case.constraint_count)
     for factor, index in ((1 - 1e-7, 0), (1 + 1e-7, 1)):
         assert classify(Potential(chain, case.scaled(lam * factor)), theta, nu).index == index
+
+
+@pytest.mark.parametrize("tip", ["pinned", "clamped"])
+def test_held_tip_with_axial_springs_against_the_core_potential(tip: str) -> None:
+    """Held short of its tip, the chain is precompressed by the reaction ``R(lam)``: with ``nu = (R, 0..)``
+    the straight state meets the core potential's constraints exactly and its index flips at ``lam_cr``."""
+    rng = np.random.default_rng(2)
+    n = 5
+    chain = Chain(rng.uniform(0.5, 1.5, n), rng.uniform(0.5, 2, n), axial_stiffness=rng.uniform(20, 60, n))
+    held = chain.total_length - 0.01
+    link_mass = rng.uniform(0.1, 0.5, n)
+    case = LoadCase(tip, force=(-0.2, 0), gravity=(-1, 0), link_mass=link_mass, point=(held, 0))  # type: ignore[arg-type]
+    result = critical_load_factor(chain, case)
+    assert result.success
+    lam = result.critical_load_factor
+    flexibility = 1.0 / chain.axial_stiffness
+    for factor, index in ((1 - 1e-6, 0), (1 + 1e-6, 1)):
+        t = lam * factor
+        reaction = (chain.total_length - held - t * result.compression @ flexibility) / flexibility.sum()
+        nu = np.zeros(case.constraint_count)
+        nu[0] = reaction
+        potential = Potential(chain, case.scaled(t))
+        assert abs(potential.constraints(np.zeros(n), nu)).max() < 1e-14
+        assert potential.residual_norm(np.zeros(n), nu) < 1e-14
+        assert classify(potential, np.zeros(n), nu).index == index
+
+
+# --- the command line -------------------------------------------------------------------------
+
+
+def cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    from stiffchain.cli import main
+
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_cli_reports_the_load_factor_beside_the_buckling_keys(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    argv = (
+        "--links",
+        "12",
+        "--length",
+        "0.25",
+        "--stiffness",
+        "8",
+        "--base-stiffness",
+        "16",
+        "--tip",
+        "free",
+    )
+    loads = ("--force", "-0.5", "0", "--gravity", "-2", "0", "--link-mass", "0.1", "--tip-mass", "0.3")
+    code, out, err = cli(capsys, "critical", *argv, *loads, "--json")
+    assert code == 0 and err == ""
+    data = json.loads(out)
+    chain = Chain.uniform(12, length=0.25, stiffness=8.0, base_stiffness=16.0, tip="free")
+    case = LoadCase("free", force=(-0.5, 0.0), gravity=(-2.0, 0.0), link_mass=0.1, tip_mass=0.3)
+    assert data["critical_load_factor"] == critical_load_factor(chain, case).critical_load_factor
+    assert data["critical_force"] == critical_force(chain)  # the existing keys stay
+    assert data["load_factor"]["modes"][0]["status"] == 0 and data["status"] == 0
+    code, out, _ = cli(capsys, "critical", *argv, *loads)
+    assert code == 0 and f"critical load factor: {data['critical_load_factor']:.12g}" in out
+
+
+@pytest.mark.parametrize(
+    ("extra", "flag"),
+    [
+        (("--force", "-1", "0.2"), "--force"),
+        (("--force", "-1", "0", "--moment", "0.1"), "--moment"),
+        (("--gravity", "-1", "0.5", "--link-mass", "1"), "--gravity"),
+        (("--link-mass", "1"), "--link-mass"),
+        (("--tip", "clamped"), "loads"),
+        (("--force", "-1", "0", "--tip", "roller", "--roller-angle", "0.2"), "--roller-angle"),
+    ],
+)
+def test_cli_bad_input_is_one_line_and_exit_2(
+    capsys: pytest.CaptureFixture[str], extra: tuple[str, ...], flag: str
+) -> None:
+    code, out, err = cli(capsys, "critical", "--links", "5", "--stiffness", "1", *extra)
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and flag in err
+
+
+def test_cli_held_tip_with_axial_springs_reports_the_load_factor(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    argv = ("--links", "6", "--stiffness", "1", "--tip", "clamped", "--at", "5.999", "0")
+    loads = ("--gravity", "-1", "0", "--link-mass", "0.2", "--axial-stiffness", "200")
+    code, out, _ = cli(capsys, "critical", *argv, *loads, "--json")
+    chain = Chain.uniform(6, axial_stiffness=200.0)
+    case = LoadCase("clamped", gravity=(-1.0, 0.0), link_mass=0.2, point=(5.999, 0.0))
+    expected = critical_load_factor(chain, case)
+    assert code == 0 and expected.success and np.isfinite(expected.critical_load_factor)
+    assert json.loads(out)["critical_load_factor"] == expected.critical_load_factor

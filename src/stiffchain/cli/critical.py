@@ -1,4 +1,4 @@
-"""``stiffchain critical``: buckling forces and modes of a straight chain."""
+"""``stiffchain critical``: buckling forces and modes of a straight chain; with loads, the load factor."""
 
 from __future__ import annotations
 
@@ -6,18 +6,31 @@ import argparse
 import math
 from typing import Any
 
+from stiffchain.critical.loads import LoadFactorResult, critical_load_factor
 from stiffchain.critical.modes import RESIDUAL_LIMIT, buckling, check_request, mode_count
 from stiffchain.critical.sensitivity import force_sensitivities, tolerance_band
 from stiffchain.errors import InputError
 from stiffchain.model.limits import check_links
 from stiffchain.output import json_text
 
-from .options import add_chain_options, chain_from_args
+from .options import add_chain_options, add_load_arguments, chain_from_args, load_case_from_args
 
 __all__ = ["register", "run"]
 
 JSON_ALL_MODES = 200  # --json lists every mode of chains with at most this many
 JSON_PER_JOINT_LINKS = 1000  # --json carries per-joint arrays up to this many links (else --per-joint)
+#: the library's argument names in critical_load_factor's errors, spelled as the flags
+LOAD_ARGUMENTS = {
+    "force": "--force",
+    "moment": "--moment",
+    "gravity": "--gravity",
+    "point": "--at",
+    "roller_angle": "--roller-angle",
+    "tip_angle": "--tip-angle",
+    "initial_angles": "--initial-angles",
+    "joint_stiffness": "--stiffness",
+    "modes": "--modes",
+}
 
 
 def register(sub: Any) -> None:
@@ -26,9 +39,13 @@ def register(sub: Any) -> None:
         "critical",
         help="critical (buckling) forces and modes of a straight chain",
         description="Linearised buckling of a straight chain: every eigen-force with its "
-        "mode shape, energy factor and post-buckling stability.",
+        "mode shape, energy factor and post-buckling stability.  With loads along the chain's axis "
+        "(--force FX 0, --gravity GX 0 with masses) it also reports critical_load_factor, the factor "
+        "on all the given loads at which the straight chain buckles (any tip condition, axial springs "
+        "included).",
     )
     add_chain_options(parser)
+    add_load_arguments(parser)
     parser.add_argument(
         "--modes",
         type=int,
@@ -81,6 +98,20 @@ def _run(args: argparse.Namespace) -> int:
     if links is not None:  # refuse from the sizes alone, before the chain is built
         check_request(links, args.modes or min(links, 10), args.method)
     name, chain = chain_from_args(args)
+    case = load_case_from_args(args, chain)
+    loaded = _load_factor(args, chain, case) if case.has_loads else None
+    if loaded is None and (case.tip in ("pinned", "clamped") or not chain.axially_rigid):
+        why = (
+            f"a {case.tip} tip" if case.tip in ("pinned", "clamped") else "axial springs (--axial-stiffness)"
+        )
+        raise InputError(
+            "loads",
+            None,
+            f"the critical force of a chain with {why} depends on the loads: give --force FX 0 or "
+            "--gravity GX 0 with masses, and read critical_load_factor",
+        )
+    if loaded is not None and (case.tip in ("pinned", "clamped") or not chain.axially_rigid):
+        return _report_load_factor(args, name, loaded)
     modes = args.modes
     total = mode_count(chain)
     if modes is None:
@@ -114,6 +145,10 @@ def _run(args: argparse.Namespace) -> int:
                 "length_tolerance": args.tolerance[1],
                 **band.to_dict(),
             }
+        if loaded is not None:
+            data.update(_load_factor_dict(loaded, per_joint))
+            data["status"] = max(int(result.status), int(loaded.status))
+            data["message"] = result.message if loaded.success else f"load factor: {loaded.message}"
         if sens:
             modes_out = data["modes"]
             assert isinstance(modes_out, list)
@@ -123,13 +158,68 @@ def _run(args: argparse.Namespace) -> int:
         print(json_text(data))
     else:
         print(_table(name, result, sens))
+        if loaded is not None:
+            print(_load_factor_text(loaded))
         if band is not None:
             print(
                 f"with k within {args.tolerance[0]:.3g} and L within {args.tolerance[1]:.3g} (relative): "
                 f"critical force in [{band.worst_low:.6g}, {band.worst_high:.6g}] (linear worst case), "
                 f"standard deviation {band.std:.3g} (independent errors)"
             )
-    return 0 if result.status == 0 else 1
+    return 0 if result.status == 0 and (loaded is None or loaded.success) else 1
+
+
+def _load_factor(args: argparse.Namespace, chain: Any, case: Any) -> LoadFactorResult:
+    """``critical_load_factor`` of the given loads; its errors name the flag (``--force`` ...)."""
+    try:
+        return critical_load_factor(chain, case, modes=args.modes or 1)
+    except InputError as exc:
+        flag = LOAD_ARGUMENTS.get(exc.argument)
+        if flag is None:
+            raise
+        raise InputError(flag, exc.value, exc.why) from None
+
+
+def _load_factor_dict(loaded: LoadFactorResult, per_joint: bool) -> dict[str, object]:
+    """The JSON keys of the load factor: ``critical_load_factor`` and the details beside it."""
+    details = loaded.to_dict(per_joint=per_joint)
+    return {"critical_load_factor": details.pop("critical_load_factor"), "load_factor": details}
+
+
+def _load_factor_text(loaded: LoadFactorResult) -> str:
+    """The load-factor lines of the table."""
+    factors = ", ".join(f"{f:.10g}" for f in loaded.load_factors)
+    lines = [
+        f"critical load factor: {loaded.critical_load_factor:.12g} (the factor on all the given loads; "
+        f"tip {loaded.case.tip}, max residual {loaded.max_residual:.1e})",
+    ]
+    if len(loaded.modes) > 1:
+        lines.append(f"load factors of the lowest {len(loaded.modes)} modes: {factors}")
+    if not loaded.success:
+        lines.append(f"warning: {loaded.message}")
+    return "\n".join(lines)
+
+
+def _report_load_factor(args: argparse.Namespace, name: str, loaded: LoadFactorResult) -> int:
+    """Held tips and axial springs: the load factor alone (the buckling modes serve a roller or free tip)."""
+    chain = loaded.chain
+    if args.json:
+        per_joint = bool(args.per_joint or chain.n <= JSON_PER_JOINT_LINKS)
+        data: dict[str, object] = {
+            "model": name,
+            **_load_factor_dict(loaded, per_joint),
+            "per_joint": per_joint,
+        }
+        data["status"], data["message"] = int(loaded.status), loaded.message
+        print(json_text(data))
+    else:
+        axial = "rigid links" if chain.axially_rigid else "axial springs"
+        print(
+            f"{name}: {chain.n} link{'s' if chain.n != 1 else ''}, total length {chain.total_length:g}, "
+            f"{axial}, tip {loaded.case.tip}; {loaded.solver}"
+        )
+        print(_load_factor_text(loaded))
+    return 0 if loaded.success else 1
 
 
 def _links_asked(args: argparse.Namespace) -> int | None:

@@ -85,8 +85,8 @@ DENSE_LIMIT = 200  # up to this many reduced coordinates H is formed densely (al
 STRAIGHT_TOLERANCE = 1e-12  # relative size of a transverse load, roller tilt or point offset taken as zero
 FIXED_POINT_STEPS = 60  # fixed-point and secant steps of the axial-spring load factor
 FIXED_POINT_TOLERANCE = 1e-14  # relative change of the load factor that ends them
-CHECK_POINTS = 16  # load factors below the root at which mode 1 is checked to be still stable
-SCAN_POINTS = 64  # load factors scanned when the fixed point does not converge
+CHECK_POINTS = 6  # load factors below the root at which mode 1 is checked to be still stable
+SCAN_POINTS = 32  # load factors scanned when the fixed point does not converge
 BRACKET = 1e-8  # relative half-width of the bracket that confirms a root
 BASIS_MAX = 200  # Lanczos vectors at most (links in tension widen the spectrum below the wanted end)
 BASIS_MEMORY = 20_000_000  # numbers the Lanczos basis may hold (160 MB)
@@ -588,9 +588,12 @@ class _Problem:
         """Mode ``i`` with axial springs: the smallest ``lam > 0`` with ``mu_i(lam) = 1``."""
         self.steps = 0
         limit = self.collapse()
-        if self.held is None and not np.any(self.compression > 0):
+        c0, c1 = self.loads_at(0.0)[0], self.loads_at(1.0)[0]
+        slack = 1e-12 * max(float(np.max(np.abs(self.compression))), np.finfo(float).tiny)
+        if np.all(c0 <= slack) and np.all(c1 - c0 <= slack):  # compressed at no load factor
             nan = np.full(self.chain.n, np.nan)
             why = "no link is compressed: these loads never buckle the chain"
+            self.solver = self.solver or "none (no link is compressed)"
             return LoadFactorMode(np.inf, nan, nan, 0.0, 0, self.chain.link_lengths, message=why)
         if self.held is not None and self.mu(0.0, i)[0] >= 1.0:
             return self._result(0.0, i, "the held tip's axial reaction makes the unloaded chain critical")
