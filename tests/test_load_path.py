@@ -230,3 +230,55 @@ def test_no_load_is_refused() -> None:
     with pytest.raises(InputError) as info:
         load_path(cantilever(3), LoadCase("free"))
     assert info.value.argument == "case"
+
+
+def test_tilted_roller_switches_onto_the_stable_side_of_a_transcritical_bifurcation() -> None:
+    """A roller line tilted from the chain's axis makes the bifurcation asymmetric: one side
+    loads up and is stable (taken), the other unloads and is unstable; tilting the other way
+    mirrors everything."""
+    chain = Chain.uniform(4, stiffness=1.0, base_stiffness=2.0, tip="roller")
+    p_c = critical_force(chain)
+    ends = []
+    for alpha in (0.3, -0.3):
+        case = LoadCase("roller", force=(-p_c, 0.0), point=unloaded_tip(chain), roller_angle=alpha)
+        path = load_path(chain, case, load_max=1.4, steps=30, branches=True)
+        assert path.success, path.message
+        assert path.critical_kind == "bifurcation"
+        assert abs(path.critical_load_factor - 1.0) < 1e-8  # the tilt does not move the critical load
+        event = path.events[0]
+        assert event.target is not None and event.target.stable
+        assert event.target.load_factor > path.critical_load_factor
+        (other,) = path.branches
+        assert other[1].load_factor < path.critical_load_factor and not other[1].stable
+        ends.append(path.points[-1])
+        pot = Potential(chain, case.scaled(1.4))
+        assert_allclose(pot.constraints(ends[-1].theta, ends[-1].reactions), 0.0, atol=1e-12)
+    assert_allclose(ends[0].theta, -ends[1].theta, atol=1e-9)
+    assert ends[0].stable and abs(ends[0].tip[1]) > 0.1
+
+
+def test_fold_mode_is_the_null_vector_there() -> None:
+    chain = Chain.uniform(5, stiffness=1.0, initial_angles=[0.0, 0.2, -0.4, 0.2, 0.1])
+    case = LoadCase("roller", force=(-1.0, 0.0), point=unloaded_tip(chain))
+    path = load_path(chain, case, load_max=3.0, steps=40)
+    assert path.critical_kind == "fold" and path.critical_mode is not None
+    fold = path.events[0]
+    pot = Potential(chain, case.scaled(fold.load_factor))
+    d, e = pot.hessian(fold.point.theta, fold.point.reactions)
+    rows = pot.constraint_rows(fold.point.theta, fold.point.reactions)
+    v = path.critical_mode
+    hv = d * v
+    hv[:-1] += e * v[1:]
+    hv[1:] += e * v[:-1]
+    # H v lies in the span of the constraint rows (reduced Hessian singular), and B v = 0
+    reaction = np.linalg.lstsq(rows.T, hv, rcond=None)[0]
+    assert np.linalg.norm(hv - rows.T @ reaction) < 1e-6 * np.max(np.abs(d))
+    assert_allclose(rows @ v, 0.0, atol=1e-9)
+    assert np.linalg.norm(v) == pytest.approx(1.0)
+    assert fold.point.min_eigenvalue == pytest.approx(0.0, abs=1e-7)
+
+
+def test_unreachable_held_point_is_named() -> None:
+    with pytest.raises(InputError) as info:
+        load_path(cantilever(3), LoadCase("pinned", point=(5.0, 0.0), moment=1.0))
+    assert info.value.argument == "case.point"

@@ -46,15 +46,16 @@ from stiffchain.mechanics.landing import critical_direction, land_from
 from stiffchain.mechanics.loading import LoadCase, Potential
 from stiffchain.mechanics.newton import BorderedMatrix, KKTSystem, NewtonOptions, newton
 from stiffchain.mechanics.stability import Stability, classify
+from stiffchain.mechanics.stiffness import cartesian_stiffness
 from stiffchain.model.chain import Chain
 from stiffchain.model.kinematics import absolute_angles, relative_angles
-from stiffchain.results import LoadedState, LoadEvent, LoadPath, Status
+from stiffchain.results import CartesianStiffness, LoadedState, LoadEvent, LoadPath, Status
 
 __all__ = ["LoadPathOptions", "load_path", "loaded_equilibrium"]
 
 FloatArray = NDArray[np.float64]
 EXTRA_TOL = 1e-12  # the corrector's plane (or load) equation is met to this (metric units)
-REFINE_TOL = 1e-13  # Brent's tolerance on the fraction of a segment at an event
+REFINE_TOL = 1e-9  # Brent's tolerance on the fraction of a segment at an event (a short step: lam to ~1e-12)
 REFINE_ITERATIONS = 100
 STRETCH = 1.3  # a step may stretch by this factor to land on load_max
 LOAD_STEP_MARGIN = 1.5  # a step moves lam by at most this many nominal load steps
@@ -280,7 +281,7 @@ class _Walk:
     family: _Family
     options: LoadPathOptions
     steps: int
-    stiffness: Callable[[Potential, FloatArray, FloatArray], object] | None
+    stiffness: Callable[[Potential, FloatArray, FloatArray], CartesianStiffness] | None
     newton_iterations: int = 0
     accepted: int = 0
     notes: list[str] = field(default_factory=list)
@@ -317,7 +318,7 @@ class _Walk:
             residual=residual,
             index=stab.index,
             min_eigenvalue=stab.min_eigenvalue,
-            stiffness=stiffness,  # type: ignore[arg-type]
+            stiffness=stiffness,
             status=Status.SUCCESS if ok else Status.UNCERTAIN,
             message=message if ok else f"residual {residual:.3g} above the tolerance",
         )
@@ -355,14 +356,9 @@ def _check_inputs(chain: Chain, case: LoadCase, load_max: float, steps: int) -> 
     return float(load_max), int(steps)
 
 
-def _stiffness_function() -> Callable[[Potential, FloatArray, FloatArray], object] | None:
-    """The core's loaded Cartesian stiffness, where the mechanics layer has it."""
-    from stiffchain.mechanics import stiffness
-
-    found: Callable[[Potential, FloatArray, FloatArray], object] | None = getattr(
-        stiffness, "cartesian_stiffness", None
-    )
-    return found
+def _stiffness_function() -> Callable[[Potential, FloatArray, FloatArray], CartesianStiffness]:
+    """The core's loaded Cartesian stiffness (one place to change it)."""
+    return cartesian_stiffness
 
 
 # --- the start: the unloaded chain, its tip brought to the held point --------------------
@@ -526,14 +522,20 @@ def _refine(walk: _Walk, a: _Node, b: _Node, kind: str) -> tuple[FloatArray, boo
     chord = b.x - a.x
     chord_unit = chord / np.sqrt(fam.dot(chord, chord))
 
+    known: dict[float, float] = {}
+
     def value(tau: float) -> float:
+        if tau in known:
+            return known[tau]
         x = _on_segment(walk, a, b, tau)
         if x is None:
             raise ConvergenceError("corrector failed while refining an event")
         if kind == "fold":
             theta, nu, lam = walk.split(x)
-            return float(fam.tangent(theta, nu, lam, chord_unit)[-1])
-        return float(walk.classify(x, a.stability.eigenvector).min_eigenvalue)
+            known[tau] = float(fam.tangent(theta, nu, lam, chord_unit)[-1])
+        else:
+            known[tau] = float(walk.classify(x, a.stability.eigenvector).min_eigenvalue)
+        return known[tau]
 
     try:
         fa, fb = value(0.0), value(1.0)
