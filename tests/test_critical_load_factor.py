@@ -94,6 +94,20 @@ def test_passive_joint_under_roller_is_critical_force() -> None:
     assert_rel(result.load_factors * 2.0, np.array([m.load for m in _modes(chain)]), 1e-10)
 
 
+@pytest.mark.parametrize("tip", ["roller", "pinned", "clamped"])
+@pytest.mark.parametrize("passive", [0, 2, 4])
+def test_passive_joint_under_held_tips_matches_dense_eigensolve(tip: str, passive: int) -> None:
+    rng = np.random.default_rng(passive)
+    k = rng.uniform(0.5, 2.0, 5)
+    k[passive] = 0.0
+    chain = Chain(rng.uniform(0.5, 1.5, 5), k)
+    case = random_case(rng, chain, tip, compress=True)
+    result = critical_load_factor(chain, case, modes=2)
+    expected = dense_load_factors(chain, tip, result.compression, chain.link_lengths)[:2]
+    assert result.success
+    assert_rel(result.load_factors, expected, 1e-10)
+
+
 def _modes(chain: Chain) -> tuple[BucklingMode, ...]:
     return buckling(chain).modes
 

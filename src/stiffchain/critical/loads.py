@@ -395,9 +395,6 @@ class _Flexibility:
             ya = ya + self.solve_passive.T @ y[self.passive]
         return self._project(ya * self._col(self.scale, y))
 
-    def from_joint_angles(self, q: FloatArray) -> FloatArray:
-        return self._project(q[self.active] / self._col(self.scale, q))
-
     def matvec(self, z: FloatArray) -> FloatArray:
         work = np.cumsum(self.to_joint_angles(z), axis=0)  # theta = C q
         work *= self._col(self.weights, work)
