@@ -542,3 +542,24 @@ def test_cli_held_tip_with_axial_springs_reports_the_load_factor(capsys: pytest.
     expected = critical_load_factor(chain, case)
     assert code == 0 and expected.success and np.isfinite(expected.critical_load_factor)
     assert json.loads(out)["critical_load_factor"] == expected.critical_load_factor
+
+
+@pytest.mark.parametrize("tip", ["free", "roller"])
+@pytest.mark.parametrize("axial", [False, True])
+def test_load_path_bifurcates_at_the_critical_load_factor(tip: str, axial: bool) -> None:
+    """An independent method: the core's load-controlled path refines its bifurcation at ``lam_cr``."""
+    from stiffchain.continuation.loaded import load_path
+
+    rng = np.random.default_rng(3)
+    n = 6
+    chain = Chain(
+        rng.uniform(0.5, 1.5, n),
+        rng.uniform(0.5, 2, n),
+        tip="free" if tip == "free" else "roller",
+        axial_stiffness=rng.uniform(20, 60, n) if axial else None,
+    )
+    case = case_for(tip, chain, force=(-0.3, 0), gravity=(-1, 0), link_mass=rng.uniform(0.1, 0.5, n))
+    lam = critical_load_factor(chain, case).critical_load_factor
+    path = load_path(chain, case, load_max=1.5 * lam, steps=30)
+    assert path.critical_kind == "bifurcation"
+    assert abs(path.critical_load_factor / lam - 1) < 1e-9
