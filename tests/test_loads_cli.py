@@ -4,16 +4,23 @@ file's ``[load]`` table, and every bad input refused in one line naming the flag
 from __future__ import annotations
 
 import argparse
+import json
+from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
+from stiffchain import Chain, critical_force, load_model, solve_equilibrium
 from stiffchain.cli import OneLineParser, main
 from stiffchain.cli.options import add_chain_options, add_load_arguments, chain_from_args, load_case_from_args
 from stiffchain.errors import InputError
 from stiffchain.mechanics.loading import LoadCase
 from stiffchain.model.kinematics import unloaded_tip
+from stiffchain.plotting import compliance_ellipse
+from stiffchain.results import Status
 
 LOADED = """\
 links = 3
@@ -192,3 +199,254 @@ def test_load_flags_keep_the_documented_names() -> None:
     assert set(expected.split()) | {"--roller-angle", "--at", "--tip-angle"} <= flags
     tip = parser._option_string_actions["--tip"]
     assert tip.choices is not None and set(tip.choices) == {"free", "roller", "pinned", "clamped"}
+
+
+# --- stiffchain equilibrium -----------------------------------------------------------------
+
+EQUILIBRIUM_KEYS = {
+    "tip_position",
+    "tip_angle",
+    "joint_angles",
+    "stability_index",
+    "stable",
+    "stiffness_matrix",
+    "stiffness_matrix_3",
+    "compliance_matrix",
+    "residual",
+    "status",
+    "message",
+    "load_factor",
+    "tip_force",
+    "principal_stiffness",
+    "principal_directions",
+}
+
+
+def run_json(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, dict[str, Any]]:
+    code = main([*argv, "--json"])
+    captured = capsys.readouterr()
+    return code, json.loads(captured.out)
+
+
+def dense_compliance(lengths: np.ndarray, stiffness: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """``J K^-1 J^T`` in relative joint angles, built densely (the independent check)."""
+    theta = np.cumsum(q)
+    de = lengths[:, None] * np.stack([-np.sin(theta), np.cos(theta)], axis=1)  # d(link vector)/d(theta_j)
+    jac = np.cumsum(de[::-1], axis=0)[::-1].T  # dp/dq_i = sum_{j >= i} L_j e'(theta_j)
+    return np.asarray(jac @ np.diag(1.0 / stiffness) @ jac.T)
+
+
+@pytest.mark.parametrize(("c_length", "c_stiffness"), [(1.0, 1.0), (0.3, 500.0)])
+def test_equilibrium_under_a_tip_moment_is_the_exact_discrete_arc(
+    c_length: float, c_stiffness: float, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A moment m on a free chain bends joint i by m / k_i; the loaded stiffness is the elastic one
+    (a moment does no work on a displacement of the tip), ``(J K^-1 J^T)^-1`` at the bent pose."""
+    k = np.array([3.0, 2.0, 2.0, 1.5, 1.0]) * c_stiffness
+    lengths = np.array([1.0, 0.8, 1.2, 1.0, 0.9]) * c_length
+    m = 0.4 * c_stiffness
+    argv = ["equilibrium", "--lengths", *map(str, lengths), "--stiffness", *map(str, k), "--tip", "free"]
+    code, data = run_json([*argv, "--moment", str(m)], capsys)
+    assert code == 0 and data["status"] == 0 and data["stable"] is True
+    assert EQUILIBRIUM_KEYS <= set(data)
+    q = m / k
+    assert_allclose(data["joint_angles"], q, rtol=1e-12, atol=0)
+    theta = np.cumsum(q)
+    tip = (lengths[:, None] * np.stack([np.cos(theta), np.sin(theta)], axis=1)).sum(axis=0)
+    assert_allclose(data["tip_position"], tip, rtol=1e-12, atol=1e-14 * c_length)
+    assert data["tip_angle"] == pytest.approx(theta[-1], rel=1e-12)
+    compliance = dense_compliance(lengths, k, q)
+    assert_allclose(data["compliance_matrix"], compliance, rtol=1e-9, atol=1e-12 * np.abs(compliance).max())
+    assert_allclose(data["stiffness_matrix"], np.linalg.inv(compliance), rtol=1e-8)
+    weak = np.linalg.eigvalsh(np.linalg.inv(compliance))[0]
+    assert data["principal_stiffness"][0] == pytest.approx(weak, rel=1e-8)
+    # units: stiffness scales as k / L^2 (checked through the closed form at both scales)
+    assert np.asarray(data["stiffness_matrix"]).max() * c_length**2 / c_stiffness == pytest.approx(
+        np.linalg.inv(dense_compliance(lengths / c_length, k / c_stiffness, q)).max(), rel=1e-8
+    )
+
+
+def test_equilibrium_on_a_roller_matches_solve_equilibrium(capsys: pytest.CaptureFixture[str]) -> None:
+    """The bent four-link chain on its roller under a dead axial force: the same state as the
+    existing roller solver (an independent path: ramp and Newton with axial_force=)."""
+    chain = load_model("paper-four-link-z").chain
+    reference = solve_equilibrium(chain, axial_force=-0.3)
+    code, data = run_json(["equilibrium", "paper-four-link-z", "--force", "-0.3", "0"], capsys)
+    assert code == 0 and reference.status == 0
+    assert_allclose(data["joint_angles"], reference.joint_angles, atol=1e-10)
+    assert_allclose(data["tip_force"], [reference.fx, reference.fy], atol=1e-10)
+    x0, y0 = unloaded_tip(chain)
+    assert_allclose(data["tip_position"], [x0 - reference.dx, y0 + reference.dy], atol=1e-10)
+    assert data["load_case"]["tip"] == "roller" and data["stable"] is True
+
+
+def test_equilibrium_with_a_pinned_tip_matches_the_position_solver(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """A dead force on a pinned tip goes into the reaction: the state is the one the tip held at
+    that point has (solve_equilibrium(tip=...)), and the total tip force is its force."""
+    argv = "equilibrium --links 4 --stiffness 1 --initial-angles 0.2 -0.1 0.1 0 --tip pinned --at 3.6 0.4"
+    code, data = run_json([*argv.split(), "--force", "0.5", "-0.2"], capsys)
+    args = parse("--links 4 --stiffness 1 --initial-angles 0.2 -0.1 0.1 0".split())
+    chain = chain_from_args(args)[1]
+    reference = solve_equilibrium(chain, tip=(3.6, 0.4))
+    assert code == 0 and reference.status == 0
+    assert_allclose(data["tip_position"], [3.6, 0.4], atol=1e-12)
+    assert_allclose(data["joint_angles"], reference.joint_angles, atol=1e-9)
+    assert_allclose(data["tip_force"], [reference.fx, reference.fy], atol=1e-9)
+
+
+def test_equilibrium_reads_the_model_files_loads(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "loaded.toml"
+    path.write_text(LOADED, encoding="utf-8")
+    code, from_file = run_json(["equilibrium", str(path)], capsys)
+    flags = "--links 3 --stiffness 1 --initial-angles 0.1 -0.2 0.1 --force -0.5 0.2 --gravity 0 -1"
+    code2, from_flags = run_json(
+        ["equilibrium", *flags.split(), "--link-mass", "0.1", "--tip-mass", "0.3"], capsys
+    )
+    assert code == code2 == 0
+    assert from_file["joint_angles"] == from_flags["joint_angles"]
+    assert from_file["load_case"] == from_flags["load_case"]
+
+
+def test_equilibrium_text_form(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main("equilibrium --links 5 --stiffness 2 --tip free --moment 0.1".split()) == 0
+    out = capsys.readouterr().out
+    for words in (
+        "tip free; loads: moment 0.1",
+        "joint angles     0.05 0.05 0.05 0.05 0.05",
+        "stable           yes",
+    ):
+        assert words in out
+    assert "stiffness matrix" in out and "principal stiffness" in out and out.rstrip().endswith("converged")
+
+
+def test_an_uncertain_state_exits_1_with_its_message(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import stiffchain.cli.equilibrium as command
+    from stiffchain.continuation.loaded import loaded_equilibrium as real
+
+    def doubtful(chain: Any, case: Any, **kwargs: Any) -> Any:
+        return replace(real(chain, case, **kwargs), status=Status.UNCERTAIN, message="a doubt")
+
+    monkeypatch.setattr(command, "loaded_equilibrium", doubtful)
+    argv = "equilibrium --links 3 --stiffness 1 --tip free --moment 0.1".split()
+    assert main(argv) == 1
+    assert "warning: a doubt" in capsys.readouterr().out
+    code, data = run_json(argv, capsys)
+    assert code == 1 and data["status"] == 1 and data["message"] == "a doubt"
+
+
+# --- stiffchain curve --control force ----------------------------------------------------------
+
+
+def test_force_controlled_curve_of_a_straight_cantilever(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Past its buckling force the straight cantilever follows the stable buckled branch; the
+    critical load factor is the buckling force over the given force (the O(n) eigensolver)."""
+    chain = Chain.uniform(5, stiffness=1.0, base_stiffness=2.0, tip="free")
+    p_c = critical_force(chain)
+    csv = tmp_path / "path.csv"
+    argv = "curve --links 5 --stiffness 1 --base-stiffness 2 --tip free --force -0.1 0 --control force"
+    code, data = run_json(
+        [*argv.split(), "--load-max", str(20 * p_c), "--steps", "30", "--csv", str(csv)], capsys
+    )
+    assert code == 0 and data["status"] == 0 and data["control"] == "force"
+    assert data["critical_load_factor"] == pytest.approx(p_c / 0.1, rel=1e-8)
+    assert data["critical_kind"] == "bifurcation"
+    assert [e["kind"] for e in data["events"]][:1] == ["bifurcation"]
+    points = data["points"]
+    assert points[0]["load_factor"] == 0.0 and points[-1]["load_factor"] == pytest.approx(20 * p_c)
+    assert all(
+        {"load_factor", "tip_position", "tip_angle", "stability_index", "stiffness_matrix"} <= set(p)
+        for p in points
+    )
+    end = points[-1]
+    assert end["stable"] and abs(end["tip_position"][1]) > 0.5  # buckled, not the unstable straight state
+    rows = csv.read_text().splitlines()
+    assert rows[0].startswith("branch,load_factor,x,y,tip_angle,fx,fy,index,stable,k_xx,k_xy,k_yy")
+    assert len(rows) == len(points) + 1
+
+
+def test_force_controlled_curve_table_and_branches(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = "curve --links 4 --stiffness 1 --base-stiffness 2 --tip free --force -1 0 --control force"
+    assert main([*argv.split(), "--load-max", "0.3", "--steps", "10", "--branches"]) == 0
+    out = capsys.readouterr().out
+    assert "critical load factor: 0.15224" in out and "bifurcation" in out and "side 1:" in out
+
+
+# --- bad input: one line naming the argument, exit code 2, nothing written -----------------------
+
+
+@pytest.mark.parametrize(
+    ("argv", "flag"),
+    [
+        ("equilibrium --links 3 --stiffness 1 --base-stiffness 0 --tip free --moment 1", "--base-stiffness"),
+        ("equilibrium paper-two-link --tip free --moment 1", "--tip"),
+        ("equilibrium --links 3 --stiffness 1 --tip pinned --at 3 3 --moment 1", "--at"),
+        ("equilibrium --links 3 --stiffness 1 --link-mass 1", "--link-mass"),
+        ("equilibrium --links 3 --stiffness 1 --gravity 0 -9.8", "--gravity"),
+        ("equilibrium --links 3 --stiffness 1 --gravity 0 -9.8 --joint-mass -1", "--joint-mass"),
+        ("equilibrium --links 3 --stiffness 1 --gravity 0 -9.8 --link-mass 1 1", "--link-mass"),
+        ("equilibrium --links 3 --stiffness 1", "loads"),
+        ("equilibrium --links 3 --stiffness 1 --moment 1 --steps 0", "--steps"),
+        ("curve --links 3 --stiffness 1 --moment 1 --control force --load-max 0", "--load-max"),
+        ("curve --links 3 --stiffness 1 --moment 1 --control force --dx-max 0.5", "--dx-max"),
+        ("curve --links 3 --stiffness 1 --moment 1 --control force --path global", "--path"),
+        ("curve --links 3 --stiffness 1 --moment 1 --dx-max 0.5", "--moment"),
+        ("curve --links 3 --stiffness 1 --tip pinned --dx-max 0.5", "--tip"),
+        ("curve --links 3 --stiffness 1 --load-max 2", "--load-max"),
+        ("curve --links 3 --stiffness 1 --tip free --point 1 1 --moment 1 --control force", "--point"),
+    ],
+)
+def test_bad_load_input_is_one_line_exit_2_nothing_written(
+    argv: str, flag: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out.csv"
+    extra = ["--csv", str(out)] if argv.startswith("curve") else []
+    assert main([*argv.split(), *extra]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1, err
+    assert err.startswith(f"stiffchain {argv.split()[0]}: error: {flag}"), err
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_a_loaded_file_is_refused_by_displacement_control(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "loaded.toml"
+    path.write_text(LOADED, encoding="utf-8")
+    out = tmp_path / "out.csv"
+    assert main(["curve", str(path), "--csv", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: load" in err and "--control force" in err and not out.exists()
+
+
+# --- plot: compliance ellipses ---------------------------------------------------------------
+
+
+def test_compliance_ellipse_semi_axes_are_the_roots_of_the_principal_compliances() -> None:
+    rng = np.random.default_rng(5)
+    a = rng.normal(size=(2, 2))
+    c = a @ a.T + 0.1 * np.eye(2)
+    outline = compliance_ellipse(c, points=2001)
+    radii = np.hypot(outline[:, 0], outline[:, 1])
+    values = np.linalg.eigvalsh(c)
+    assert radii.max() == pytest.approx(np.sqrt(values[1]), rel=1e-5)
+    assert radii.min() == pytest.approx(np.sqrt(values[0]), rel=1e-5)
+    quadratic = np.einsum("ij,jk,ik->i", outline, np.linalg.inv(c), outline)
+    assert_allclose(quadratic, 1.0, rtol=1e-12)  # every point on d^T K d = 1
+
+
+def test_plot_draws_compliance_ellipses_along_a_load_path(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "plots"
+    argv = "plot --links 4 --stiffness 1 --base-stiffness 2 --tip free --force -0.1 -0.05 --control force"
+    assert main([*argv.split(), "--steps", "20", "--out", str(out)]) == 0
+    assert [p.name for p in out.iterdir()] == ["chain-of-4-links-compliance.png"]
+    assert "compliance ellipses only" in capsys.readouterr().err
+    assert main([*argv.split(), "--dx-max", "0.5", "--out", str(tmp_path / "none")]) == 2
+    assert not (tmp_path / "none").exists()
