@@ -6,10 +6,15 @@
 * one and two links in closed form (a square ``J``: ``K = J^-T H J^-1``);
 * units: ``k -> c_k k``, ``L -> c_l L`` scales ``K`` as ``c_k / c_l^2`` (the moment row as
   ``c_k / c_l`` and ``c_k``);
-* the roller's tangent stiffness is ``matrix[0, 0]`` on traced paths.
+* the roller's tangent stiffness is ``matrix[0, 0]`` on traced paths, and ``curve`` writes
+  the matrix on every point (JSON ``stiffness_matrix``, CSV ``k_xx, k_xy, k_yy``).
 """
 
 from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +22,7 @@ from numpy.testing import assert_allclose
 from numpy.typing import NDArray
 
 from stiffchain import trace_path
+from stiffchain.cli import main
 from stiffchain.mechanics.loading import LoadCase, Potential
 from stiffchain.mechanics.newton import KKTSystem, NewtonOptions, newton
 from stiffchain.mechanics.stiffness import cartesian_stiffness, tangent_stiffness, tip_stiffness
@@ -287,6 +293,8 @@ def test_roller_tangent_stiffness_is_the_xx_entry(model: str) -> None:
         theta = p.link_angles
         out = cartesian_stiffness(Potential(chain, LoadCase("pinned", point=p.tip)), theta, -p.force)
         assert out.matrix[0, 0] == pytest.approx(p.tangent_stiffness, rel=1e-10, abs=1e-12)
+        assert p.stiffness_matrix is not None  # the tracer's, at every point
+        assert_allclose(p.stiffness_matrix, out.matrix, rtol=1e-10, atol=1e-12)
         assert out.matrix[0, 0] == pytest.approx(
             tangent_stiffness(chain, theta, p.force), rel=1e-10, abs=1e-12
         )
@@ -312,3 +320,24 @@ def test_held_chain_at_its_bifurcation_has_a_compliance_but_no_finite_stiffness(
     pot = Potential(chain, LoadCase("pinned", point=(3.0, 0.0), force=(-0.999 * load, 0.0)))
     below = cartesian_stiffness(pot, np.zeros(3), np.zeros(2))
     assert below.matrix[1, 1] < -100 * out.elastic[1, 1] < 0
+
+
+def test_curve_points_carry_the_stiffness_matrix(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """JSON: ``stiffness_matrix`` on every point (null where infinite); CSV: ``k_xx, k_xy, k_yy``."""
+    assert main(["curve", "paper-three-link", "--at", "0", "0.2", "--json"]) == 0
+    points = json.loads(capsys.readouterr().out)["points"]
+    assert "dfx/dx" not in points[0] and "dfx_dx" not in points[0]
+    straight, bent = points[0]["stiffness_matrix"], points[-1]["stiffness_matrix"]
+    # x: infinite; y: zero, the base joint is a pin and the tip free to rotate
+    assert straight == [[None, 0.0], [0.0, pytest.approx(0.0, abs=1e-12)]]
+    assert bent[0][0] == pytest.approx(points[-1]["tangent_stiffness"], rel=1e-14)
+    assert bent[0][1] == pytest.approx(bent[1][0], rel=1e-12)
+    target = tmp_path / "c.csv"
+    assert main(["curve", "paper-three-link", "--at", "0", "0.2", "--csv", str(target)]) == 0
+    table = capsys.readouterr().out
+    assert "k_xx" in table.splitlines()[3] and "d(-fx)/ddx" not in table
+    rows = list(csv.DictReader(target.read_text(encoding="utf-8").splitlines()))
+    assert "tangent_stiffness" not in rows[0] and rows[0]["k_xx"] == "inf" and rows[0]["k_xy"] == "0.0"
+    assert [float(rows[-1][k]) for k in ("k_xx", "k_xy", "k_yy")] == pytest.approx(
+        [bent[0][0], bent[0][1], bent[1][1]], rel=1e-15
+    )

@@ -51,7 +51,7 @@ def test_range_of_the_four_link_z_chain_has_its_events(capsys: pytest.CaptureFix
 def test_table_output(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["curve", "paper-four-link-u", "--dx-max", "0.4", "--points", "3"]) == 0
     out = capsys.readouterr().out
-    assert "events: none" in out and "d(-fx)/ddx" in out and len(out.splitlines()) == 9
+    assert "events: none" in out and "k_xx" in out and len(out.splitlines()) == 9
 
 
 def test_tension_on_a_bent_chain(capsys: pytest.CaptureFixture[str]) -> None:

@@ -57,7 +57,9 @@ POINT_FIELDS = (
     "fy",
     "index",
     "stable",
-    "tangent_stiffness",
+    "k_xx",
+    "k_xy",
+    "k_yy",
     "min_eigenvalue",
     "shape",
     "sign_pattern",
@@ -120,11 +122,21 @@ def json_text(value: object, *, indent: int | None = None) -> str:
 
 
 def branch_rows(branches: Iterable[Branch]) -> list[dict[str, object]]:
-    """One row per point: the branch label, :data:`POINT_FIELDS`, then the joint angles q1..qn."""
+    """One row per point: the branch label, :data:`POINT_FIELDS`, then the joint angles q1..qn.
+
+    ``k_xx, k_xy, k_yy`` are the entries of the point's loaded ``stiffness_matrix``
+    (``d(applied tip force)/d(tip position)``; ``inf`` where a straight chain cannot move its
+    tip).  ``k_xx`` is the tangent stiffness ``d fx / d x`` at fixed ``y`` (the JSON key
+    ``tangent_stiffness``), which stands in for it where no matrix was computed (``k_xy``
+    and ``k_yy`` are then ``nan``).
+    """
     rows = []
     for b in branches:
         for p in b.points:
-            data = p.to_dict()
+            k = p.stiffness_matrix
+            if k is None:
+                k = np.array([[p.tangent_stiffness, np.nan], [np.nan, np.nan]])
+            data = dict(p.to_dict(), k_xx=float(k[0, 0]), k_xy=float(k[0, 1]), k_yy=float(k[1, 1]))
             row: dict[str, object] = {"branch": b.label, **{f: data[f] for f in POINT_FIELDS}}
             row.update((f"q{i}", float(q)) for i, q in enumerate(p.joint_angles, 1))
             rows.append(row)

@@ -139,12 +139,16 @@ class Equilibrium(Outcome):
     min_eigenvalue : float
         Smallest eigenvalue of the reduced Hessian (``nan`` if not computed).
     tangent_stiffness : float
-        ``d fx / d x`` at fixed ``y`` (``nan`` if not computed).
+        ``d fx / d x`` at fixed ``y`` (``nan`` if not computed): ``stiffness_matrix[0, 0]``.
     status : Status
         ``SUCCESS`` = converged near the starting guess; ``UNCERTAIN`` = converged, but far
         from the guess (possibly on another branch: ``message`` says how far).
     message : str
         What the solver has to say about this point.
+    stiffness_matrix : (2, 2) or None
+        The loaded Cartesian stiffness ``d(applied tip force)/d(tip position)``, the tip
+        free to rotate (:func:`~stiffchain.mechanics.stiffness.cartesian_stiffness`); ``inf``
+        on the diagonal along which a straight chain cannot move its tip; None if not computed.
     """
 
     chain: Chain
@@ -158,6 +162,7 @@ class Equilibrium(Outcome):
     tangent_stiffness: float = float("nan")
     status: Status = Status.SUCCESS
     message: str = "converged"
+    stiffness_matrix: FloatArray | None = None
 
     def __post_init__(self) -> None:
         _as_status(self)
@@ -226,6 +231,7 @@ class Equilibrium(Outcome):
             "index": self.index,
             "stable": self.stable,
             "tangent_stiffness": self.tangent_stiffness,
+            "stiffness_matrix": _plain(self.stiffness_matrix),
             "min_eigenvalue": self.min_eigenvalue,
             "shape": self.shape,
             "sign_pattern": self.sign_pattern,

@@ -26,7 +26,7 @@ from stiffchain.mechanics.loading import LoadCase, Potential
 from stiffchain.mechanics.newton import NewtonOptions, newton
 from stiffchain.mechanics.problem import CorrectorSystem, RollerProblem
 from stiffchain.mechanics.stability import classify
-from stiffchain.mechanics.stiffness import tangent_stiffness
+from stiffchain.mechanics.stiffness import tip_stiffness
 from stiffchain.model.chain import Chain
 from stiffchain.model.kinematics import relative_angles, tip_position, unloaded_tip
 from stiffchain.results import Equilibrium, Event
@@ -289,9 +289,10 @@ class Tracer:
         *,
         light: bool = False,
     ) -> Equilibrium:
-        """The classified point; its tangent stiffness is the core's
-        (:func:`~stiffchain.mechanics.stiffness.tangent_stiffness`, ``d fx / d x`` at fixed
-        ``y``), the slope of the path where the path is smooth (they agree to rounding).
+        """The classified point with its loaded stiffness matrix (the core's
+        :func:`~stiffchain.mechanics.stiffness.tip_stiffness`); the tangent stiffness
+        ``d fx / d x`` at fixed ``y`` is its ``xx`` entry, the slope of the path where the
+        path is smooth (they agree to rounding).
 
         ``light=True`` skips the stability analysis (``index = -1``): for bisections that
         only look at the shape.
@@ -317,7 +318,7 @@ class Tracer:
                 index=-1,
             )
         rep = classify(potential, theta, nu, guess=guess)
-        kt = tangent_stiffness(chain, theta, force)
+        stiffness = tip_stiffness(potential, theta, nu).matrix
         self.last_vector = rep.eigenvector
         return Equilibrium(
             chain=chain,
@@ -328,7 +329,8 @@ class Tracer:
             residual=residual,
             index=rep.index,
             min_eigenvalue=rep.min_eigenvalue,
-            tangent_stiffness=kt,
+            tangent_stiffness=float(stiffness[0, 0]),
+            stiffness_matrix=stiffness,
         )
 
     def on_plane(self, u: FloatArray, lam: float, normal: FloatArray) -> tuple[FloatArray, float] | None:

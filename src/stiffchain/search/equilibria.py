@@ -70,7 +70,7 @@ from stiffchain.mechanics import (
     Potential,
     classify,
     newton,
-    tangent_stiffness,
+    tip_stiffness,
 )
 from stiffchain.model.chain import Chain, as_scalar, as_vector, require_rigid
 from stiffchain.model.kinematics import (
@@ -293,13 +293,15 @@ def solve_held(
 def equilibrium_at(chain: Chain, q: FloatArray, force: FloatArray, target: FloatArray) -> Equilibrium:
     """The :class:`~stiffchain.results.Equilibrium` of ``q : (n,)`` under tip force ``(2,)``
     with the tip held at ``target``, classified by the core: its residual norm, index and
-    smallest reduced eigenvalue (metric of ``theta``), and the tangent stiffness
-    ``d fx / d x`` at fixed ``y`` (``inf`` for a chain straight along ``x``)."""
+    smallest reduced eigenvalue (metric of ``theta``), the loaded stiffness matrix and its
+    ``xx`` entry, the tangent stiffness ``d fx / d x`` at fixed ``y`` (``inf`` for a chain
+    straight along ``x``)."""
     potential = held_potential(chain, target)
     theta = absolute_angles(q)
     nu = -np.asarray(force, dtype=float)
     residual = potential.residual_norm(theta, nu)
     cls = classify(potential, theta, nu)
+    stiffness = tip_stiffness(potential, theta, nu).matrix
     angles = q.copy()
     angles.setflags(write=False)
     return Equilibrium(
@@ -311,7 +313,8 @@ def equilibrium_at(chain: Chain, q: FloatArray, force: FloatArray, target: Float
         residual=float(residual),
         index=cls.index,
         min_eigenvalue=cls.min_eigenvalue,
-        tangent_stiffness=tangent_stiffness(chain, theta, force),
+        tangent_stiffness=float(stiffness[0, 0]),
+        stiffness_matrix=stiffness,
     )
 
 
