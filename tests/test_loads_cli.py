@@ -450,3 +450,22 @@ def test_plot_draws_compliance_ellipses_along_a_load_path(
     assert "compliance ellipses only" in capsys.readouterr().err
     assert main([*argv.split(), "--dx-max", "0.5", "--out", str(tmp_path / "none")]) == 2
     assert not (tmp_path / "none").exists()
+
+
+def test_the_readmes_load_commands_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The commands of the README's "Loads, tip conditions and loaded stiffness" section exit 0."""
+    import re
+    import shlex
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    section = text[text.index("## Loads, tip conditions") : text.index("## All equilibria")]
+    block = re.search(r"```sh\n(.*?)```", section, re.S)
+    assert block is not None
+    commands = [line for line in block.group(1).replace("\\\n", " ").splitlines() if line.strip()]
+    assert len(commands) == 4
+    monkeypatch.chdir(tmp_path)
+    for command in commands:
+        argv = shlex.split(command, comments=True)
+        assert argv[0] == "stiffchain"
+        assert main(argv[1:]) == 0, command
+    assert (tmp_path / "plots" / "chain-of-8-links-compliance.png").is_file()

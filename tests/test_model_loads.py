@@ -185,3 +185,24 @@ def test_random_load_tables_never_crash_the_loader(tmp_path: Path) -> None:
         else:
             assert isinstance(model.load, LoadSpec)
     assert refused > 150
+
+
+def test_the_readmes_model_file_examples_parse() -> None:
+    """The README's TOML blocks under "Model files" are valid model files (the [tip] one with a chain)."""
+    import re
+    import sys
+
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    section = text[text.index("## Model files") :]
+    blocks = re.findall(r"```toml\n(.*?)```", section, re.S)[:2]
+    assert len(blocks) == 2
+    loaded = chain_from_mapping(tomllib.loads(blocks[0]))
+    assert set(loaded.load.load_table()) == set(LOAD_KEYS)
+    assert_array_equal(loaded.chain.axial_stiffness, [1e4] * 3)
+    held = chain_from_mapping(tomllib.loads("links = 4\nstiffness = 1\n" + blocks[1]))
+    assert held.load.tip == "clamped" and held.load.point == (3.5, 0.5) and held.load.tip_angle == 0.1
