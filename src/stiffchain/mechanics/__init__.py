@@ -10,8 +10,10 @@ module                   what it holds
                          :class:`KKTSystem`), step control in :class:`NewtonOptions`
 ``stability``            :func:`classify`: index by Sylvester's law, smallest reduced
                          eigenvalue, one neutral threshold
-``stiffness``            :func:`tip_stiffness`: the loaded Cartesian stiffness
-                         ``(J H^-1 J^T)^-1``; :func:`tangent_stiffness` its ``xx`` entry
+``stiffness``            :func:`cartesian_stiffness`: the loaded Cartesian stiffness
+                         ``(J H^-1 J^T)^-1`` (2x2 and 3x3, compliance, elastic and
+                         geometric parts, principal directions); :func:`tip_stiffness`
+                         one matrix of it, :func:`tangent_stiffness` its ``xx`` entry
 ``landing``              :func:`land`: the stable state a snap lands on
 ``equilibrium``          :func:`solve_case`, the engine behind the front door
                          :func:`stiffchain.solve_equilibrium` (in continuation)
@@ -32,7 +34,7 @@ from stiffchain.mechanics.newton import (
     newton,
 )
 from stiffchain.mechanics.stability import Stability, StabilityReport, classify
-from stiffchain.mechanics.stiffness import TipStiffness, tangent_stiffness, tip_stiffness
+from stiffchain.mechanics.stiffness import TipStiffness, cartesian_stiffness, tangent_stiffness, tip_stiffness
 
 __all__ = [
     "BorderedMatrix",
@@ -49,6 +51,7 @@ __all__ = [
     "StabilityReport",
     "TipStiffness",
     "TipSupport",
+    "cartesian_stiffness",
     "classify",
     "land",
     "land_from",
