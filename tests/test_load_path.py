@@ -282,3 +282,32 @@ def test_unreachable_held_point_is_named() -> None:
     with pytest.raises(InputError) as info:
         load_path(cantilever(3), LoadCase("pinned", point=(5.0, 0.0), moment=1.0))
     assert info.value.argument == "case.point"
+
+
+@pytest.mark.parametrize("trial", range(12))
+def test_critical_load_factor_of_straight_chains_matches_the_linearised_eigenproblem(trial: int) -> None:
+    """Random straight chains under a tip force and gravity along their axis (tension and
+    compression mixed), free, on a roller, and with axial springs pinned or clamped at the
+    unloaded tip: the path's first bifurcation is ``critical_load_factor``'s (the loaded
+    flexibility operator, an independent method)."""
+    from stiffchain.critical.loads import critical_load_factor
+
+    rng = np.random.default_rng(700 + trial)
+    n = int(rng.integers(2, 7))
+    axial = None if trial % 3 else float(rng.uniform(1e3, 1e4))
+    chain = Chain(rng.uniform(0.5, 1.5, n), rng.uniform(0.5, 3.0, n), tip="free", axial_stiffness=axial)
+    tips: tuple[TipSupport, ...] = ("free", "roller", "clamped", "pinned") if axial else ("free", "roller")
+    case = LoadCase(
+        tips[(trial // 3 if axial else trial) % len(tips)],
+        force=(rng.uniform(-2.0, 0.5), 0.0),
+        point=unloaded_tip(chain),
+        gravity=(-1.0, 0.0),
+        link_mass=rng.uniform(0.1, 1.0, n),
+        tip_mass=rng.uniform(0.0, 1.0),
+    )
+    expected = critical_load_factor(chain, case).critical_load_factor
+    path = load_path(chain, case, load_max=1.5 * expected, steps=20)
+    assert path.success, path.message
+    assert path.critical_kind == "bifurcation"
+    assert path.critical_load_factor == pytest.approx(expected, rel=1e-9)
+    assert path.points[-1].stable

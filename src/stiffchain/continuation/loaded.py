@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stiffchain.errors import ConvergenceError, InputError
-from stiffchain.linalg.bordered import bordered_solve, tri_matvec
+from stiffchain.linalg.bordered import bordered_solve, matrix_scale
 from stiffchain.mechanics.landing import critical_direction, land_from
 from stiffchain.mechanics.loading import LoadCase, Potential
 from stiffchain.mechanics.newton import BorderedMatrix, KKTSystem, NewtonOptions, newton
@@ -60,7 +60,8 @@ REFINE_ITERATIONS = 100
 STRETCH = 1.3  # a step may stretch by this factor to land on load_max
 LOAD_STEP_MARGIN = 1.5  # a step moves lam by at most this many nominal load steps
 MODE_ENTRY = 1e-6  # a mode entry below this times the largest is negligible (the side rule)
-ALONG_FRACTION = 0.5  # a first point off a bifurcation moves at least this part of the step along it
+NULL_SHIFT = -1e-9  # inverse iteration for a null vector is shifted by this times the Hessian's scale
+NULL_ITERATIONS = 3  # inverse iterations for a null vector
 
 
 @dataclass(frozen=True)
@@ -249,7 +250,8 @@ class _Corrector:
         nu, lam = z[:-1], float(z[-1])
         pot = self.family.potential(lam)
         x = np.concatenate([theta, z])
-        h = np.append(pot.constraints(theta, nu), self.extra(x))
+        gaps = pot.constraints(theta, nu) if self.family.m else np.zeros(0)  # a free tip has none
+        h = np.append(gaps, self.extra(x))
         return pot.gradient(theta, nu), h
 
     def jacobian(self, theta: FloatArray, z: FloatArray) -> BorderedMatrix:
@@ -301,7 +303,7 @@ class _Walk:
         if self.stiffness is not None:
             try:
                 stiffness = self.stiffness(pot, theta, nu)
-            except ConvergenceError:
+            except (ConvergenceError, np.linalg.LinAlgError):  # a singular tip block: no stiffness here
                 stiffness = None
         residual = pot.residual_norm(theta, nu)
         ok = residual <= max(1e3 * self.family.tol, 1e-9)
@@ -515,7 +517,8 @@ def _on_segment(walk: _Walk, a: _Node, b: _Node, tau: float) -> FloatArray | Non
 
 def _refine(walk: _Walk, a: _Node, b: _Node, kind: str) -> tuple[FloatArray, bool]:
     """The point between ``a`` and ``b`` where the ``lam`` part of the tangent (``"fold"``) or the
-    smallest reduced eigenvalue (``"bifurcation"``) vanishes; False when that failed (then ``b``)."""
+    smallest reduced eigenvalue (``"bifurcation"``; the index change where there is none)
+    vanishes; False when that failed (then ``b``)."""
     from scipy.optimize import brentq
 
     fam = walk.family
@@ -534,7 +537,13 @@ def _refine(walk: _Walk, a: _Node, b: _Node, kind: str) -> tuple[FloatArray, boo
             theta, nu, lam = walk.split(x)
             known[tau] = float(fam.tangent(theta, nu, lam, chord_unit)[-1])
         else:
-            known[tau] = float(walk.classify(x, a.stability.eigenvector).min_eigenvalue)
+            stab = walk.classify(x, a.stability.eigenvector)
+            # where the stability has no smooth eigenvalue (axial springs under a held tip,
+            # nan) the sign of the index change is bisected instead
+            smooth = np.isfinite(a.stability.min_eigenvalue) and np.isfinite(b.stability.min_eigenvalue)
+            known[tau] = (
+                float(stab.min_eigenvalue) if smooth else (0.5 if stab.index == a.stability.index else -0.5)
+            )
         return known[tau]
 
     try:
@@ -561,29 +570,49 @@ def _unit_mode(vector: FloatArray) -> FloatArray:
     return out
 
 
-def _mode_at(walk: _Walk, x: FloatArray, stab: Stability) -> FloatArray | None:
-    """The critical mode (unit, in ``theta``) at an event point."""
-    vector = stab.eigenvector
-    if vector is None:
-        theta, nu, lam = walk.split(x)
-        vector = critical_direction(walk.family.potential(lam), theta, nu)
-    if vector is None or not np.all(np.isfinite(vector)) or float(np.max(np.abs(vector))) == 0.0:
-        return None
-    return _unit_mode(np.asarray(vector, dtype=np.float64))
+def _null_pair(walk: _Walk, x: FloatArray, start: FloatArray) -> tuple[FloatArray, FloatArray] | None:
+    """The null vector ``(phi, psi)`` of the KKT matrix ``[[H, B^T], [B, corner]]`` at ``x``.
 
-
-def _null_direction(walk: _Walk, x: FloatArray, mode: FloatArray) -> FloatArray:
-    """The null direction ``(phi, psi, 0)`` of the KKT matrix at a bifurcation, unit in the metric."""
+    Inverse iteration from ``start`` (in ``theta``), shifted a little below zero; ``phi``
+    unit, its first non-negligible entry positive; None when the solves fail.
+    """
     fam = walk.family
     theta, nu, lam = walk.split(x)
     pot = fam.potential(lam)
     d, e = pot.hessian(theta, nu)
     b = pot.constraint_rows(theta, nu)
+    corner = pot.corner(theta)
+    shift = NULL_SHIFT * matrix_scale(d, e)
+    v = np.asarray(start, dtype=np.float64) / float(np.linalg.norm(start))
     psi = np.zeros(fam.m)
-    if fam.m:
-        psi = -np.linalg.lstsq(b.T, tri_matvec(d, e, mode), rcond=None)[0]
-    v = np.concatenate([mode, psi, [0.0]])
-    out: FloatArray = v / np.sqrt(fam.dot(v, v))
+    try:
+        for _ in range(NULL_ITERATIONS):
+            y, psi = bordered_solve(d + shift, e, b.T, b, corner, v, np.zeros(fam.m))
+            size = float(np.linalg.norm(y))
+            if not np.isfinite(size) or size == 0.0:
+                return None
+            v, psi = y / size, psi / size
+    except ConvergenceError:
+        return None
+    phi = _unit_mode(v)
+    return phi, (psi if phi @ v > 0 else -psi)
+
+
+def _mode_at(walk: _Walk, x: FloatArray, stab: Stability) -> tuple[FloatArray, FloatArray] | None:
+    """The critical mode (unit, in ``theta``) at an event point and its reaction part ``psi``."""
+    vector = stab.eigenvector
+    if vector is None:
+        theta, nu, lam = walk.split(x)
+        vector = critical_direction(walk.family.potential(lam), theta, nu)
+    if vector is None or not np.all(np.isfinite(vector)) or float(np.max(np.abs(vector))) == 0.0:
+        vector = np.cos(np.arange(walk.family.n) * 0.7) + 0.1  # a part along every mode
+    return _null_pair(walk, x, np.asarray(vector, dtype=np.float64))
+
+
+def _null_direction(walk: _Walk, mode: tuple[FloatArray, FloatArray]) -> FloatArray:
+    """The null direction ``(phi, psi, 0)`` of the path's matrix at a bifurcation, unit in the metric."""
+    v = np.concatenate([mode[0], mode[1], [0.0]])
+    out: FloatArray = v / np.sqrt(walk.family.dot(v, v))
     return out
 
 
@@ -618,11 +647,11 @@ class _Side:
     stable: bool
 
 
-def _sides(walk: _Walk, xb: FloatArray, mode: FloatArray) -> list[_Side]:
+def _sides(walk: _Walk, xb: FloatArray, mode: tuple[FloatArray, FloatArray]) -> list[_Side]:
     """Both sides of the bifurcation at ``xb`` along its null vector, each one corrected point."""
     fam = walk.family
     lam_b = float(xb[-1])
-    v = _null_direction(walk, xb, mode)
+    v = _null_direction(walk, mode)
     out: list[_Side] = []
     for sign in (1, -1):
         solved = _leave(walk, xb, sign * v)
@@ -632,7 +661,7 @@ def _sides(walk: _Walk, xb: FloatArray, mode: FloatArray) -> list[_Side]:
         x1 = solved[0]
         chord = x1 - xb
         try:
-            node = _node(walk, x1, chord / np.sqrt(fam.dot(chord, chord)), mode)
+            node = _node(walk, x1, chord / np.sqrt(fam.dot(chord, chord)), mode[0])
         except ConvergenceError:
             continue
         # the history may go on along a stable side that does not unload
@@ -655,7 +684,12 @@ def _jump(walk: _Walk, x: FloatArray, end: float) -> tuple[_Node, FloatArray] | 
     fam, opt = walk.family, walk.options
     theta, nu, lam = walk.split(x)
     lam_j = min(lam * (1.0 + opt.jump_offset), end) if lam < end else lam * (1.0 + opt.jump_offset)
-    landing = land_from(fam.potential(lam), theta, nu, fam.potential(lam_j))
+    try:
+        # a descent that runs away (overflow) ends in no landing, which is what is reported
+        with np.errstate(over="ignore", invalid="ignore"):
+            landing = land_from(fam.potential(lam), theta, nu, fam.potential(lam_j))
+    except ConvergenceError:
+        return None
     if landing is None:
         return None
     walk.newton_iterations += landing.solution.iterations
@@ -747,12 +781,18 @@ def load_path(
     up = np.zeros(x.size)
     up[-1] = load_max
     up /= np.sqrt(fam.dot(up, up))
-    node = _node(walk, x, up)
     points: list[LoadedState] = []
     events: list[LoadEvent] = []
     others: list[list[LoadedState]] = []
     doubts: list[str] = []
     critical: tuple[float, str, FloatArray | None] | None = None
+    try:
+        node = _node(walk, x, up)
+    except ConvergenceError:
+        # e.g. a rigid straight chain held at its full reach: locked, no path can be followed
+        points.append(walk.state(x, walk.classify(x), f"start ({how})"))
+        why = "the bordered matrix is singular at the start (a rigid chain held at its full reach is locked)"
+        return _path(walk, points, events, others, None, Status.UNCERTAIN, why)
     if node.stability.index != 0:  # a held tip that makes the unloaded chain unstable
         points.append(walk.state(node.x, node.stability))
         jumped = _jump(walk, node.x, load_max)
@@ -787,7 +827,7 @@ def load_path(
         if not refined:
             doubts.append(f"{stop.kind} near lam={lam_e:.6g} not refined")
         if critical is None:
-            critical = (lam_e, stop.kind, mode)
+            critical = (lam_e, stop.kind, None if mode is None else mode[0])
         points.append(event_state)
         target: _Node | None = None
         if stop.kind == "bifurcation" and mode is not None:
