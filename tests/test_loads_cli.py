@@ -469,3 +469,23 @@ def test_the_readmes_load_commands_run(tmp_path: Path, monkeypatch: pytest.Monke
         assert argv[0] == "stiffchain"
         assert main(argv[1:]) == 0, command
     assert (tmp_path / "plots" / "chain-of-8-links-compliance.png").is_file()
+
+
+def test_ellipses_share_one_scale_set_by_the_median_and_huge_ones_are_cut() -> None:
+    import matplotlib.pyplot as plt
+
+    from stiffchain.plotting import ELLIPSE_CLIP, ELLIPSE_SIZE, plot_compliance_ellipses
+
+    tips = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]]
+    compliances = [np.diag([1.0, 0.25]), np.diag([4.0, 1.0]), np.diag([1.0, 1.0]), np.diag([1e6, 1.0])]
+    ax = plot_compliance_ellipses(tips, compliances, [True, True, False, True])
+    try:
+        median = np.median([1.0, 2.0, 1.0, 1e3])  # the longest semi-axes, sqrt of the compliances
+        assert ax.compliance_scale == pytest.approx(ELLIPSE_SIZE * 3.0 / median)
+        drawn = [line for line in ax.lines if len(line.get_xdata()) > 10]
+        widths = [np.ptp(line.get_xdata()) / 2 for line in drawn]
+        assert widths[1] == pytest.approx(2.0 * ax.compliance_scale, rel=1e-3)  # true size, same scale
+        assert widths[3] == pytest.approx(ELLIPSE_CLIP * median * ax.compliance_scale, rel=1e-3)
+        assert drawn[3].get_linestyle() == ":" and drawn[2].get_linestyle() == "--"  # cut; unstable
+    finally:
+        plt.close(ax.figure)

@@ -778,7 +778,8 @@ def critical_point_xy(point: Any) -> tuple[float, float]:
     return float(c[0]), float(c[1])
 
 
-ELLIPSE_SIZE = 0.12  # the largest ellipse's longest semi-axis, as a fraction of the drawing's extent
+ELLIPSE_SIZE = 0.12  # the median ellipse's longest semi-axis, as a fraction of the drawing's extent
+ELLIPSE_CLIP = 3.0  # ellipses longer than this many median ones are drawn cut to it (dotted)
 
 
 def compliance_ellipse(compliance: ArrayLike, points: int = 73) -> FloatArray:
@@ -811,6 +812,7 @@ def plot_compliance_ellipses(
     chain: Chain | None = None,
     shapes: Sequence[ArrayLike] = (),
     scale: float | None = None,
+    path: ArrayLike | None = None,
     ax: Any = None,
 ) -> Any:
     """Compliance ellipses of the tip drawn at the tip positions along a path.
@@ -829,9 +831,12 @@ def plot_compliance_ellipses(
     shapes
         Joint positions ``(n + 1, 2)`` of chain shapes to draw faintly beneath.
     scale
-        Length per ``sqrt(compliance)`` unit; default: the largest ellipse's longest semi-axis
+        Length per ``sqrt(compliance)`` unit; default: the median ellipse's longest semi-axis
         is :data:`ELLIPSE_SIZE` of the drawing's extent.  One scale for every ellipse, so
-        their sizes compare.
+        their sizes compare; one longer than :data:`ELLIPSE_CLIP` median ones (near a
+        bifurcation the compliance grows without bound) is drawn shrunk to that, dotted.
+    path : (p, 2), optional
+        The whole tip path to draw as a line (default the line through ``tips``).
 
     Returns
     -------
@@ -849,23 +854,34 @@ def plot_compliance_ellipses(
         joints = np.asarray(shape, dtype=float) / unit
         ax.plot(joints[:, 0], joints[:, 1], color="0.8", linewidth=1.0, zorder=1)
     ellipses = [None if c is None else compliance_ellipse(c) for c in compliances]
-    reach = max((float(np.max(np.abs(e))) for e in ellipses if e is not None), default=0.0)
+    sizes = [float(np.max(np.hypot(e[:, 0], e[:, 1]))) for e in ellipses if e is not None]
+    typical = float(np.median(sizes)) if sizes else 0.0
     extent = float(np.ptp(np.vstack([xy, *(np.asarray(s, dtype=float) for s in shapes)]), axis=0).max())
     extent = extent if extent > 0 else (chain.total_length if chain is not None else 1.0)
-    used = scale if scale is not None else (ELLIPSE_SIZE * extent / reach if reach > 0 else 1.0)
-    ax.plot(xy[:, 0] / unit, xy[:, 1] / unit, color="0.45", linewidth=1.0, zorder=2, label="tip path")
+    used = scale if scale is not None else (ELLIPSE_SIZE * extent / typical if typical > 0 else 1.0)
+    longest = ELLIPSE_CLIP * (typical if typical > 0 else max(sizes, default=1.0))
+    line = xy if path is None else np.asarray(path, dtype=float).reshape(-1, 2)
+    ax.plot(line[:, 0] / unit, line[:, 1] / unit, color="0.45", linewidth=1.0, zorder=2, label="tip path")
     for shown in sorted(set(flags), reverse=True):
         ax.plot([], [], **stability_style(shown), label="stable" if shown else "unstable")
-    missing = False
+    missing = cut = False
     for tip, ellipse, ok in zip(xy, ellipses, flags, strict=True):
         if ellipse is None:
             ax.plot(tip[0] / unit, tip[1] / unit, marker="x", color="black", linestyle="none", zorder=4)
             missing = True
             continue
+        size = float(np.max(np.hypot(ellipse[:, 0], ellipse[:, 1])))
+        style = stability_style(ok)
+        if scale is None and size > longest:
+            ellipse = ellipse * (longest / size)
+            style.update(linestyle=":")
+            cut = True
         outline = (tip + used * ellipse) / unit
-        ax.plot(outline[:, 0], outline[:, 1], zorder=3, **stability_style(ok))
+        ax.plot(outline[:, 0], outline[:, 1], zorder=3, **style)
     if missing:
         ax.plot([], [], marker="x", color="black", linestyle="none", label="no compliance (singular)")
+    if cut:
+        ax.plot([], [], color="0.35", linestyle=":", label=f"shrunk to {ELLIPSE_CLIP:g}x the median")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel(rf"$x / {symbol}$" if symbol else "x")
     ax.set_ylabel(rf"$y / {symbol}$" if symbol else "y")

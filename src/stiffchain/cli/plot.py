@@ -137,6 +137,7 @@ def run(args: argparse.Namespace) -> int:
     dx_max, map_dx = _check(args, chain)
     stem = Path(name).stem.replace(" ", "-")
     figures: dict[str, Any] = {}
+    scale_notes: dict[Any, float] = {}  # figure -> the scale of its compliance ellipses
     skipped: list[str] = []
     if chain.tip == "roller":
         branches = _paths(chain, dx_max, args.points)
@@ -172,10 +173,12 @@ def run(args: argparse.Namespace) -> int:
                 [p.stable for p in held],
                 chain=chain,
                 shapes=[joint_positions(chain.link_lengths, p.joint_angles) for p in held],
+                path=[joint_positions(chain.link_lengths, p.joint_angles)[-1] for p in main.points],
                 ax=ax,
             )
             ax.set_title(f"{name}: tip compliance ellipses along '{main.label}'", fontsize=10)
             figures["compliance"] = fig
+            scale_notes[fig] = ax.compliance_scale
     else:
         skipped.append("force-deflection and shapes: path following needs the tip on a roller (--tip roller)")
     if chain.is_straight:
@@ -198,7 +201,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         skipped.append("energy map: only for three- and four-link chains on a roller")
     for fig in figures.values():  # every image says what its units are, and all use the same ones
-        fig.supxlabel(units_caption(chain), fontsize=8, color="0.3")
+        note = f"\n{_ellipse_note(scale_notes[fig])}" if fig in scale_notes else ""
+        fig.supxlabel(units_caption(chain) + note, fontsize=8, color="0.3")
     if args.out == "":
         raise InputError("--out", "", "give a folder name ('.' for the current folder)")
     written = _write(Path(args.out), stem, figures, args.format, args.dpi)
@@ -240,6 +244,10 @@ def _refuse_loads(args: argparse.Namespace) -> None:
             f"the [load] table ({', '.join(given)}) goes with --control force (a load-controlled path); "
             "plot without it takes no loads",
         )
+
+
+def _ellipse_note(scale: float) -> str:
+    return f"ellipses: tip displacements d with d^T K d = 1, drawn {scale:.3g} x their size"
 
 
 def _compliance(stiffness: np.ndarray) -> np.ndarray | None:
@@ -290,12 +298,12 @@ def _run_force(args: argparse.Namespace, name: str, chain: Chain) -> int:
         [p.stable for p in shown],
         chain=chain,
         shapes=[joint_positions(chain.link_lengths + p.extensions, p.joint_angles) for p in shown],
+        path=[p.tip for p in path.points],
         ax=ax,
     )
     ax.set_title(f"{name}: tip compliance ellipses, load factor 0 to {load_max:g}", fontsize=10)
     fig.supxlabel(
-        units_caption(chain)
-        + f"\nellipses: tip displacements d with d^T K d = 1, drawn {ax.compliance_scale:.3g} x their size",
+        f"{units_caption(chain)}\n{_ellipse_note(ax.compliance_scale)}",
         fontsize=8,
         color="0.3",
     )
