@@ -21,7 +21,7 @@ import pytest
 from numpy.testing import assert_allclose
 from numpy.typing import NDArray
 
-from stiffchain import trace_path
+from stiffchain import solve_equilibrium, trace_path
 from stiffchain.cli import main
 from stiffchain.mechanics.loading import LoadCase, Potential
 from stiffchain.mechanics.newton import KKTSystem, NewtonOptions, newton
@@ -341,3 +341,18 @@ def test_curve_points_carry_the_stiffness_matrix(tmp_path: Path, capsys: pytest.
     assert [float(rows[-1][k]) for k in ("k_xx", "k_xy", "k_yy")] == pytest.approx(
         [bent[0][0], bent[0][1], bent[1][1]], rel=1e-15
     )
+
+
+@pytest.mark.parametrize(
+    ("tip", "loads"),
+    [("roller", {"tip": (3.6, 0.2)}), ("roller", {"axial_force": -0.5}), ("free", {"force": (-0.1, 0.05)})],
+)
+def test_solve_equilibrium_reports_the_matrix(tip: str, loads: dict[str, object]) -> None:
+    """The front door's equilibrium carries the same matrix as cartesian_stiffness at its state."""
+    chain = Chain.uniform(4, initial_angles=[0.1, -0.2, 0.2, -0.1], tip=tip)  # type: ignore[arg-type]
+    eq = solve_equilibrium(chain, **loads)  # type: ignore[arg-type]
+    assert eq.success and eq.stiffness_matrix is not None
+    held = Potential(chain, LoadCase("pinned", point=eq.tip))
+    out = cartesian_stiffness(held, eq.link_angles, -eq.force)
+    assert_allclose(eq.stiffness_matrix, out.matrix, rtol=1e-10)
+    assert eq.tangent_stiffness == eq.stiffness_matrix[0, 0]

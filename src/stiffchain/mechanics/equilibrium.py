@@ -51,6 +51,7 @@ from stiffchain.mechanics.landing import LandingOptions, land, land_from
 from stiffchain.mechanics.loading import LoadCase, Potential, load_case
 from stiffchain.mechanics.newton import KKTSystem, NewtonOptions, newton
 from stiffchain.mechanics.stability import classify, stability
+from stiffchain.mechanics.stiffness import tip_stiffness
 from stiffchain.model.chain import Chain, as_vector
 from stiffchain.model.kinematics import (
     absolute_angles,
@@ -482,9 +483,11 @@ def _finish(
         )
     q = relative_angles(theta)
     tip = tip_position(chain.link_lengths, q)
+    stiffness = None
     if analyse:
-        rep = stability(chain, theta, f, case.loading)
-        index, mu, kt = rep.index, rep.min_eigenvalue, rep.tangent_stiffness
+        rep = stability(chain, theta, f, case.loading, stiffness=False)
+        stiffness = tip_stiffness(case.potential, theta, nu).matrix
+        index, mu, kt = rep.index, rep.min_eigenvalue, float(stiffness[0, 0])
     else:
         index, mu, kt = -1, float("nan"), float("nan")
     return Equilibrium(
@@ -499,4 +502,5 @@ def _finish(
         tangent_stiffness=kt,
         status=Status(status),
         message=message,
+        stiffness_matrix=stiffness,
     )
