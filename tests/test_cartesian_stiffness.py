@@ -356,3 +356,34 @@ def test_solve_equilibrium_reports_the_matrix(tip: str, loads: dict[str, object]
     out = cartesian_stiffness(held, eq.link_angles, -eq.force)
     assert_allclose(eq.stiffness_matrix, out.matrix, rtol=1e-10)
     assert eq.tangent_stiffness == eq.stiffness_matrix[0, 0]
+
+
+def test_random_chains_against_the_loaded_formula_in_relative_angles() -> None:
+    """300 random bent chains under a tip force: ``(J_q (K - H_F)^-1 J_q^T)^-1`` (VJM, loaded mode).
+
+    The state ``(q, F)`` is made an equilibrium by choosing ``q0 = q - K^-1 J_q^T F``; ``H_F``
+    is the Hessian of the work ``F . p(q)``, written in relative angles from scratch.
+    """
+    rng = np.random.default_rng(2024)
+    checked = 0
+    for _ in range(300):
+        n = int(rng.integers(2, 9))
+        lengths, k = rng.uniform(0.5, 1.5, n), rng.uniform(0.5, 3.0, n)
+        q = rng.uniform(-0.8, 0.8, n)
+        force = rng.normal(size=2) * rng.uniform(0.01, 1.0)
+        theta = np.cumsum(q)
+        c, s = np.cos(theta), np.sin(theta)
+        lower = np.tril(np.ones((n, n)))  # d theta / d q
+        jac_q = np.vstack([-lengths * s, lengths * c]) @ lower
+        q0 = q - (jac_q.T @ force) / k
+        work = lower.T @ np.diag(-lengths * (c * force[0] + s * force[1])) @ lower  # d^2 (F . p) / dq^2
+        hessian_q = np.diag(k) - work
+        if np.linalg.cond(hessian_q) > 1e8:
+            continue
+        expected = np.linalg.inv(jac_q @ np.linalg.solve(hessian_q, jac_q.T))
+        chain = Chain(lengths, k, q0, "free")
+        tip = np.array([np.dot(lengths, c), np.dot(lengths, s)])
+        out = cartesian_stiffness(Potential(chain, LoadCase("pinned", point=tip)), theta, -force)
+        assert_allclose(out.matrix, expected, rtol=1e-8, atol=1e-10 * np.abs(expected).max())
+        checked += 1
+    assert checked > 250
