@@ -311,3 +311,25 @@ def test_critical_load_factor_of_straight_chains_matches_the_linearised_eigenpro
     assert path.critical_kind == "bifurcation"
     assert path.critical_load_factor == pytest.approx(expected, rel=1e-9)
     assert path.points[-1].stable
+
+
+def test_fold_with_axial_springs_under_a_roller_lands_and_tends_to_the_rigid_fold() -> None:
+    q0 = [0.0, 0.3, -0.6, 0.3]
+    rigid = Chain.uniform(4, stiffness=1.0, initial_angles=q0)
+    case = LoadCase("roller", force=(-1.0, 0.0), point=unloaded_tip(rigid))
+    lam_rigid = load_path(rigid, case, load_max=2.0, steps=30).critical_load_factor
+    folds = []
+    for axial in (1e7, 1e2):
+        chain = Chain.uniform(4, stiffness=1.0, initial_angles=q0, axial_stiffness=axial)
+        path = load_path(chain, case, load_max=2.0, steps=30)
+        assert path.success, path.message
+        assert [e.kind for e in path.events][:2] == ["fold", "jump"]
+        target = path.events[1].target
+        assert target is not None and target.stable
+        pot = Potential(chain, case.scaled(target.load_factor))
+        assert_allclose(pot.constraints(target.theta, target.reactions), 0.0, atol=1e-12)
+        before = [p.load_factor for p in path.points[: path.points.index(path.events[0].point)]]
+        assert max(before) <= path.critical_load_factor
+        folds.append(path.critical_load_factor)
+    assert folds[0] == pytest.approx(lam_rigid, rel=1e-5)  # compliance 1e-7: the rigid chain's fold
+    assert abs(folds[1] - lam_rigid) > 1e-4 * lam_rigid  # compliance 1e-2 moves it

@@ -353,6 +353,10 @@ def _check_inputs(chain: Chain, case: LoadCase, load_max: float, steps: int) -> 
         raise InputError("load_max", load_max, "must be positive and finite")
     if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
         raise InputError("steps", steps, "must be a positive whole number")
+    if case.constraint_count > chain.n:
+        raise InputError(
+            "case.tip", case.tip, f"holds {case.constraint_count} coordinates of a {chain.n}-link chain"
+        )
     if not case.has_loads:
         raise InputError("case", "no loads", "has no load to scale: give a force, moment or gravity")
     return float(load_max), int(steps)
@@ -391,7 +395,8 @@ def _start(walk: _Walk) -> tuple[FloatArray, str]:
                 point=(1 - s) * tip0 + s * np.asarray(case.point),
                 tip_angle=(1 - s) * angle0 + s * float(case.tip_angle),
             ).scaled(0.0)
-            out = newton(KKTSystem(Potential(chain, held)), t, z, NewtonOptions(tol=fam.tol))
+            with np.errstate(over="ignore", invalid="ignore"):  # a Newton that runs away just fails
+                out = newton(KKTSystem(Potential(chain, held)), t, z, NewtonOptions(tol=fam.tol))
             walk.newton_iterations += out.iterations
             if not out.converged:
                 ok = False

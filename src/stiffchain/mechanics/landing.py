@@ -146,11 +146,10 @@ def _shifted_descent(
     """Damped descent to a stationary point; None if it does not get there in ``max_iter`` steps."""
     chain = potential.chain
     l_max = float(chain.link_lengths.max())
-    m = potential.m
     sigma = scale
     for _ in range(opt.max_iter):
         g = potential.gradient(theta, nu)
-        c = potential.constraints(theta)
+        c = potential.constraints(theta, nu)
         force = potential.tip_force(nu)
         torque = max(scale, float(np.hypot(*force)) * l_max)
         if (
@@ -159,18 +158,19 @@ def _shifted_descent(
         ):
             return theta, nu
         d, e = potential.hessian(theta, nu)
-        b = potential.constraint_rows(theta)
+        b = potential.constraint_rows(theta, nu)
+        corner = potential.corner(theta)  # axial springs under a held tip (zero when rigid)
         for _ in range(opt.shift_doublings):
-            if reduced_count(d + sigma, e, b, 0.0) == 0:
+            if reduced_count(d + sigma, e, b, 0.0, corner) == 0:
                 break
             sigma = 2.0 * sigma + 1e-12 * scale
         try:
-            dtheta, dnu = bordered_solve(d + sigma, e, b.T, b, np.zeros((m, m)), -g, -c)
+            dtheta, dnu = bordered_solve(d + sigma, e, b.T, b, corner, -g, -c)
         except ConvergenceError:
             # nearly dependent tip rows (a chain at the edge of its reach): the unrefined
             # step still descends, and the polish checks where the descent ends
             try:
-                dtheta, dnu = bordered_solve(d + sigma, e, b.T, b, np.zeros((m, m)), -g, -c, check=False)
+                dtheta, dnu = bordered_solve(d + sigma, e, b.T, b, corner, -g, -c, check=False)
             except ConvergenceError:
                 return None
             if not (np.all(np.isfinite(dtheta)) and np.all(np.isfinite(dnu))):
