@@ -10,6 +10,10 @@ critical forces and mode shapes    :func:`buckling` (:func:`critical_force`: the
 their derivatives                  :func:`force_sensitivities`                           ModeSensitivity
 the force's tolerance band         :func:`tolerance_band`                                ToleranceBand
 one equilibrium under a load       :func:`solve_equilibrium`                             Equilibrium
+any loads: the state reached       :func:`loaded_equilibrium` (a :class:`LoadCase`)      LoadedState
+  - the load-controlled path       :func:`load_path` (folds, jumps, branch switching)    LoadPath
+  - the critical load factor       :func:`critical_load_factor` (straight, axial loads)  LoadFactorResult
+  - loaded tip stiffness           :func:`cartesian_stiffness`                           CartesianStiffness
 a force-deflection path            :func:`solve_path` (``path=`` picks the method)       Branch
   - the chain's history, any n     :func:`curve` (``path="followed"``)                   Branch
   - the global minimum, short      :func:`global_path` (``path="global"``)               Branch
@@ -35,7 +39,9 @@ import sys
 
 from stiffchain import legacy
 from stiffchain.continuation import buckled_branches, curve, trace_path
+from stiffchain.continuation.loaded import LoadPathOptions, load_path, loaded_equilibrium
 from stiffchain.continuation.solve import solve_equilibrium
+from stiffchain.critical.loads import LoadFactorResult, critical_load_factor
 from stiffchain.critical.modes import BucklingMode, BucklingResult, buckling, critical_force
 from stiffchain.critical.sensitivity import (
     ModeSensitivity,
@@ -44,9 +50,21 @@ from stiffchain.critical.sensitivity import (
     tolerance_band,
 )
 from stiffchain.errors import ConvergenceError, InputError, ModelFileError, StiffchainError
+from stiffchain.mechanics.loading import LoadCase
+from stiffchain.mechanics.stiffness import cartesian_stiffness
 from stiffchain.model.chain import Chain
 from stiffchain.model.files import ModelFile, bundled_models, load_model
-from stiffchain.results import Branch, Equilibrium, Event, Outcome, Status
+from stiffchain.results import (
+    Branch,
+    CartesianStiffness,
+    Equilibrium,
+    Event,
+    LoadedState,
+    LoadEvent,
+    LoadPath,
+    Outcome,
+    Status,
+)
 from stiffchain.search import (
     EquilibriumSet,
     Hysteresis,
@@ -65,6 +83,7 @@ __all__ = [
     "Branch",
     "BucklingMode",
     "BucklingResult",
+    "CartesianStiffness",
     "Chain",
     "ConvergenceError",
     "CriticalPoint",
@@ -74,6 +93,12 @@ __all__ = [
     "Event",
     "Hysteresis",
     "InputError",
+    "LoadCase",
+    "LoadEvent",
+    "LoadFactorResult",
+    "LoadPath",
+    "LoadPathOptions",
+    "LoadedState",
     "ModeSensitivity",
     "ModelFile",
     "ModelFileError",
@@ -86,7 +111,9 @@ __all__ = [
     "buckled_branches",
     "buckling",
     "bundled_models",
+    "cartesian_stiffness",
     "critical_force",
+    "critical_load_factor",
     "curve",
     "energy_map",
     "followed_path",
@@ -94,6 +121,8 @@ __all__ = [
     "global_path",
     "hysteresis",
     "load_model",
+    "load_path",
+    "loaded_equilibrium",
     "relaxed_slice",
     "solve_equilibrium",
     "solve_path",
