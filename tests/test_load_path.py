@@ -333,3 +333,37 @@ def test_fold_with_axial_springs_under_a_roller_lands_and_tends_to_the_rigid_fol
         folds.append(path.critical_load_factor)
     assert folds[0] == pytest.approx(lam_rigid, rel=1e-5)  # compliance 1e-7: the rigid chain's fold
     assert abs(folds[1] - lam_rigid) > 1e-4 * lam_rigid  # compliance 1e-2 moves it
+
+
+def test_subcritical_bifurcation_jumps() -> None:
+    """Soft axial springs make the roller chain's pitchfork subcritical (the quartic term of the
+    eliminated extensions, ``-P^2 theta^4 / 6a``, beats the links' ``P L theta^4 / 24`` once
+    ``P / (a L) > 1/4``): both sides unload and are unstable, so the chain jumps."""
+    from stiffchain.critical.loads import critical_load_factor
+
+    chain = Chain([0.7, 0.7, 0.75], [2.8, 1.6, 1.8], tip="free", axial_stiffness=25.0)
+    case = LoadCase("roller", force=(-1.0, 0.0), point=unloaded_tip(chain))
+    expected = critical_load_factor(chain, case).critical_load_factor
+    path = load_path(chain, case, load_max=8.0, steps=30, branches=True)
+    assert path.success, path.message
+    assert [e.kind for e in path.events] == ["bifurcation", "jump"]
+    bifurcation, jump = path.events
+    assert "subcritical" in bifurcation.detail and bifurcation.target is None
+    assert path.critical_load_factor == pytest.approx(expected, rel=1e-9)
+    assert jump.target is not None and jump.target.stable
+    assert jump.target.load_factor == pytest.approx(expected, rel=1e-5)
+    assert abs(jump.target.tip[1]) < 1e-12  # on the roller line, far from the straight state
+    assert np.max(np.abs(jump.target.theta)) > 1.0
+    sides = path.branches
+    assert len(sides) == 2
+    for side in sides:
+        assert side[1].load_factor < expected and side[1].index >= 1
+    assert_allclose(sides[0][1].theta, -sides[1][1].theta, atol=1e-9)
+    assert path.points[-1].stable and path.points[-1].load_factor == pytest.approx(8.0, abs=1e-14)
+
+
+def test_a_link_that_closes_stops_the_path() -> None:
+    chain = Chain([0.5, 0.5], [2.0, 1.0], tip="free", axial_stiffness=5.0)
+    path = load_path(chain, LoadCase("free", force=(-1.0, 0.0)), load_max=4.0, steps=20)
+    assert path.status == Status.UNCERTAIN and "length vanishes" in path.message
+    assert path.points[-1].load_factor < 2.5  # L a = 2.5: the links close before

@@ -35,7 +35,7 @@ stability the history leaves it:
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -283,10 +283,8 @@ class _Walk:
     family: _Family
     options: LoadPathOptions
     steps: int
-    stiffness: Callable[[Potential, FloatArray, FloatArray], CartesianStiffness] | None
     newton_iterations: int = 0
     accepted: int = 0
-    notes: list[str] = field(default_factory=list)
 
     def split(self, x: FloatArray) -> tuple[FloatArray, FloatArray, float]:
         n, m = self.family.n, self.family.m
@@ -299,14 +297,13 @@ class _Walk:
     def state(self, x: FloatArray, stab: Stability, message: str = "converged") -> LoadedState:
         theta, nu, lam = self.split(x)
         pot = self.family.potential(lam)
-        stiffness = None
-        if self.stiffness is not None:
-            try:
-                stiffness = self.stiffness(pot, theta, nu)
-            except (ConvergenceError, np.linalg.LinAlgError):  # a singular tip block: no stiffness here
-                stiffness = None
+        stiffness: CartesianStiffness | None = None
+        try:
+            stiffness = cartesian_stiffness(pot, theta, nu)
+        except (ConvergenceError, np.linalg.LinAlgError):  # a singular tip block: no stiffness here
+            stiffness = None
         residual = pot.residual_norm(theta, nu)
-        ok = residual <= max(1e3 * self.family.tol, 1e-9)
+        ok = residual <= 10.0 * self.family.tol
         return LoadedState(
             chain=self.family.chain,
             load_factor=lam,
@@ -360,11 +357,6 @@ def _check_inputs(chain: Chain, case: LoadCase, load_max: float, steps: int) -> 
     if not case.has_loads:
         raise InputError("case", "no loads", "has no load to scale: give a force, moment or gravity")
     return float(load_max), int(steps)
-
-
-def _stiffness_function() -> Callable[[Potential, FloatArray, FloatArray], CartesianStiffness]:
-    """The core's loaded Cartesian stiffness (one place to change it)."""
-    return cartesian_stiffness
 
 
 # --- the start: the unloaded chain, its tip brought to the held point --------------------
@@ -423,6 +415,16 @@ class _Stop:
     b: _Node | None = None
 
 
+def _collapsed(walk: _Walk, x: FloatArray) -> bool:
+    """True when some link's loaded length ``L_j + s_j`` is not positive (axial springs only)."""
+    chain = walk.family.chain
+    if chain.axially_rigid:
+        return False
+    theta, nu, lam = walk.split(x)
+    arms = chain.link_lengths + walk.family.potential(lam).extensions(theta, nu)
+    return bool(np.any(arms <= 0.0))
+
+
 def _node(walk: _Walk, x: FloatArray, previous: FloatArray, guess: FloatArray | None = None) -> _Node:
     theta, nu, lam = walk.split(x)
     t = walk.family.tangent(theta, nu, lam, previous)
@@ -479,6 +481,9 @@ def _advance(
                     ds,
                 )
             continue
+        if _collapsed(walk, new.x):
+            why = f"a link's loaded length vanishes (its axial spring closes) near lam={new.lam():.6g}"
+            return nodes, _Stop("failed", why), ds
         if not detect and new.lam() < 0.0:
             return nodes, _Stop("end", "the branch goes back past lam = 0"), ds
         folded = float(new.tangent[-1]) < 0.0 <= float(t[-1])
@@ -780,7 +785,7 @@ def load_path(
         raise InputError("branches", branches, "must be True or False")
     tol = max(opt.corrector_tol, 4.0 * chain.n * float(np.finfo(float).eps))
     fam = _Family(chain, case, load_max, _metric(chain, case, load_max), tol)
-    walk = _Walk(fam, opt, steps, _stiffness_function())
+    walk = _Walk(fam, opt, steps)
     budget = opt.step_allowance * steps + 200
     x, how = _start(walk)
     up = np.zeros(x.size)
