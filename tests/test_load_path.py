@@ -367,3 +367,15 @@ def test_a_link_that_closes_stops_the_path() -> None:
     path = load_path(chain, LoadCase("free", force=(-1.0, 0.0)), load_max=4.0, steps=20)
     assert path.status == Status.UNCERTAIN and "length vanishes" in path.message
     assert path.points[-1].load_factor < 2.5  # L a = 2.5: the links close before
+
+
+def test_straight_chain_held_short_of_its_reach_starts_bent() -> None:
+    chain = Chain.uniform(6, stiffness=2.0, tip="free")
+    case = LoadCase("pinned", point=(5.7, 0.0), gravity=(0.0, -1.0), link_mass=0.5)
+    path = load_path(chain, case, steps=15)
+    assert path.success, path.message
+    start = path.points[0]
+    assert start.load_factor == 0.0 and start.stable
+    assert_allclose(start.tip, [5.7, 0.0], atol=1e-12)
+    assert np.max(np.abs(start.theta)) > 0.1  # bent to reach the point
+    assert path.points[-1].stable

@@ -62,6 +62,7 @@ LOAD_STEP_MARGIN = 1.5  # a step moves lam by at most this many nominal load ste
 MODE_ENTRY = 1e-6  # a mode entry below this times the largest is negligible (the side rule)
 NULL_SHIFT = -1e-9  # inverse iteration for a null vector is shifted by this times the Hessian's scale
 NULL_ITERATIONS = 3  # inverse iterations for a null vector
+START_BEND = 0.05  # rad: the bend given to a straight chain whose held tip it cannot reach straight
 
 
 @dataclass(frozen=True)
@@ -366,7 +367,9 @@ def _start(walk: _Walk) -> tuple[FloatArray, str]:
     """The equilibrium at ``lam = 0``: the unloaded state, its tip moved to a held point.
 
     A held tip (roller, pinned, clamped) away from the unloaded tip is brought there in
-    steps (the held point and angle moved from the unloaded ones, Newton at each); the
+    steps (the held point and angle moved from the unloaded ones, Newton at each); a chain
+    that cannot get there straight (a straight chain shortened along its axis) is first bent
+    by :data:`START_BEND` along a half sine wave, to the side of positive angles.  The
     message says what was done.
     """
     fam = walk.family
@@ -376,9 +379,13 @@ def _start(walk: _Walk) -> tuple[FloatArray, str]:
     pot = fam.potential(0.0)
     if pot.residual_norm(theta, nu) <= fam.tol:
         return np.concatenate([theta, nu, [0.0]]), "unloaded"
-    tip0, angle0 = Potential(chain, LoadCase("free")).tip(theta), float(theta[-1])
-    for parts in (1, 4, 16, 64):
-        t, z = theta.copy(), nu.copy()
+    # a straight chain cannot shorten to first order: it is bent a little first, to the side
+    # of positive angles (one half sine wave), if the held point is short of its reach
+    bump = START_BEND * np.sin(np.pi * (np.arange(chain.n) + 0.5) / chain.n)
+    starts = [theta, theta + bump - np.mean(bump)]
+    for t0, parts in ((t0, parts) for t0 in starts for parts in (1, 4, 16, 64)):
+        t, z = t0.copy(), nu.copy()
+        tip0, angle0 = Potential(chain, LoadCase("free")).tip(t0), float(t0[-1])
         ok = True
         for i in range(1, parts + 1):
             s = i / parts
