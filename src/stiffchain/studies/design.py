@@ -48,6 +48,7 @@ from stiffchain.errors import InputError
 from stiffchain.model.chain import Chain, as_scalar, as_vector, require_rigid
 from stiffchain.results import Outcome, Status
 from stiffchain.studies.executors import Executor, run_chunks
+from stiffchain.studies.montecarlo import NORMAL_LIMIT, NORMAL_TRUNCATION
 
 __all__ = [
     "COALESCE_GAP",
@@ -623,12 +624,13 @@ def _rank(samples: int, probability: float) -> int:
 
 
 def _draw(rng: np.random.Generator, samples: int, n: int, tolerance: float, distribution: str) -> FloatArray:
+    """Factors ``1 + tol e`` as in :mod:`stiffchain.studies.montecarlo` (normal scores cut at 5 sd)."""
     if distribution == "normal":
-        z = rng.standard_normal((samples, n))
+        z = np.clip(rng.standard_normal((samples, n)), -NORMAL_TRUNCATION, NORMAL_TRUNCATION)
     else:
         z = rng.uniform(-1.0, 1.0, (samples, n))
     factors: FloatArray = 1.0 + tolerance * z
-    return np.maximum(factors, 1e-3)  # a factor near zero is beyond any tolerance model: truncated
+    return factors
 
 
 def robust_stiffness(
@@ -648,8 +650,9 @@ def robust_stiffness(
     """The allocation that maximises the ``probability`` quantile of the critical force under tolerances.
 
     Every joint stiffness and link length is multiplied by ``1 + tol * Z`` with ``Z`` standard
-    normal (``tol`` the relative standard deviation) or uniform on ``[-1, 1]`` (``tol`` the
-    relative half-width), independent per joint and link, truncated at ``1e-3``.  The samples
+    normal cut at 5 standard deviations (``tol`` the relative standard deviation, below 0.2) or
+    uniform on ``[-1, 1]`` (``tol`` the relative half-width, below 1), independent per joint and
+    link, as in :func:`~stiffchain.studies.montecarlo.monte_carlo`.  The samples
     are drawn once (common random numbers), so the objective is a deterministic function of the
     design; it is the mean of the ``2 w + 1`` order statistics around the quantile's
     (``w = samples // 200``), whose gradient is the mean of those samples' analytic gradients.
@@ -662,15 +665,20 @@ def robust_stiffness(
     (True, True)
     """
     p, c = _check_design_inputs(chain, budget_exponent, weights)
+    if distribution not in ("normal", "uniform"):
+        raise InputError("distribution", distribution, "must be normal or uniform")
+    limit = NORMAL_LIMIT if distribution == "normal" else 1.0
     for name, value in (("stiffness_tolerance", stiffness_tolerance), ("length_tolerance", length_tolerance)):
         number = as_scalar(name, value)
-        if not 0.0 <= number < 1.0:
-            raise InputError(name, value, "must be a relative tolerance in [0, 1)")
+        if not 0.0 <= number < limit:
+            raise InputError(
+                name,
+                value,
+                f"must be a relative tolerance in [0, {limit:g}) ({distribution})",
+            )
     prob = as_scalar("probability", probability)
     if not 0.0 < prob < 0.5:
         raise InputError("probability", probability, "must be a low quantile in (0, 0.5)")
-    if distribution not in ("normal", "uniform"):
-        raise InputError("distribution", distribution, "must be normal or uniform")
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 10:
         raise InputError("samples", samples, "must be a whole number >= 10")
     budget_value = budget_of(chain.joint_stiffness, p, c) if budget is None else as_scalar("budget", budget)
