@@ -32,9 +32,10 @@ import numpy as np  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402
 from scipy.special import ellipe, ellipk  # noqa: E402
 
-from stiffchain import Chain, critical_force  # noqa: E402
 from stiffchain.continuation.loaded import load_path  # noqa: E402
+from stiffchain.critical.modes import critical_force  # noqa: E402
 from stiffchain.mechanics.loading import LoadCase  # noqa: E402
+from stiffchain.model.chain import Chain  # noqa: E402
 
 STEPS = 100
 LOAD_MAX = 2.0

@@ -14,12 +14,14 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.linalg import eigh
 
-from stiffchain import Chain, buckling, critical_force, trace_path
+from stiffchain.continuation import trace_path
 from stiffchain.continuation.loaded import LoadPathOptions, load_path, loaded_equilibrium
+from stiffchain.critical.modes import buckling, critical_force
 from stiffchain.errors import InputError
 from stiffchain.mechanics.loading import LoadCase, Potential, TipSupport
 from stiffchain.mechanics.newton import KKTSystem, NewtonOptions, newton
 from stiffchain.mechanics.stability import classify
+from stiffchain.model.chain import Chain
 from stiffchain.model.kinematics import absolute_angles, unloaded_tip
 from stiffchain.results import LoadPath, Status
 

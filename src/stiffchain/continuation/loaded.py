@@ -369,7 +369,8 @@ def _start(walk: _Walk) -> tuple[FloatArray, str]:
     A held tip (roller, pinned, clamped) away from the unloaded tip is brought there in
     steps (the held point and angle moved from the unloaded ones, Newton at each); a chain
     that cannot get there straight (a straight chain shortened along its axis) is first bent
-    by :data:`START_BEND` along a half sine wave, to the side of positive angles.  The
+    into a half sine wave (link angles :data:`START_BEND` times a cosine), to the side of
+    positive deflection.  The
     message says what was done.
     """
     fam = walk.family
@@ -380,9 +381,9 @@ def _start(walk: _Walk) -> tuple[FloatArray, str]:
     if pot.residual_norm(theta, nu) <= fam.tol:
         return np.concatenate([theta, nu, [0.0]]), "unloaded"
     # a straight chain cannot shorten to first order: it is bent a little first, to the side
-    # of positive angles (one half sine wave), if the held point is short of its reach
-    bump = START_BEND * np.sin(np.pi * (np.arange(chain.n) + 0.5) / chain.n)
-    starts = [theta, theta + bump - np.mean(bump)]
+    # of positive angles (one half sine wave of deflection), if the held point is short of its reach
+    bump = START_BEND * np.cos(np.pi * (np.arange(chain.n) + 0.5) / chain.n)  # y ~ sin(pi s)
+    starts = [theta, theta + bump]
     for t0, parts in ((t0, parts) for t0 in starts for parts in (1, 4, 16, 64)):
         t, z = t0.copy(), nu.copy()
         tip0, angle0 = Potential(chain, LoadCase("free")).tip(t0), float(t0[-1])
