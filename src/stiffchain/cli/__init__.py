@@ -22,7 +22,7 @@ from stiffchain.errors import StiffchainError
 
 __all__ = ["main"]
 
-SUBCOMMANDS = ("critical", "curve", "equilibrium", "explore", "plot", "reproduce")
+SUBCOMMANDS = ("critical", "curve", "equilibrium", "explore", "montecarlo", "plot", "reproduce")
 EXIT_BAD_INPUT = 2
 EXIT_FAILED = 1
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it
