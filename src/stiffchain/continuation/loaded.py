@@ -721,6 +721,23 @@ def _jump(walk: _Walk, x: FloatArray, end: float) -> tuple[_Node, FloatArray] | 
     return node, xj
 
 
+def _switch(
+    walk: _Walk, xb: FloatArray, mode: tuple[FloatArray, FloatArray] | None
+) -> tuple[_Node | None, str, list[_Side]]:
+    """The branch the history takes at the bifurcation ``xb``: its first node (None: the chain
+    jumps), what was done, and every side found (for ``branches=True``)."""
+    if mode is None:
+        return None, "no null vector found: the chain jumps", []
+    sides = _sides(walk, xb, mode)
+    stable = [s for s in sides if s.stable]
+    if not stable:
+        return None, "no stable side (subcritical): the chain jumps", sides
+    taken = next((s for s in stable if s.sign > 0), stable[0])
+    if len(stable) == 2:
+        return taken.node, "both sides stable, took the side of positive first mode entry", sides
+    return taken.node, f"took the stable side {'+' if taken.sign > 0 else '-'}", sides
+
+
 def load_path(
     chain: Chain,
     case: LoadCase,
@@ -812,12 +829,17 @@ def load_path(
         why = "the bordered matrix is singular at the start (a rigid chain held at its full reach is locked)"
         return _path(walk, points, events, others, None, Status.UNCERTAIN, why)
     if node.stability.index != 0:  # a held tip that makes the unloaded chain unstable
-        points.append(walk.state(node.x, node.stability))
+        unstable = walk.state(node.x, node.stability, f"start ({how}), unstable")
+        points.append(unstable)
         jumped = _jump(walk, node.x, load_max)
         if jumped is None:
             return _path(walk, points, events, others, None, Status.UNCERTAIN, "the start is unstable")
         node = jumped[0]
-    points.append(walk.state(node.x, node.stability, f"start ({how})"))
+        landed = walk.state(node.x, node.stability)
+        events.append(_event("jump", unstable, "the start is unstable: landed at lam=0", True, landed))
+        points.append(landed)
+    else:
+        points.append(walk.state(node.x, node.stability, f"start ({how})"))
     ds = opt.first_step
     status, message = Status.SUCCESS, f"reached lam = {load_max:g}"
     switches = 0
@@ -847,45 +869,20 @@ def load_path(
         if critical is None:
             critical = (lam_e, stop.kind, None if mode is None else mode[0])
         points.append(event_state)
+        change = f"index {stop.a.stability.index} -> {stop.b.stability.index}"
         target: _Node | None = None
-        if stop.kind == "bifurcation" and mode is not None:
-            sides = _sides(walk, xe, mode)
-            stable = [s for s in sides if s.stable]
-            taken = next((s for s in stable if s.sign > 0), stable[0] if stable else None)
-            if taken is not None:
-                why = (
-                    "both sides stable, took the side of positive first mode entry"
-                    if len(stable) == 2
-                    else (f"took the stable side {'+' if taken.sign > 0 else '-'}")
-                )
-                target = taken.node
-                events.append(
-                    _event(
-                        "bifurcation",
-                        event_state,
-                        f"index {stop.a.stability.index} -> {stop.b.stability.index}; {why}{note}",
-                        refined,
-                        walk.state(target.x, target.stability),
-                    )
-                )
-            else:
-                events.append(
-                    _event(
-                        "bifurcation",
-                        event_state,
-                        f"index {stop.a.stability.index} -> "
-                        f"{stop.b.stability.index}; no stable side (subcritical): the chain jumps{note}",
-                        refined,
-                    )
-                )
+        if stop.kind == "fold":
+            events.append(_event("fold", event_state, f"lam reaches a maximum; {change}{note}", refined))
+        else:
+            target, detail, sides = _switch(walk, xe, mode)
+            target_state = None if target is None else walk.state(target.x, target.stability)
+            events.append(
+                _event("bifurcation", event_state, f"{change}; {detail}{note}", refined, target_state)
+            )
             if branches:
                 others.extend(
-                    _side_branch(walk, event_state, s, load_max)
-                    for s in sides
-                    if taken is None or s is not taken
+                    _side_branch(walk, event_state, s, load_max) for s in sides if s.node is not target
                 )
-        elif stop.kind == "fold":
-            events.append(_event("fold", event_state, f"lam reaches a maximum{note}", refined))
         if target is None:
             jumped = _jump(walk, xe, load_max)
             if jumped is None:
@@ -893,10 +890,13 @@ def load_path(
                 events.append(_event("jump", event_state, "no stable state found", False))
                 break
             target = jumped[0]
-            landed = walk.state(target.x, target.stability)
-            events.append(_event("jump", event_state, f"landed at lam={target.lam():.10g}", True, landed))
+            target_state = walk.state(target.x, target.stability)
+            events.append(
+                _event("jump", event_state, f"landed at lam={target.lam():.10g}", True, target_state)
+            )
+        assert target_state is not None
         node = target
-        points.append(walk.state(node.x, node.stability))
+        points.append(target_state)
         ds = opt.first_step
         if node.lam() >= load_max:
             break
