@@ -52,13 +52,13 @@ def run(n: int) -> None:
     chain = Chain.uniform(n, length=1.0 / n, stiffness=float(n), base_stiffness=2.0 * n, tip="free")
     p_cr = critical_force(chain)
     case = LoadCase("free", force=(-p_cr, 0.0))
-    best = float("inf")
-    path = None
-    for _ in range(3 if n <= 1000 else 1):
+    start = time.perf_counter()
+    path = load_path(chain, case, load_max=LOAD_MAX, steps=STEPS)
+    best = time.perf_counter() - start
+    for _ in range(2 if n <= 1000 else 0):
         start = time.perf_counter()
-        path = load_path(chain, case, load_max=LOAD_MAX, steps=STEPS)
+        load_path(chain, case, load_max=LOAD_MAX, steps=STEPS)
         best = min(best, time.perf_counter() - start)
-    assert path is not None
     end = path.points[-1]
     kinds = ", ".join(e.kind for e in path.events) or "none"
     print(

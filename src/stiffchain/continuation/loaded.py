@@ -752,7 +752,8 @@ def load_path(
     Parameters
     ----------
     chain
-        The chain (any tip condition of ``case``; bent or straight; axial springs or rigid).
+        The chain: bent or straight, rigid links or axial springs.  Its ``tip`` is not used:
+        the tip condition is ``case.tip``.
     case
         The loads at ``lam = 1`` and the tip condition (:class:`~stiffchain.mechanics.loading.
         LoadCase`); the loads at ``lam`` are ``case.scaled(lam)``.  A held tip (pinned,
