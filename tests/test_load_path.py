@@ -134,6 +134,8 @@ def test_tip_moment_bends_each_joint_by_its_exact_angle(stiffness: list[float]) 
         assert_allclose(p.joint_angles, p.load_factor * m / np.asarray(stiffness), atol=1e-12)
         assert p.stable
     assert path.points[-1].load_factor == 1.0
+    data = json.loads(json.dumps(path.to_dict(), allow_nan=False))  # strict JSON: no inf
+    assert data["critical_load_factor"] is None and data["critical_kind"] is None
 
 
 def test_hanging_column_stays_straight_and_stable() -> None:
@@ -202,7 +204,7 @@ def test_branches_and_json() -> None:
     path = load_path(
         chain, LoadCase("free", force=(-critical_force(chain), 0.0)), load_max=1.2, steps=10, branches=True
     )
-    text = json.dumps(path.to_dict())
+    text = json.dumps(path.to_dict(), allow_nan=False)
     back = json.loads(text)
     assert back["critical_kind"] == "bifurcation"
     assert back["events"][0]["kind"] == "bifurcation"
