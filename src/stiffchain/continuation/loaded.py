@@ -35,7 +35,7 @@ stability the history leaves it:
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -62,6 +62,7 @@ LOAD_STEP_MARGIN = 1.5  # a step moves lam by at most this many nominal load ste
 MODE_ENTRY = 1e-6  # a mode entry below this times the largest is negligible (the side rule)
 NULL_SHIFT = -1e-9  # inverse iteration for a null vector is shifted by this times the Hessian's scale
 NULL_ITERATIONS = 3  # inverse iterations for a null vector
+POTENTIALS_KEPT = 4  # potentials of the family kept for reuse
 START_BEND = 0.05  # rad: the bend given to a straight chain whose held tip it cannot reach straight
 
 
@@ -143,6 +144,7 @@ class _Family:
     load_unit: float  # the metric's unit of lam (load_max)
     weights: FloatArray  # (n + m + 1,)
     tol: float
+    cache: dict[float, Potential] = field(default_factory=dict)
 
     @property
     def n(self) -> int:
@@ -153,7 +155,15 @@ class _Family:
         return self.case.constraint_count
 
     def potential(self, lam: float) -> Potential:
-        return Potential(self.chain, self.case.scaled(lam))
+        """``Potential(chain, case.scaled(lam))``; the last few are kept (a Newton step asks for
+        the same one several times, and weight makes each cost O(n) to build)."""
+        found = self.cache.get(lam)
+        if found is None:
+            found = Potential(self.chain, self.case.scaled(lam))
+            if len(self.cache) >= POTENTIALS_KEPT:
+                self.cache.pop(next(iter(self.cache)))
+            self.cache[lam] = found
+        return found
 
     def load_column(self, pot: Potential, theta: FloatArray, nu: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``d(gradient, constraints)/d lam`` at a point of ``pot`` (a member of the family)."""
