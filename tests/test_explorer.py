@@ -24,6 +24,7 @@ from stiffchain.mechanics.loading import LoadCase
 from stiffchain.model.chain import Chain
 from stiffchain.model.files import load_model
 from stiffchain.model.kinematics import joint_positions
+from stiffchain.paper.report import FigureReport, write_html
 
 EVIL = "<script>alert(1)</script>"
 
@@ -148,3 +149,15 @@ def test_figure_json_round_trips(four_link_z: Chain) -> None:
     fig = explorer_figure(explore(four_link_z, dx_max=0.2, points=3, map_frames=1))
     parsed = json.loads(fig.to_json())
     assert len(parsed["frames"]) == 3
+
+
+def test_report_escapes_every_string_and_links_explorers(tmp_path: Path) -> None:
+    figure = FigureReport(
+        key=EVIL, title=f"{EVIL}: a title", status="ok", notes=(EVIL,), comparisons=(), reason=""
+    )
+    page = tmp_path / "report.html"
+    write_html(page, [figure], folder=tmp_path, preamble=[EVIL], links=[(EVIL, "explorer-a b.html")])
+    text = page.read_text(encoding="utf-8")
+    assert EVIL not in text and "<script" not in text
+    assert text.count("&lt;script&gt;alert(1)&lt;/script&gt;") >= 5  # preamble, contents, heading, note, link
+    assert "<a href='explorer-a%20b.html'>&lt;script&gt;" in text

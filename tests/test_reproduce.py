@@ -37,7 +37,7 @@ from stiffchain.paper.report import (
     two_link_branch,
     two_link_energy,
 )
-from stiffchain.paper.runner import MARKER, STEPS, Step, reproduce
+from stiffchain.paper.runner import EXPLORED_MODELS, MARKER, STEPS, Step, reproduce
 from stiffchain.plotting import plot_force_deflection
 from stiffchain.results import Branch
 
@@ -194,6 +194,17 @@ def test_reproduce_everything(full_report: tuple[Path, object, list[str]]) -> No
     assert "3.5199" in html and "misprint" in html
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]  # no build folder left
     assert result.seconds > 0  # type: ignore[attr-defined]  # timing is measured, not tested
+
+
+@pytest.mark.slow
+@FULL_REPORT
+def test_report_links_an_explorer_per_main_chain(full_report: tuple[Path, object, list[str]]) -> None:
+    out, _, _ = full_report
+    html = (out / "report.html").read_text(encoding="utf-8")
+    for name in EXPLORED_MODELS:
+        page = out / f"explorer-{name}.html"
+        assert f"<a href='explorer-{name}.html'>" in html and page.is_file()
+        assert 'id="stiffchain-explorer"' in page.read_text(encoding="utf-8")
 
 
 @pytest.mark.slow

@@ -33,6 +33,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from urllib.parse import quote
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -505,11 +506,14 @@ def write_html(
     folder: Path,
     title: str = "stiffchain: the paper's figures and tables, reproduced",
     preamble: Sequence[str] = (),
+    links: Sequence[tuple[str, str]] = (),
 ) -> None:
     """Write one self-contained HTML page for ``figures`` to ``path``.
 
     Images listed in each :class:`FigureReport` are read from ``folder`` and inlined as
-    base64 ``data:`` URIs, so the page can be moved or mailed on its own.
+    base64 ``data:`` URIs, so the page can be moved or mailed on its own.  ``links`` are
+    ``(text, relative address)`` pairs listed under "Interactive explorers" (the pages of
+    ``stiffchain explore`` written beside the report).  Every string is HTML-escaped.
     """
     parts = [
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
@@ -530,6 +534,13 @@ def write_html(
         for f in figures
     )
     parts.append("</ul>")
+    if links:
+        parts.append("<h2 id='explorers'>Interactive explorers</h2><ul>")
+        parts.extend(
+            f"<li><a href='{html.escape(quote(address), quote=True)}'>{html.escape(text)}</a></li>"
+            for text, address in links
+        )
+        parts.append("</ul>")
     parts.append("<h2 id='summary'>Summary of the comparisons</h2>")
     names = [f.title.split(":")[0] for f in figures for _ in f.comparisons]
     parts.append(_comparison_table(all_rows, names))

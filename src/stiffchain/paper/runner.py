@@ -37,7 +37,9 @@ from pathlib import Path
 from typing import Any
 
 from stiffchain import __version__
-from stiffchain.errors import InputError
+from stiffchain.errors import InputError, StiffchainError
+from stiffchain.explorer import explore, explorer_page
+from stiffchain.model.files import load_model
 from stiffchain.output import umask, write_csv, write_file
 from stiffchain.paper.figures import (
     step_fig2,
@@ -252,7 +254,10 @@ def reproduce(
             written = partial or all(f.status == "ok" for f in figures)
             if written:
                 _write_summary(build, figures)
-                write_html(build / REPORT_NAME, figures, folder=build, preamble=_preamble(seconds))
+                links = _write_explorers(build, say) if chosen == tuple(STEPS) else []  # the full report
+                write_html(
+                    build / REPORT_NAME, figures, folder=build, preamble=_preamble(seconds), links=links
+                )
                 write_file(build / MARKER, f"stiffchain {__version__}\n")
                 (build / BUILDING).unlink()
                 _put_in_place(build, target)
@@ -262,6 +267,27 @@ def reproduce(
     return ReproduceResult(
         out=target, figures=tuple(figures), seconds=time.perf_counter() - start, written=written
     )
+
+
+EXPLORED_MODELS = ("paper-four-link", "paper-four-link-z")  # the paper's main chains, one explorer page each
+
+
+def _write_explorers(folder: Path, say: Callable[[str], None]) -> list[tuple[str, str]]:
+    """An explorer page (:mod:`stiffchain.explorer`) for each :data:`EXPLORED_MODELS`: the report's links."""
+    links = []
+    for name in EXPLORED_MODELS:
+        model = load_model(name)
+        try:
+            data = explore(
+                model.chain, name=model.name, description=model.description, points=31, map_frames=5
+            )
+        except StiffchainError as exc:  # the report goes on without this page, and says so
+            say(f"explorer {name}: not written: {exc}")
+            continue
+        page = f"explorer-{name}.html"
+        write_file(folder / page, explorer_page(data))
+        links.append((f"{name}: {model.description}", page))
+    return links
 
 
 def _preamble(seconds: float) -> list[str]:
