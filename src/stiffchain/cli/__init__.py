@@ -22,7 +22,17 @@ from stiffchain.errors import StiffchainError
 
 __all__ = ["main"]
 
-SUBCOMMANDS = ("critical", "curve", "equilibrium", "explore", "montecarlo", "plot", "reproduce")
+SUBCOMMANDS = (
+    "critical",
+    "curve",
+    "equilibrium",
+    "explore",
+    "montecarlo",
+    "optimize",
+    "plot",
+    "reproduce",
+    "sweep",
+)
 EXIT_BAD_INPUT = 2
 EXIT_FAILED = 1
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report it

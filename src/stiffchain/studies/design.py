@@ -34,6 +34,7 @@ numbers, with the batched critical forces and modes of
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass, replace
 
@@ -497,6 +498,12 @@ def optimize_stiffness(
     if notes:
         message += f"; {what}"
     optimum = replace(chain, joint_stiffness=k)
+    if not problem.floor.any() and (x <= PASSIVE * (1.0 + 1e-9)).any():
+        # a joint the optimiser emptied is passive: report 0, not the evaluation floor
+        with contextlib.suppress(InputError):
+            optimum = replace(chain, joint_stiffness=np.where(x <= PASSIVE * (1.0 + 1e-9), 0.0, k))
+            critical = buckling(optimum, modes=1).critical_force
+            design_budget = budget_of(optimum.joint_stiffness, p, c)
     return StiffnessDesign(
         chain=optimum,
         joint_stiffness=np.asarray(optimum.joint_stiffness),
