@@ -1,19 +1,24 @@
-"""Studies over many chains: Monte Carlo tolerance analysis, and executors for scaling out.
+"""Studies over many chains: tolerances, sensitivity, design, parameter grids, and executors.
 
-=====================  ==============================================================
-name                   what it does
-=====================  ==============================================================
-``monte_carlo``        the distribution of the critical force (or any scalar) over tolerances
-``curve_bands``        quantile bands of a roller chain's force at fixed shortenings
-``draw_chains``        the sampled parameters ``monte_carlo`` evaluates, for one seed
-``run_chunks``         a list of chunks run serially or on any ``submit``-style executor
-``chunk_layout``       the fixed cut of a study into chunks
-``dask_executor``      a Dask client on a local cluster or an existing scheduler
-=====================  ==============================================================
+=======================  ==============================================================================
+name                     what it does
+=======================  ==============================================================================
+``monte_carlo``          the distribution of the critical force (or any scalar) over tolerances
+``curve_bands``          quantile bands of a roller chain's force at fixed shortenings
+``draw_chains``          the sampled parameters ``monte_carlo`` evaluates, for one seed
+``sobol_indices``        first-order and total Sobol indices of the critical force per parameter group
+``optimize_stiffness``   the stiffness allocation with the largest critical force for a budget
+``robust_stiffness``     the allocation with the largest low quantile of the force under tolerances
+``sweep``                a grid of chain parameters evaluated into a table (``load_sweep``: its file)
+``run_chunks``           a list of chunks run serially or on any ``submit``-style executor
+``chunk_layout``         the fixed cut of a study into chunks
+``dask_executor``        a Dask client on a local cluster or an existing scheduler
+=======================  ==============================================================================
 """
 
 from __future__ import annotations
 
+from stiffchain.studies.design import RobustDesign, StiffnessDesign, optimize_stiffness, robust_stiffness
 from stiffchain.studies.executors import Executor, chunk_layout, dask_executor, run_chunks
 from stiffchain.studies.montecarlo import (
     CurveBands,
@@ -23,16 +28,28 @@ from stiffchain.studies.montecarlo import (
     draw_chains,
     monte_carlo,
 )
+from stiffchain.studies.sobol import SobolIndices, sobol_indices
+from stiffchain.studies.sweep import SweepSpec, SweepTable, load_sweep, sweep
 
 __all__ = [
     "CurveBands",
     "Executor",
     "MonteCarloResult",
     "Quantile",
+    "RobustDesign",
+    "SobolIndices",
+    "StiffnessDesign",
+    "SweepSpec",
+    "SweepTable",
     "chunk_layout",
     "curve_bands",
     "dask_executor",
     "draw_chains",
+    "load_sweep",
     "monte_carlo",
+    "optimize_stiffness",
+    "robust_stiffness",
     "run_chunks",
+    "sobol_indices",
+    "sweep",
 ]

@@ -668,7 +668,7 @@ def robust_stiffness(
     Examples
     --------
     >>> robust = robust_stiffness(Chain.uniform(3, tip="free"), stiffness_tolerance=0.1, samples=400)
-    >>> robust.gain >= 1.0, robust.quantile_force >= robust.deterministic_quantile - 1e-9
+    >>> bool(robust.gain > 1.0), bool(robust.quantile_force >= robust.deterministic_quantile)
     (True, True)
     """
     p, c = _check_design_inputs(chain, budget_exponent, weights)
