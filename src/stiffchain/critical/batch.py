@@ -276,6 +276,7 @@ def _normalised(q: FloatArray) -> FloatArray:
 
 NEWTON_ITERATIONS = 30
 NEWTON_TOLERANCE = 1e-12  # on the angle step (rad) and the tip error relative to the total length
+MAX_ANGLE_STEP = 0.2  # rad: a longer Newton step is shortened to this (no jump to another branch)
 
 
 @dataclass(frozen=True, eq=False)
@@ -319,6 +320,8 @@ def batch_equilibria(
     initial_angles: ArrayLike,
     tip_position: ArrayLike,
     start: ArrayLike,
+    *,
+    steps: int = 1,
 ) -> BatchEquilibria:
     """Equilibria of chains with their tips held at ``tip_position``, by Newton from ``start``.
 
@@ -331,6 +334,10 @@ def batch_equilibria(
     start
         ``(batch, n)`` joint angles to start Newton from (e.g. the nominal chain's equilibrium,
         for a tolerance study: the rows then land on the nearby equilibrium of the same branch).
+    steps
+        Bring each tip from where ``start`` puts it to ``tip_position`` in this many equal
+        increments, each solved by Newton (steps of at most :data:`MAX_ANGLE_STEP` rad): more
+        increments follow a branch from a start far from the target (the unloaded chain, say).
 
     Examples
     --------
@@ -358,20 +365,27 @@ def batch_equilibria(
     total = lengths.sum(axis=1)
     diff = np.eye(n) - np.eye(n, k=-1)  # q = D theta
     elastic = np.einsum("ji,bj,jk->bik", diff, stiffness, diff)  # D^T K D
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+        raise InputError("steps", steps, "must be a whole number >= 1")
     theta = np.cumsum(q, axis=1)
     force = np.zeros((batch, 2))
+    origin = np.stack([np.sum(lengths * np.cos(theta), 1), np.sum(lengths * np.sin(theta), 1)], 1)
     converged = np.zeros(batch, dtype=bool)
-    for _ in range(NEWTON_ITERATIONS):
-        kkt, residual = _bordered(lengths, stiffness, rest, elastic, theta, force, target)
-        with np.errstate(all="ignore"):
-            step = _solve_rows(kkt, -residual)
-        step = np.where(np.isfinite(step), step, 0.0)
-        theta = theta + step[:, :n]
-        force = force + step[:, n:] * k_scale[:, None] / total[:, None]  # the force in units of k / L
-        small = np.abs(step[:, :n]).max(axis=1) <= NEWTON_TOLERANCE
-        converged = small & (np.abs(residual[:, n:]).max(axis=1) <= NEWTON_TOLERANCE * total)
-        if converged.all():
-            break
+    for increment in range(1, int(steps) + 1):
+        goal = origin + (target - origin) * (increment / steps)
+        for _ in range(NEWTON_ITERATIONS):
+            kkt, residual = _bordered(lengths, stiffness, rest, elastic, theta, force, goal)
+            with np.errstate(all="ignore"):
+                step = _solve_rows(kkt, -residual)
+            step = np.where(np.isfinite(step), step, 0.0)
+            longest = np.abs(step[:, :n]).max(axis=1)
+            step *= np.minimum(1.0, MAX_ANGLE_STEP / np.maximum(longest, np.finfo(float).tiny))[:, None]
+            theta = theta + step[:, :n]
+            force = force + step[:, n:] * k_scale[:, None] / total[:, None]  # the force in units of k / L
+            small = longest <= NEWTON_TOLERANCE
+            converged = small & (np.abs(residual[:, n:]).max(axis=1) <= NEWTON_TOLERANCE * total)
+            if converged.all():
+                break
     kkt, residual = _bordered(lengths, stiffness, rest, elastic, theta, force, target)
     gradient_error = np.abs(residual[:, :n]).max(axis=1) / k_scale
     converged &= np.isfinite(theta).all(axis=1) & (gradient_error <= 1e-9)

@@ -67,6 +67,9 @@ NORMAL_TRUNCATION = 5.0  # standard deviations at which normal draws are cut
 NORMAL_LIMIT = 1.0 / NORMAL_TRUNCATION  # largest relative normal tolerance (1 - 5 s > 0)
 AGREEMENT = 0.05  # relative difference of std (and of mean vs nominal, in std) called agreement
 GROUPS = ("stiffness", "length", "angle")
+CURVE_INCREMENT = 0.01  # largest shortening step of a sample's history, in total lengths
+FIRST_STEP = 1e-6  # its first step from the unloaded state, growing up to CURVE_INCREMENT
+LADDER_GROWTH = 1.25  # growth of those steps (about ten a decade)
 
 
 @dataclass(frozen=True)
@@ -693,10 +696,19 @@ class CurveBands(Outcome):
 
 @dataclass(frozen=True)
 class _CurveChunk:
+    """Force at fixed shortenings of the samples of a chunk (picklable).
+
+    Each sample is moved from its unloaded state through the sorted shortenings (its own
+    history) by :func:`_history_ladder`; where that equilibrium is unstable or lost,
+    the sample is solved from the nominal chain's equilibrium at that shortening instead (the
+    stable branch the nominal curve went on to), and its history goes on from there.
+    """
+
     sampler: _Sampler
     shortenings: FloatArray
-    start_angles: FloatArray  # (m, n) the nominal chain's equilibria, the Newton start
-    start_index: NDArray[np.int64]
+    start_angles: FloatArray  # (m, n) the nominal chain's equilibria
+    max_increment: float
+    first_step: float
 
     def __call__(self, blocks: slice) -> tuple[FloatArray, NDArray[np.int8]]:
         forces, statuses = [], []
@@ -705,20 +717,61 @@ class _CurveChunk:
             rest = np.cumsum(angles, axis=1)
             x0 = np.sum(lengths * np.cos(rest), axis=1)
             y0 = np.sum(lengths * np.sin(rest), axis=1)
-            rows = lengths.shape[0]
-            force = np.full((rows, self.shortenings.size), np.nan)
-            status = np.full((rows, self.shortenings.size), Status.UNCERTAIN, dtype=np.int8)
-            for j, dx in enumerate(self.shortenings):
+            rows, m = lengths.shape[0], self.shortenings.size
+            force = np.full((rows, m), np.nan)
+            status = np.full((rows, m), Status.UNCERTAIN, dtype=np.int8)
+            current, previous, done, before = angles.copy(), angles.copy(), 0.0, 0.0
+            for j in np.argsort(self.shortenings, kind="stable"):
+                dx = float(self.shortenings[j])
                 target = np.stack([x0 - dx, y0], axis=1)
-                solved = batch_equilibria(
+                own = None
+                for stop in _history_ladder(done, dx, self.max_increment, self.first_step):
+                    held = np.stack([x0 - stop, y0], axis=1)
+                    # secant predictor along the history: the turn out of the straight state is sharp
+                    ratio = (stop - done) / (done - before) if done != before else 0.0
+                    guess = current + ratio * (current - previous)
+                    own = batch_equilibria(lengths, stiffness, angles, held, guess)
+                    moved = own.row_status == 0
+                    previous = np.where(moved[:, None], current, previous)
+                    current = np.where(moved[:, None], own.joint_angles, current)
+                    before, done = done, stop
+                assert own is not None
+                nominal = batch_equilibria(
                     lengths, stiffness, angles, target, np.broadcast_to(self.start_angles[j], lengths.shape)
                 )
-                ok = (solved.row_status == 0) & (solved.index == self.start_index[j])
-                force[:, j] = np.where(ok, -solved.tip_force[:, 0], np.nan)
+                own_ok = (own.row_status == 0) & (own.index == 0)
+                nominal_ok = (nominal.row_status == 0) & (nominal.index == 0)
+                ok = own_ok | nominal_ok
+                chosen = np.where(own_ok[:, None], own.tip_force, nominal.tip_force)
+                current = np.where(
+                    own_ok[:, None],
+                    own.joint_angles,
+                    np.where(nominal_ok[:, None], nominal.joint_angles, current),
+                )
+                done = dx
+                force[:, j] = np.where(ok, -chosen[:, 0], np.nan)
                 status[:, j] = np.where(ok, 0, Status.UNCERTAIN)
             forces.append(force)
             statuses.append(status)
         return np.concatenate(forces), np.concatenate(statuses)
+
+
+def _history_ladder(start: float, stop: float, largest: float, first: float) -> list[float]:
+    """Shortenings from ``start`` to ``stop``: steps growing by :data:`LADDER_GROWTH` from ``first``.
+
+    Steps are at most ``largest``.  A nearly straight chain turns from its stiff straight state
+    into its buckled one within a shortening of the order of its imperfection squared: the
+    geometric steps resolve that turn without knowing its size.
+    """
+    out: list[float] = []
+    here = start
+    sign = 1.0 if stop >= start else -1.0
+    step = max(first, abs(start)) if abs(start) < largest else largest
+    while abs(stop - here) > 0:
+        here = here + sign * min(step, abs(stop - here))
+        out.append(here)
+        step = min(LADDER_GROWTH * step, largest)
+    return out
 
 
 def curve_bands(
@@ -738,13 +791,18 @@ def curve_bands(
 ) -> CurveBands:
     """Quantile bands of the axial force at fixed shortenings of a (bent) roller chain.
 
-    The nominal chain's curve is followed once (:func:`stiffchain.continuation.curve`, its
-    history with any branch switch); every sample is then solved at each shortening of its
-    own unloaded tip by the batched Newton of
-    :func:`~stiffchain.critical.batch.batch_equilibria`, started from the nominal
-    equilibrium there.  A sample whose Newton fails, or that lands on an equilibrium of
-    another stability index than the nominal one (another branch), is ``nan`` at that
-    shortening and counted in ``row_status``: the bands describe the nominal branch.
+    ``nominal`` is the nominal chain's followed curve (:func:`stiffchain.continuation.curve`).
+    Every sample follows its own history: its tip is moved from its unloaded state through the
+    shortenings (of its own unloaded tip) in increments of :data:`CURVE_INCREMENT` total
+    lengths, each solved by the batched Newton of
+    :func:`~stiffchain.critical.batch.batch_equilibria` (all samples of a chunk at once), so a
+    sample whose imperfections make it bend to the other side than the nominal chain is
+    followed there.  Where a sample's own path is unstable (a straight chain past buckling, a
+    path that lost stability) it is solved from the nominal equilibrium at that shortening,
+    the stable branch the nominal curve went on to, and followed on from there.  A sample
+    with neither a stable own nor a stable nominal-branch equilibrium is ``nan`` there and
+    counted in ``row_status``.  This mimics, but is not, the branch switching of ``curve``:
+    a sample near a change of branch may be followed onto another stable branch.
     """
     from stiffchain.continuation import curve
 
@@ -757,13 +815,13 @@ def curve_bands(
         chain, stiffness_tolerance, length_tolerance, angle_tolerance, distribution, correlation, samples, rng
     )
     branch = curve(chain, dx_values=dx)
-    starts = np.array([p.joint_angles for p in branch.points])
-    start_index = np.array([p.index for p in branch.points], dtype=np.int64)
     nominal = np.array([-p.force[0] for p in branch.points])
+    starts = np.array([p.joint_angles for p in branch.points])
     per_chunk = 4 * STREAM_BLOCK if chunk is None else chunk
-    parts = run_chunks(
-        _CurveChunk(sampler, dx, starts, start_index), _chunks(sampler.samples, per_chunk), executor, progress
+    work = _CurveChunk(
+        sampler, dx, starts, CURVE_INCREMENT * chain.total_length, FIRST_STEP * chain.total_length
     )
+    parts = run_chunks(work, _chunks(sampler.samples, per_chunk), executor, progress)
     forces = np.concatenate([p[0] for p in parts])
     row_status = np.concatenate([p[1] for p in parts])
     with np.errstate(all="ignore"):
