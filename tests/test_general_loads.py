@@ -217,3 +217,32 @@ def test_rigid_link_solvers_refuse_axial_springs(call: Callable[[Chain], object]
     with pytest.raises(InputError) as info:
         call(chain)
     assert info.value.argument == "axial_stiffness"
+
+
+def test_the_held_point_defaults_to_the_unloaded_tip() -> None:
+    """A roller runs through the unloaded tip and a held tip stays where it is, as on the command line."""
+    chain = Chain([0.3, 0.3, 0.3], [500.0, 500.0, 500.0], [0.5, -0.2, -0.6], "free")
+    tip = Potential(chain, LoadCase("free")).tip(np.cumsum(chain.initial_angles))
+    for name in ("roller", "pinned", "clamped"):
+        pot = Potential(chain, LoadCase(name))
+        np.testing.assert_allclose(pot.point, tip, rtol=0, atol=0)
+        theta = np.cumsum(chain.initial_angles)
+        np.testing.assert_allclose(pot.constraints(theta)[: pot.case.position_rows], 0.0, atol=1e-15)
+
+
+@pytest.mark.parametrize("name", ["force", "moment", "gravity", "tip_mass", "point"])
+def test_loads_beyond_the_floating_point_range_are_refused(name: str) -> None:
+    """Loads of 1e300 would overflow energies and squares: refused by name like chain values."""
+    big: dict[str, object] = {
+        "force": (1e300, 0.0),
+        "moment": 1e300,
+        "gravity": (0.0, -1e200),
+        "tip_mass": 1e200,
+        "point": (1e300, 0.0),
+    }
+    extra: dict[str, object] = {"gravity": (0.0, -1.0)} if name == "tip_mass" else {}
+    if name == "gravity":
+        extra = {"link_mass": 1.0}
+    with pytest.raises(InputError) as info:
+        LoadCase("pinned", **{name: big[name]}, **extra)  # type: ignore[arg-type]
+    assert info.value.argument == name

@@ -402,7 +402,7 @@ def _start(walk: _Walk) -> tuple[FloatArray, str]:
             s = i / parts
             held = replace(
                 case,
-                point=(1 - s) * tip0 + s * np.asarray(case.point),
+                point=(1 - s) * tip0 + s * case.held_point(chain),
                 tip_angle=(1 - s) * angle0 + s * float(case.tip_angle),
             ).scaled(0.0)
             with np.errstate(over="ignore", invalid="ignore"):  # a Newton that runs away just fails
@@ -415,7 +415,7 @@ def _start(walk: _Walk) -> tuple[FloatArray, str]:
         if ok:
             return np.concatenate([t, z, [0.0]]), f"tip brought to the held point in {parts} step(s)"
     raise InputError(
-        "case.point", np.asarray(case.point).tolist(), "the unloaded chain cannot reach the held tip"
+        "case.point", case.held_point(chain).tolist(), "the unloaded chain cannot reach the held tip"
     )
 
 

@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from stiffchain.errors import InputError
-from stiffchain.model.chain import Chain, as_vector
+from stiffchain.model.chain import Chain, as_vector, check_magnitudes
 from stiffchain.model.kinematics import relative_angles, tip_jacobian_theta, tip_position, unloaded_tip
 
 __all__ = [
@@ -108,8 +108,10 @@ class LoadCase:
         1 is the base joint: its mass never moves).  One entry stands for every link/joint.
     tip_mass : float
         Payload at the tip.
-    point : (2,)
+    point : (2,) or None
         The held point (pinned, clamped) or a point of the roller line; ignored when free.
+        None (the default): the chain's unloaded tip (:meth:`held_point`), so that a roller
+        runs through it along ``roller_angle`` and a pinned or clamped tip is held where it is.
     roller_angle : float
         Direction of the roller line from the base's x axis (0: the chain's axis, so the
         roller holds ``y``).
@@ -127,7 +129,7 @@ class LoadCase:
 
     tip: TipSupport
     force: FloatArray
-    point: FloatArray
+    point: FloatArray | None
     roller_angle: float
     moment: float
     gravity: FloatArray
@@ -140,7 +142,7 @@ class LoadCase:
         self,
         tip: TipSupport = "free",
         force: ArrayLike = (0.0, 0.0),
-        point: ArrayLike = (0.0, 0.0),
+        point: ArrayLike | None = None,
         roller_angle: float = 0.0,
         *,
         moment: float = 0.0,
@@ -161,6 +163,16 @@ class LoadCase:
             raise InputError("tip_mass", tip_mass, "must be one number")
         g = _frozen(gravity, "gravity", 2)
         links, joints = _masses(link_mass, "link_mass"), _masses(joint_mass, "joint_mass")
+        for name, values in (
+            ("force", _frozen(force, "force", 2)),
+            ("moment", np.array([moment], dtype=float)),
+            ("gravity", g),
+            ("link_mass", links),
+            ("joint_mass", joints),
+            ("tip_mass", tip_m),
+            *(() if point is None else (("point", _frozen(point, "point", 2)),)),
+        ):
+            check_magnitudes(name, values)
         given = {"link_mass": links, "joint_mass": joints, "tip_mass": tip_m}
         massive = [name for name, values in given.items() if values.any()]
         if g.any() and not massive:
@@ -170,7 +182,7 @@ class LoadCase:
         fields: tuple[tuple[str, object], ...] = (
             ("tip", tip),
             ("force", _frozen(force, "force", 2)),
-            ("point", _frozen(point, "point", 2)),
+            ("point", None if point is None else _frozen(point, "point", 2)),
             ("roller_angle", float(roller_angle)),
             ("moment", float(moment)),
             ("gravity", g),
@@ -181,6 +193,10 @@ class LoadCase:
         )
         for field_name, field_value in fields:
             object.__setattr__(self, field_name, field_value)
+
+    def held_point(self, chain: Chain) -> FloatArray:
+        """The held point, or the point of the roller line: ``point``, else the unloaded tip."""
+        return unloaded_tip(chain) if self.point is None else self.point
 
     def scaled(self, factor: float) -> LoadCase:
         """The same case with force, moment and gravity multiplied by ``factor`` (the load factor)."""
@@ -360,9 +376,11 @@ class Potential:
     extra: LinearConstraints | None = None
     dead: Loads = field(init=False, repr=False)
     flexibility: FloatArray | None = field(init=False, repr=False)  # 1 / a_j, None when rigid
+    point: FloatArray = field(init=False, repr=False)  # the case's held point for this chain
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "dead", _dead_loads(self.case, self.chain.n))
+        object.__setattr__(self, "point", self.case.held_point(self.chain))
         rigid = self.chain.axially_rigid
         object.__setattr__(self, "flexibility", None if rigid else 1.0 / self.chain.axial_stiffness)
 
@@ -577,7 +595,7 @@ class Potential:
     def constraints(self, theta: FloatArray, nu: FloatArray | None = None) -> FloatArray:
         """Constraint values ``(m,)``: tip gaps (lengths), then the clamp's and extra gaps (radians)."""
         dirs = self.case.directions()
-        gap = self.tip(theta, nu) - self.case.point
+        gap = self.tip(theta, nu) - self.point
         if dirs.shape[0] == 2:
             c = gap
         elif dirs.shape[0]:

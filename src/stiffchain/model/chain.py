@@ -26,7 +26,15 @@ from numpy.typing import ArrayLike, NDArray
 from stiffchain.errors import InputError
 from stiffchain.model.limits import MAGNITUDE_RANGE, check_links
 
-__all__ = ["TIP_CONDITIONS", "Chain", "TipCondition", "as_scalar", "as_vector", "require_rigid"]
+__all__ = [
+    "TIP_CONDITIONS",
+    "Chain",
+    "TipCondition",
+    "as_scalar",
+    "as_vector",
+    "check_magnitudes",
+    "require_rigid",
+]
 
 TipCondition = Literal["roller", "free"]
 TIP_CONDITIONS: tuple[str, ...] = get_args(TipCondition)
@@ -90,8 +98,11 @@ def as_vector(
     return array
 
 
-def _check_magnitudes(name: str, values: FloatArray) -> None:
-    """Refuse non-zero entries outside :data:`~stiffchain.model.limits.MAGNITUDE_RANGE` (see its reason)."""
+def check_magnitudes(name: str, values: FloatArray) -> None:
+    """Refuse non-zero entries outside :data:`~stiffchain.model.limits.MAGNITUDE_RANGE` (see its reason).
+
+    Chain values and loads alike: products of forces and lengths must stay finite.
+    """
     low, high = MAGNITUDE_RANGE
     magnitude = np.abs(values)
     bad = (magnitude != 0) & ((magnitude < low) | (magnitude > high))
@@ -122,7 +133,7 @@ def _axial(value: ArrayLike | None, n: int) -> FloatArray:
         checked = as_vector(
             "axial_stiffness", np.where(rigid, 1.0, raw).tolist(), n, positive=True, per="link"
         )
-        _check_magnitudes("axial_stiffness", checked)
+        check_magnitudes("axial_stiffness", checked)
         out = np.where(rigid, np.inf, checked)
     out.setflags(write=False)
     return out
@@ -176,8 +187,8 @@ class Chain:
             raise InputError("link_lengths", link_lengths, "a chain needs at least one link")
         check_links("link_lengths", n)
         stiffness = as_vector("joint_stiffness", joint_stiffness, n, nonnegative=True, per="joint")
-        _check_magnitudes("link_lengths", lengths)
-        _check_magnitudes("joint_stiffness", stiffness)
+        check_magnitudes("link_lengths", lengths)
+        check_magnitudes("joint_stiffness", stiffness)
         if initial_angles is None:
             angles = np.zeros(n)
             angles.setflags(write=False)
@@ -239,7 +250,7 @@ class Chain:
 
         def one(name: str, value: ArrayLike, *, positive: bool = False, nonnegative: bool = False) -> float:
             checked = as_vector(name, value, 1, positive=positive, nonnegative=nonnegative)
-            _check_magnitudes(name, checked)
+            check_magnitudes(name, checked)
             return float(checked[0])
 
         k = np.full(size, one("stiffness", stiffness, nonnegative=True))
