@@ -235,3 +235,26 @@ def test_cli_refused_rows_exit_1_and_bad_input_exit_2(
     ):
         code, out, err = run(capsys, "sweep", *argv)
         assert code == 2 and out == "" and len(err.strip().splitlines()) == 1, (argv, err)
+
+
+def test_readme_section_examples_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    section = readme.split("## Design, parameter sweeps and global sensitivity", 1)[1].split("\n## ", 1)[0]
+    toml_block = section.split("```toml\n", 1)[1].split("```", 1)[0]
+    path = write(tmp_path, toml_block, "my-sweep.toml")
+    code, out, err = run(capsys, "sweep", str(path), "--quiet")
+    assert code == 0, err
+    rows = list(csv.DictReader(io.StringIO(out)))
+    assert len(rows) == 9 and all(r["status"] == "0" for r in rows)
+    # (base_stiffness 1, link 4 of length 1) is the paper's chain: 0.924
+    paper = next(r for r in rows if r["base_stiffness"] == "1.0" and r["link_lengths[4]"] == "1.0")
+    assert_allclose(float(paper["critical_force"]), critical_force(Chain.uniform(4)), rtol=1e-12)
+    sh_block = section.split("```sh\n", 1)[1].split("```", 1)[0]
+    for line in sh_block.splitlines():
+        argv = line.split("#")[0].split()[1:]
+        if argv[0] == "sweep":
+            continue
+        code, out, err = run(capsys, *argv)
+        assert code == 0, (line, err)
+        if "gain 1.29866" in line:
+            assert "gain 1.29866" in out

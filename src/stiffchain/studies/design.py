@@ -493,6 +493,11 @@ def optimize_stiffness(
     else:
         what = "a simple critical force at the optimum"
     scope = "global (concave problem)" if p >= 1 else f"the best local maximum of {starts} starts (p < 1)"
+    held = np.flatnonzero(x <= np.maximum(problem.floor, PASSIVE) * (1.0 + 1e-6)) + 1
+    if held.size:
+        joints = ", ".join(map(str, held))
+        what += f"; joint{'s' if held.size > 1 else ''} {joints} at the lower bound"
+        what += " (passive)" if not problem.floor.any() else " (min_stiffness, or 1e-6 of uniform for p < 1)"
     status = Status.UNCERTAIN if notes else Status.SUCCESS
     message = "; ".join(notes) if notes else f"optimum checked by perturbation, {scope}; {what}"
     if notes:
