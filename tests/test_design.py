@@ -244,3 +244,25 @@ def test_bent_chain_and_bad_tolerances_are_refused() -> None:
     with pytest.raises(InputError) as err:
         robust_stiffness(Chain.uniform(3), stiffness_tolerance=0.1, probability=0.7)
     assert err.value.argument == "probability"
+
+
+@pytest.mark.slow
+def test_robust_design_holds_out_of_sample() -> None:
+    # the held-tip optimum has two coalesced modes and loses most under tolerances: the robust
+    # allocation's 5 % quantile is higher on fresh samples too, not only on the ones it was fitted to
+    from stiffchain.critical.batch import batch_critical_forces
+
+    chain = Chain.uniform(4)
+    robust = robust_stiffness(chain, stiffness_tolerance=0.1, samples=1000, rng=1)
+    design = optimize_stiffness(chain)
+    rng = np.random.default_rng(99)
+    factors = 1 + 0.1 * np.clip(rng.standard_normal((20_000, 4)), -5, 5)
+    lengths = np.ones((20_000, 4))
+    fresh = {}
+    for name, k in (("robust", robust.joint_stiffness), ("optimum", design.joint_stiffness)):
+        forces, status = batch_critical_forces(lengths, k * factors)
+        assert not status.any()
+        fresh[name] = float(np.quantile(forces, 0.05))
+    assert fresh["robust"] > 1.02 * fresh["optimum"]
+    uniform, _ = batch_critical_forces(lengths, factors)
+    assert fresh["robust"] > float(np.quantile(uniform, 0.05))

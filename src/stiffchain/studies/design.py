@@ -420,7 +420,8 @@ def optimize_stiffness(
     max_iterations
         SLSQP iterations per start.
     executor
-        Runs the starts (see :mod:`stiffchain.studies.executors`); serial without one.
+        Runs the starts (see :mod:`stiffchain.studies.executors`); serial without one.  Workers
+        run one BLAS thread, so the optimum may differ from a serial run in the last digits.
 
     Returns
     -------
