@@ -14,22 +14,39 @@ name                     what it does
 ``chunk_layout``         the fixed cut of a study into chunks
 ``dask_executor``        a Dask client on a local cluster or an existing scheduler
 =======================  ==============================================================================
+
+The names are imported on first use (PEP 562): ``stiffchain montecarlo`` does not load the
+optimiser, SALib or the sweep tables it does not use.
 """
 
 from __future__ import annotations
 
-from stiffchain.studies.design import RobustDesign, StiffnessDesign, optimize_stiffness, robust_stiffness
-from stiffchain.studies.executors import Executor, chunk_layout, dask_executor, run_chunks
-from stiffchain.studies.montecarlo import (
-    CurveBands,
-    MonteCarloResult,
-    Quantile,
-    curve_bands,
-    draw_chains,
-    monte_carlo,
-)
-from stiffchain.studies.sobol import SobolIndices, sobol_indices
-from stiffchain.studies.sweep import SweepSpec, SweepTable, load_sweep, sweep
+import importlib
+from typing import TYPE_CHECKING
+
+#: public name -> the module that defines it
+_LAZY: dict[str, str] = {
+    "CurveBands": "stiffchain.studies.montecarlo",
+    "Executor": "stiffchain.studies.executors",
+    "MonteCarloResult": "stiffchain.studies.montecarlo",
+    "Quantile": "stiffchain.studies.montecarlo",
+    "RobustDesign": "stiffchain.studies.design",
+    "SobolIndices": "stiffchain.studies.sobol",
+    "StiffnessDesign": "stiffchain.studies.design",
+    "SweepSpec": "stiffchain.studies.sweep",
+    "SweepTable": "stiffchain.studies.sweep",
+    "chunk_layout": "stiffchain.studies.executors",
+    "curve_bands": "stiffchain.studies.montecarlo",
+    "dask_executor": "stiffchain.studies.executors",
+    "draw_chains": "stiffchain.studies.montecarlo",
+    "load_sweep": "stiffchain.studies.sweep",
+    "monte_carlo": "stiffchain.studies.montecarlo",
+    "optimize_stiffness": "stiffchain.studies.design",
+    "robust_stiffness": "stiffchain.studies.design",
+    "run_chunks": "stiffchain.studies.executors",
+    "sobol_indices": "stiffchain.studies.sobol",
+    "sweep": "stiffchain.studies.sweep",
+}
 
 __all__ = [
     "CurveBands",
@@ -52,4 +69,33 @@ __all__ = [
     "run_chunks",
     "sobol_indices",
     "sweep",
-]
+]  # the keys of _LAZY, spelled out for linters and type checkers
+
+if TYPE_CHECKING:  # the names as type checkers and editors see them
+    from stiffchain.studies.design import RobustDesign, StiffnessDesign, optimize_stiffness, robust_stiffness
+    from stiffchain.studies.executors import Executor, chunk_layout, dask_executor, run_chunks
+    from stiffchain.studies.montecarlo import (
+        CurveBands,
+        MonteCarloResult,
+        Quantile,
+        curve_bands,
+        draw_chains,
+        monte_carlo,
+    )
+    from stiffchain.studies.sobol import SobolIndices, sobol_indices
+    from stiffchain.studies.sweep import SweepSpec, SweepTable, load_sweep, sweep
+
+
+def __getattr__(name: str) -> object:
+    """Import the module of a public name on first use and keep the name (PEP 562)."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """Every public name, imported or not yet."""
+    return sorted({*globals(), *_LAZY})

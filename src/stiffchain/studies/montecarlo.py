@@ -34,7 +34,6 @@ from typing import Any, Literal
 
 import numpy as np
 import scipy.special
-import scipy.stats
 from numpy.typing import ArrayLike, NDArray
 
 from stiffchain.critical.batch import batch_buckling, batch_equilibria
@@ -542,13 +541,24 @@ def _reliability(value: float | None) -> float | None:
     return float(value)
 
 
+def _binomial_quantile(level: float, n: int, probability: float) -> int:
+    """The smallest ``k`` with ``P(Binomial(n, probability) <= k) >= level`` (scipy.stats' ``binom.ppf``)."""
+    mean = n * probability
+    spread = math.sqrt(max(mean * (1.0 - probability), 1.0))
+    low = max(0, math.floor(mean - 12 * spread) - 2)
+    high = min(n, math.ceil(mean + 12 * spread) + 2)
+    ks = np.arange(low, high + 1)
+    cdf = scipy.special.bdtr(ks, n, probability)
+    return int(ks[min(int(np.searchsorted(cdf, level * (1 - 1e-12))), ks.size - 1)])
+
+
 def _order_interval(sorted_values: FloatArray, probability: float) -> tuple[float, float]:
     """Order statistics bracketing the ``probability`` quantile with :data:`CONFIDENCE` (binomial)."""
     n = sorted_values.size
     alpha = 1.0 - CONFIDENCE
     # ranks (1-based) l < u with P(X_(l) <= x_p < X_(u)) >= CONFIDENCE: B(l-1) <= alpha/2, B(u-1) >= 1-alpha/2
-    low_rank = int(scipy.stats.binom.ppf(alpha / 2, n, probability))
-    high_rank = int(scipy.stats.binom.ppf(1 - alpha / 2, n, probability)) + 1
+    low_rank = _binomial_quantile(alpha / 2, n, probability)
+    high_rank = _binomial_quantile(1 - alpha / 2, n, probability) + 1
     low = float(sorted_values[low_rank - 1]) if low_rank >= 1 else math.nan
     high = float(sorted_values[high_rank - 1]) if high_rank <= n else math.nan
     return low, high
@@ -585,9 +595,13 @@ def _statistics(
         failures = int(np.searchsorted(finite, load, side="left"))  # count of values < load
         p_fail = failures / n
         alpha = 1.0 - CONFIDENCE
-        lower = 0.0 if failures == 0 else float(scipy.stats.beta.ppf(alpha / 2, failures, n - failures + 1))
+        lower = (
+            0.0 if failures == 0 else float(scipy.special.betaincinv(failures, n - failures + 1, alpha / 2))
+        )
         upper = (
-            1.0 if failures == n else float(scipy.stats.beta.ppf(1 - alpha / 2, failures + 1, n - failures))
+            1.0
+            if failures == n
+            else float(scipy.special.betaincinv(failures + 1, n - failures, 1 - alpha / 2))
         )
         out |= {
             "failure_probability": p_fail,
