@@ -60,8 +60,9 @@ FloatArray = NDArray[np.float64]
 Distribution = Literal["normal", "uniform"]
 QUANTILES = (0.001, 0.01, 0.05, 0.5, 0.95, 0.99)
 CONFIDENCE = 0.95  # of every confidence interval reported
-STREAM_BLOCK = 4096  # samples per random stream: the unit that makes results chunk-independent
-CHUNK_SAMPLES = 32 * STREAM_BLOCK  # default chunk: ~0.1-0.5 s of batched work for ten links
+STREAM_BLOCK = 1024  # samples per random stream: the unit that makes results chunk-independent
+CHUNK_SAMPLES = 128 * STREAM_BLOCK  # default chunk of the batched force: ~0.3-1 s of work for ten links
+LOOP_CHUNK = STREAM_BLOCK  # default chunk of a quantity evaluated chain by chain (ms each: >= 0.1 s)
 NORMAL_TRUNCATION = 5.0  # standard deviations at which normal draws are cut
 NORMAL_LIMIT = 1.0 / NORMAL_TRUNCATION  # largest relative normal tolerance (1 - 5 s > 0)
 AGREEMENT = 0.05  # relative difference of std (and of mean vs nominal, in std) called agreement
@@ -483,6 +484,8 @@ def monte_carlo(
         if quantity == "critical_force"
         else float(quantity(chain))
     )
+    if chunk is None and quantity != "critical_force":
+        chunk = LOOP_CHUNK
     parts = run_chunks(
         _Evaluate(sampler, chain.tip, quantity), _chunks(sampler.samples, chunk), executor, progress
     )
@@ -831,7 +834,7 @@ def curve_bands(
     branch = curve(chain, dx_values=dx)
     nominal = np.array([-p.force[0] for p in branch.points])
     starts = np.array([p.joint_angles for p in branch.points])
-    per_chunk = 4 * STREAM_BLOCK if chunk is None else chunk
+    per_chunk = STREAM_BLOCK if chunk is None else chunk
     work = _CurveChunk(
         sampler, dx, starts, CURVE_INCREMENT * chain.total_length, FIRST_STEP * chain.total_length
     )
