@@ -1,4 +1,8 @@
-"""Buckling of a custom chain: a tapered column of ten links on a pinned base.
+"""
+Buckling of a custom chain
+==========================
+
+A tapered column of ten links on a pinned base.
 
 The joints get stiffer towards the base (joints 2 to 10: 9 down to 1 N m/rad), the links are
 0.1 m long, and the tip slides on a roller.  The example prints every buckling force
@@ -40,7 +44,7 @@ if __name__ == "__main__":
     result = sc.buckling(chain, modes=4)
     for i, mode in enumerate(result.modes, 1):
         print(
-            f"mode {i}: P = {mode.force:10.4f} N, shape {mode.shape:<6} "
+            f"mode {i}: P = {mode.load:10.4f} N, shape {mode.shape:<6} "
             f"{'stable' if mode.stable else 'unstable'}"
         )
     print(f"critical force {main():.6f} N")

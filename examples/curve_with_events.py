@@ -1,4 +1,8 @@
-"""A force-deflection curve with events: the paper's four-link chain in its initial Z shape.
+"""
+A force-deflection curve with events
+====================================
+
+The paper's four-link chain in its initial Z shape.
 
 The tip is pushed towards the base on its roller (displacement control, Table 1 case 2,
 Fig. 14).  The path follower reports what happens on the way as events: a

@@ -1,4 +1,8 @@
-"""An energy map: the straight four-link chain with its tip held at a shortening of 0.5 L.
+"""
+An energy map of the four-link chain
+====================================
+
+The straight four-link chain with its tip held at a shortening of 0.5 L.
 
 The strain energy over the first two joint angles, the last two following from the
 inverse kinematics of the last two links (the paper's Fig. 16, on the elbow branch
