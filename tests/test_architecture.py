@@ -143,7 +143,11 @@ def private_member_uses(root: Path, package: str = PACKAGE) -> list[str]:
 def bound_names(tree: ast.Module) -> set[str]:
     """Names a module binds at its top level (imports, definitions, assignments)."""
     names: set[str] = set()
-    for node in tree.body:
+    body = list(tree.body)
+    for node in tree.body:  # a lazy package (PEP 562) names its imports under `if TYPE_CHECKING:`
+        if isinstance(node, ast.If) and isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING":
+            body.extend(node.body)
+    for node in body:
         if isinstance(node, ast.Import | ast.ImportFrom):
             names.update((a.asname or a.name).split(".")[0] for a in node.names)
         elif isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
