@@ -18,7 +18,7 @@ from stiffchain.studies.montecarlo import QUANTILES, curve_bands, draw_chains, m
 
 from .options import add_chain_options, chain_from_args
 
-__all__ = ["register", "run"]
+__all__ = ["executor_from_args", "register", "require_pyarrow", "run", "write_columns"]
 
 #: the library's argument names spelled as the command's flags
 FLAGS = {
@@ -109,7 +109,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 @contextlib.contextmanager
-def _executor(args: argparse.Namespace) -> Iterator[Executor | None]:
+def executor_from_args(args: argparse.Namespace) -> Iterator[Executor | None]:
+    """The executor of ``--workers N`` (a local Dask cluster) or ``--scheduler ADDRESS``; None without."""
     if args.workers is None and args.scheduler is None:
         yield None
         return
@@ -125,7 +126,7 @@ def _run(args: argparse.Namespace) -> int:
         if out.suffix.lower() not in (".csv", ".parquet"):
             raise InputError("--out", args.out, "must end in .csv or .parquet")
         if out.suffix.lower() == ".parquet":
-            _pyarrow()
+            require_pyarrow()
     seed = args.seed if args.seed is not None else int(np.random.SeedSequence().entropy % 2**63)  # type: ignore[operator]
     if args.seed is not None and args.seed < 0:
         raise InputError("--seed", args.seed, "must be a whole number >= 0")
@@ -142,7 +143,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.shortenings is not None:
         if args.load is not None or args.reliability is not None:
             raise InputError("--shortenings", args.shortenings, "goes without --load and --reliability")
-        with _executor(args) as executor:
+        with executor_from_args(args) as executor:
             bands = curve_bands(
                 chain, args.shortenings, executor=executor, progress=not args.quiet, **tolerances
             )
@@ -188,7 +189,7 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError(
             "model", name, "the chain is bent: it has no critical force; give --shortenings for force bands"
         )
-    with _executor(args) as executor:
+    with executor_from_args(args) as executor:
         result = monte_carlo(
             chain,
             load=args.load,
@@ -211,7 +212,7 @@ def _run(args: argparse.Namespace) -> int:
             columns[f"L{j + 1}"] = lengths[:, j]
         for j in range(chain.n):
             columns[f"k{j + 1}"] = stiffness[:, j]
-        _write_columns(out, columns)
+        write_columns(out, columns)
     data = {"model": name, "seed": seed, "distribution": args.distribution, **result.to_dict()}
     if args.json:
         print(json_text(data))
@@ -256,7 +257,8 @@ def _table(name: str, seed: int, result: Any) -> str:
     return "\n".join(lines)
 
 
-def _pyarrow() -> Any:
+def require_pyarrow() -> Any:
+    """The ``pyarrow`` module, or an InputError on ``--out`` saying how to install it."""
     try:
         import pyarrow
         import pyarrow.parquet
@@ -267,9 +269,10 @@ def _pyarrow() -> Any:
     return pyarrow
 
 
-def _write_columns(out: Path, columns: dict[str, Any]) -> None:
+def write_columns(out: Path, columns: dict[str, Any]) -> None:
+    """Write equal-length columns to ``out`` as CSV or Parquet (by its suffix), atomically."""
     if out.suffix.lower() == ".parquet":
-        pa = _pyarrow()
+        pa = require_pyarrow()
         import io
 
         buffer = io.BytesIO()
@@ -285,4 +288,8 @@ def _write_columns(out: Path, columns: dict[str, Any]) -> None:
 
 def _write_table(out: Path, rows: list[dict[str, Any]]) -> None:
     columns = {key: [row[key] for row in rows] for key in rows[0]} if rows else {}
-    _write_columns(out, columns)
+    write_columns(out, columns)
+
+
+# the names cli.sweep imported before they were public
+_executor, _pyarrow, _write_columns = executor_from_args, require_pyarrow, write_columns
