@@ -35,8 +35,11 @@ numbers, with the batched critical forces and modes of
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
+from typing import ParamSpec, TypeVar
 
 import numpy as np
 import scipy.optimize
@@ -68,6 +71,36 @@ PERTURBATION = 1e-3  # relative size of the transfers of the optimality check
 IMPROVEMENT_LIMIT = 1e-8  # relative rise of the force under a transfer that disproves an optimum
 PASSIVE = 1e-12  # k / k_uniform at which a joint is evaluated when the optimiser sets it to zero
 BOUND_MODES = 3  # eigen-forces bounded from below in the bound formulation
+
+
+Params = ParamSpec("Params")
+Result = TypeVar("Result")
+
+
+@contextlib.contextmanager
+def one_blas_thread() -> Iterator[None]:
+    """Run the block with one BLAS thread (``threadpoolctl``, when installed).
+
+    The design loops solve many tiny problems (SLSQP's least-squares steps, small eigensolves),
+    where a multi-threaded BLAS spends more on waking its threads than on the work: about four
+    times the wall time of one thread on this project's two-core machines.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - the [dask] extra installs it
+        yield
+        return
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
+
+
+def _single_threaded(function: Callable[Params, Result]) -> Callable[Params, Result]:
+    @functools.wraps(function)
+    def wrapped(*args: Params.args, **kwargs: Params.kwargs) -> Result:
+        with one_blas_thread():
+            return function(*args, **kwargs)
+
+    return wrapped
 
 
 def budget_of(joint_stiffness: ArrayLike, budget_exponent: float, weights: ArrayLike | None = None) -> float:
@@ -343,15 +376,18 @@ def _transfers(n: int, rng: np.random.Generator) -> FloatArray:
 
 
 def _perturbation_check(problem: _Problem, x: FloatArray, force: float) -> float:
-    """The largest relative rise of the force over transfers of stiffness at the same budget."""
-    best = -math.inf
+    """The largest relative rise of the force over transfers of stiffness at the same budget.
+
+    0 when no transfer is possible (one joint, or every move blocked by a bound).
+    """
+    best = 0.0 if x.size == 1 else -math.inf
     scale = PERTURBATION * float(np.mean(x))
     for d in _transfers(x.size, np.random.default_rng(0)):
         trial = problem.on_budget(np.maximum(x + scale * d, np.maximum(problem.floor, PASSIVE)))
-        if np.array_equal(trial, x):
-            continue
+        if np.array_equal(trial, x) or (trial < problem.floor * (1.0 - 1e-12)).any():
+            continue  # no move, or one the bounds forbid (rescaled onto the budget below a floor)
         best = max(best, problem.force(trial) / force - 1.0)
-    return best
+    return best if math.isfinite(best) else 0.0
 
 
 def _stationarity(problem: _Problem, x: FloatArray, grads: FloatArray) -> float:
@@ -381,6 +417,7 @@ def _one_start(args: tuple[_Problem, FloatArray, int]) -> tuple[FloatArray, bool
     return x, converged, iterations, message
 
 
+@_single_threaded
 def optimize_stiffness(
     chain: Chain,
     *,
@@ -463,7 +500,10 @@ def optimize_stiffness(
     while len(initial) < starts:
         initial.append(problem.on_budget(generator.dirichlet(np.ones(chain.n)) * chain.n + 0.05))
     initial = initial[:starts]
-    runs = run_chunks(_one_start, [(problem, x0, max_iterations) for x0 in initial], executor)
+    if chain.n == 1:  # the budget fixes the one stiffness
+        runs = [(np.ones(1), True, 0, "one joint: the budget fixes it")]
+    else:
+        runs = run_chunks(_one_start, [(problem, x0, max_iterations) for x0 in initial], executor)
     values = [problem.force(x) for x, *_ in runs]
     best = int(np.argmax(values))
     x, converged, _, solver_message = runs[best]
@@ -646,6 +686,7 @@ def _draw(rng: np.random.Generator, samples: int, n: int, tolerance: float, dist
     return factors
 
 
+@_single_threaded
 def robust_stiffness(
     chain: Chain,
     *,
