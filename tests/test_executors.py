@@ -110,3 +110,36 @@ def test_unreachable_scheduler_and_bad_arguments_are_named() -> None:
     ):
         with pytest.raises(InputError), dask_executor(**keywords):
             pass
+
+
+class Terminal:
+    """A stand-in stderr that says it is a terminal and keeps what is written."""
+
+    def __init__(self) -> None:
+        self.text = ""
+
+    def isatty(self) -> bool:
+        return True
+
+    def write(self, text: str) -> int:
+        self.text += text
+        return len(text)
+
+    def flush(self) -> None:
+        pass
+
+
+def test_progress_bar_only_on_a_terminal(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    pytest.importorskip("tqdm")
+    chunks = chunk_layout(50, 10)
+    assert run_chunks(square_sum, chunks, progress=True) == run_chunks(square_sum, chunks)
+    assert capsys.readouterr().err == ""  # captured stderr is no terminal: no bar
+    terminal = Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    run_chunks(square_sum, chunks, progress=True)
+    assert "/5 [" in terminal.text  # the bar, drawn on the terminal (and cleared at the end)
+    terminal.text = ""
+    run_chunks(square_sum, chunks, progress=False)  # --quiet
+    assert terminal.text == ""
