@@ -5,7 +5,8 @@
 - ``sh`` blocks are ``stiffchain`` command lines, run in a temporary folder through
   :func:`stiffchain.cli.main`, and must exit 0 (in the slow run; the quick start's install, test and
   ``reproduce`` lines are the ones ``.ci/run`` runs itself: checked to be there verbatim);
-- ``toml`` blocks are model files, loaded with :func:`~stiffchain.model.files.load_model`;
+- ``toml`` blocks are model files, loaded with :func:`~stiffchain.model.files.load_model`, or
+  sweep files (with a ``[grid]``), which the page's commands run as ``my-sweep.toml``;
 - ``text`` blocks show output or a formula and are not run; no other kind is allowed.
 
 The gallery (examples/) is executed by the Sphinx build and by tests/test_examples.py.
@@ -78,6 +79,9 @@ def test_command_blocks(page: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPa
     monkeypatch.chdir(tmp_path)
     (tmp_path / "plots").mkdir()
     for kind, code in _blocks(page):
+        if kind == "toml" and "[grid]" in code:  # a sweep file the page's commands name
+            (tmp_path / "my-sweep.toml").write_text(code)
+    for kind, code in _blocks(page):
         if kind != "sh":
             continue
         for line in _commands(code):
@@ -92,7 +96,7 @@ def test_command_blocks(page: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPa
 @pytest.mark.parametrize("page", [p for p in PAGES if any(k == "toml" for k, _ in _blocks(p))], ids=_ids)
 def test_model_file_blocks(page: Path, tmp_path: Path) -> None:
     for i, (kind, code) in enumerate(_blocks(page)):
-        if kind == "toml":
+        if kind == "toml" and "[grid]" not in code:  # sweep files: run by the page's commands
             path = tmp_path / f"model-{i}.toml"
             path.write_text(code if "link_lengths" in code or "links" in code else _BASE + code)
             assert load_model(path).chain.n >= 1
