@@ -221,7 +221,7 @@ def _checked(
     limit = tr.options.max_eigen_change * tr.hessian_size(node.u, node.lam)
     if strict and np.isfinite(change) and change > limit:
         return "unsure"
-    return Node(u_new, l_new, t_new, point, vector=tr.last_vector)
+    return Node(u_new, l_new, t_new, point, vector=tr.last_vector, shape=tr.shape_of(u_new, l_new, point))
 
 
 def _stalled(tr: Tracer, nodes: list[Node], end: float, dc_max: float) -> bool:

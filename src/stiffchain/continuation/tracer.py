@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,6 +30,9 @@ from stiffchain.mechanics.stiffness import tip_stiffness
 from stiffchain.model.chain import Chain
 from stiffchain.model.kinematics import relative_angles, tip_position, unloaded_tip
 from stiffchain.results import Equilibrium, Event
+
+if TYPE_CHECKING:
+    from stiffchain.continuation.fast import FastRoller
 
 __all__ = ["Control", "Node", "TraceOptions", "Tracer", "make_tracer"]
 
@@ -153,7 +156,8 @@ class Node:
     vector: FloatArray | None = None
 
     def __post_init__(self) -> None:
-        self.shape = self.point.shape
+        if not self.shape:  # given when already known (the compiled path computes it cheaply)
+            self.shape = self.point.shape
 
 
 @dataclass(eq=False)
@@ -170,6 +174,7 @@ class Tracer:
     last_vector: FloatArray | None = None
     force_scale: float = 1.0
     options: TraceOptions = field(default_factory=TraceOptions)
+    fast: FastRoller | None = field(default=None, repr=False)  # the compiled path (long chains)
 
     def fresh(self) -> Tracer:
         """A tracer of the same problem and control with no events and no work done."""
@@ -181,6 +186,7 @@ class Tracer:
             x0=self.x0,
             force_scale=self.force_scale,
             options=self.options,
+            fast=self.fast,
         )
 
     @property
@@ -197,12 +203,17 @@ class Tracer:
     def value(self, u: FloatArray, lam: float) -> float:
         if self.control == "force":
             return lam
+        known = self.fast.cached(u, lam) if self.fast is not None else None
+        if known is not None:
+            return self.x0 - known.tip_x
         return self.x0 - float(np.dot(self.problem.chain.link_lengths, np.cos(u[:-1])))
 
     def gradient(self, u: FloatArray, lam: float) -> tuple[FloatArray, float]:
         if self.control == "force":
             return np.zeros(u.size), 1.0
-        g = np.append(self.problem.chain.link_lengths * np.sin(u[:-1]), 0.0)
+        known = self.fast.cached(u, lam) if self.fast is not None else None
+        sines = np.sin(u[:-1]) if known is None else known.s
+        g = np.append(self.problem.chain.link_lengths * sines, 0.0)
         return g, 0.0
 
     def potential(
@@ -226,14 +237,26 @@ class Tracer:
 
     def hessian_size(self, u: FloatArray, lam: float) -> float:
         """A bound on the norm of the Hessian of the energy at ``(u, lam)`` (the eigenvalue scale)."""
+        if self.fast is not None:
+            known = self.fast.point(u, lam)
+            self.fast.factored(known)
+            return known.hessian_size
         potential, nu = self.potential(u, lam)
         d, e = potential.hessian(u[:-1], nu)
         return float(np.abs(d).max() + 2.0 * np.abs(e).max(initial=0.0))
+
+    def shape_of(self, u: FloatArray, lam: float, point: Equilibrium) -> str:
+        """The shape label of ``point`` (at ``(u, lam)``): :attr:`Equilibrium.shape`."""
+        if self.fast is not None:
+            return self.fast.shape(self.fast.point(u, lam))
+        return point.shape
 
     def dot(self, a: FloatArray, b: FloatArray) -> float:
         return float(np.dot(self.weights * a, b))
 
     def tangent(self, u: FloatArray, lam: float, previous: FloatArray) -> FloatArray:
+        if self.fast is not None:
+            return self.fast.tangent(self, u, lam, previous)
         wp = self.weights * previous
         du, dl = self.problem.solve(u, lam, wp[:-1], float(wp[-1]), np.zeros(u.size), 1.0)
         t = np.append(du, dl)
@@ -297,6 +320,8 @@ class Tracer:
         ``light=True`` skips the stability analysis (``index = -1``): for bisections that
         only look at the shape.
         """
+        if self.fast is not None:
+            return self._fast_equilibrium(self.fast, u, lam, guess, light)
         prob = self.problem
         chain = prob.chain
         theta = u[:-1]
@@ -333,9 +358,52 @@ class Tracer:
             stiffness_matrix=stiffness,
         )
 
+    def _fast_equilibrium(
+        self, fast: FastRoller, u: FloatArray, lam: float, guess: FloatArray | None, light: bool
+    ) -> Equilibrium:
+        """:meth:`equilibrium` by the compiled kernels (the same numbers to rounding)."""
+        prob = self.problem
+        chain = prob.chain
+        p = fast.point(u, lam)
+        theta = u[:-1]
+        force = prob.force(u, lam)
+        q = relative_angles(theta)
+        tip = np.array([p.tip_x, p.tip_y])
+        residual = max(p.core_norm, abs(p.y_gap) / chain.total_length)
+        if light:
+            return Equilibrium(
+                chain=chain,
+                joint_angles=q,
+                tip=tip,
+                force=force,
+                loading=self.loading,
+                residual=residual,
+                index=-1,
+            )
+        rep = fast.classify(self, p, guess)
+        stiffness = fast.stiffness(p)
+        if stiffness is None:
+            potential, nu = self.potential(u, lam)
+            stiffness = tip_stiffness(potential, theta, nu).matrix
+        self.last_vector = rep.eigenvector
+        return Equilibrium(
+            chain=chain,
+            joint_angles=q,
+            tip=tip,
+            force=force,
+            loading=self.loading,
+            residual=residual,
+            index=rep.index,
+            min_eigenvalue=rep.min_eigenvalue,
+            tangent_stiffness=float(stiffness[0, 0]),
+            stiffness_matrix=stiffness,
+        )
+
     def on_plane(self, u: FloatArray, lam: float, normal: FloatArray) -> tuple[FloatArray, float] | None:
         wn = self.weights * normal
         base = np.append(u, lam)
+        if self.fast is not None:
+            return self.fast.correct(self, u, lam, "plane", plane=(wn, base))
 
         def extra(uu: FloatArray, ll: float) -> float:
             return float(np.dot(wn, np.append(uu, ll) - base))
@@ -343,6 +411,8 @@ class Tracer:
         return self.correct(u, lam, extra, lambda uu, ll: (wn[:-1], float(wn[-1])))
 
     def at_value(self, u: FloatArray, lam: float, value: float) -> tuple[FloatArray, float] | None:
+        if self.fast is not None:
+            return self.fast.correct(self, u, lam, "value", value=value)
         unit = self.unit
 
         def row(uu: FloatArray, ll: float) -> tuple[FloatArray, float]:
@@ -372,7 +442,7 @@ def make_tracer(chain: Chain, control: Control, options: TraceOptions | None = N
         options = TraceOptions()
     elif not isinstance(options, TraceOptions):
         raise InputError("options", options, "must be a stiffchain.continuation.TraceOptions")
-    return Tracer(
+    tracer = Tracer(
         problem,
         control,
         weights,
@@ -381,3 +451,20 @@ def make_tracer(chain: Chain, control: Control, options: TraceOptions | None = N
         force_scale=sf,
         options=options,
     )
+    tracer.fast = _fast_roller(tracer)
+    return tracer
+
+
+def _fast_roller(tracer: Tracer) -> FastRoller | None:
+    """The compiled path for a chain of at least :data:`~stiffchain.continuation.kernels.MIN_LINKS`
+    links when numba is there (and not turned off); None keeps the numpy path."""
+    from stiffchain.continuation import kernels
+
+    if tracer.problem.chain.n < kernels.min_links():
+        return None
+    compiled = kernels.load()
+    if compiled is None:
+        return None
+    from stiffchain.continuation.fast import FastRoller
+
+    return FastRoller(compiled, tracer)

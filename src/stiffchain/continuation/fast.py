@@ -1,0 +1,538 @@
+"""The tracer's compiled path for long chains: the same corrector, tangent and classification, fused.
+
+:class:`FastRoller` does what :class:`~stiffchain.continuation.tracer.Tracer` does with
+numpy (the corrector's Newton iterations, the tangent, the stability index and smallest
+reduced eigenvalue, the loaded stiffness matrix, the reported residual) with the kernels of
+:mod:`stiffchain.continuation.kernels`, and shares the work between them at an accepted
+point: one factorisation ``T = L D L^T`` of the Hessian there gives the tangent, the
+inertia, and the compliance ``J T^{-1} J^T`` (the tip rows of a roller chain are the
+tangent's border columns), so a step costs a few passes over the links instead of some
+fifty.
+
+Where the unpivoted factorisation is not backward stable (a pivot near zero: a
+bifurcation point, a singular Hessian) or a refined solve does not reach the tolerance, it
+hands the work to the numpy path, which is the reference (the tests run both).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stiffchain.errors import ConvergenceError
+from stiffchain.linalg.bordered import ACCEPT_TOL, REFINE_STEPS, REFINE_TOL, bordered_solve
+from stiffchain.mechanics.loading import active_rows, live_rows
+from stiffchain.mechanics.stability import NEUTRAL, VERIFY_RELATIVE, VERIFY_SCALE, Stability, classify_matrix
+from stiffchain.mechanics.stiffness import COMPLIANCE_RCOND, _scaled_eigenvalues, _scales, _tip_matrices
+
+if TYPE_CHECKING:
+    from stiffchain.continuation.tracer import Tracer
+
+__all__ = ["GROWTH_LIMIT", "FastRoller", "PointData"]
+
+FloatArray = NDArray[np.float64]
+GROWTH_LIMIT = 1e6  # element growth of L D L^T (relative to |T|) above which the pivoted path is used
+CACHE_SIZE = 6  # accepted or trial points whose factorisation is kept
+
+
+@dataclass(eq=False)
+class PointData:
+    """What the kernels know of one point ``(u, lam)``: trigonometry, norms, tip, Hessian and factor."""
+
+    u: FloatArray
+    lam: float
+    s: FloatArray
+    c: FloatArray
+    roller_norm: float  # RollerProblem.residual_norm without the roller row
+    y_gap: float  # tip y minus the roller line
+    core_norm: float  # Potential.residual_norm without the tip gaps
+    tip_x: float
+    tip_y: float
+    r: FloatArray  # the equilibrium residual in link angles
+    d: FloatArray | None = None
+    hessian_size: float = 0.0
+    scale: float = 0.0
+    inv: FloatArray | None = None  # 1 / D of T = L D L^T
+    mult: FloatArray | None = None  # the unit lower factor's subdiagonal
+    negative: int = -1
+    border: FloatArray | None = None  # T^{-1} [L c, L s], (n, 2); None where the factor is unsafe
+    jy: FloatArray | None = None  # L c, the roller row (d tip_y / d theta)
+    jx: FloatArray | None = None  # L s (= -d tip_x / d theta)
+
+
+class FastRoller:
+    """The compiled kernels bound to one chain's arrays (see the module docstring)."""
+
+    def __init__(self, kernels: dict[str, Any], tracer: Tracer) -> None:
+        chain = tracer.problem.chain
+        self.k = kernels
+        self.lengths = np.ascontiguousarray(chain.link_lengths, dtype=np.float64)
+        self.joint_k = np.ascontiguousarray(chain.joint_stiffness, dtype=np.float64)
+        self.q0 = np.ascontiguousarray(chain.initial_angles, dtype=np.float64)
+        self.e = np.ascontiguousarray(-self.joint_k[1:])
+        self.total = float(chain.total_length)
+        self.longest = float(np.max(self.lengths))
+        self.y_line = float(tracer.problem.y_line)
+        self.cache: list[PointData] = []
+
+    # --- one point ----------------------------------------------------------------------
+    def evaluate(self, theta: FloatArray, nu: float, lam: float, u: FloatArray | None = None) -> PointData:
+        n = theta.size
+        s, c, r = np.empty(n), np.empty(n), np.empty(n)
+        roller, y_gap, core, tx, ty = self.k["roller_state"](
+            theta, self.lengths, self.joint_k, self.q0, float(lam), float(-nu), self.y_line, s, c, r
+        )
+        if u is None:
+            u = np.append(theta, nu)
+        return PointData(u, float(lam), s, c, roller, y_gap, core, tx, ty, r)
+
+    def point(self, u: FloatArray, lam: float) -> PointData:
+        """The data of ``(u, lam)``, from the cache when the same array was seen (else evaluated)."""
+        found = self.cached(u, lam)
+        if found is not None:
+            return found
+        p = self.evaluate(np.ascontiguousarray(u[:-1]), float(u[-1]), lam, u)
+        self.remember(p)
+        return p
+
+    def cached(self, u: FloatArray, lam: float) -> PointData | None:
+        """The data of ``(u, lam)`` if this very array is in the cache (no evaluation)."""
+        for p in self.cache:
+            if p.u is u and p.lam == lam:
+                return p
+        return None
+
+    def remember(self, p: PointData) -> None:
+        self.cache.insert(0, p)
+        del self.cache[CACHE_SIZE:]
+
+    def factored(self, p: PointData, f: FloatArray | None = None) -> FloatArray | None:
+        """Fill the Hessian, its ``L D L^T`` and the border solves of ``p`` (once).
+
+        With ``f``, also return ``T^{-1} f`` (None where the factor is unsafe): the same
+        passes over the links as the factorisation.
+        """
+        if p.d is not None and f is None:
+            return None
+        if p.d is not None:  # factored already: solve f alone
+            if p.inv is None or p.mult is None or f is None:
+                return None
+            y = np.array(f, dtype=np.float64)
+            self.k["ldl_solve_vector"](p.inv, p.mult, y)
+            return y
+        n = p.s.size
+        rhs = np.empty((n, 2 if f is None else 3))
+        np.multiply(self.lengths, p.c, out=rhs[:, 0])
+        np.multiply(self.lengths, p.s, out=rhs[:, 1])
+        if f is not None:
+            rhs[:, 2] = f
+        d = np.empty(n)
+        inv, mult = np.empty(n), np.empty(max(n - 1, 0))
+        jy, jx = rhs[:, 0].copy(), rhs[:, 1].copy()
+        negative, growth, ok, p.hessian_size, p.scale = self.k["roller_factor"](
+            p.s, p.c, self.lengths, self.joint_k, p.lam, -float(p.u[-1]), d, inv, mult, rhs
+        )
+        p.d, p.jy, p.jx = d, jy, jx
+        if ok and growth <= GROWTH_LIMIT * max(p.scale, 1e-300) and np.all(np.isfinite(rhs)):
+            p.inv, p.mult, p.negative = inv, mult, int(negative)
+            p.border = rhs[:, :2]
+            return rhs[:, 2] if f is not None else None
+        return None
+
+    # --- bordered solves with a known factor ----------------------------------------------
+    def bordered(
+        self,
+        p: PointData,
+        row: FloatArray,
+        corner: FloatArray,
+        f: FloatArray | None,
+        g: FloatArray,
+        *,
+        check: bool,
+        solved_f: FloatArray | None = None,
+    ) -> tuple[FloatArray, FloatArray] | None:
+        """``[[T, C], [R, corner]] [x; z] = [f; g]`` with ``C = [L c, L s]``, ``R = [L c; row]``.
+
+        ``f`` None means zero.  None when the factor is unsafe or the refined residual stays
+        above :data:`~stiffchain.linalg.bordered.ACCEPT_TOL` (the caller uses the numpy path).
+        """
+        self.factored(p)
+        if p.border is None or p.inv is None or p.mult is None or p.d is None or p.jy is None or p.jx is None:
+            return None
+        n = p.s.size
+        xc = p.border
+        jy = p.jy
+        rows = np.vstack([jy, row])
+        schur = corner - rows @ xc
+        try:
+            inv = np.linalg.inv(schur)
+        except np.linalg.LinAlgError:
+            return None
+        if not np.all(np.isfinite(inv)):
+            return None
+        inv_d, mult, e = p.inv, p.mult, self.e
+
+        def apply(rf: FloatArray | None, rg: FloatArray) -> tuple[FloatArray, FloatArray]:
+            if rf is None:
+                z = inv @ rg
+                return -(xc @ z), z
+            y1 = np.array(rf, dtype=np.float64)
+            self.k["ldl_solve_vector"](inv_d, mult, y1)
+            z = inv @ (rg - rows @ y1)
+            return y1 - xc @ z, z
+
+        if solved_f is not None:
+            z = inv @ (g - rows @ solved_f)
+            x = solved_f - xc @ z
+        else:
+            x, z = apply(f, g)
+        if not check:
+            return (x, z) if np.all(np.isfinite(x)) and np.all(np.isfinite(z)) else None
+        cols = np.column_stack([jy, p.jx])
+        f0 = np.zeros(n) if f is None else f
+        bnorm = max(float(np.abs(f0).max()), float(np.abs(g).max()))
+        tnorm, cnorm = p.scale, float(np.abs(cols).max())
+        previous = np.inf
+        tx = np.empty((n, 1))
+        for _ in range(REFINE_STEPS + 1):
+            self.k["tri_matvec"](p.d, e, x.reshape(n, 1), tx)
+            rf = f0 - tx[:, 0] - cols @ z
+            rg = g - rows @ x - corner @ z
+            xnorm, znorm = float(np.abs(x).max()), float(np.abs(z).max())
+            err = max(float(np.abs(rf).max()), float(np.abs(rg).max())) / (
+                tnorm * xnorm + cnorm * (xnorm + znorm) + bnorm + 1e-300
+            )
+            if not np.isfinite(err):
+                return None
+            if err <= REFINE_TOL:
+                return x, z
+            if err > 0.9 * previous:
+                return None if err > ACCEPT_TOL else (x, z)
+            previous = err
+            dx, dz = apply(rf, rg)
+            x, z = x + dx, z + dz
+        return (x, z) if err <= ACCEPT_TOL else None
+
+    # --- the corrector ------------------------------------------------------------------
+    def correct(
+        self,
+        tr: Tracer,
+        u: FloatArray,
+        lam: float,
+        kind: Literal["plane", "value"],
+        plane: tuple[FloatArray, FloatArray] | None = None,
+        value: float = 0.0,
+    ) -> tuple[FloatArray, float] | None:
+        """:meth:`Tracer.correct` with the kernels: the same Newton, the same acceptance."""
+        from stiffchain.continuation.tracer import EXTRA_TOL
+
+        opts = tr.options
+        tol = tr.tol
+        extra_scale = EXTRA_TOL / tol
+        unit = tr.unit
+        n = u.size - 1
+        force_control = tr.control == "force"
+
+        def extra(p: PointData, theta: FloatArray, nu: float, lm: float) -> float:
+            if kind == "plane":
+                assert plane is not None
+                wn, base = plane
+                return float(
+                    np.dot(wn[:n], theta - base[:n]) + wn[n] * (nu - base[n]) + wn[n + 1] * (lm - base[n + 1])
+                )
+            if force_control:
+                return (lm - value) / unit
+            return (tr.x0 - p.tip_x - value) / unit
+
+        def row(p: PointData) -> tuple[FloatArray, float]:
+            if kind == "plane":
+                assert plane is not None
+                return plane[0][:-1], float(plane[0][-1])
+            if force_control:
+                return np.zeros(n + 1), 1.0 / unit
+            return np.append(self.lengths * p.s / unit, 0.0), 0.0
+
+        for check in (False, True):
+            theta = np.array(u[:-1], dtype=np.float64)
+            nu, lm = float(u[-1]), float(lam)
+            start = theta.copy()
+            p = self.evaluate(theta, nu, lm)
+            r = p.r
+            ex = extra(p, theta, nu, lm)
+            res = max(p.roller_norm, abs(p.y_gap) / self.total, abs(ex) / extra_scale)
+            steps = 0
+            done = False
+            for _ in range(opts.max_corrector):
+                if not np.isfinite(res):
+                    break
+                ru, rl = row(p)
+                corner = np.array([[0.0, 0.0], [ru[-1], rl]])
+                f, g = -r, -np.array([p.y_gap, ex])
+                solved_f = self.factored(p, f)
+                solved = (
+                    self.bordered(p, ru[:-1], corner, f, g, check=check, solved_f=solved_f)
+                    if solved_f is not None
+                    else None
+                )
+                if solved is None:
+                    m = self._matrix(p, ru, rl)
+                    try:
+                        solved = bordered_solve(m[0], self.e, m[1], m[2], m[3], f, g, check=check)
+                    except ConvergenceError:
+                        if res <= tol:
+                            done = True
+                        break
+                dtheta, dz = solved
+                t_new = theta + dtheta
+                nu_new, lm_new = nu + float(dz[0]), lm + float(dz[1])
+                q = self.evaluate(t_new, nu_new, lm_new)
+                r_next = q.r
+                ex_new = extra(q, t_new, nu_new, lm_new)
+                r_new = max(q.roller_norm, abs(q.y_gap) / self.total, abs(ex_new) / extra_scale)
+                if res <= tol:
+                    if np.isfinite(r_new) and r_new <= max(res, tol):
+                        theta, nu, lm, p = t_new, nu_new, lm_new, q
+                        steps += 1
+                    done = True
+                    break
+                if float(np.max(np.abs(t_new - start))) > opts.corrector_reach:
+                    break
+                theta, nu, lm, p, r, ex, res = t_new, nu_new, lm_new, q, r_next, ex_new, r_new
+                steps += 1
+            tr.newton_iterations += steps
+            if done:
+                p.u = np.append(theta, nu)
+                p.lam = lm
+                self.remember(p)
+                return p.u, lm
+        return None
+
+    def _matrix(
+        self, p: PointData, ru: FloatArray, rl: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """``(d, C, R, corner)`` of the corrector's bordered matrix, for the numpy solve."""
+        self.factored(p)
+        assert p.d is not None
+        jy = self.lengths * p.c
+        c = np.column_stack([jy, self.lengths * p.s])
+        r = np.vstack([jy, ru[:-1]])
+        corner = np.array([[0.0, 0.0], [ru[-1], rl]])
+        return p.d, c, r, corner
+
+    # --- the tangent ----------------------------------------------------------------------
+    def tangent(self, tr: Tracer, u: FloatArray, lam: float, previous: FloatArray) -> FloatArray:
+        wp = tr.weights * previous
+        p = self.point(u, lam)
+        n = u.size - 1
+        corner = np.array([[0.0, 0.0], [wp[n], wp[n + 1]]])
+        g = np.array([0.0, 1.0])
+        solved = self.bordered(p, wp[:n], corner, None, g, check=True)
+        if solved is None:
+            du, dl = tr.problem.solve(u, lam, wp[:-1], float(wp[-1]), np.zeros(u.size), 1.0)
+            t = np.append(du, dl)
+        else:
+            x, z = solved
+            t = np.concatenate([x, z])
+        t /= np.sqrt(tr.dot(t, t))
+        if tr.dot(t, previous) < 0:
+            t = -t
+        return t
+
+    # --- classification -------------------------------------------------------------------
+    def rows(self, tr: Tracer, p: PointData) -> FloatArray:
+        """The constraint rows of the point's potential (tip held: both; roller: the ``y`` row)."""
+        self.factored(p)
+        assert p.jx is not None and p.jy is not None
+        if tr.loading == "position":
+            return np.vstack([-p.jx, p.jy])
+        return p.jy.reshape(1, -1)
+
+    def classify(self, tr: Tracer, p: PointData, guess: FloatArray | None) -> Stability:
+        """:func:`~stiffchain.mechanics.stability.classify_matrix` with the kernels."""
+        self.factored(p)
+        assert p.d is not None
+        d, e = p.d, self.e
+        m_all = 2 if tr.loading == "position" else 1
+        b = active_rows(self.rows(tr, p), self.longest, m_all)
+        n = d.size
+        near = self.eigenpair_near(p, b, guess) if guess is not None and n > b.shape[0] else None
+        if near is None:
+            return classify_matrix(d, e, b, guess=None)
+        mu, vector = near
+        neutral = NEUTRAL * p.scale
+        margin = VERIFY_RELATIVE * abs(mu) + VERIFY_SCALE * p.scale
+        index = 0 if mu - margin > -neutral else self.reduced_count(p, b, -neutral)
+        return Stability(index, mu, vector, neutral)
+
+    def shifted_solve(self, p: PointData, sigma: float, rhs: FloatArray) -> tuple[FloatArray, int] | None:
+        """``(T - sigma I)^{-1} rhs`` and the negative pivots (the Sturm count below ``sigma``)."""
+        assert p.d is not None
+        n = p.d.size
+        inv, mult = np.empty(n), np.empty(max(n - 1, 0))
+        negative, growth, ok = self.k["ldl_factor"](p.d, self.e, float(sigma), inv, mult)
+        if not ok:
+            return None
+        out = np.ascontiguousarray(rhs, dtype=np.float64).reshape(n, -1).copy()
+        if growth <= GROWTH_LIMIT * p.scale:
+            self.k["ldl_solve"](inv, mult, out)
+            return out, int(negative)
+        from scipy.linalg import lapack
+
+        dl, dd, du, du2, ipiv, info = lapack.dgttrf(self.e, p.d - sigma, self.e)
+        if info != 0:
+            return None
+        sol, _ = lapack.dgttrs(dl, dd, du, du2, ipiv, out)
+        return np.asarray(sol), int(negative)
+
+    def reduced_count(self, p: PointData, b: FloatArray, mu: float) -> int:
+        """:func:`~stiffchain.linalg.bordered.reduced_count` (no corner) with the kernels."""
+        from stiffchain.linalg.bordered import reduced_count
+
+        assert p.d is not None
+        m = b.shape[0]
+        for nudge in (0.0, 1e-13, -1e-13, 1e-11):
+            shifted = mu + nudge * p.scale
+            out = self.shifted_solve(p, shifted, b.T)
+            if out is None:
+                continue
+            y, negative = out
+            s = b @ y
+            s = 0.5 * (s + s.T)
+            if np.all(np.isfinite(s)):
+                return int(negative + int(np.sum(np.linalg.eigvalsh(s) > 0.0)) - m)
+        return reduced_count(p.d, self.e, b, mu)
+
+    def eigenpair_near(
+        self, p: PointData, b: FloatArray, vector: FloatArray
+    ) -> tuple[float, FloatArray] | None:
+        """:func:`~stiffchain.linalg.bordered.reduced_eigenpair_near` with the kernels.
+
+        The same iteration, the same acceptance, with one change that saves a factorisation:
+        each inverse-iteration step is shifted just *below* the Rayleigh quotient
+        (``mu - eps/2``, ``eps`` the margin of the final check) instead of just above it, so
+        the inertia of that factorisation (:meth:`reduced_count` from its pivots and border
+        solves) is the final check itself: no reduced eigenvalue below the shift, and the
+        shift within ``eps`` of the final ``mu``, prove that no eigenvalue lies below
+        ``mu - eps``.  When that does not hold the check is made as before.
+        """
+        assert p.d is not None
+        d, e = p.d, self.e
+        n, m = d.size, b.shape[0]
+        if vector.shape != (n,) or not np.all(np.isfinite(vector)) or n <= 2:
+            return None
+        scale = p.scale
+        gram = b @ b.T
+        bt = np.ascontiguousarray(b.T)
+
+        def project(x: FloatArray) -> FloatArray:
+            return x - bt @ np.linalg.solve(gram, b @ x) if m else x
+
+        def times(x: FloatArray) -> FloatArray:
+            out = np.empty((n, 1))
+            self.k["tri_matvec"](d, e, np.ascontiguousarray(x).reshape(n, 1), out)
+            return out[:, 0]
+
+        def margin(mu: float, rn: float) -> float:
+            return 1e-9 * abs(mu) + 1e-12 * scale + 2.0 * rn
+
+        x = project(vector)
+        norm = float(np.linalg.norm(x))
+        if norm == 0.0:
+            return None
+        x /= norm
+        tx = times(x)
+        mu = float(x @ tx)
+        previous = np.inf
+        below: tuple[float, int | None] | None = None  # (shift, reduced count below it) of the last step
+        for _ in range(10):
+            r = project(tx) - mu * x
+            rn = float(np.linalg.norm(r))
+            if rn <= 1e-13 * scale or (rn > 0.5 * previous and rn <= 1e-10 * scale):
+                break
+            previous = rn
+            sigma = mu - 0.5 * margin(mu, rn)
+            rhs = np.empty((n, 1 + m))
+            rhs[:, 0] = x
+            rhs[:, 1:] = bt
+            out = self.shifted_solve(p, sigma, rhs)
+            if out is None:
+                below = None
+                break
+            sol, negative = out
+            y = sol[:, 0]
+            count: int | None = None
+            if m:
+                schur = b @ sol[:, 1:]
+                sym = 0.5 * (schur + schur.T)
+                if np.all(np.isfinite(sym)):
+                    count = int(negative + int(np.sum(np.linalg.eigvalsh(sym) > 0.0)) - m)
+                try:
+                    y = y - sol[:, 1:] @ np.linalg.solve(schur, b @ y)
+                except np.linalg.LinAlgError:
+                    below = None
+                    break
+            else:
+                count = int(negative)
+            below = (sigma, count)
+            norm = float(np.linalg.norm(y))
+            if not np.isfinite(norm) or norm == 0.0:
+                return None
+            x = project(y / norm)
+            x /= float(np.linalg.norm(x))
+            tx = times(x)
+            mu = float(x @ tx)
+        else:
+            return None
+        rn = float(np.linalg.norm(project(tx) - mu * x))
+        if rn > 1e-10 * scale:
+            return None
+        eps = margin(mu, rn)
+        if below is not None and below[1] == 0 and below[0] >= mu - eps:
+            return mu, x  # nothing below the last shift, which is above mu - eps
+        if self.reduced_count(p, b, mu - eps) != 0:
+            return None
+        return mu, x
+
+    def shape(self, p: PointData) -> str:
+        """:attr:`Equilibrium.shape` of the point from its kernels' sines and cosines."""
+        from stiffchain.model.shapes import shape_label
+
+        self.factored(p)
+        assert p.jx is not None and p.jy is not None
+        xs, ys = np.cumsum(p.jy), np.cumsum(p.jx)
+        chord = np.array([xs[-1], ys[-1]])
+        length = float(np.hypot(*chord))
+        if length < 1e-12:
+            chord, length = np.array([1.0, 0.0]), 1.0
+        normal = np.array([-chord[1], chord[0]]) / length
+        lateral = xs[:-1] * normal[0] + ys[:-1] * normal[1]
+        return shape_label(lateral)
+
+    # --- the loaded stiffness -------------------------------------------------------------
+    def stiffness(self, p: PointData) -> FloatArray | None:
+        """The 2x2 tip stiffness from the point's factor (None: use the numpy path)."""
+        self.factored(p)
+        if p.border is None or p.d is None or p.jx is None or p.jy is None:
+            return None
+        rows = np.vstack([-p.jx, p.jy])
+        corner = np.zeros((2, 2))
+        live = sorted(set(live_rows(rows, self.longest, tip_rows=2)))
+        solved = np.column_stack([-p.border[:, 1], p.border[:, 0]])  # T^{-1} J^T
+        compliance = np.zeros((2, 2))
+        if live:
+            sub = np.ix_(live, live)
+            part = (rows @ solved)[sub]
+            part = 0.5 * (part + part.T)
+            if not np.all(np.isfinite(part)):
+                return None
+            scaled = _scaled_eigenvalues(part, _scales(p.d, self.e, rows[live], corner[sub]))
+            if float(np.max(np.abs(scaled))) * COMPLIANCE_RCOND > 1.0:
+                return None
+            compliance[sub] = part
+        matrix, _ = _tip_matrices(p.d, self.e, rows, corner, self.longest, compliance)
+        if not np.all(np.isfinite(matrix)) and np.any(np.isnan(matrix)):
+            return None
+        return np.asarray(matrix, dtype=np.float64)

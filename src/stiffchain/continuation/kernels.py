@@ -1,0 +1,357 @@
+"""Compiled O(n) kernels of the roller-chain path (numba, optional): fused loops, no numpy temporaries.
+
+A path step of a long chain is a handful of passes over the links (the trigonometry, the
+residual with its tail sums, the Hessian, a tridiagonal factorisation, a few solves);
+done as numpy expressions each pass becomes several temporaries and calls, which cost more
+than the arithmetic.  These loops do each pass once.
+
+* :func:`roller_state` evaluates ``sin``/``cos`` of the link angles, the equilibrium
+  residual of the roller problem, its scaled norm
+  (:meth:`~stiffchain.mechanics.problem.RollerProblem.residual_norm`, the same formula,
+  the same order of the tail sums), the core's reported norm
+  (:meth:`~stiffchain.mechanics.loading.Potential.residual_norm` of a rigid chain under a
+  total tip force) and the tip (compensated sums).
+* :func:`ldl_factor` is the ``L D L^T`` factorisation of a symmetric tridiagonal matrix
+  minus a shift, without pivoting: its pivots give the inertia (Sylvester: the same
+  numbers as a Sturm count) and its element growth says whether a solve with it is
+  backward stable (else the caller uses the pivoted LAPACK path).
+* :func:`ldl_solve` and :func:`tri_matvec` solve with it and multiply by ``T``.
+
+The module imports numba when first used (:func:`load`); without numba (or with
+``STIFFCHAIN_KERNELS=numpy`` in the environment) :func:`load` returns None and the tracer
+keeps its numpy path, which stays the tested reference; ``STIFFCHAIN_KERNELS=numba`` sends
+every chain of two links or more through the compiled path (to run the tests through it).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from types import ModuleType
+from typing import Any
+
+__all__ = ["KERNEL_ENV", "MIN_LINKS", "enabled", "load", "min_links"]
+
+KERNEL_ENV = "STIFFCHAIN_KERNELS"  # "numpy" turns the compiled kernels off
+MIN_LINKS = (
+    10_000  # shorter chains keep the numpy path: importing numba (~0.7 s of CPU) costs more than it saves
+)
+
+# sin and cos by Cody-Waite reduction by pi/2 and the polynomial kernels of fdlibm (FreeBSD's
+# k_sin.c and k_cos.c): within one unit in the last place of libm's, and without branches, so
+# that the loop vectorises (libm's sin and cos cost about five times as much per link)
+_INVPIO2 = 6.36619772367581382433e-01
+_PIO2_1 = 1.57079632673412561417e00  # the first 33 bits of pi/2
+_PIO2_2 = 6.07710050630396597660e-11  # the next 33 bits
+_PIO2_2T = 2.02226624879595063154e-21  # pi/2 - _PIO2_1 - _PIO2_2
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+_ROUND = 6755399441055744.0  # 1.5 * 2^52: x + _ROUND - _ROUND rounds x to an integer
+SINCOS_RANGE = 1e5  # |angle| up to which the reduction is exact; beyond, libm's functions
+
+_compiled: dict[str, Any] = {}
+_tried = False
+
+
+def enabled() -> bool:
+    """True unless the environment asks for the numpy path (``STIFFCHAIN_KERNELS=numpy``)."""
+    return os.environ.get(KERNEL_ENV, "").strip().lower() != "numpy"
+
+
+def min_links() -> int:
+    """The shortest chain that takes the compiled path: :data:`MIN_LINKS`, or 2 with
+    ``STIFFCHAIN_KERNELS=numba`` (every chain: to run a test suite through it)."""
+    return 2 if os.environ.get(KERNEL_ENV, "").strip().lower() == "numba" else MIN_LINKS
+
+
+def load() -> dict[str, Any] | None:
+    """The compiled kernels by name, or None (numba missing or turned off)."""
+    global _tried
+    if not enabled():
+        return None
+    if _compiled:
+        return _compiled
+    if _tried:
+        return None
+    _tried = True
+    try:
+        import numba
+    except ImportError:
+        return None
+    _compiled.update(_build(numba))
+    return _compiled
+
+
+def _build(numba: ModuleType) -> dict[str, Any]:  # pragma: no cover - compiled code
+    njit = numba.njit(cache=True, fastmath=False, nogil=True)
+
+    @njit
+    def sincos(theta, s, c):  # type: ignore[no-untyped-def]
+        """``s = sin(theta)``, ``c = cos(theta)`` (see the constants above); True if every
+        ``|theta| <= SINCOS_RANGE`` (else the caller's libm values are used)."""
+        n = theta.size
+        inside = True
+        for i in range(n):
+            x = theta[i]
+            inside &= abs(x) <= SINCOS_RANGE
+            fn = (x * _INVPIO2 + _ROUND) - _ROUND
+            t = x - fn * _PIO2_1
+            w = fn * _PIO2_2
+            r = t - w
+            w2 = fn * _PIO2_2T - ((t - r) - w)
+            y0 = r - w2
+            y1 = (r - y0) - w2
+            z = y0 * y0
+            ww = z * z
+            rs = _S2 + z * (_S3 + z * _S4) + z * ww * (_S5 + z * _S6)
+            v = z * y0
+            ks = y0 - ((z * (0.5 * y1 - v * rs) - y1) - v * _S1)
+            rc = z * (_C1 + z * (_C2 + z * _C3)) + ww * ww * (_C4 + z * (_C5 + z * _C6))
+            hz = 0.5 * z
+            w3 = 1.0 - hz
+            kc = w3 + (((1.0 - w3) - hz) + (z * rc - y0 * y1))
+            q = int(fn) & 3
+            swap = q & 1
+            a = kc if swap else ks
+            b = ks if swap else kc
+            s[i] = (1.0 - (q & 2)) * a
+            c[i] = (1.0 - ((q + 1) & 2)) * b
+        return inside
+
+    @njit
+    def roller_state(theta, lengths, k, q0, fx, fy, y_line, s, c, r):  # type: ignore[no-untyped-def]
+        """Fill ``s, c`` (sin, cos) and ``r`` (the residual in link angles); return the norms and tip.
+
+        The sines and cosines in one vectorised pass, then one pass from the tip to the base.
+        Returns ``(roller_norm_without_row, y_gap, core_norm_without_row, tip_x, tip_y)``.
+        """
+        n = theta.size
+        force = (fx * fx + fy * fy) ** 0.5
+        prev_tau = 0.0
+        # the roller problem's norm (RollerProblem.residual_norm): tail sums from the tip
+        tail_r = 0.0
+        tail_arm = 0.0
+        tail_springs = 0.0
+        worst = 0.0
+        # the core's norm (Potential.residual_norm, rigid links, tip force F): imbalance = spring
+        # torque minus the tail sum of the load moments, over k + |F| * tail of the arms
+        tail_moment = 0.0
+        worst_core = 0.0
+        # the tip by Neumaier's compensated sums (the control value dx is read from it)
+        tx, cx, ty, cy = 0.0, 0.0, 0.0, 0.0
+        if not sincos(theta, s, c):
+            for i in range(n):
+                s[i] = math.sin(theta[i])
+                c[i] = math.cos(theta[i])
+        for i in range(n - 1, -1, -1):
+            th = theta[i]
+            si = s[i]
+            ci = c[i]
+            li = lengths[i]
+            before = theta[i - 1] if i > 0 else 0.0
+            spring = k[i] * (th - before - q0[i])
+            ri = spring - prev_tau - li * (-si * fx + ci * fy)
+            r[i] = ri
+            prev_tau = spring
+            tail_r += ri
+            tail_arm += li
+            tail_springs += abs(spring)
+            angles = abs(th) + abs(q0[i]) + abs(before)
+            scale = force * tail_arm + k[i] * angles + tail_springs
+            imbalance = abs(tail_r)
+            # the largest ratio imbalance / scale, divided only where it may grow
+            if imbalance > worst * scale or imbalance != imbalance or scale != scale:
+                if scale > 0.0:
+                    ratio = imbalance / scale
+                elif imbalance > 0.0:
+                    ratio = math.inf
+                else:
+                    ratio = 0.0
+                if ratio > worst or ratio != ratio:
+                    worst = ratio
+            tail_moment += li * (ci * fy - si * fx)
+            core_imbalance = abs(spring - tail_moment)
+            stiff = k[i] + force * tail_arm
+            if core_imbalance > worst_core * stiff or core_imbalance != core_imbalance or stiff != stiff:
+                if stiff > 0.0:
+                    core = core_imbalance / stiff
+                elif core_imbalance != 0.0:
+                    core = math.inf
+                else:
+                    core = 0.0
+                if core > worst_core or core != core:
+                    worst_core = core
+            a = li * ci
+            t = tx + a
+            if abs(tx) >= abs(a):
+                cx += (tx - t) + a
+            else:
+                cx += (a - t) + tx
+            tx = t
+            b = li * si
+            t = ty + b
+            if abs(ty) >= abs(b):
+                cy += (ty - t) + b
+            else:
+                cy += (b - t) + ty
+            ty = t
+        tip_y = ty + cy
+        return worst, tip_y - y_line, worst_core, tx + cx, tip_y
+
+    @njit
+    def roller_hessian(s, c, lengths, k, fx, fy, d):  # type: ignore[no-untyped-def]
+        """Fill ``d``, the diagonal of the Lagrangian's Hessian (off-diagonal ``-k[1:]``); return
+        ``max(|d|) + 2 max(|e|)`` and ``max(|d|, |e|)``."""
+        n = s.size
+        big_d = 0.0
+        big_e = 0.0
+        for j in range(n):
+            v = k[j] + lengths[j] * (fx * c[j] + fy * s[j])
+            if j + 1 < n:
+                v += k[j + 1]
+                if abs(k[j + 1]) > big_e:
+                    big_e = abs(k[j + 1])
+            d[j] = v
+            if abs(v) > big_d:
+                big_d = abs(v)
+        return big_d + 2.0 * big_e, max(big_d, big_e)
+
+    @njit
+    def ldl_factor(d, e, shift, inv, mult):  # type: ignore[no-untyped-def]
+        """``T - shift I = L D L^T``: ``inv = 1 / D``, ``mult = e / D[:-1]`` (the unit lower ``L``).
+
+        Returns ``(negative pivots, growth, ok)``: ``growth`` is
+        ``max_i (|D_i| + e_{i-1}^2 / |D_{i-1}|)``, the size of ``|L| |D| |L^T|`` (unscaled);
+        ``ok`` is False at a zero or non-finite pivot.
+        """
+        n = d.size
+        negative = 0
+        growth = 0.0
+        carry = 0.0  # e_{i-1}^2 / D_{i-1}
+        for i in range(n):
+            p = d[i] - shift - carry
+            if p == 0.0 or p != p or abs(p) == math.inf:
+                return negative, math.inf, False
+            if p < 0.0:
+                negative += 1
+            g = abs(p) + abs(carry)
+            if g > growth:
+                growth = g
+            q = 1.0 / p
+            inv[i] = q
+            if i + 1 < n:
+                m = e[i] * q
+                mult[i] = m
+                carry = m * e[i]
+        return negative, growth, True
+
+    @njit
+    def ldl_solve(inv, mult, b):  # type: ignore[no-untyped-def]
+        """Solve ``L D L^T x = b`` in place, ``b`` of shape ``(n, p)`` (C order)."""
+        n, p = b.shape
+        for i in range(1, n):
+            m = mult[i - 1]
+            for j in range(p):
+                b[i, j] -= m * b[i - 1, j]
+        q = inv[n - 1]
+        for j in range(p):
+            b[n - 1, j] *= q
+        for i in range(n - 2, -1, -1):
+            m = mult[i]
+            q = inv[i]
+            for j in range(p):
+                b[i, j] = b[i, j] * q - m * b[i + 1, j]
+
+    @njit
+    def ldl_solve_vector(inv, mult, b):  # type: ignore[no-untyped-def]
+        """Solve ``L D L^T x = b`` in place for ``b`` of shape ``(n,)``."""
+        n = b.size
+        for i in range(1, n):
+            b[i] -= mult[i - 1] * b[i - 1]
+        b[n - 1] *= inv[n - 1]
+        for i in range(n - 2, -1, -1):
+            b[i] = b[i] * inv[i] - mult[i] * b[i + 1]
+
+    @njit
+    def roller_factor(s, c, lengths, k, fx, fy, d, inv, mult, rhs):  # type: ignore[no-untyped-def]
+        """Hessian, its ``L D L^T`` and the solve of ``rhs`` (n, p) in two passes.
+
+        Fills ``d`` (diagonal; off-diagonal ``-k[1:]``), ``inv``, ``mult`` and overwrites
+        ``rhs`` with ``T^{-1} rhs``.  Returns ``(negative pivots, growth, ok, hessian size,
+        scale)``: ``max|d| + 2 max|e|`` and ``max(|d|, |e|)``.
+        """
+        n = s.size
+        p_cols = rhs.shape[1]
+        big_d = 0.0
+        big_e = 0.0
+        negative = 0
+        growth = 0.0
+        carry = 0.0
+        ok = True
+        for i in range(n):
+            v = k[i] + lengths[i] * (fx * c[i] + fy * s[i])
+            if i + 1 < n:
+                v += k[i + 1]
+                if abs(k[i + 1]) > big_e:
+                    big_e = abs(k[i + 1])
+            d[i] = v
+            if abs(v) > big_d:
+                big_d = abs(v)
+            if not ok:
+                continue
+            p = v - carry
+            if p == 0.0 or p != p or abs(p) == math.inf:
+                ok = False
+                continue
+            if p < 0.0:
+                negative += 1
+            g = abs(p) + abs(carry)
+            if g > growth:
+                growth = g
+            q = 1.0 / p
+            inv[i] = q
+            if i > 0:
+                m = mult[i - 1]
+                for j in range(p_cols):
+                    rhs[i, j] -= m * rhs[i - 1, j]
+            if i + 1 < n:
+                m = -k[i + 1] * q
+                mult[i] = m
+                carry = -m * k[i + 1]
+        if ok:
+            for j in range(p_cols):
+                rhs[n - 1, j] *= inv[n - 1]
+            for i in range(n - 2, -1, -1):
+                m = mult[i]
+                q = inv[i]
+                for j in range(p_cols):
+                    rhs[i, j] = rhs[i, j] * q - m * rhs[i + 1, j]
+        else:
+            growth = math.inf
+        return negative, growth, ok, big_d + 2.0 * big_e, max(big_d, big_e)
+
+    @njit
+    def tri_matvec(d, e, x, out):  # type: ignore[no-untyped-def]
+        """``out = T x`` for ``x`` of shape ``(n, p)``."""
+        n, p = x.shape
+        for i in range(n):
+            for j in range(p):
+                v = d[i] * x[i, j]
+                if i > 0:
+                    v += e[i - 1] * x[i - 1, j]
+                if i + 1 < n:
+                    v += e[i] * x[i + 1, j]
+                out[i, j] = v
+
+    return {
+        "roller_state": roller_state,
+        "sincos": sincos,
+        "roller_hessian": roller_hessian,
+        "roller_factor": roller_factor,
+        "ldl_factor": ldl_factor,
+        "ldl_solve": ldl_solve,
+        "ldl_solve_vector": ldl_solve_vector,
+        "tri_matvec": tri_matvec,
+    }
