@@ -12,7 +12,7 @@ from stiffchain.errors import InputError
 from stiffchain.output import check_target, csv_text, json_text
 from stiffchain.studies.sweep import load_sweep, sweep
 
-from .montecarlo import _executor, _pyarrow, _write_columns
+from .montecarlo import executor_from_args, require_pyarrow, write_columns
 
 __all__ = ["register", "run"]
 
@@ -59,15 +59,15 @@ def _run(args: argparse.Namespace) -> int:
         if out.suffix.lower() not in (".csv", ".parquet"):
             raise InputError("--out", args.out, "must end in .csv or .parquet")
         if out.suffix.lower() == ".parquet":
-            _pyarrow()
+            require_pyarrow()
     if args.workers is not None and args.workers < 1:
         raise InputError("--workers", args.workers, "must be a whole number >= 1")
-    with _executor(args) as executor:
+    with executor_from_args(args) as executor:
         table = sweep(spec.base, spec.grid, spec.quantities, executor=executor, progress=not args.quiet)
     rows = table.rows()
     if out is not None:
         columns: dict[str, Any] = {key: _column([row[key] for row in rows]) for key in rows[0]}
-        _write_columns(out, columns)
+        write_columns(out, columns)
     if args.json:
         print(json_text({"sweep": spec.name, "source": spec.source, **table.to_dict()}))
     elif out is None:
