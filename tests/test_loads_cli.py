@@ -453,12 +453,13 @@ def test_plot_draws_compliance_ellipses_along_a_load_path(
 
 
 def test_the_readmes_load_commands_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """The commands of the README's "Loads, tip conditions and loaded stiffness" section exit 0."""
+    """The commands of the docs' page "Loads, tip conditions and loaded stiffness" exit 0."""
     import re
     import shlex
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    section = text[text.index("## Loads, tip conditions") : text.index("## All equilibria")]
+    section = (Path(__file__).resolve().parents[1] / "docs" / "guide" / "loads.md").read_text(
+        encoding="utf-8"
+    )
     block = re.search(r"```sh\n(.*?)```", section, re.S)
     assert block is not None
     commands = [line for line in block.group(1).replace("\\\n", " ").splitlines() if line.strip()]

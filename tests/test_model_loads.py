@@ -188,7 +188,7 @@ def test_random_load_tables_never_crash_the_loader(tmp_path: Path) -> None:
 
 
 def test_the_readmes_model_file_examples_parse() -> None:
-    """The README's TOML blocks under "Model files" are valid model files (the [tip] one with a chain)."""
+    """The TOML blocks of the docs' "Model files" page are valid model files (the [tip] one with a chain)."""
     import re
     import sys
 
@@ -197,8 +197,9 @@ def test_the_readmes_model_file_examples_parse() -> None:
     else:  # pragma: no cover
         import tomli as tomllib
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    section = text[text.index("## Model files") :]
+    section = (Path(__file__).resolve().parents[1] / "docs" / "guide" / "model-files.md").read_text(
+        encoding="utf-8"
+    )
     blocks = re.findall(r"```toml\n(.*?)```", section, re.S)[:2]
     assert len(blocks) == 2
     loaded = chain_from_mapping(tomllib.loads(blocks[0]))

@@ -238,8 +238,10 @@ def test_cli_refused_rows_exit_1_and_bad_input_exit_2(
 
 
 def test_readme_section_examples_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    section = readme.split("## Design, parameter sweeps and global sensitivity", 1)[1].split("\n## ", 1)[0]
+    # the docs' page "Design, parameter sweeps and global sensitivity" (docs/guide/design.md)
+    section = (Path(__file__).resolve().parents[1] / "docs" / "guide" / "design.md").read_text(
+        encoding="utf-8"
+    )
     toml_block = section.split("```toml\n", 1)[1].split("```", 1)[0]
     path = write(tmp_path, toml_block, "my-sweep.toml")
     code, out, err = run(capsys, "sweep", str(path), "--quiet")
