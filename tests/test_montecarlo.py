@@ -105,8 +105,13 @@ def test_small_tolerances_agree_with_first_order_and_large_ones_are_told_apart()
     assert uniform.samples.min() >= band.worst_low * (1 - 1e-3)
     assert uniform.samples.max() <= band.worst_high * (1 + 1e-3)
     assert uniform.std == pytest.approx(uniform.first_order_std, rel=0.03)
+    assert "0.001 quantile first order" in small.first_order_note
     large = monte_carlo(ONE_LINK, length_tolerance=0.19, samples=50_000, rng=5)
     assert "does not agree" in large.first_order_note
+    # P = 1.5 / (1 + s e): the low tail is far above the first-order (normal) one
+    exact = 1.5 / (1 + 0.19 * scipy.stats.norm.ppf(0.999))
+    assert large.quantiles[0.001].value == pytest.approx(exact, rel=0.02)
+    assert exact > 1.5 * (1 + 0.19 * scipy.stats.norm.ppf(0.001)) * 1.3
 
 
 def test_results_do_not_depend_on_chunking_or_executor_and_take_a_generator() -> None:

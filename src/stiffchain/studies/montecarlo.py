@@ -497,7 +497,7 @@ def monte_carlo(
         band, band_std = _first_order(chain, sampler)
     result = _statistics(values, nominal, load_value, reliability_value)
     if band is not None:
-        note = _compare(band, band_std, result["mean"], result["std"], sampler)
+        note = _compare(band, band_std, result, sampler)
     unresolved = int(np.count_nonzero(~np.isfinite(values)))
     status, message = Status.SUCCESS, "every sample resolved"
     problems = []
@@ -643,10 +643,11 @@ def _first_order(chain: Chain, sampler: _Sampler) -> tuple[ToleranceBand, float]
     return band, math.sqrt(variance)
 
 
-def _compare(band: ToleranceBand, band_std: float, mean: float, std: float, sampler: _Sampler) -> str:
-    """Say whether the first-order band describes the samples."""
+def _compare(band: ToleranceBand, band_std: float, stats: dict[str, Any], sampler: _Sampler) -> str:
+    """Say whether the first-order band describes the samples (std, mean and, for normal, the tail)."""
     if not band_std > 0:
         return "no tolerance on lengths or stiffnesses: the first-order band is the nominal value"
+    mean, std = stats["mean"], stats["std"]
     ratio = std / band_std - 1.0
     shift = (mean - band.nominal) / band_std
     agree = abs(ratio) <= AGREEMENT and abs(shift) <= AGREEMENT * 2
@@ -654,6 +655,15 @@ def _compare(band: ToleranceBand, band_std: float, mean: float, std: float, samp
         f"first-order std {band_std:.6g} vs Monte Carlo {std:.6g} ({100 * ratio:+.1f} %); mean shifted "
         f"{shift:+.3f} first-order std from the nominal (a second-order effect)"
     )
+    if sampler.distribution == "normal":
+        # the first-order force is normal: its 0.1 % quantile against the sample's (the tail a
+        # safety factor is read from, where curvature shows first)
+        p = QUANTILES[0]
+        linear = band.nominal + band_std * math.sqrt(2.0) * float(scipy.special.erfinv(2 * p - 1))
+        sampled = stats["quantiles"][p].value
+        tail = linear / sampled - 1.0
+        agree &= abs(tail) <= AGREEMENT
+        text += f"; {p:g} quantile first order {linear:.6g} vs {sampled:.6g} ({100 * tail:+.1f} %)"
     if agree:
         return text + f"; agrees within {100 * AGREEMENT:g} % (small tolerances, linear response)"
     why = (
