@@ -112,6 +112,7 @@ def test_slider_moves_the_chain(browser: Any, tmp_path: Path) -> None:
 
     tip0 = joint_positions(chain.link_lengths, chain.initial_angles)[-1]
     before = _trace(browser, "chain")
+    map_before = _trace(browser, "critical points")
     assert_allclose(before["x"][-1], tip0[0], rtol=1e-12)  # slider at dx = 0: the unloaded chain
 
     rail = browser.find_element(By.CSS_SELECTOR, f"#{DIV_ID} .slider-rail-rect")
@@ -131,6 +132,12 @@ def test_slider_moves_the_chain(browser: Any, tmp_path: Path) -> None:
     marker = _trace(browser, "marker on curve")
     point = solve_equilibrium(chain, tip=tip0 - [dx, 0.0])
     assert_allclose([marker["x"][0], marker["y"][0]], [dx, -point.fx], rtol=1e-8)
+    # the energy map moved to the last slot: its critical points are those of the map at that shortening
+    last = data.maps[data.frames[-1].map_slot or 0]
+    assert last.dx == pytest.approx(dx) and data.frames[0].map_slot != data.frames[-1].map_slot
+    shown = _trace(browser, "critical points")
+    assert_allclose(shown["x"], [c.coordinates[0] for c in last.critical_points])
+    assert shown != map_before
     assert _errors(browser) == []
     SCREENSHOT.parent.mkdir(exist_ok=True)
     assert browser.save_screenshot(os.fspath(SCREENSHOT))
