@@ -92,24 +92,36 @@ def whole_process(samples: int) -> None:
     print(f"  stiffchain montecarlo paper-four-link --samples {samples}: {wall:.2f} s wall, {cpu:.2f} s CPU")
 
 
+def _cpu_seconds() -> float:
+    """User + system CPU time of the calling process (run on each worker by ``client.run``)."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
 def cluster(samples: int) -> None:
     chain = load_model("paper-four-link").chain
     study = {"stiffness_tolerance": 0.05, "length_tolerance": 0.02, "samples": samples, "rng": 1}
-    wall = time.perf_counter()
+    wall, cpu = time.perf_counter(), time.process_time()
     serial = monte_carlo(chain, **study)  # type: ignore[arg-type]
-    print(f"  serial, this process:    {time.perf_counter() - wall:6.2f} s")
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    print(f"  serial, this process:    {wall:6.2f} s  (CPU {cpu:.2f} s)")
     times = {}
     for workers in (1, 2):
         with dask_executor(workers=workers) as client:
             client.wait_for_workers(workers)
             # warm up: every worker imports stiffchain before the clock runs
             monte_carlo(chain, executor=client, **{**study, "samples": 4 * 131_072})  # type: ignore[arg-type]
+            before = sum(client.run(_cpu_seconds).values())
             wall = time.perf_counter()
             result = monte_carlo(chain, executor=client, **study)  # type: ignore[arg-type]
             times[workers] = time.perf_counter() - wall
+            worker_cpu = sum(client.run(_cpu_seconds).values()) - before
         same = np.array_equal(result.samples, serial.samples)
         name = "processes" if workers > 1 else "process  "
-        print(f"  {workers} Dask worker {name}: {times[workers]:6.2f} s  (samples equal serial: {same})")
+        print(
+            f"  {workers} Dask worker {name}: {times[workers]:6.2f} s  (CPU in the workers {worker_cpu:.2f} s; "
+            f"samples equal serial: {same})"
+        )
     print(f"  speed-up 2 workers / 1 worker: {times[1] / times[2]:.2f}x (target 1.6x)")
 
 
