@@ -119,7 +119,7 @@ def cluster(samples: int) -> None:
         same = np.array_equal(result.samples, serial.samples)
         name = "processes" if workers > 1 else "process  "
         print(
-            f"  {workers} Dask worker {name}: {times[workers]:6.2f} s  (CPU in the workers {worker_cpu:.2f} s; "
+            f"  {workers} Dask worker {name}: {times[workers]:6.2f} s  (worker CPU {worker_cpu:.2f} s; "
             f"samples equal serial: {same})"
         )
     print(f"  speed-up 2 workers / 1 worker: {times[1] / times[2]:.2f}x (target 1.6x)")
