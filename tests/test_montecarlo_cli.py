@@ -150,3 +150,15 @@ def test_workers_start_a_local_cluster_with_the_serial_answer(capsys: pytest.Cap
     assert code == 0
     parallel = json.loads(out)
     assert parallel["quantiles"] == serial["quantiles"] and parallel["mean"] == serial["mean"]
+
+
+def test_chain_by_flags_with_initial_angles_and_a_free_tip_without_bands(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    chain = ["--links", "3", "--stiffness", "1", "--samples", "30", "--seed", "1"]
+    code, out, _ = run(
+        capsys, "montecarlo", *chain, "--initial-angles", "0.05", "--shortenings", "0.1", "--json"
+    )
+    assert code == 0 and json.loads(out)["samples"] == 30
+    code, _, err = run(capsys, "montecarlo", *chain, "--tip", "free", "--shortenings", "0.1")
+    assert code == 2 and err.startswith("stiffchain montecarlo: error: --tip='free'") and err.count("\n") == 1

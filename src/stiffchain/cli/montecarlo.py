@@ -33,6 +33,7 @@ FLAGS = {
     "workers": "--workers",
     "scheduler": "--scheduler",
     "shortenings": "--shortenings",
+    "tip": "--tip",
 }
 
 
@@ -48,7 +49,7 @@ def register(sub: Any) -> None:
         "it.  With --shortenings (a bent chain, or --angle-tolerance): quantile bands of the axial "
         "force at those shortenings instead.  Results depend on --seed only, not on --workers.",
     )
-    add_chain_options(parser)
+    add_chain_options(parser, initial_angles=True)
     parser.add_argument(
         "--stiffness-tolerance",
         type=float,

@@ -475,7 +475,7 @@ def monte_carlo(
             )
         if chain.tip not in ("roller", "free") or not chain.axially_rigid:
             raise InputError(
-                "chain", chain.tip, "the batched critical force serves rigid roller or free chains"
+                "tip", chain.tip, "the batched critical force serves rigid roller or free chains"
             )
     load_value = _positive_or_none("load", load)
     reliability_value = _reliability(reliability)
@@ -833,8 +833,10 @@ def curve_bands(
     """
     from stiffchain.continuation import curve
 
-    if not isinstance(chain, Chain) or chain.tip != "roller" or not chain.axially_rigid:
-        raise InputError("chain", chain, "curve bands serve a rigid chain with its tip on a roller")
+    if not isinstance(chain, Chain):
+        raise InputError("chain", chain, "must be a stiffchain.Chain")
+    if chain.tip != "roller" or not chain.axially_rigid:
+        raise InputError("tip", chain.tip, "curve bands serve a rigid chain with its tip on a roller")
     dx = np.asarray(shortenings, dtype=float).ravel()
     if dx.size == 0 or not np.isfinite(dx).all():
         raise InputError("shortenings", shortenings, "must be a non-empty list of finite shortenings")
