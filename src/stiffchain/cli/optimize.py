@@ -47,9 +47,8 @@ def register(sub: Any) -> None:
     parser.add_argument(
         "--budget-exponent",
         type=float,
-        required=True,
         metavar="P",
-        help="exponent of the budget sum c k^P (1: total stiffness, 0.5: similar cross-sections)",
+        help="exponent of the budget sum c k^P (1: total stiffness, 0.5: similar cross-sections); required",
     )
     parser.add_argument("--budget", type=float, metavar="B", help="the budget (default: the chain's own)")
     parser.add_argument(
@@ -87,6 +86,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    if args.budget_exponent is None:  # checked here, not by argparse, so that flags parse on their own
+        raise InputError(
+            "--budget-exponent", None, "is required: 1 (total stiffness) or 0.5 (similar sections)"
+        )
     name, chain = chain_from_args(args)
     if not chain.is_straight:
         raise InputError("model", name, "the chain is bent: the design is for a straight chain's buckling")
