@@ -53,6 +53,23 @@ def test_one_link_normal_stiffness_quantiles_failure_and_allowable_load_are_exac
     assert result.safety_factor == pytest.approx(1.5 / allowable, rel=3e-3)
 
 
+def test_an_uncertain_working_load_meets_each_sample() -> None:
+    # k (1 + s_k e1) < F (1 + s_F e2) with independent normals: Phi((F - k) / sqrt(k^2 s_k^2 + F^2 s_F^2))
+    s_k, s_f, load = 0.05, 0.08, 1.3
+    result = monte_carlo(
+        ONE_LINK, stiffness_tolerance=s_k, samples=200_000, rng=21, load=load, load_tolerance=s_f
+    )
+    exact = scipy.stats.norm.cdf((load - 1.5) / math.hypot(1.5 * s_k, load * s_f))  # 0.061
+    assert result.failure_probability is not None and result.failure_error is not None
+    assert abs(result.failure_probability - exact) <= 4 * result.failure_error
+    fixed = monte_carlo(ONE_LINK, stiffness_tolerance=s_k, samples=200_000, rng=21, load=load)
+    assert np.array_equal(fixed.samples, result.samples)  # the loads are drawn after the chains
+    assert fixed.failure_probability is not None and fixed.failure_probability < 0.5 * exact
+    assert result.to_dict()["load_tolerance"] == s_f
+    with pytest.raises(InputError, match="working load"):
+        monte_carlo(ONE_LINK, stiffness_tolerance=s_k, samples=10, load_tolerance=0.1)
+
+
 def test_one_link_uniform_length_tolerance_mean_is_the_exact_integral() -> None:
     # P = 1.5 / (1 + t u), u uniform on [-1, 1]: E = 1.5 atanh(t) / t, quantiles 1.5 / (1 + t (1 - 2p))
     t = 0.1

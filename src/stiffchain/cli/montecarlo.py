@@ -29,6 +29,7 @@ FLAGS = {
     "samples": "--samples",
     "rng": "--seed",
     "load": "--load",
+    "load_tolerance": "--load-tolerance",
     "reliability": "--reliability",
     "workers": "--workers",
     "scheduler": "--scheduler",
@@ -76,6 +77,13 @@ def register(sub: Any) -> None:
     parser.add_argument("--samples", type=int, default=10_000, metavar="N", help="number of samples")
     parser.add_argument("--seed", type=int, default=None, metavar="S", help="random seed (default: fresh)")
     parser.add_argument("--load", type=float, metavar="F", help="working load: report P(critical force < F)")
+    parser.add_argument(
+        "--load-tolerance",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="relative tolerance of the working load (each sample meets its own load)",
+    )
     parser.add_argument(
         "--reliability",
         type=float,
@@ -194,6 +202,7 @@ def _run(args: argparse.Namespace) -> int:
         result = monte_carlo(
             chain,
             load=args.load,
+            load_tolerance=args.load_tolerance,
             reliability=args.reliability,
             executor=executor,
             progress=not args.quiet,

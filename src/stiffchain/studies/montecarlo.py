@@ -26,6 +26,7 @@ samples, and every statistic, are the same for any ``chunk`` and any number of w
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -105,9 +106,9 @@ class MonteCarloResult(Outcome):
         Sample mean, standard deviation (``ddof=1``) and the standard error of the mean.
     quantiles : dict
         :data:`QUANTILES` -> :class:`Quantile`.
-    load, failure_probability, failure_error, failure_interval
-        With a working ``load``: ``P(quantity < load)``, its standard error
-        ``sqrt(p (1 - p) / N)`` and the Clopper-Pearson interval (exact binomial).
+    load, load_tolerance, failure_probability, failure_error, failure_interval
+        With a working ``load`` (relative tolerance ``load_tolerance``): ``P(quantity < load)``,
+        its standard error ``sqrt(p (1 - p) / N)`` and the Clopper-Pearson interval (exact binomial).
     reliability, allowable_load, allowable_interval, safety_factor
         With a target ``reliability`` ``R``: the load exceeded by a fraction ``R`` of the samples
         (the ``1 - R`` quantile), its confidence interval and ``nominal / allowable_load``.
@@ -132,6 +133,7 @@ class MonteCarloResult(Outcome):
     mean_error: float
     quantiles: dict[float, Quantile]
     load: float | None
+    load_tolerance: float
     failure_probability: float | None
     failure_error: float | None
     failure_interval: tuple[float, float] | None
@@ -167,6 +169,7 @@ class MonteCarloResult(Outcome):
         }
         if self.load is not None:
             out["load"] = self.load
+            out["load_tolerance"] = self.load_tolerance
             out["failure_probability"] = self.failure_probability
             out["failure_error"] = self.failure_error
             out["failure_interval"] = list(self.failure_interval) if self.failure_interval else None
@@ -209,9 +212,15 @@ class _Sampler:
     correlation: tuple[float, float, float]
     entropy: int | Sequence[int]
     samples: int
+    load_tolerance: float = 0.0
 
     def block(self, index: int) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Lengths, stiffnesses and initial angles ``(rows, n)`` of stream block ``index``."""
+        lengths, stiffness, angles, _ = self.block_with_loads(index)
+        return lengths, stiffness, angles
+
+    def block_with_loads(self, index: int) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """:meth:`block` and the factors ``(rows,)`` on the working load (drawn after the chains)."""
         start = index * STREAM_BLOCK
         rows = min(STREAM_BLOCK, self.samples - start)
         generator = np.random.default_rng(np.random.SeedSequence(self.entropy, spawn_key=(index,)))
@@ -222,7 +231,8 @@ class _Sampler:
         stiffness = self.joint_stiffness * (1.0 + s_k * e_k)
         lengths = self.link_lengths * (1.0 + s_l * e_l)
         angles = self.initial_angles + s_a * e_a
-        return lengths, stiffness, angles
+        loads = 1.0 + self.load_tolerance * self._scores(generator, rows, 1, 0.0)[:, 0]
+        return lengths, stiffness, angles, loads
 
     def _scores(self, generator: np.random.Generator, rows: int, n: int, rho: float) -> FloatArray:
         z = generator.standard_normal((rows, n + 1))
@@ -364,10 +374,11 @@ class _Evaluate:
     tip: Literal["roller", "free"]
     quantity: str | Quantity
 
-    def __call__(self, blocks: slice) -> tuple[FloatArray, NDArray[np.int8]]:
-        values, statuses = [], []
+    def __call__(self, blocks: slice) -> tuple[FloatArray, NDArray[np.int8], FloatArray]:
+        values, statuses, loads = [], [], []
         for index in range(blocks.start, blocks.stop):
-            lengths, stiffness, angles = self.sampler.block(index)
+            lengths, stiffness, angles, load_factors = self.sampler.block_with_loads(index)
+            loads.append(load_factors)
             if self.quantity == "critical_force":
                 result = batch_buckling(lengths, stiffness, tip=self.tip)
                 values.append(result.forces[:, 0])
@@ -387,7 +398,7 @@ class _Evaluate:
                 status[row] = 0 if math.isfinite(value) else Status.UNCERTAIN
             values.append(out)
             statuses.append(status)
-        return np.concatenate(values), np.concatenate(statuses)
+        return np.concatenate(values), np.concatenate(statuses), np.concatenate(loads)
 
 
 def _chunks(samples: int, chunk: int | None) -> list[slice]:
@@ -410,6 +421,7 @@ def monte_carlo(
     rng: int | np.random.Generator | None = None,
     quantity: Literal["critical_force"] | Quantity = "critical_force",
     load: float | None = None,
+    load_tolerance: float = 0.0,
     reliability: float | None = None,
     executor: Executor | None = None,
     chunk: int | None = None,
@@ -437,8 +449,10 @@ def monte_carlo(
         function ``Chain -> float`` evaluated sample by sample (``nan`` or a raised
         ``ValueError``/``ArithmeticError`` marks a sample unresolved); with an executor it must be
         picklable.
-    load
-        A working load: report ``P(quantity < load)``.
+    load, load_tolerance
+        A working load: report ``P(quantity < load)``; with a relative ``load_tolerance`` (same
+        distribution, independent of the chain) each sample meets its own load
+        ``load (1 + load_tolerance e)``.
     reliability
         A target reliability in (0, 1): report the allowable load and the safety factor.
     executor, chunk, progress
@@ -478,6 +492,10 @@ def monte_carlo(
                 "tip", chain.tip, "the batched critical force serves rigid roller or free chains"
             )
     load_value = _positive_or_none("load", load)
+    load_spread = _check_tolerance("load_tolerance", load_tolerance, distribution, True)
+    if load_spread and load_value is None:
+        raise InputError("load_tolerance", load_tolerance, "needs a working load (load=)")
+    sampler = dataclasses.replace(sampler, load_tolerance=load_spread)
     reliability_value = _reliability(reliability)
     nominal = (
         float(buckling(chain, modes=1).critical_force)
@@ -492,10 +510,12 @@ def monte_carlo(
     values = np.concatenate([p[0] for p in parts])
     row_status = np.concatenate([p[1] for p in parts])
     values = np.where(row_status == 0, values, np.nan)
+    working = None if load_value is None else load_value * np.concatenate([p[2] for p in parts])
     band, band_std, note = None, math.nan, "no first-order band for this quantity"
     if quantity == "critical_force":
         band, band_std = _first_order(chain, sampler)
-    result = _statistics(values, nominal, load_value, reliability_value)
+    result = _statistics(values, nominal, load_value, reliability_value, working)
+    result["load_tolerance"] = load_spread
     if band is not None:
         note = _compare(band, band_std, result, sampler)
     unresolved = int(np.count_nonzero(~np.isfinite(values)))
@@ -568,9 +588,14 @@ def _order_interval(sorted_values: FloatArray, probability: float) -> tuple[floa
 
 
 def _statistics(
-    values: FloatArray, nominal: float, load: float | None, reliability: float | None
+    values: FloatArray,
+    nominal: float,
+    load: float | None,
+    reliability: float | None,
+    working: FloatArray | None = None,
 ) -> dict[str, Any]:
-    finite = np.sort(values[np.isfinite(values)])
+    resolved = np.isfinite(values)
+    finite = np.sort(values[resolved])
     n = finite.size
     if n < 2:
         raise InputError("samples", values.size, "fewer than two samples were resolved: no statistics")
@@ -595,7 +620,11 @@ def _statistics(
         "safety_factor": None,
     }
     if load is not None:
-        failures = int(np.searchsorted(finite, load, side="left"))  # count of values < load
+        # count of values below the working load (each sample's own, with a load tolerance)
+        if working is None:
+            failures = int(np.searchsorted(finite, load, side="left"))
+        else:
+            failures = int(np.count_nonzero(values[resolved] < working[resolved]))
         p_fail = failures / n
         alpha = 1.0 - CONFIDENCE
         lower = (
