@@ -593,7 +593,7 @@ def _add_map(go: Any, data: ExplorerData, add: Any, first: ExplorerFrame, length
                 mode="lines",
                 name="slider's dx",
                 showlegend=False,
-                line={"color": "white", "width": 2},
+                line={"color": "black", "width": 2, "dash": "dash"},
             ),
             "map line",
         )
