@@ -35,55 +35,61 @@ earlier releases (``stiffchain.io``, ``stiffchain.equilibria``, ...) still impor
 
 from __future__ import annotations
 
+import importlib
 import sys
+from typing import TYPE_CHECKING
 
 from stiffchain import legacy
-from stiffchain.continuation import buckled_branches, curve, trace_path
-from stiffchain.continuation.loaded import LoadPathOptions, load_path, loaded_equilibrium
-from stiffchain.continuation.solve import solve_equilibrium
-from stiffchain.critical.loads import LoadFactorResult, critical_load_factor
-from stiffchain.critical.modes import BucklingMode, BucklingResult, buckling, critical_force
-from stiffchain.critical.sensitivity import (
-    ModeSensitivity,
-    ToleranceBand,
-    force_sensitivities,
-    tolerance_band,
-)
-from stiffchain.errors import ConvergenceError, InputError, ModelFileError, StiffchainError
-from stiffchain.mechanics.loading import LoadCase
-from stiffchain.mechanics.stiffness import cartesian_stiffness
-from stiffchain.model.chain import Chain
-from stiffchain.model.files import ModelFile, bundled_models, load_model
-from stiffchain.results import (
-    Branch,
-    CartesianStiffness,
-    Equilibrium,
-    Event,
-    LoadedState,
-    LoadEvent,
-    LoadPath,
-    Outcome,
-    Status,
-)
-from stiffchain.search import (
-    EquilibriumSet,
-    Hysteresis,
-    all_equilibria,
-    followed_path,
-    global_path,
-    hysteresis,
-)
-from stiffchain.search.energy_map import CriticalPoint, EnergyMap, energy_map, relaxed_slice
-from stiffchain.solve import PATH_METHODS, solve_path
 
 __version__ = "0.1.0"
+
+#: public name -> the module that defines it; imported on first use (module ``__getattr__``), so
+#: that ``import stiffchain`` and a command that needs a few of them load only those modules
+_LAZY: dict[str, str] = {
+    "PATH_METHODS": "stiffchain.solve",
+    "Branch": "stiffchain.results",
+    "BucklingMode": "stiffchain.critical.modes",
+    "BucklingResult": "stiffchain.critical.modes",
+    "Chain": "stiffchain.model.chain",
+    "ConvergenceError": "stiffchain.errors",
+    "CriticalPoint": "stiffchain.search.energy_map",
+    "EnergyMap": "stiffchain.search.energy_map",
+    "Equilibrium": "stiffchain.results",
+    "EquilibriumSet": "stiffchain.search",
+    "Event": "stiffchain.results",
+    "Hysteresis": "stiffchain.search",
+    "InputError": "stiffchain.errors",
+    "ModeSensitivity": "stiffchain.critical.sensitivity",
+    "ModelFile": "stiffchain.model.files",
+    "ModelFileError": "stiffchain.errors",
+    "Outcome": "stiffchain.results",
+    "Status": "stiffchain.results",
+    "StiffchainError": "stiffchain.errors",
+    "ToleranceBand": "stiffchain.critical.sensitivity",
+    "all_equilibria": "stiffchain.search",
+    "buckled_branches": "stiffchain.continuation",
+    "buckling": "stiffchain.critical.modes",
+    "bundled_models": "stiffchain.model.files",
+    "critical_force": "stiffchain.critical.modes",
+    "curve": "stiffchain.continuation",
+    "energy_map": "stiffchain.search.energy_map",
+    "followed_path": "stiffchain.search",
+    "force_sensitivities": "stiffchain.critical.sensitivity",
+    "global_path": "stiffchain.search",
+    "hysteresis": "stiffchain.search",
+    "load_model": "stiffchain.model.files",
+    "relaxed_slice": "stiffchain.search.energy_map",
+    "solve_equilibrium": "stiffchain.continuation.solve",
+    "solve_path": "stiffchain.solve",
+    "tolerance_band": "stiffchain.critical.sensitivity",
+    "trace_path": "stiffchain.continuation",
+}
 
 __all__ = [
     "PATH_METHODS",
     "Branch",
     "BucklingMode",
     "BucklingResult",
-    "CartesianStiffness",
     "Chain",
     "ConvergenceError",
     "CriticalPoint",
@@ -93,12 +99,6 @@ __all__ = [
     "Event",
     "Hysteresis",
     "InputError",
-    "LoadCase",
-    "LoadEvent",
-    "LoadFactorResult",
-    "LoadPath",
-    "LoadPathOptions",
-    "LoadedState",
     "ModeSensitivity",
     "ModelFile",
     "ModelFileError",
@@ -111,9 +111,7 @@ __all__ = [
     "buckled_branches",
     "buckling",
     "bundled_models",
-    "cartesian_stiffness",
     "critical_force",
-    "critical_load_factor",
     "curve",
     "energy_map",
     "followed_path",
@@ -121,8 +119,6 @@ __all__ = [
     "global_path",
     "hysteresis",
     "load_model",
-    "load_path",
-    "loaded_equilibrium",
     "relaxed_slice",
     "solve_equilibrium",
     "solve_path",
@@ -130,4 +126,59 @@ __all__ = [
     "trace_path",
 ]
 
+if TYPE_CHECKING:  # the names as type checkers and editors see them
+    from stiffchain.continuation import buckled_branches, curve, trace_path
+    from stiffchain.continuation.solve import solve_equilibrium
+    from stiffchain.critical.modes import BucklingMode, BucklingResult, buckling, critical_force
+    from stiffchain.critical.sensitivity import (
+        ModeSensitivity,
+        ToleranceBand,
+        force_sensitivities,
+        tolerance_band,
+    )
+    from stiffchain.errors import ConvergenceError, InputError, ModelFileError, StiffchainError
+    from stiffchain.model.chain import Chain
+    from stiffchain.model.files import ModelFile, bundled_models, load_model
+    from stiffchain.results import Branch, Equilibrium, Event, Outcome, Status
+    from stiffchain.search import (
+        EquilibriumSet,
+        Hysteresis,
+        all_equilibria,
+        followed_path,
+        global_path,
+        hysteresis,
+    )
+    from stiffchain.search.energy_map import CriticalPoint, EnergyMap, energy_map, relaxed_slice
+    from stiffchain.solve import PATH_METHODS, solve_path
+
+
+def __getattr__(name: str) -> object:
+    """Import the module of a public name on first use and keep the name (PEP 562)."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """Every public name, imported or not yet, with the module's own."""
+    return sorted({*globals(), *_LAZY})
+
+
+class _LazyPackage(legacy.Package):
+    """:class:`stiffchain.legacy.Package` that also keeps a public name not yet imported.
+
+    Importing the old module ``stiffchain.buckling`` (or ``energy_map``) sets an alias on the
+    package; the function of that name must still win, imported or not.
+    """
+
+    def __setattr__(self, name: str, value: object) -> None:
+        if isinstance(value, legacy.AliasModule) and name in _LAZY and name not in self.__dict__:
+            __getattr__(name)  # the function arrives first, and the alias is then refused
+        super().__setattr__(name, value)
+
+
 legacy.install(sys.modules[__name__])
+sys.modules[__name__].__class__ = _LazyPackage

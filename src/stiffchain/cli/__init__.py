@@ -53,8 +53,13 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {_printable(message)}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The full parser, with every subcommand registered."""
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser with every subcommand registered, or only ``command`` when it names one.
+
+    A command line names its subcommand first, so :func:`main` registers that one alone and
+    a run imports only the modules its command uses (``stiffchain critical`` never loads the
+    path tracer, the plots or the paper's report).
+    """
     from stiffchain import __version__
 
     parser = OneLineParser(
@@ -64,9 +69,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"stiffchain {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
-    for name in SUBCOMMANDS:
+    for name in (command,) if command in SUBCOMMANDS else SUBCOMMANDS:
         importlib.import_module(f"{__name__}.{name}").register(sub)
     return parser
+
+
+def _command_named(argv: Sequence[str]) -> str | None:
+    """The subcommand a command line names: its first word that is not an option."""
+    for word in argv:
+        if not word.startswith("-"):
+            return word if word in SUBCOMMANDS else None
+        if word == "--":
+            return None
+    return None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -74,7 +89,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     With no command it prints the usage and the command list and returns 0.
     """
-    parser = build_parser()
+    parser = build_parser(_command_named(sys.argv[1:] if argv is None else argv))
     try:
         args = parser.parse_args(argv)
     except SystemExit as stop:  # --help, --version and usage errors

@@ -39,12 +39,10 @@ from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import brentq
-from scipy.sparse.linalg import ArpackNoConvergence
 
 from stiffchain.errors import InputError
 from stiffchain.linalg.flexibility import suffix_sums
-from stiffchain.linalg.lanczos import inner, largest_eigenpairs
+from stiffchain.linalg.lanczos import inner, largest_eigenpairs, no_convergence_error
 from stiffchain.model.chain import Chain
 from stiffchain.results import Outcome, Status
 
@@ -467,7 +465,7 @@ def _largest(op: _Flexibility, modes: int) -> _Eigen:
     else:
         try:
             found = largest_eigenpairs(op.matvec, dim, modes, max_basis=_basis_limit(dim, modes))
-        except ArpackNoConvergence:  # links in tension far beyond the compressed ones: say so
+        except no_convergence_error():  # links in tension far beyond the compressed ones: say so
             nan = np.full(modes, np.nan)
             return _Eigen(
                 nan,
@@ -658,6 +656,8 @@ class _Problem:
         """The first sign change of ``mu_i - 1`` on a grid below ``limit``, refined by brentq."""
         if not np.isfinite(limit):
             return None
+        from scipy.optimize import brentq  # here: importing scipy.optimize costs 0.2 s at start-up
+
         before, lower = -1.0, 0.0
         for lam in limit * np.linspace(0.0, 1.0, SCAN_POINTS + 1)[1:-1]:
             value = self.excess(float(lam), i)

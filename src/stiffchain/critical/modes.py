@@ -19,17 +19,19 @@ so the linearised equilibrium reads ``K q = P C^T M C q + f_y S_0``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 from stiffchain.errors import InputError
-from stiffchain.linalg.flexibility import FlexibilityOperator, flexibility_operator, suffix_sums
-from stiffchain.linalg.lanczos import inner, largest_eigenpairs
+from stiffchain.linalg import compiled
+from stiffchain.linalg.flexibility import FlexibilityOperator, flexibility_operator, operator_of, suffix_sums
+from stiffchain.linalg.lanczos import largest_eigenpairs
+from stiffchain.linalg.threads import blas_threads
 from stiffchain.model.chain import Chain, require_rigid
 from stiffchain.model.limits import DENSE_MAX_LINKS, MEMORY_LIMIT
 from stiffchain.model.shapes import half_wave_runs, label_of_runs, sign_pattern
@@ -267,32 +269,10 @@ def buckling(chain: Chain, *, modes: int | None = None, method: Method = "struct
     >>> [m.shape for m in result.modes]
     ['U', 'ZU', 'Z']
     """
-    require_rigid(chain, "buckling")
-    if not isinstance(chain, Chain):
-        raise InputError("chain", chain, "must be a stiffchain.Chain")
-    if not chain.is_straight:
-        raise InputError(
-            "initial_angles",
-            chain.initial_angles.tolist(),
-            "linearised buckling needs a straight chain; follow the path of a non-straight one instead",
-        )
-    total = mode_count(chain)
-    if modes is None:
-        modes = total
-    if isinstance(modes, bool) or not isinstance(modes, (int, np.integer)) or not 1 <= modes <= total:
-        raise InputError("modes", modes, f"must be a whole number from 1 to {total} for this chain")
-    solvers = _METHODS.get(method)
-    if solvers is None:
-        raise InputError("method", method, f"must be one of {', '.join(_METHODS)}")
-    check_request(chain.n, int(modes), method)
-    # the problem is homogeneous (P scales as k/L, the mode shapes not at all): solve it in
-    # units of the stiffest joint and the mean link, so that no method depends on the units
-    k_ref, l_ref = float(chain.joint_stiffness.max()), chain.total_length / chain.n
-    forces, angles, residuals, products, solver = solvers(chain.in_units(l_ref, k_ref), int(modes))
-    forces = forces * (k_ref / l_ref)
-    resolved = np.isfinite(forces) & (forces > 0)
-    forces = np.where(resolved, forces, np.nan)  # no eigen-force is negative or infinite
-    resolved &= residuals <= RESIDUAL_LIMIT  # False for a nan residual too
+    total = mode_count(chain) if isinstance(chain, Chain) else 0
+    forces, angles, residuals, products, solver = _solve(chain, modes, method)
+    modes = forces.size
+    resolved = np.isfinite(forces) & (residuals <= RESIDUAL_LIMIT)  # False for a nan residual too
     described = _describe_modes(chain, forces, angles, residuals)
     status, message = 0, "converged"
     if not resolved.all():
@@ -324,10 +304,57 @@ def buckling(chain: Chain, *, modes: int | None = None, method: Method = "struct
 def critical_force(chain: Chain, *, method: Method = "structured") -> float:
     """The buckling load of the straight ``chain`` (smallest eigen-force).
 
+    The same number as ``buckling(chain, modes=1).critical_force`` (the same solve and checks),
+    without describing the mode, which for a short chain costs more than the solve.
+
     >>> round(critical_force(Chain.uniform(3, stiffness=1.0, base_stiffness=0.0)), 12)
     1.0
     """
-    return buckling(chain, modes=1, method=method).critical_force
+    return float(_solve(chain, 1, method, with_modes=False)[0][0])
+
+
+def _solve(chain: Chain, modes: int | None, method: str, *, with_modes: bool = True) -> _Solved:
+    """Check the request, solve in the chain's own units; forces in the user's (``nan``: none)."""
+    if not isinstance(chain, Chain):
+        raise InputError("chain", chain, "must be a stiffchain.Chain")
+    require_rigid(chain, "buckling")
+    if not chain.is_straight:
+        raise InputError(
+            "initial_angles",
+            chain.initial_angles.tolist(),
+            "linearised buckling needs a straight chain; follow the path of a non-straight one instead",
+        )
+    total = mode_count(chain)
+    if modes is None:
+        modes = total
+    if isinstance(modes, bool) or not isinstance(modes, (int, np.integer)) or not 1 <= modes <= total:
+        raise InputError("modes", modes, f"must be a whole number from 1 to {total} for this chain")
+    solvers = _METHODS.get(method)
+    if solvers is None:
+        raise InputError("method", method, f"must be one of {', '.join(_METHODS)}")
+    check_request(chain.n, int(modes), method)
+    # the problem is homogeneous (P scales as k/L, the mode shapes not at all): solve it in
+    # units of the stiffest joint and the mean link, so that no method depends on the units
+    k_ref, l_ref = float(chain.joint_stiffness.max()), chain.total_length / chain.n
+    if method == "structured":  # the arrays in those units, without a new Chain
+        lengths, k = chain.link_lengths, chain.joint_stiffness
+        if l_ref != 1.0:
+            lengths = lengths / l_ref
+        if k_ref != 1.0:
+            k = k / k_ref
+        forces, angles, residuals, products, solver = _structured_arrays(
+            lengths, k, chain.tip, int(modes), with_modes
+        )
+    else:
+        forces, angles, residuals, products, solver = solvers(chain.in_units(l_ref, k_ref), int(modes))
+    forces = forces * (k_ref / l_ref)
+    if forces.size == 1:  # no eigen-force is negative or infinite
+        if not 0.0 < float(forces[0]) < math.inf:
+            forces[0] = np.nan
+    else:
+        with np.errstate(invalid="ignore"):
+            forces[~(np.isfinite(forces) & (forces > 0))] = np.nan
+    return forces, angles, residuals, products, solver
 
 
 # --- the two methods -------------------------------------------------------------------
@@ -375,28 +402,51 @@ def _force_spread(chain: Chain) -> float:
 
 
 def _structured(chain: Chain, modes: int) -> _Solved:
-    op = flexibility_operator(chain)
+    return _structured_arrays(chain.link_lengths, chain.joint_stiffness, chain.tip, modes, True)
+
+
+def _structured_arrays(lengths: FloatArray, k: FloatArray, tip: str, modes: int, with_modes: bool) -> _Solved:
+    op = operator_of(lengths, k, tip)
     dim = op.dim
+    if not with_modes and _uses_dense_flexibility(dim, modes):
+        # critical_force: the same eigenvalues as buckling's (eigh, not eigvalsh, whose other
+        # LAPACK driver rounds differently), no modes, no residuals (no status to report)
+        values = np.linalg.eigh(op.dense())[0][::-1][:modes]
+        with np.errstate(divide="ignore"):
+            forces = 1.0 / values
+        return forces, np.empty((lengths.size, 0)), np.full(modes, np.nan), dim, "dense symmetric flexibility"
     if _uses_dense_flexibility(dim, modes):
         h = op.dense()
-        values, vectors = np.linalg.eigh(h)
-        order = np.argsort(values)[::-1][:modes]
-        values, vectors = values[order], vectors[:, order]
+        values, vectors = np.linalg.eigh(h)  # ascending
+        values, vectors = values[::-1][:modes], vectors[:, ::-1][:, :modes]
         # relative to each mode's own eigenvalue: |d lambda| <= ||r||, so this bounds the
         # relative error of its force (high modes of chains with a huge force range show it)
         scale = np.maximum(np.abs(values), np.finfo(float).tiny)
-        residuals = np.linalg.norm(h @ vectors - vectors * values, axis=0) / scale
+        misfit = h @ vectors - vectors * values
+        residuals = np.sqrt(_column_dots(misfit, misfit)) / scale
         products, solver = dim, "dense symmetric flexibility"
     else:
-        found = largest_eigenpairs(op.matvec, dim, modes)
+        kernels = compiled.load(dim)
+        with blas_threads(1, dim):  # the O(n) passes and small products: one thread is faster
+            found = largest_eigenpairs(
+                op.matvec,
+                dim,
+                modes,
+                product=None if kernels is None else op.fused_product(kernels),
+                iteration=None if kernels is None else op.fused_iteration(kernels),
+            )
         values, vectors, residuals = found.values, found.vectors, found.residuals
         products, solver = found.matvecs, f"{found.method} on the flexibility operator"
+        if kernels is not None:
+            solver += " (compiled kernels)"
     # the rounding floor of any symmetric eigen-solve, |d mu| ~ eps ||H|| = eps mu_max: the
     # computed residual cannot see it, and it dominates the high modes of huge force ranges
     with np.errstate(divide="ignore", invalid="ignore"):
         floor = np.finfo(float).eps * abs(float(values[0])) / np.abs(values)
         forces = 1.0 / values
-    return forces, op.to_joint_angles(vectors), np.maximum(residuals, floor), products, solver
+    # one mode as a vector: the 1-D operator path is several times faster than broadcasting
+    angles = op.to_joint_angles(vectors[:, 0])[:, None] if modes == 1 else op.to_joint_angles(vectors)
+    return forces, angles, np.maximum(residuals, floor), products, solver
 
 
 def paper_matrices(chain: Chain) -> tuple[FloatArray, FloatArray]:
@@ -419,6 +469,8 @@ def paper_matrices(chain: Chain) -> tuple[FloatArray, FloatArray]:
 
 
 def _dense(chain: Chain, modes: int) -> _Solved:
+    import scipy.linalg  # here, not at the top: a start-up that never runs "dense" skips it
+
     a, b = paper_matrices(chain)
     m = np.linalg.solve(b, a)
     lam, left, right = scipy.linalg.eig(m, left=True, right=True)
@@ -465,50 +517,79 @@ def _describe_modes(
     chain: Chain, forces: FloatArray, angles: FloatArray, residuals: FloatArray
 ) -> tuple[BucklingMode, ...]:
     lengths, k = chain.link_lengths, chain.joint_stiffness
-    s0 = suffix_sums(lengths)
-    out = []
-    for i, force in enumerate(forces):
-        q = _normalised(angles[:, i])
-        theta = np.cumsum(q)
-        weighted = lengths * theta
-        mtheta = inner(weighted, theta)
-        if chain.tip == "roller":
-            # least-squares reaction from K q = P C^T M C q + f_y S0
-            tip_reaction = inner(s0, k * q - force * suffix_sums(weighted)) / inner(s0, s0)
-            lateral = np.cumsum(weighted)[:-1]
-        else:
-            tip_reaction = 0.0
-            lateral = np.cumsum(weighted)
-        # fourth-order coefficient of the energy along the mode (symmetric bifurcation)
+    roller = chain.tip == "roller"
+    kernels = compiled.load(chain.n) if forces.size == 1 else None
+    if kernels is not None:
+        q = np.array(angles, dtype=float, order="F")  # normalised in place, column by column
+        s0 = kernels["suffix_sums"](lengths) if roller else np.empty(0)
+        lateral = np.empty((chain.n, 1))
+        sums = kernels["mode_sums"](q[:, 0], lengths, k, float(forces[0]), roller, s0, lateral[:, 0])
+        mtheta, kqq, s0_kq, s0_s0, s0_tail, w_theta2, w_theta3 = (np.array([x]) for x in sums)
+    else:
+        q = _normalised(angles)  # (n, modes)
+        theta = np.cumsum(q, axis=0)
+        weighted = lengths[:, None] * theta
+        lateral = np.cumsum(weighted, axis=0)
+        mtheta = _column_dots(weighted, theta)
+        kqq = _column_dots(k[:, None] * q, q)
         theta2 = theta * theta
-        quartic = (
-            tip_reaction * inner(weighted, theta2) / 6.0 + force * inner(weighted * theta, theta2) / 24.0
+        w_theta2 = _column_dots(weighted, theta2)
+        w_theta3 = _column_dots(weighted * theta, theta2)
+        if roller:
+            s0 = suffix_sums(lengths)
+            s0_kq, s0_s0 = s0 @ (k[:, None] * q), np.array([s0 @ s0])
+            # sum_i s0_i sum_{j >= i} L_j theta_j = sum_j L_j theta_j sum_{i <= j} s0_i
+            s0_tail = np.cumsum(s0) @ weighted
+    if roller:
+        # least-squares reaction from K q = P C^T M C q + f_y S0
+        tip_reaction = (s0_kq - forces * s0_tail) / s0_s0
+        lateral = lateral[:-1]
+    else:
+        tip_reaction = np.zeros_like(forces)
+    # fourth-order coefficient of the energy along the mode (symmetric bifurcation)
+    quartic = tip_reaction * w_theta2 / 6.0 + forces * w_theta3 / 24.0
+    with np.errstate(divide="ignore", invalid="ignore"):  # an unresolved mode gives nan, not a warning
+        energy_factor = np.where(mtheta != 0, kqq / mtheta, np.nan)
+        slope = np.where(mtheta != 0, 8.0 * quartic / mtheta**2, np.nan)
+    out = []
+    for i, force in enumerate(forces.tolist()):
+        finite = np.isfinite(force)
+        lower = int(np.count_nonzero(forces[:i] < force * (1.0 - 1e-9))) if i else 0
+        runs = (
+            half_wave_runs(lateral[:, i])
+            if kernels is None
+            else kernels["half_wave_runs"](lateral[:, i], 1e-9).tolist()
         )
-        with np.errstate(divide="ignore", invalid="ignore"):  # an unresolved mode gives nan, not a warning
-            energy_factor = inner(k * q, q) / mtheta if mtheta else np.nan
-            slope = 8.0 * quartic / mtheta**2 if mtheta else np.nan
-        lower = int(np.sum(forces[:i] < force * (1.0 - 1e-9)))
-        runs = half_wave_runs(lateral)
         out.append(
             BucklingMode(
-                load=float(force),
-                joint_angles=q,
-                tip_reaction=tip_reaction,
-                energy_factor=energy_factor,
-                shape=label_of_runs(runs) if np.isfinite(force) else "unresolved",
+                load=force,
+                joint_angles=q[:, i],
+                tip_reaction=float(tip_reaction[i]),
+                energy_factor=float(energy_factor[i]),
+                shape=label_of_runs(runs) if finite else "unresolved",
                 half_waves=len(runs),
-                index=lower + (1 if quartic < 0 else 0) if np.isfinite(force) else -1,
-                postbuckling_slope=slope,
+                index=lower + (1 if quartic[i] < 0 else 0) if finite else -1,
+                postbuckling_slope=float(slope[i]),
                 residual=float(residuals[i]),
             )
         )
     return tuple(out)
 
 
+def _column_dots(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``sum_i a_ij b_ij`` for every column ``j`` (numpy's own loop: see ``lanczos.inner``)."""
+    out: FloatArray = np.einsum("ij,ij->j", a, b)
+    return out
+
+
 def _normalised(q: FloatArray) -> FloatArray:
-    norm = np.sqrt(inner(q, q))
-    if not norm > 0:  # a spurious mode of the dense method: no joint angles at all
-        return np.zeros_like(q)
-    q = q / norm
-    first = int(np.argmax(np.abs(q) > 1e-8 * np.max(np.abs(q))))
-    return q if q[first] > 0 else -q
+    """Columns of ``q`` scaled to unit norm, signed so that the first clearly non-zero entry is positive.
+
+    A column without joint angles (a spurious mode of the dense method) comes back zero.
+    """
+    norms = np.sqrt(_column_dots(q, q))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = q / norms
+    first = np.argmax(np.abs(q) > 1e-8 * np.max(np.abs(q), axis=0), axis=0)
+    sign = np.where(q[first, np.arange(q.shape[1])] > 0, 1.0, -1.0)
+    return np.where(norms > 0, q * sign, 0.0)

@@ -2,16 +2,37 @@
 
 from __future__ import annotations
 
-from stiffchain.linalg.bordered import (
-    bordered_solve,
-    count_below,
-    reduced_count,
-    reduced_eigenpair_near,
-    reduced_eigenvalue,
-    tridiagonal_eigenvalues,
-)
-from stiffchain.linalg.flexibility import FlexibilityOperator, flexibility_operator, suffix_sums
-from stiffchain.linalg.lanczos import LanczosResult, largest_eigenpairs
+import importlib
+from typing import TYPE_CHECKING
+
+#: public name -> its module, imported on first use (PEP 562): importing one module of the
+#: package does not import all the others (and their scipy)
+_LAZY: dict[str, str] = {
+    "FlexibilityOperator": "stiffchain.linalg.flexibility",
+    "LanczosResult": "stiffchain.linalg.lanczos",
+    "bordered_solve": "stiffchain.linalg.bordered",
+    "count_below": "stiffchain.linalg.bordered",
+    "flexibility_operator": "stiffchain.linalg.flexibility",
+    "largest_eigenpairs": "stiffchain.linalg.lanczos",
+    "reduced_count": "stiffchain.linalg.bordered",
+    "reduced_eigenpair_near": "stiffchain.linalg.bordered",
+    "reduced_eigenvalue": "stiffchain.linalg.bordered",
+    "suffix_sums": "stiffchain.linalg.flexibility",
+    "tridiagonal_eigenvalues": "stiffchain.linalg.bordered",
+}
+
+if TYPE_CHECKING:
+    from stiffchain.linalg.bordered import (
+        bordered_solve,
+        count_below,
+        reduced_count,
+        reduced_eigenpair_near,
+        reduced_eigenvalue,
+        tridiagonal_eigenvalues,
+    )
+    from stiffchain.linalg.flexibility import FlexibilityOperator, flexibility_operator, suffix_sums
+    from stiffchain.linalg.lanczos import LanczosResult, largest_eigenpairs
+
 
 __all__ = [
     "FlexibilityOperator",
@@ -26,3 +47,18 @@ __all__ = [
     "suffix_sums",
     "tridiagonal_eigenvalues",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """Import the module of a public name on first use and keep the name."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """Every public name, imported or not yet."""
+    return sorted({*globals(), *_LAZY})

@@ -25,15 +25,18 @@ costs two cumulative sums, O(n).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from stiffchain.linalg.lanczos import inner
+from stiffchain.linalg import compiled
+from stiffchain.linalg.lanczos import inner, norm
 from stiffchain.model.chain import Chain
 
-__all__ = ["FlexibilityOperator", "flexibility_operator", "suffix_sums"]
+__all__ = ["FlexibilityOperator", "flexibility_operator", "operator_of", "suffix_sums"]
 
 FloatArray = NDArray[np.float64]
 
@@ -116,9 +119,70 @@ class FlexibilityOperator:
         return self.from_joint_angles_transposed(work)
 
     def dense(self) -> FloatArray:
-        """``H`` as a dense symmetric matrix (for small chains and for all modes at once)."""
+        """``H`` as a dense symmetric matrix (for small chains and for all modes at once).
+
+        A free tip's is written entry by entry, ``H_ij = S0[max(i, j)] / sqrt(k_i k_j)`` (``S0``
+        the suffix sums of the link lengths), a handful of array operations; a roller's goes
+        through :meth:`matvec` on the identity, whose order of rounding the residual checks of
+        chains with a huge force range were calibrated on (eliminating the border in closed
+        form cancels more).
+        """
+        if self.normal is None and self.passive is None:
+            n = self.link_lengths.size
+            index = np.arange(n)
+            h = suffix_sums(self.link_lengths)[np.maximum.outer(index, index)]
+            h *= np.outer(self.inv_sqrt_k, self.inv_sqrt_k)
+            return h
         h = self.matvec(np.eye(self.dim))
         return np.asarray(0.5 * (h + h.T), dtype=float)
+
+    def fused_product(
+        self, kernels: dict[str, Callable[..., Any]]
+    ) -> Callable[[FloatArray, FloatArray], float]:
+        """``product(z, out)``: ``out = H z`` by the compiled kernel, returning ``z . H z``."""
+        kernel = kernels["flexibility_product"]
+        lengths, scale, normal, passive, weights = self._kernel_arguments()
+        dim = self.dim
+
+        def product(z: FloatArray, out: FloatArray) -> float:
+            if z.shape != (dim,) or out.shape != (dim,):  # the loops do not check their bounds
+                raise ValueError(f"vectors of {dim} entries expected, not {z.shape} and {out.shape}")
+            return float(kernel(z, lengths, scale, normal, passive, weights, out))
+
+        return product
+
+    def fused_iteration(
+        self, kernels: dict[str, Callable[..., Any]]
+    ) -> Callable[[FloatArray, float, FloatArray, float, float, FloatArray, FloatArray], tuple[float, float]]:
+        """One Lanczos step on this operator by the compiled kernel (see ``largest_eigenpairs``)."""
+        kernel = kernels["lanczos_iteration"]
+        lengths, scale, normal, passive, weights = self._kernel_arguments()
+        dim = self.dim
+
+        def iteration(
+            v: FloatArray,
+            v_norm: float,
+            prev: FloatArray,
+            prev_norm: float,
+            beta: float,
+            w: FloatArray,
+            out: FloatArray,
+        ) -> tuple[float, float]:
+            if not v.shape == prev.shape == w.shape == out.shape == (dim,):
+                raise ValueError(f"vectors of {dim} entries expected")
+            alpha, norm = kernel(
+                v, v_norm, prev, prev_norm, beta, lengths, scale, normal, passive, weights, w, out
+            )
+            return float(alpha), float(norm)
+
+        return iteration
+
+    def _kernel_arguments(self) -> tuple[FloatArray, FloatArray, FloatArray, int, FloatArray]:
+        empty = np.empty(0)
+        normal = self.normal if self.normal is not None else empty
+        weights = self.weights if self.weights is not None else empty
+        passive = -1 if self.passive is None else self.passive
+        return self.link_lengths, self.inv_sqrt_k, normal, passive, weights
 
 
 def _without(x: FloatArray, p: int) -> FloatArray:
@@ -128,17 +192,26 @@ def _without(x: FloatArray, p: int) -> FloatArray:
 
 def flexibility_operator(chain: Chain) -> FlexibilityOperator:
     """The flexibility operator of a straight ``chain`` (see the module docstring)."""
-    lengths = chain.link_lengths
-    k = chain.joint_stiffness
-    if chain.tip == "free":
-        return FlexibilityOperator(lengths, 1.0 / np.sqrt(k), None, None, None)
-    s0 = suffix_sums(lengths)
+    return operator_of(chain.link_lengths, chain.joint_stiffness, chain.tip)
+
+
+def operator_of(lengths: FloatArray, k: FloatArray, tip: str) -> FlexibilityOperator:
+    """:func:`flexibility_operator` from a chain's arrays (already checked, e.g. in its own units)."""
+    kernels = compiled.load(lengths.size)
+    if tip == "free":
+        return FlexibilityOperator(lengths, _inverse_sqrt(k, kernels), None, None, None)
+    s0 = suffix_sums(lengths) if kernels is None else kernels["suffix_sums"](lengths)
     passive = np.flatnonzero(k == 0)
     if passive.size:
         p = int(passive[0])
-        weights = np.delete(s0, p) / s0[p]
-        return FlexibilityOperator(lengths, 1.0 / np.sqrt(np.delete(k, p)), p, weights, None)
-    inv_sqrt_k = 1.0 / np.sqrt(k)
+        weights = _without(s0, p) / s0[p]
+        return FlexibilityOperator(lengths, _inverse_sqrt(_without(k, p), kernels), p, weights, None)
+    inv_sqrt_k = _inverse_sqrt(k, kernels)
     normal = inv_sqrt_k * s0
-    normal /= np.linalg.norm(normal)
+    normal /= norm(normal)
     return FlexibilityOperator(lengths, inv_sqrt_k, None, None, normal)
+
+
+def _inverse_sqrt(values: FloatArray, kernels: dict[str, Any] | None) -> FloatArray:
+    out: FloatArray = 1.0 / np.sqrt(values) if kernels is None else kernels["inverse_sqrt"](values)
+    return out

@@ -15,13 +15,31 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import eigh_tridiagonal
-from scipy.sparse.linalg import LinearOperator, eigsh
 
-__all__ = ["LanczosResult", "inner", "largest_eigenpairs", "norm"]
+__all__ = ["LanczosResult", "inner", "largest_eigenpairs", "no_convergence_error", "norm"]
 
 FloatArray = NDArray[np.float64]
+#: ``product(v, out)`` writes ``H v`` into ``out`` and returns ``v . H v`` (a fused kernel)
+Product = Callable[[FloatArray, FloatArray], float]
+#: ``iteration(v_raw, v_norm, prev_raw, prev_norm, beta_prev, w, out) -> (alpha, beta)``: one
+#: fused Lanczos step on unnormalised vectors (``lanczos_iteration`` of
+#: :mod:`stiffchain.linalg.compiled`), ``w`` a work vector, ``out`` the next raw vector
+Iteration = Callable[
+    [FloatArray, float, FloatArray, float, float, FloatArray, FloatArray], tuple[float, float]
+]
 REORTHOGONALISE = 0.7  # Kahan-Parlett: repeat Gram-Schmidt when a pass keeps less than this
+
+
+def no_convergence_error() -> type[Exception]:
+    """ARPACK's exception (:func:`largest_eigenpairs` falls back to ARPACK), imported on demand.
+
+    For ``except no_convergence_error():``, which looks the class up only when an exception
+    arrives, so that scipy.sparse is not imported by a solve that never needs ARPACK.
+    """
+    from scipy.sparse.linalg import ArpackNoConvergence
+
+    error: type[Exception] = ArpackNoConvergence
+    return error
 
 
 def inner(a: FloatArray, b: FloatArray) -> float:
@@ -54,58 +72,108 @@ def largest_eigenpairs(
     tol: float = 1e-13,
     max_basis: int | None = None,
     seed: int = 0,
+    product: Product | None = None,
+    iteration: Iteration | None = None,
 ) -> LanczosResult:
     """The ``k`` largest eigenpairs of the symmetric positive semidefinite operator ``matvec``.
 
     Converged when every wanted Ritz pair has ``||H x - mu x|| <= tol * mu_max``; the
     residuals returned are recomputed with one more product each, not estimated.
+
+    For several pairs the basis is reorthogonalised in full (classical Gram-Schmidt, twice
+    when needed).  For one pair (``k = 1``) only against the last vector: the largest Ritz
+    value is the first to converge, and the basis loses orthogonality only as it does
+    (Paige), so the stopping test comes first; this saves passes over a basis of up to 40
+    vectors of ``dim`` entries.  ``product`` and ``iteration`` are fused kernels of the same
+    arithmetic (:mod:`stiffchain.linalg.compiled`): given, they serve the final checks and,
+    for one pair, every step.
     """
     if max_basis is None:
         max_basis = min(dim, max(4 * k + 20, 40))
+    full = k > 1
     rng = np.random.default_rng(seed)
-    basis = np.empty((max_basis, dim))
+    basis = np.empty((max_basis + 1, dim))  # row j + 1 receives the next vector before the test
     alpha = np.empty(max_basis)
     beta = np.empty(max_basis)
+    # with a fused iteration the rows stay unnormalised: v_j = basis[j] / scale[j]
+    scale = np.ones(max_basis + 1)
     v = basis[0]  # each Lanczos vector is written straight into its row (no copy, no temporary)
-    v[:] = rng.standard_normal(dim)
+    v[:] = rng.random(dim)  # uniform in [0, 1), centred: a third of the cost of normal deviates
+    v -= 0.5
     v /= norm(v)
+    w = np.empty(dim)
+    fused = iteration is not None and not full
     matvecs = 0
     for j in range(max_basis):
-        w = matvec(v)
+        previous, beta_prev = (basis[j - 1], float(beta[j - 1])) if j else (v, 0.0)
         matvecs += 1
-        alpha[j] = inner(w, v)
-        # the three-term recurrence, then full reorthogonalisation by classical Gram-Schmidt;
-        # a second pass only when the first cancelled most of w ("twice is enough")
-        w -= alpha[j] * v
-        if j:
-            w -= beta[j - 1] * basis[j - 1]
-        before = norm(w)
-        block = basis[: j + 1]
-        w -= (block @ w) @ block
-        beta[j] = norm(w)
-        if beta[j] < REORTHOGONALISE * before:
-            w -= (block @ w) @ block
-            beta[j] = norm(w)
+        if fused:
+            assert iteration is not None
+            previous_scale = float(scale[j - 1]) if j else 1.0
+            alpha[j], beta[j] = iteration(
+                v, float(scale[j]), previous, previous_scale, beta_prev, w, basis[j + 1]
+            )
+            scale[j + 1] = beta[j]
+        else:
+            if product is not None:
+                alpha[j] = product(v, w)
+            else:
+                w = matvec(v)
+                alpha[j] = inner(w, v)
+            # the three-term recurrence, then reorthogonalisation by classical Gram-Schmidt;
+            # a second pass only when the first cancelled most of w ("twice is enough")
+            w -= alpha[j] * v
+            if j:
+                w -= beta_prev * previous
+            before = norm(w)
+            if full:
+                block = basis[: j + 1]
+                w -= (block @ w) @ block
+                beta[j] = norm(w)
+                if beta[j] < REORTHOGONALISE * before:
+                    w -= (block @ w) @ block
+                    beta[j] = norm(w)
+            else:
+                drift = inner(w, v)
+                w -= drift * v
+                alpha[j] += drift
+                beta[j] = norm(w)
+            if beta[j] > 0.0:
+                np.divide(w, beta[j], out=basis[j + 1])
         steps = j + 1
-        if steps >= k and (steps % 2 == 0 or steps == max_basis or beta[j] == 0.0):
-            theta, s = eigh_tridiagonal(alpha[:steps], beta[: steps - 1])
+        if steps >= k and (not full or steps % 2 == 0 or steps == max_basis or beta[j] == 0.0):
+            theta, s = _tridiagonal_eigh(alpha[:steps], beta[: steps - 1])
             order = np.argsort(theta)[::-1][:k]
             estimates = np.abs(beta[j] * s[-1, order])
-            scale = max(abs(float(theta[order[0]])), np.finfo(float).tiny)
-            if np.all(estimates <= tol * scale) or beta[j] <= tol * scale:
-                vectors = basis[:steps].T @ s[:, order]
-                return _checked(matvec, theta[order], vectors, matvecs, "lanczos")
+            top = max(abs(float(theta[order[0]])), np.finfo(float).tiny)
+            if np.all(estimates <= tol * top) or beta[j] <= tol * top:
+                vectors = basis[:steps].T @ (s[:, order] / scale[:steps, None])
+                return _checked(matvec, product, theta[order], vectors, matvecs, "lanczos")
         if beta[j] == 0.0 or steps == dim or steps == max_basis:
             break
-        v = np.divide(w, beta[j], out=basis[j + 1])
+        v = basis[j + 1]
+    from scipy.sparse.linalg import LinearOperator, eigsh
+
     op = LinearOperator((dim, dim), matvec=matvec, dtype=float)
     values, vectors = eigsh(op, k=k, which="LA", tol=tol)
     order = np.argsort(values)[::-1]
-    return _checked(matvec, values[order], vectors[:, order], matvecs, "arpack")
+    return _checked(matvec, None, values[order], vectors[:, order], matvecs, "arpack")
+
+
+def _tridiagonal_eigh(diagonal: FloatArray, off: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Eigenpairs of the small symmetric tridiagonal matrix of the Lanczos recurrence."""
+    t = np.diag(diagonal)
+    if off.size:
+        index = np.arange(off.size)
+        t[index, index + 1] = off
+        t[index + 1, index] = off
+    values, vectors = np.linalg.eigh(t)
+    return values, vectors
 
 
 def _checked(
     matvec: Callable[[FloatArray], FloatArray],
+    product: Product | None,
     values: FloatArray,
     vectors: FloatArray,
     matvecs: int,
@@ -113,11 +181,14 @@ def _checked(
 ) -> LanczosResult:
     vectors = vectors / np.linalg.norm(vectors, axis=0)
     # relative to each eigenvalue, so that the residual bounds its relative error
-    residuals = np.array(
-        [
-            np.linalg.norm(matvec(vectors[:, i]) - values[i] * vectors[:, i])
-            / max(abs(float(values[i])), np.finfo(float).tiny)
-            for i in range(values.size)
-        ]
-    )
+    residuals = np.empty(values.size)
+    image = np.empty(vectors.shape[0])
+    for i in range(values.size):
+        x = np.ascontiguousarray(vectors[:, i])
+        if product is not None:
+            product(x, image)
+        else:
+            image = matvec(x)
+        image -= values[i] * x
+        residuals[i] = norm(image) / max(abs(float(values[i])), np.finfo(float).tiny)
     return LanczosResult(values, vectors, residuals, matvecs + values.size, method)

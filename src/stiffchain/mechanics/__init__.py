@@ -23,18 +23,57 @@ module                   what it holds
 
 from __future__ import annotations
 
-from stiffchain.mechanics.landing import Landing, LandingOptions, land, land_from
-from stiffchain.mechanics.loading import LinearConstraints, LoadCase, Potential, TipSupport, load_case
-from stiffchain.mechanics.newton import (
-    BorderedMatrix,
-    BorderedSystem,
-    KKTSystem,
-    NewtonOptions,
-    NewtonResult,
-    newton,
-)
-from stiffchain.mechanics.stability import Stability, StabilityReport, classify
-from stiffchain.mechanics.stiffness import TipStiffness, cartesian_stiffness, tangent_stiffness, tip_stiffness
+import importlib
+import sys
+import types
+from typing import TYPE_CHECKING
+
+#: public name -> its module, imported on first use (PEP 562): importing one module of the
+#: package does not import all the others (and their scipy)
+_LAZY: dict[str, str] = {
+    "BorderedMatrix": "stiffchain.mechanics.newton",
+    "BorderedSystem": "stiffchain.mechanics.newton",
+    "KKTSystem": "stiffchain.mechanics.newton",
+    "Landing": "stiffchain.mechanics.landing",
+    "LandingOptions": "stiffchain.mechanics.landing",
+    "LinearConstraints": "stiffchain.mechanics.loading",
+    "LoadCase": "stiffchain.mechanics.loading",
+    "NewtonOptions": "stiffchain.mechanics.newton",
+    "NewtonResult": "stiffchain.mechanics.newton",
+    "Potential": "stiffchain.mechanics.loading",
+    "Stability": "stiffchain.mechanics.stability",
+    "StabilityReport": "stiffchain.mechanics.stability",
+    "TipStiffness": "stiffchain.mechanics.stiffness",
+    "TipSupport": "stiffchain.mechanics.loading",
+    "cartesian_stiffness": "stiffchain.mechanics.stiffness",
+    "classify": "stiffchain.mechanics.stability",
+    "land": "stiffchain.mechanics.landing",
+    "land_from": "stiffchain.mechanics.landing",
+    "load_case": "stiffchain.mechanics.loading",
+    "newton": "stiffchain.mechanics.newton",
+    "tangent_stiffness": "stiffchain.mechanics.stiffness",
+    "tip_stiffness": "stiffchain.mechanics.stiffness",
+}
+
+if TYPE_CHECKING:
+    from stiffchain.mechanics.landing import Landing, LandingOptions, land, land_from
+    from stiffchain.mechanics.loading import LinearConstraints, LoadCase, Potential, TipSupport, load_case
+    from stiffchain.mechanics.newton import (
+        BorderedMatrix,
+        BorderedSystem,
+        KKTSystem,
+        NewtonOptions,
+        NewtonResult,
+        newton,
+    )
+    from stiffchain.mechanics.stability import Stability, StabilityReport, classify
+    from stiffchain.mechanics.stiffness import (
+        TipStiffness,
+        cartesian_stiffness,
+        tangent_stiffness,
+        tip_stiffness,
+    )
+
 
 __all__ = [
     "BorderedMatrix",
@@ -60,3 +99,35 @@ __all__ = [
     "tangent_stiffness",
     "tip_stiffness",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """Import the module of a public name on first use and keep the name."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """Every public name, imported or not yet."""
+    return sorted({*globals(), *_LAZY})
+
+
+class _Package(types.ModuleType):
+    """This package's module class: a function keeps its name over the submodule it lives in.
+
+    ``newton`` is both a submodule and its function; importing the submodule sets it on the
+    package, which would hide the function that ``from stiffchain.mechanics import newton``
+    has always given.
+    """
+
+    def __setattr__(self, name: str, value: object) -> None:
+        if isinstance(value, types.ModuleType) and _LAZY.get(name) == value.__name__:
+            value = getattr(value, name)
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package

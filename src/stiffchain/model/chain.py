@@ -15,6 +15,7 @@ The tip is a pin; its condition is
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -72,7 +73,7 @@ def as_vector(
     size; a vector that is not per link (a tip point, a force) leaves it empty.
     """
     try:
-        array: FloatArray = np.asarray(value, dtype=float)
+        array: FloatArray = np.array(value, dtype=float)  # a copy, which the chain then owns
     except (TypeError, ValueError) as exc:
         raise InputError(name, value, "must be a list of numbers") from exc
     if array.ndim == 0:
@@ -84,6 +85,16 @@ def as_vector(
         raise InputError(
             name, value, f"must have {entries}{f', one per {per}' if per else ''}, not {array.size}"
         )
+    if array.size:  # the common case in two reductions (nan fails both tests); else say which entry
+        low, high = float(array.min()), float(array.max())
+        if (
+            -math.inf < low
+            and high < math.inf
+            and (low > 0 or not positive)
+            and (low >= 0 or not nonnegative)
+        ):
+            array.setflags(write=False)
+            return array
     bad = ~np.isfinite(array)
     if bad.any():
         raise InputError(name, value, f"entry {int(np.argmax(bad)) + 1} is not finite")
@@ -93,7 +104,6 @@ def as_vector(
     if nonnegative and (array < 0).any():
         i = int(np.argmax(array < 0))
         raise InputError(name, value, f"entry {i + 1} is {array[i]:g}; it must be zero or positive")
-    array = array.copy()
     array.setflags(write=False)
     return array
 
@@ -105,6 +115,8 @@ def check_magnitudes(name: str, values: FloatArray) -> None:
     """
     low, high = MAGNITUDE_RANGE
     magnitude = np.abs(values)
+    if magnitude.size and low <= magnitude.min() and magnitude.max() <= high:  # the common case
+        return
     bad = (magnitude != 0) & ((magnitude < low) | (magnitude > high))
     if bad.any():
         i = int(np.argmax(bad))
@@ -249,6 +261,11 @@ class Chain:
         size = check_links("links", links)
 
         def one(name: str, value: ArrayLike, *, positive: bool = False, nonnegative: bool = False) -> float:
+            if type(value) in (float, int):  # the common case without arrays; else the full checks
+                number = float(value)  # type: ignore[arg-type]
+                low, high = MAGNITUDE_RANGE
+                if (number > 0 or (number == 0 and not positive)) and (number == 0 or low <= number <= high):
+                    return number
             checked = as_vector(name, value, 1, positive=positive, nonnegative=nonnegative)
             check_magnitudes(name, checked)
             return float(checked[0])

@@ -1,0 +1,202 @@
+"""The critical-force kernels: compiled (numba) and numpy paths give the same modes, checks included.
+
+The numpy path is the reference; the compiled kernels (:mod:`stiffchain.linalg.compiled`) must
+agree with it on random chains of every tip condition, and both with the dense symmetric
+eigensolve of the same operator.  Also: the small-chain dense path, the lean import, and
+the BLAS thread limit that leaves the caller's setting as it was.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from stiffchain import Chain, buckling, critical_force
+from stiffchain.critical.modes import paper_matrices
+from stiffchain.linalg import compiled
+from stiffchain.linalg.flexibility import flexibility_operator
+from stiffchain.linalg.lanczos import largest_eigenpairs
+from stiffchain.linalg.threads import blas_threads
+from stiffchain.model.chain import TipCondition
+
+
+@pytest.fixture
+def numpy_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv(compiled.KERNEL_ENV, "numpy")
+
+
+@pytest.fixture
+def compiled_path(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    pytest.importorskip("numba")
+    monkeypatch.setenv(compiled.KERNEL_ENV, "numba")
+    monkeypatch.setattr(compiled, "WARM_MIN_LINKS", 0)
+    assert compiled.load(10) is not None
+    yield
+
+
+def random_chain(rng: np.random.Generator, n: int, tip: TipCondition, passive: int | None) -> Chain:
+    k = rng.uniform(0.2, 5.0, n)
+    if passive is not None:
+        k[passive] = 0.0
+    return Chain(rng.uniform(0.3, 3.0, n), k, tip=tip)
+
+
+CASES: list[tuple[TipCondition, int | None]] = [
+    ("free", None),
+    ("roller", None),
+    ("roller", 0),
+    ("roller", 7),
+]
+
+
+@pytest.mark.parametrize(("tip", "passive"), CASES)
+def test_compiled_product_is_the_operator(
+    compiled_path: None, tip: TipCondition, passive: int | None
+) -> None:
+    rng = np.random.default_rng(3)
+    for n in (2, 9, 500):
+        op = flexibility_operator(random_chain(rng, n, tip, passive if passive is None or passive < n else 0))
+        kernels = compiled.load(n)
+        assert kernels is not None
+        product = op.fused_product(kernels)
+        z = rng.standard_normal(op.dim)
+        out = np.empty(op.dim)
+        reference = op.matvec(z)
+        alpha = product(z, out)
+        assert np.max(np.abs(out - reference)) <= 1e-13 * np.max(np.abs(reference))
+        assert alpha == pytest.approx(float(z @ reference), rel=1e-12)
+        with pytest.raises(ValueError, match="entries expected"):
+            product(z[:-1], out)  # the loops do not check bounds: the wrapper does
+
+
+def describe(chain: Chain) -> tuple[float, float, float, float, str, int, int]:
+    mode = buckling(chain, modes=1).modes[0]
+    assert mode.status == 0
+    return (
+        mode.load,
+        mode.tip_reaction,
+        mode.energy_factor,
+        mode.postbuckling_slope,
+        mode.shape,
+        mode.half_waves,
+        mode.index,
+    )
+
+
+@pytest.mark.parametrize(("tip", "passive"), CASES)
+def test_compiled_and_numpy_paths_agree(
+    monkeypatch: pytest.MonkeyPatch, tip: TipCondition, passive: int | None
+) -> None:
+    """Forces to 1e-12, reactions, energy factors and slopes to 1e-8, shapes and indices exactly."""
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(11)
+    for n in (300, 2000):
+        chain = random_chain(rng, n, tip, passive)
+        monkeypatch.setenv(compiled.KERNEL_ENV, "numpy")
+        reference = describe(chain)
+        numpy_result = buckling(chain, modes=1)
+        monkeypatch.setenv(compiled.KERNEL_ENV, "numba")
+        monkeypatch.setattr(compiled, "WARM_MIN_LINKS", 0)
+        fast = describe(chain)
+        fast_result = buckling(chain, modes=1)
+        assert "compiled" in fast_result.solver and "compiled" not in numpy_result.solver
+        assert fast[0] == pytest.approx(reference[0], rel=1e-12)
+        for a, b in zip(fast[1:4], reference[1:4], strict=True):
+            assert a == pytest.approx(b, rel=1e-8, abs=1e-12 * abs(reference[0]))
+        assert fast[4:] == reference[4:]
+        assert fast_result.max_residual <= 1e-12
+        # the same mode shape, sign convention included
+        shapes = fast_result.modes[0].joint_angles, numpy_result.modes[0].joint_angles
+        assert np.max(np.abs(shapes[0] - shapes[1])) <= 1e-9
+
+
+def test_local_reorthogonalisation_finds_the_largest_pair() -> None:
+    """One pair without full reorthogonalisation: the top of a spectrum with a close second."""
+    rng = np.random.default_rng(5)
+    values = np.concatenate([[1.0, 1.0 - 1e-6], rng.uniform(0.0, 0.9, 3000)])
+    found = largest_eigenpairs(lambda x: values * x, values.size, 1, max_basis=300)
+    assert found.values[0] == pytest.approx(1.0, rel=1e-12) and found.residuals[0] <= 1e-12
+
+
+@pytest.mark.parametrize("tip", ["free", "roller"])
+def test_dense_small_chain_path_matches_the_paper_reference(numpy_path: None, tip: TipCondition) -> None:
+    """Small chains go through the dense flexibility matrix: every force against B^-1 A's."""
+    rng = np.random.default_rng(8)
+    for n in (2, 3, 10, 40):
+        chain = random_chain(rng, n, tip, None)
+        a, b = paper_matrices(chain)
+        lam = np.linalg.eigvals(np.linalg.solve(b, a)).real
+        lam = np.sort(lam[lam < -1e-12 * np.max(np.abs(lam))])
+        reference = np.sort(-1.0 / lam)
+        result = buckling(chain)
+        assert result.status == 0
+        np.testing.assert_allclose(result.forces, reference, rtol=1e-9)
+        assert critical_force(chain) == pytest.approx(reference[0], rel=1e-12)
+
+
+def test_dense_flexibility_matrix_equals_the_operator() -> None:
+    rng = np.random.default_rng(4)
+    for tip, passive in CASES:
+        assert tip in ("free", "roller")
+        for n in (2, 5, 12):
+            op = flexibility_operator(
+                random_chain(rng, n, tip, passive if passive is None or passive < n else 0)
+            )
+            by_products = op.matvec(np.eye(op.dim))
+            np.testing.assert_allclose(
+                op.dense(), 0.5 * (by_products + by_products.T), rtol=1e-14, atol=1e-15
+            )
+
+
+def test_import_stays_lean() -> None:
+    """``import stiffchain`` and the critical command's modules load no scipy.optimize or matplotlib."""
+    code = (
+        "import sys, stiffchain, stiffchain.cli.critical; "
+        "from stiffchain import Chain, critical_force; critical_force(Chain.uniform(4)); "
+        "heavy = ('scipy.optimize', 'matplotlib', 'scipy.sparse', 'numba'); "
+        "print(sorted(m for m in heavy if m in sys.modules))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-X", "importtime", "-c", code], capture_output=True, text=True, check=True
+    )
+    assert out.stdout.strip() == "[]", out.stdout
+    imported = {line.rsplit("|", 1)[-1].strip() for line in out.stderr.splitlines() if "|" in line}
+    assert "scipy.optimize" not in imported and "matplotlib" not in imported
+    assert "stiffchain.continuation.tracer" not in imported
+
+
+def test_lazy_names_are_all_there() -> None:
+    import stiffchain
+
+    assert set(stiffchain.__all__) <= set(dir(stiffchain))
+    for name in stiffchain.__all__:
+        assert getattr(stiffchain, name) is not None
+    with pytest.raises(AttributeError, match="no_such_name"):
+        stiffchain.no_such_name  # noqa: B018
+
+
+def test_blas_limit_restores_the_callers_setting() -> None:
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+
+    def blas() -> list[tuple[str, int]]:
+        return sorted(
+            (p["filepath"], p["num_threads"])
+            for p in threadpoolctl.threadpool_info()
+            if p["user_api"] == "blas"
+        )
+
+    before = blas()
+    with blas_threads(1):
+        inside = blas()
+        assert all(threads == 1 for _, threads in inside)
+    assert blas() == before
+    with threadpoolctl.threadpool_limits(2, user_api="blas"):  # a user's own limit is kept too
+        mine = blas()
+        with blas_threads(1):
+            pass
+        assert blas() == mine
+    assert blas() == before
