@@ -19,7 +19,7 @@ from stiffchain.cli import main
 from stiffchain.continuation.loaded import loaded_equilibrium
 from stiffchain.continuation.solve import solve_equilibrium
 from stiffchain.critical.modes import critical_force
-from stiffchain.explorer import DIV_ID, explore, explorer_figure, explorer_page
+from stiffchain.explorer import DIV_ID, ExplorerData, ExplorerFrame, explore, explorer_figure, explorer_page
 from stiffchain.mechanics.loading import LoadCase
 from stiffchain.model.chain import Chain
 from stiffchain.model.files import load_model
@@ -161,3 +161,29 @@ def test_report_escapes_every_string_and_links_explorers(tmp_path: Path) -> None
     assert EVIL not in text and "<script" not in text
     assert text.count("&lt;script&gt;alert(1)&lt;/script&gt;") >= 5  # preamble, contents, heading, note, link
     assert "<a href='explorer-a%20b.html'>&lt;script&gt;" in text
+
+
+def test_stable_and_unstable_pieces_are_drawn_apart() -> None:
+    """Each piece of curve is drawn in the colour of the state it starts from; gaps break the others."""
+    chain = Chain.uniform(3, length=1.0, stiffness=1.0)
+    stable = [True, True, False, False, True, True]
+    frames = tuple(
+        ExplorerFrame(
+            control=0.1 * i,
+            shape=joint_positions(chain.link_lengths, [0.1 * i, 0.0, 0.0]),
+            deflection=0.1 * i,
+            force=float(i),
+            stiffness=1.0,
+            stable=s,
+        )
+        for i, s in enumerate(stable)
+    )
+    data = ExplorerData(chain, "x", "", "displacement", frames, (), None, (), "completed")
+    fig = explorer_figure(data)
+    curve = [t for t in fig.data if t.name in ("stable", "unstable")][:2]
+    assert [t.name for t in curve] == ["stable", "unstable"]
+    assert list(curve[0].y) == [0.0, 1.0, 2.0, None, 4.0, 5.0]
+    assert list(curve[1].y) == [2.0, 3.0, 4.0, None]
+    assert curve[1].line.dash == "dash" and curve[0].line.color != curve[1].line.color
+    chain_color = [f.data[0].line.color for f in fig.frames]
+    assert chain_color[2] == chain_color[3] != chain_color[0] == chain_color[4]
