@@ -299,7 +299,3 @@ def write_columns(out: Path, columns: dict[str, Any]) -> None:
 def _write_table(out: Path, rows: list[dict[str, Any]]) -> None:
     columns = {key: [row[key] for row in rows] for key in rows[0]} if rows else {}
     write_columns(out, columns)
-
-
-# the names cli.sweep imported before they were public
-_executor, _pyarrow, _write_columns = executor_from_args, require_pyarrow, write_columns
