@@ -49,6 +49,7 @@ from stiffchain.mechanics.stability import Stability, classify
 from stiffchain.mechanics.stiffness import cartesian_stiffness
 from stiffchain.model.chain import Chain
 from stiffchain.model.kinematics import absolute_angles, relative_angles
+from stiffchain.model.limits import MAGNITUDE_RANGE
 from stiffchain.results import CartesianStiffness, LoadedState, LoadEvent, LoadPath, Status
 
 __all__ = ["LoadPathOptions", "load_path", "loaded_equilibrium"]
@@ -361,13 +362,32 @@ def _check_inputs(chain: Chain, case: LoadCase, load_max: float, steps: int) -> 
         raise InputError("load_max", load_max, "must be positive and finite")
     if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
         raise InputError("steps", steps, "must be a positive whole number")
-    if case.constraint_count > chain.n:
+    freedom = chain.n + int(np.isfinite(chain.axial_stiffness).sum())  # angles, and sprung extensions
+    if case.constraint_count > freedom:
         raise InputError(
-            "case.tip", case.tip, f"holds {case.constraint_count} coordinates of a {chain.n}-link chain"
+            "case.tip",
+            case.tip,
+            f"holds {case.constraint_count} coordinates of a chain with {freedom} degrees of freedom",
         )
     if not case.has_loads:
         raise InputError("case", "no loads", "has no load to scale: give a force, moment or gravity")
+    _check_load_range(chain, case, float(load_max))
     return float(load_max), int(steps)
+
+
+def _check_load_range(chain: Chain, case: LoadCase, load_max: float) -> None:
+    """``load_max`` times the largest load (link load or moment) within ``MAGNITUDE_RANGE``: beyond
+    it the metric's squares and the solver's products overflow (1e300 gave an OverflowError)."""
+    low, high = MAGNITUDE_RANGE
+    largest = max(float(np.max(np.abs(case.link_loads(chain.n)))), abs(float(case.moment)))
+    top = load_max * largest
+    if not low <= top <= high:
+        raise InputError(
+            "load_max",
+            load_max,
+            f"times the largest load ({largest:.3g}) gives {top:.3g}, outside the served range "
+            f"[{low:g}, {high:g}] of forces and moments",
+        )
 
 
 # --- the start: the unloaded chain, its tip brought to the held point --------------------
