@@ -50,6 +50,29 @@ def test_critical_force_of_wide_spreads_is_accurate() -> None:
         assert forces[row] == pytest.approx(expected, rel=1e-12)
 
 
+def test_nearly_passive_joints_under_a_roller_keep_their_accuracy() -> None:
+    # one joint 1e4..1e16 times softer than the rest: the projected form would lose those digits,
+    # such rows are solved again with that joint eliminated, and tend to the passive-joint form
+    rng = np.random.default_rng(4)
+    lengths, stiffness = random_rows(rng, 60, 6)
+    soft = rng.integers(0, 6, 60)
+    softness = 10.0 ** -rng.uniform(4, 16, 60)
+    stiffness[np.arange(60), soft] *= softness
+    result = batch_buckling(lengths, stiffness, modes=3, vectors=True)
+    assert result.success
+    for row in range(60):
+        one = buckling(Chain(lengths[row], stiffness[row]), modes=3)
+        assert np.allclose(result.forces[row], one.forces, rtol=1e-12, atol=0.0)
+        shapes = np.array([m.joint_angles for m in one.modes])
+        assert np.allclose(result.joint_angles[row], shapes, atol=1e-8)  # type: ignore[index]
+    passive = stiffness.copy()
+    passive[np.arange(60), soft] = 0.0
+    limit = batch_critical_forces(lengths, passive)[0]
+    very = softness < 1e-9
+    assert very.sum() > 20
+    assert np.allclose(result.forces[very, 0], limit[very], rtol=1e-6)
+
+
 def test_closed_forms_and_scale_invariance() -> None:
     # one free link: k / L; three roller links with a pinned base: k / L (the paper's mode 1,-1,-1)
     forces, _ = batch_critical_forces([[2.0], [0.5]], [[3.0], [7.0]], tip="free")

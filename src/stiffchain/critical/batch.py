@@ -16,7 +16,11 @@ higher modes lose ``eps * mu_max / mu`` (flagged above the residual limit of ``b
 Rows are checked one by one: a row that :class:`~stiffchain.Chain` would refuse as a mechanism
 (a passive joint under a free tip, two passive joints under a roller) gets ``nan`` forces and
 ``Status.UNCERTAIN`` in :attr:`BatchBuckling.row_status`, so one bad sample does not stop a sweep.
-A roller row with one passive joint is solved in the reduced coordinates of that joint.
+A roller row with one passive joint is solved in the reduced coordinates of that joint.  The
+other roller rows are projected onto the constraint's plane; a row with a joint so much softer
+than the others that the projection would cost digits (a-priori bound above
+:data:`PROJECTION_BOUND`) is solved again with that joint eliminated, in a standard form that
+tends to the passive one.
 
 :func:`batch_equilibria` solves many chains with their tips held at given points (displacement
 control: a roller chain at a given shortening) by one stacked Newton iteration on the dense
@@ -41,6 +45,7 @@ __all__ = ["BatchBuckling", "BatchEquilibria", "batch_buckling", "batch_critical
 FloatArray = NDArray[np.float64]
 REPEATED_GAP = 1e-8  # relative gap of two eigen-forces below which a row's mode is not unique
 TIPS = ("roller", "free")
+PROJECTION_BOUND = 1e-13  # a-priori relative error of the projected form above which a row is redone
 BLOCK = 2048  # rows solved together: their (rows, n, n) working arrays stay in the cache
 
 
@@ -160,30 +165,29 @@ def batch_buckling(
         for joint in range(n):
             groups.append((np.flatnonzero(~mechanism & (count == 1) & (first == joint)), joint))
     blocks = [(rows[i : i + BLOCK], p) for rows, p in groups for i in range(0, rows.size, BLOCK)]
+    redo: list[NDArray[np.intp]] = []
     for rows, p in blocks:
         scaled_l = lengths[rows] / l_ref[rows, None]
         scaled_k = stiffness[rows] / k_ref[rows, None]
         h, to_angles = _flexibility_stack(scaled_l, scaled_k, tip, p)
-        if vectors:
-            values, basis = np.linalg.eigh(h)
-        else:
-            values, basis = np.linalg.eigvalsh(h), None
-        top = values[:, ::-1][:, :modes]  # largest mu first = lowest force first
-        with np.errstate(divide="ignore", invalid="ignore"):
-            found = np.where(top > 0, 1.0 / top, np.nan) * (k_ref[rows] / l_ref[rows])[:, None]
-            floor = np.finfo(float).eps * top[:, :1] / top  # rounding floor of the higher modes
-        forces[rows] = found
-        unresolved = ~np.isfinite(found).all(axis=1) | ~(floor <= RESIDUAL_LIMIT).all(axis=1)
-        if vectors:
-            assert basis is not None and shapes is not None
-            z = basis[:, :, ::-1][:, :, :modes]  # (rows, dim, modes)
-            q = np.swapaxes(to_angles(z), 1, 2)  # (rows, modes, n)
-            shapes[rows] = _normalised(q)
-            following = values[:, ::-1][:, 1 : modes + 1]
-            gap = np.abs(top[:, : following.shape[1]] - following)
-            repeated = (gap <= REPEATED_GAP * np.abs(top[:, : following.shape[1]])).any(axis=1)
-            unresolved |= repeated
-        row_status[rows[unresolved]] = Status.UNCERTAIN
+        _solve_block(h, to_angles, rows, modes, vectors, forces, shapes, row_status, k_ref / l_ref)
+        if tip == "roller" and p is None:
+            # the projection onto the roller's plane subtracts entries of the size of the whole
+            # G = D A D: a joint far softer than the others makes them much larger than H's top
+            trace = np.sum(_suffix(scaled_l) / scaled_k, axis=1)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                bound = np.finfo(float).eps * trace * (forces[rows, 0] * l_ref[rows] / k_ref[rows])
+            redo.append(rows[~(bound <= PROJECTION_BOUND)])
+    rows = np.concatenate(redo) if redo else np.zeros(0, dtype=np.intp)
+    if rows.size:  # those rows again with the softest-dominated joint eliminated instead
+        scaled_l = lengths[rows] / l_ref[rows, None]
+        scaled_k = stiffness[rows] / k_ref[rows, None]
+        eliminated = np.argmax(_suffix(scaled_l) ** 2 / scaled_k, axis=1)
+        for joint in np.unique(eliminated):
+            part = eliminated == joint
+            h, to_angles = _eliminated_stack(scaled_l[part], scaled_k[part], int(joint))
+            row_status[rows[part]] = 0
+            _solve_block(h, to_angles, rows[part], modes, vectors, forces, shapes, row_status, k_ref / l_ref)
     bad = int(np.count_nonzero(row_status))
     if bad:
         return BatchBuckling(
@@ -195,6 +199,40 @@ def batch_buckling(
             "beyond the rounding floor): see row_status",
         )
     return BatchBuckling(forces, shapes, row_status)
+
+
+def _solve_block(
+    h: FloatArray,
+    to_angles: Callable[[FloatArray], FloatArray],
+    rows: NDArray[np.intp],
+    modes: int,
+    vectors: bool,
+    forces: FloatArray,
+    shapes: FloatArray | None,
+    row_status: NDArray[np.int8],
+    unit: FloatArray,
+) -> None:
+    """Eigen-forces (and shapes) of the stack ``h`` into ``forces[rows]``; unresolved rows flagged."""
+    if vectors:
+        values, basis = np.linalg.eigh(h)
+    else:
+        values, basis = np.linalg.eigvalsh(h), None
+    top = values[:, ::-1][:, :modes]  # largest mu first = lowest force first
+    with np.errstate(divide="ignore", invalid="ignore"):
+        found = np.where(top > 0, 1.0 / top, np.nan) * unit[rows][:, None]
+        floor = np.finfo(float).eps * top[:, :1] / top  # rounding floor of the higher modes
+    forces[rows] = found
+    unresolved = ~np.isfinite(found).all(axis=1) | ~(floor <= RESIDUAL_LIMIT).all(axis=1)
+    if vectors:
+        assert basis is not None and shapes is not None
+        z = basis[:, :, ::-1][:, :, :modes]  # (rows, dim, modes)
+        q = np.swapaxes(to_angles(z), 1, 2)  # (rows, modes, n)
+        shapes[rows] = _normalised(q)
+        following = values[:, ::-1][:, 1 : modes + 1]
+        gap = np.abs(top[:, : following.shape[1]] - following)
+        repeated = (gap <= REPEATED_GAP * np.abs(top[:, : following.shape[1]])).any(axis=1)
+        unresolved |= repeated
+    row_status[rows[unresolved]] = Status.UNCERTAIN
 
 
 def batch_critical_forces(
@@ -260,6 +298,38 @@ def _flexibility_stack(
     r[:, passive, :] = -weights * d
     h = np.swapaxes(r, 1, 2) @ a @ r
     return h, lambda z: r @ z
+
+
+def _eliminated_stack(
+    lengths: FloatArray, stiffness: FloatArray, joint: int
+) -> tuple[FloatArray, Callable[[FloatArray], FloatArray]]:
+    """Roller rows with the constraint solved for ``q_joint``: a well-conditioned standard form.
+
+    ``q = R y`` (``q_joint = -w . y``) turns the problem into ``B y = mu K_r y`` with
+    ``B = R^T C^T M C R`` and ``K_r = diag(k_rest) + k_joint w w^T``; with ``K_r = L L^T`` the
+    symmetric ``L^-1 B L^-T`` has the same eigenvalues.  It tends to the passive-joint form as
+    ``k_joint -> 0``, where the projection loses digits.
+    """
+    b, n = lengths.shape
+    s0 = _suffix(lengths)
+    a = np.minimum(s0[:, :, None], s0[:, None, :])
+    keep = np.delete(np.arange(n), joint)
+    weights = s0[:, keep] / s0[:, joint : joint + 1]
+    r = np.zeros((b, n, n - 1))
+    r[:, keep, np.arange(n - 1)] = 1.0
+    r[:, joint, :] = -weights
+    reduced = np.swapaxes(r, 1, 2) @ a @ r
+    k_rest = np.zeros((b, n - 1, n - 1))
+    k_rest[:, np.arange(n - 1), np.arange(n - 1)] = stiffness[:, keep]
+    k_rest += stiffness[:, joint, None, None] * weights[:, :, None] * weights[:, None, :]
+    factor = np.linalg.cholesky(k_rest)
+    half = np.linalg.solve(factor, reduced)  # L^-1 B
+    h = np.linalg.solve(factor, np.swapaxes(half, 1, 2))  # L^-1 B^T L^-T = L^-1 B L^-T
+
+    def to_angles(z: FloatArray) -> FloatArray:
+        return np.asarray(r @ np.linalg.solve(np.swapaxes(factor, 1, 2), z))
+
+    return np.asarray(0.5 * (h + np.swapaxes(h, 1, 2))), to_angles
 
 
 def _normalised(q: FloatArray) -> FloatArray:
