@@ -45,7 +45,7 @@ from stiffchain.results import Branch  # noqa: E402
 SIZES = (10_000, 100_000)
 SHORTENING = 0.5
 STEPS = 100
-CLI_LINKS = 100_000
+CLI_LINKS = 10_000  # the most stiffchain curve serves
 
 
 def elastica_force(shortening: float) -> float:

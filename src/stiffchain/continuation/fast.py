@@ -165,6 +165,12 @@ class FastRoller:
         n = p.s.size
         xc = p.border
         jy = p.jy
+        row = np.ascontiguousarray(row, dtype=np.float64)
+        if not check:  # a Newton step: the elimination in one compiled pass
+            y = np.zeros(n) if solved_f is None else solved_f
+            x = np.empty(n)
+            z0, z1, ok = self.k["corrector_combine"](jy, row, xc, y, corner, g, x)
+            return (x, np.array([z0, z1])) if ok and np.all(np.isfinite(x)) else None
         rows = np.vstack([jy, row])
         schur = corner - rows @ xc
         try:
@@ -189,8 +195,6 @@ class FastRoller:
             x = solved_f - xc @ z
         else:
             x, z = apply(f, g)
-        if not check:
-            return (x, z) if np.all(np.isfinite(x)) and np.all(np.isfinite(z)) else None
         cols = np.column_stack([jy, p.jx])
         f0 = np.zeros(n) if f is None else f
         bnorm = max(float(np.abs(f0).max()), float(np.abs(g).max()))
@@ -253,7 +257,12 @@ class FastRoller:
                 return plane[0][:-1], float(plane[0][-1])
             if force_control:
                 return np.zeros(n + 1), 1.0 / unit
-            return np.append(self.lengths * p.s / unit, 0.0), 0.0
+            self.factored(p)
+            assert p.jx is not None
+            out = np.empty(n + 1)
+            np.divide(p.jx, unit, out=out[:n])
+            out[n] = 0.0
+            return out, 0.0
 
         for check in (False, True):
             theta = np.array(u[:-1], dtype=np.float64)
@@ -268,10 +277,10 @@ class FastRoller:
             for _ in range(opts.max_corrector):
                 if not np.isfinite(res):
                     break
-                ru, rl = row(p)
-                corner = np.array([[0.0, 0.0], [ru[-1], rl]])
                 f, g = -r, -np.array([p.y_gap, ex])
                 solved_f = self.factored(p, f)
+                ru, rl = row(p)
+                corner = np.array([[0.0, 0.0], [ru[-1], rl]])
                 solved = (
                     self.bordered(p, ru[:-1], corner, f, g, check=check, solved_f=solved_f)
                     if solved_f is not None
@@ -367,15 +376,19 @@ class FastRoller:
         index = 0 if mu - margin > -neutral else self.reduced_count(p, b, -neutral)
         return Stability(index, mu, vector, neutral)
 
-    def shifted_solve(self, p: PointData, sigma: float, rhs: FloatArray) -> tuple[FloatArray, int] | None:
-        """``(T - sigma I)^{-1} rhs`` and the negative pivots (the Sturm count below ``sigma``)."""
+    def shifted_solve(
+        self, p: PointData, sigma: float, rhs: FloatArray, *, overwrite: bool = False
+    ) -> tuple[FloatArray, int] | None:
+        """``(T - sigma I)^{-1} rhs`` and the negative pivots (the Sturm count below ``sigma``).
+
+        ``overwrite`` lets the solve work in ``rhs`` (a C-ordered ``(n, p)`` array)."""
         assert p.d is not None
         n = p.d.size
         inv, mult = np.empty(n), np.empty(max(n - 1, 0))
         negative, growth, ok = self.k["ldl_factor"](p.d, self.e, float(sigma), inv, mult)
         if not ok:
             return None
-        out = np.ascontiguousarray(rhs, dtype=np.float64).reshape(n, -1).copy()
+        out = rhs if overwrite else np.ascontiguousarray(rhs, dtype=np.float64).reshape(n, -1).copy()
         if growth <= GROWTH_LIMIT * p.scale:
             self.k["ldl_solve"](inv, mult, out)
             return out, int(negative)
@@ -421,72 +434,52 @@ class FastRoller:
         assert p.d is not None
         d, e = p.d, self.e
         n, m = d.size, b.shape[0]
-        if vector.shape != (n,) or not np.all(np.isfinite(vector)) or n <= 2:
+        if vector.shape != (n,) or not np.all(np.isfinite(vector)) or n <= 2 or m not in (1, 2):
             return None
         scale = p.scale
-        gram = b @ b.T
-        bt = np.ascontiguousarray(b.T)
-
-        def project(x: FloatArray) -> FloatArray:
-            return x - bt @ np.linalg.solve(gram, b @ x) if m else x
-
-        def times(x: FloatArray) -> FloatArray:
-            out = np.empty((n, 1))
-            self.k["tri_matvec"](d, e, np.ascontiguousarray(x).reshape(n, 1), out)
-            return out[:, 0]
+        b = np.ascontiguousarray(b)
+        gram_inv = np.linalg.inv(b @ b.T)
+        rayleigh, combine = self.k["rayleigh"], self.k["border_combine"]
 
         def margin(mu: float, rn: float) -> float:
             return 1e-9 * abs(mu) + 1e-12 * scale + 2.0 * rn
 
-        x = project(vector)
-        norm = float(np.linalg.norm(x))
-        if norm == 0.0:
+        x = np.array(vector, dtype=np.float64)
+        tx = np.empty(n)
+        mu, rn = rayleigh(d, e, b, gram_inv, x, tx)
+        if not np.isfinite(mu):
             return None
-        x /= norm
-        tx = times(x)
-        mu = float(x @ tx)
         previous = np.inf
         below: tuple[float, int | None] | None = None  # (shift, reduced count below it) of the last step
+        rhs = np.empty((n, 1 + m))
         for _ in range(10):
-            r = project(tx) - mu * x
-            rn = float(np.linalg.norm(r))
             if rn <= 1e-13 * scale or (rn > 0.5 * previous and rn <= 1e-10 * scale):
                 break
             previous = rn
             sigma = mu - 0.5 * margin(mu, rn)
-            rhs = np.empty((n, 1 + m))
             rhs[:, 0] = x
-            rhs[:, 1:] = bt
-            out = self.shifted_solve(p, sigma, rhs)
+            rhs[:, 1:] = b.T
+            out = self.shifted_solve(p, sigma, rhs, overwrite=True)
             if out is None:
                 below = None
                 break
             sol, negative = out
-            y = sol[:, 0]
-            count: int | None = None
-            if m:
-                schur = b @ sol[:, 1:]
-                sym = 0.5 * (schur + schur.T)
-                if np.all(np.isfinite(sym)):
-                    count = int(negative + int(np.sum(np.linalg.eigvalsh(sym) > 0.0)) - m)
-                try:
-                    y = y - sol[:, 1:] @ np.linalg.solve(schur, b @ y)
-                except np.linalg.LinAlgError:
-                    below = None
-                    break
-            else:
-                count = int(negative)
+            schur, ok = combine(np.ascontiguousarray(sol), b, x)
+            if not ok:
+                below = None
+                break
+            sym = 0.5 * (schur + schur.T)
+            count = (
+                int(negative + int(np.sum(np.linalg.eigvalsh(sym) > 0.0)) - m)
+                if np.all(np.isfinite(sym))
+                else None
+            )
             below = (sigma, count)
-            norm = float(np.linalg.norm(y))
-            if not np.isfinite(norm) or norm == 0.0:
+            mu, rn = rayleigh(d, e, b, gram_inv, x, tx)
+            if not np.isfinite(mu):
                 return None
-            x = project(y / norm)
-            x /= float(np.linalg.norm(x))
-            tx = times(x)
-            mu = float(x @ tx)
         else:
             return None
-        rn = float(np.linalg.norm(project(tx) - mu * x))
         if rn > 1e-10 * scale:
             return None
         eps = margin(mu, rn)

@@ -30,6 +30,8 @@ import os
 from types import ModuleType
 from typing import Any
 
+import numpy as np
+
 __all__ = ["KERNEL_ENV", "MIN_LINKS", "enabled", "load", "min_links"]
 
 KERNEL_ENV = "STIFFCHAIN_KERNELS"  # "numpy" turns the compiled kernels off
@@ -333,6 +335,130 @@ def _build(numba: ModuleType) -> dict[str, Any]:  # pragma: no cover - compiled 
         return negative, growth, ok, big_d + 2.0 * big_e, max(big_d, big_e)
 
     @njit
+    def rayleigh(d, e, b, gram_inv, x, tx):  # type: ignore[no-untyped-def]
+        """Project ``x`` on the null space of the rows ``b`` and normalise it (in place), fill
+        ``tx = T x``; return ``(mu, rn)``: the Rayleigh quotient ``x . T x`` and the norm of the
+        projected residual ``P T x - mu x`` (``mu`` nan when the projection vanishes)."""
+        m, n = b.shape
+        coef = np.zeros(m)
+        for k in range(m):
+            acc = 0.0
+            for i in range(n):
+                acc += b[k, i] * x[i]
+            coef[k] = acc
+        coef = gram_inv @ coef
+        norm2 = 0.0
+        for i in range(n):
+            v = x[i]
+            for k in range(m):
+                v -= b[k, i] * coef[k]
+            x[i] = v
+            norm2 += v * v
+        norm = norm2**0.5
+        if not (norm > 0.0) or norm == math.inf:
+            return math.nan, math.nan
+        inv = 1.0 / norm
+        for i in range(n):
+            x[i] *= inv
+        mu = 0.0
+        btx = np.zeros(m)
+        for i in range(n):
+            v = d[i] * x[i]
+            if i > 0:
+                v += e[i - 1] * x[i - 1]
+            if i + 1 < n:
+                v += e[i] * x[i + 1]
+            tx[i] = v
+            mu += x[i] * v
+            for k in range(m):
+                btx[k] += b[k, i] * v
+        coef = gram_inv @ btx
+        rn2 = 0.0
+        for i in range(n):
+            v = tx[i] - mu * x[i]
+            for k in range(m):
+                v -= b[k, i] * coef[k]
+            rn2 += v * v
+        return mu, rn2**0.5
+
+    @njit
+    def border_combine(sol, b, y):  # type: ignore[no-untyped-def]
+        """``S = b @ sol[:, 1:]`` (m x m) and ``y = sol[:, 0] - sol[:, 1:] @ S^{-1} (b @ sol[:, 0])``.
+
+        Returns ``(S, ok)``; ``ok`` False where ``S`` is singular (``y`` is then unset).
+        """
+        m, n = b.shape
+        schur = np.zeros((m, m))
+        by = np.zeros(m)
+        for i in range(n):
+            for k in range(m):
+                bk = b[k, i]
+                by[k] += bk * sol[i, 0]
+                for j in range(m):
+                    schur[k, j] += bk * sol[i, 1 + j]
+        if m == 1:
+            if schur[0, 0] == 0.0 or schur[0, 0] != schur[0, 0]:
+                return schur, False
+            coef = np.array([by[0] / schur[0, 0]])
+        else:
+            det = schur[0, 0] * schur[1, 1] - schur[0, 1] * schur[1, 0]
+            if det == 0.0 or det != det:
+                return schur, False
+            coef = np.array(
+                [
+                    (schur[1, 1] * by[0] - schur[0, 1] * by[1]) / det,
+                    (schur[0, 0] * by[1] - schur[1, 0] * by[0]) / det,
+                ]
+            )
+        for i in range(n):
+            v = sol[i, 0]
+            for k in range(m):
+                v -= sol[i, 1 + k] * coef[k]
+            y[i] = v
+        return schur, True
+
+    @njit
+    def corrector_combine(jy, row, xc, y, corner, g, x):  # type: ignore[no-untyped-def]
+        """The block elimination of ``[[T, C], [R, corner]] [x; z] = [f; g]`` for two border rows.
+
+        ``C = [L c, L s]`` with ``xc = T^{-1} C`` (n, 2), ``R = [jy; row]``, ``y = T^{-1} f``:
+        ``S = corner - R xc``, ``z = S^{-1} (g - R y)``, ``x = y - xc z`` (into ``x``).
+        Returns ``(z0, z1, ok)``; ``ok`` False where ``S`` is singular.
+        """
+        n = jy.size
+        a00 = 0.0
+        a01 = 0.0
+        a10 = 0.0
+        a11 = 0.0
+        r0 = 0.0
+        r1 = 0.0
+        for i in range(n):
+            u0 = xc[i, 0]
+            u1 = xc[i, 1]
+            a00 += jy[i] * u0
+            a01 += jy[i] * u1
+            a10 += row[i] * u0
+            a11 += row[i] * u1
+            r0 += jy[i] * y[i]
+            r1 += row[i] * y[i]
+        s00 = corner[0, 0] - a00
+        s01 = corner[0, 1] - a01
+        s10 = corner[1, 0] - a10
+        s11 = corner[1, 1] - a11
+        det = s00 * s11 - s01 * s10
+        if det == 0.0 or det != det or abs(det) == math.inf:
+            return 0.0, 0.0, False
+        h0 = g[0] - r0
+        h1 = g[1] - r1
+        z0 = (s11 * h0 - s01 * h1) / det
+        z1 = (s00 * h1 - s10 * h0) / det
+        if z0 != z0 or z1 != z1:
+            return 0.0, 0.0, False
+        for i in range(n):
+            x[i] = y[i] - xc[i, 0] * z0 - xc[i, 1] * z1
+        return z0, z1, True
+
+    @njit
     def tri_matvec(d, e, x, out):  # type: ignore[no-untyped-def]
         """``out = T x`` for ``x`` of shape ``(n, p)``."""
         n, p = x.shape
@@ -354,4 +480,7 @@ def _build(numba: ModuleType) -> dict[str, Any]:  # pragma: no cover - compiled 
         "ldl_solve": ldl_solve,
         "ldl_solve_vector": ldl_solve_vector,
         "tri_matvec": tri_matvec,
+        "corrector_combine": corrector_combine,
+        "rayleigh": rayleigh,
+        "border_combine": border_combine,
     }
