@@ -426,7 +426,7 @@ def test_every_float_flag_is_found() -> None:
 @pytest.mark.parametrize(("command", "flag", "count"), _float_flags())
 def test_every_float_flag_takes_any_float(command: str, flag: str, count: int) -> None:
     parser = build_parser()
-    required = ["--out", "x"] if command == "plot" else []
+    required = ["--out", "x"] if command in ("plot", "explore") else []
     for text in NUMBERS:
         values = [text, "-2e-3", "-1e-1"][:count]
         args = parser.parse_args([command, *required, flag, *values])
