@@ -23,6 +23,7 @@ import argparse
 import contextlib
 import math
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -36,21 +37,23 @@ from stiffchain import Chain, buckling, critical_force
 from stiffchain.linalg import compiled
 
 SIZES = (10, 30, 100, 300, 1000, 2000, 10_000, 100_000, 1_000_000)
+CLOCKS = {"wall": time.perf_counter, "cpu": time.process_time}
+clock = time.perf_counter
 
 
 def best_time(function: Callable[[], object], repeat: int, budget: float = 2.0) -> float:
     """Best time of one call: runs grouped so that each group lasts about a millisecond or more."""
-    start = time.perf_counter()
+    start = clock()
     function()
-    once = time.perf_counter() - start
-    number = max(1, int(1e-3 / max(once, 1e-7)))
+    once = clock() - start
+    number = max(1, int(1e-2 / max(once, 1e-7)))  # groups of about 10 ms (the CPU clock's tick)
     best = math.inf
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = clock()
         for _ in range(number):
             function()
-        best = min(best, (time.perf_counter() - start) / number)
-        if time.perf_counter() - start > budget:
+        best = min(best, (clock() - start) / number)
+        if clock() - start > budget:
             break
     return best
 
@@ -127,12 +130,19 @@ def ratio(a: float | None, b: float | None) -> str:
 
 
 def process_time(argv: list[str], repeat: int, env: dict[str, str] | None = None) -> float:
+    """Best wall time (or, with ``--clock cpu``, user + system CPU time) of a whole process."""
     best = math.inf
     for _ in range(repeat):
-        start = time.perf_counter()
+        start, used = time.perf_counter(), _children_cpu()
         subprocess.run(argv, capture_output=True, check=True, env={**os.environ, **(env or {})})
-        best = min(best, time.perf_counter() - start)
+        wall, cpu = time.perf_counter() - start, _children_cpu() - used
+        best = min(best, cpu if clock is time.process_time else wall)
     return best
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def main() -> None:
@@ -142,13 +152,22 @@ def main() -> None:
     parser.add_argument("--dense-max", type=int, default=2000)
     parser.add_argument("--threads", action="store_true", help="leave the BLAS threads as they are")
     parser.add_argument("--no-processes", action="store_true", help="skip the whole-process timings")
+    parser.add_argument(
+        "--clock",
+        choices=tuple(CLOCKS),
+        default="wall",
+        help="wall time, or CPU time of this process (steadier on a shared machine)",
+    )
+    parser.add_argument("--min-links", type=int, default=0)
     args = parser.parse_args()
+    global clock
+    clock = CLOCKS[args.clock]
     has_kernels = compiled.warm_up()
     limit = contextlib.nullcontext() if args.threads else threadpool_limits(1, user_api="blas")
     print(
         f"critical force of a pinned-pinned roller chain, Chain built inside the timing; best of "
-        f"{args.repeat}; BLAS threads: {'as set' if args.threads else 1}; compiled kernels: "
-        f"{'numba, warm' if has_kernels else 'not installed'}"
+        f"{args.repeat}, {args.clock} time; BLAS threads: {'as set' if args.threads else 1}; "
+        f"compiled kernels: {'numba, warm' if has_kernels else 'not installed'}"
     )
     head = (
         f"{'n':>9} {'stiffchain ms':>13} {'compiled ms':>11} {'dense ms':>9} {'ptsv ms':>8} "
@@ -157,7 +176,7 @@ def main() -> None:
     )
     print(head)
     with limit:
-        for n in (s for s in SIZES if s <= args.max_links):
+        for n in (s for s in SIZES if args.min_links <= s <= args.max_links):
             r = row(n, args, has_kernels)
             print(
                 f"{n:>9} {milliseconds(r['stiffchain']):>13} {milliseconds(r.get('compiled')):>11} "
@@ -170,7 +189,7 @@ def main() -> None:
             )
     if args.no_processes:
         return
-    print("\nwhole processes (interpreter, import, chain, solve, output), best of 3:")
+    print(f"\nwhole processes (interpreter, import, chain, solve, output), best of 3, {args.clock} time:")
     command = [sys.executable, "-m", "stiffchain", "critical"]
     print(f"  stiffchain critical paper-four-link: {process_time([*command, 'paper-four-link'], 3):.3f} s")
     n = args.max_links

@@ -43,7 +43,6 @@ KERNELS = (
     "mode_sums",
     "half_wave_runs",
     "suffix_sums",
-    "inverse_sqrt",
 )
 
 _compiled: dict[str, Any] = {}
@@ -108,5 +107,4 @@ def warm_up() -> bool:
     kernels["mode_sums"](z.copy(), z, z, 1.0, True, z, np.empty(4))
     kernels["half_wave_runs"](z, 1e-9)
     kernels["suffix_sums"](z)
-    kernels["inverse_sqrt"](z)
     return True

@@ -199,19 +199,21 @@ def operator_of(lengths: FloatArray, k: FloatArray, tip: str) -> FlexibilityOper
     """:func:`flexibility_operator` from a chain's arrays (already checked, e.g. in its own units)."""
     kernels = compiled.load(lengths.size)
     if tip == "free":
-        return FlexibilityOperator(lengths, _inverse_sqrt(k, kernels), None, None, None)
+        return FlexibilityOperator(lengths, _inverse_sqrt(k), None, None, None)
     s0 = suffix_sums(lengths) if kernels is None else kernels["suffix_sums"](lengths)
     passive = np.flatnonzero(k == 0)
     if passive.size:
         p = int(passive[0])
         weights = _without(s0, p) / s0[p]
-        return FlexibilityOperator(lengths, _inverse_sqrt(_without(k, p), kernels), p, weights, None)
-    inv_sqrt_k = _inverse_sqrt(k, kernels)
+        return FlexibilityOperator(lengths, _inverse_sqrt(_without(k, p)), p, weights, None)
+    inv_sqrt_k = _inverse_sqrt(k)
     normal = inv_sqrt_k * s0
     normal /= norm(normal)
     return FlexibilityOperator(lengths, inv_sqrt_k, None, None, normal)
 
 
-def _inverse_sqrt(values: FloatArray, kernels: dict[str, Any] | None) -> FloatArray:
-    out: FloatArray = 1.0 / np.sqrt(values) if kernels is None else kernels["inverse_sqrt"](values)
+def _inverse_sqrt(values: FloatArray) -> FloatArray:
+    """``1 / sqrt(values)``, the division in place (the same numbers, one temporary fewer)."""
+    out: FloatArray = np.sqrt(values)
+    np.divide(1.0, out, out=out)
     return out

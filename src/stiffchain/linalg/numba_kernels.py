@@ -136,15 +136,6 @@ def suffix_sums(values):
 
 
 @_jit
-def inverse_sqrt(values):
-    """``1 / sqrt(values)`` in one pass (numpy's takes two and a temporary)."""
-    out = np.empty_like(values)
-    for i in range(values.size):
-        out[i] = 1.0 / np.sqrt(values[i])
-    return out
-
-
-@_jit
 def half_wave_runs(lateral, rel_tol):
     """Lengths of the runs of one sign (model.shapes.half_wave_runs, the same rule)."""
     scale = 0.0
