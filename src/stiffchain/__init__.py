@@ -46,6 +46,17 @@ __version__ = "0.1.0"
 #: public name -> the module that defines it; imported on first use (module ``__getattr__``), so
 #: that ``import stiffchain`` and a command that needs a few of them load only those modules
 _LAZY: dict[str, str] = {
+    "critical_load_factor": "stiffchain.critical.loads",
+    "LoadFactorResult": "stiffchain.critical.loads",
+    "loaded_equilibrium": "stiffchain.continuation.loaded",
+    "load_path": "stiffchain.continuation.loaded",
+    "LoadPathOptions": "stiffchain.continuation.loaded",
+    "cartesian_stiffness": "stiffchain.mechanics.stiffness",
+    "LoadCase": "stiffchain.mechanics.loading",
+    "LoadPath": "stiffchain.results",
+    "LoadEvent": "stiffchain.results",
+    "LoadedState": "stiffchain.results",
+    "CartesianStiffness": "stiffchain.results",
     "PATH_METHODS": "stiffchain.solve",
     "Branch": "stiffchain.results",
     "BucklingMode": "stiffchain.critical.modes",
@@ -90,6 +101,7 @@ __all__ = [
     "Branch",
     "BucklingMode",
     "BucklingResult",
+    "CartesianStiffness",
     "Chain",
     "ConvergenceError",
     "CriticalPoint",
@@ -99,6 +111,12 @@ __all__ = [
     "Event",
     "Hysteresis",
     "InputError",
+    "LoadCase",
+    "LoadEvent",
+    "LoadFactorResult",
+    "LoadPath",
+    "LoadPathOptions",
+    "LoadedState",
     "ModeSensitivity",
     "ModelFile",
     "ModelFileError",
@@ -111,7 +129,9 @@ __all__ = [
     "buckled_branches",
     "buckling",
     "bundled_models",
+    "cartesian_stiffness",
     "critical_force",
+    "critical_load_factor",
     "curve",
     "energy_map",
     "followed_path",
@@ -119,6 +139,8 @@ __all__ = [
     "global_path",
     "hysteresis",
     "load_model",
+    "load_path",
+    "loaded_equilibrium",
     "relaxed_slice",
     "solve_equilibrium",
     "solve_path",
@@ -128,7 +150,9 @@ __all__ = [
 
 if TYPE_CHECKING:  # the names as type checkers and editors see them
     from stiffchain.continuation import buckled_branches, curve, trace_path
+    from stiffchain.continuation.loaded import LoadPathOptions, load_path, loaded_equilibrium
     from stiffchain.continuation.solve import solve_equilibrium
+    from stiffchain.critical.loads import LoadFactorResult, critical_load_factor
     from stiffchain.critical.modes import BucklingMode, BucklingResult, buckling, critical_force
     from stiffchain.critical.sensitivity import (
         ModeSensitivity,
@@ -137,9 +161,21 @@ if TYPE_CHECKING:  # the names as type checkers and editors see them
         tolerance_band,
     )
     from stiffchain.errors import ConvergenceError, InputError, ModelFileError, StiffchainError
+    from stiffchain.mechanics.loading import LoadCase
+    from stiffchain.mechanics.stiffness import cartesian_stiffness
     from stiffchain.model.chain import Chain
     from stiffchain.model.files import ModelFile, bundled_models, load_model
-    from stiffchain.results import Branch, Equilibrium, Event, Outcome, Status
+    from stiffchain.results import (
+        Branch,
+        CartesianStiffness,
+        Equilibrium,
+        Event,
+        LoadedState,
+        LoadEvent,
+        LoadPath,
+        Outcome,
+        Status,
+    )
     from stiffchain.search import (
         EquilibriumSet,
         Hysteresis,
