@@ -246,3 +246,20 @@ def test_loads_beyond_the_floating_point_range_are_refused(name: str) -> None:
     with pytest.raises(InputError) as info:
         LoadCase("pinned", **{name: big[name]}, **extra)  # type: ignore[arg-type]
     assert info.value.argument == name
+
+
+def test_the_front_door_offers_the_general_load_names() -> None:
+    """The package's table of jobs names them; each is importable from the top and in __all__."""
+    for name in (
+        "LoadCase",
+        "loaded_equilibrium",
+        "load_path",
+        "critical_load_factor",
+        "cartesian_stiffness",
+        "LoadedState",
+        "LoadPath",
+        "CartesianStiffness",
+    ):
+        assert name in stiffchain.__all__
+        assert getattr(stiffchain, name) is not None
+        assert name in (stiffchain.__doc__ or "") or name in ("LoadPath", "CartesianStiffness", "LoadedState")
