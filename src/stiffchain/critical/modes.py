@@ -401,6 +401,9 @@ def _force_spread(chain: Chain) -> float:
     return float((k.max() / k.min()) * (lengths.max() / lengths.min()))
 
 
+_NO_MODES = np.empty((0, 0))  # critical_force asks for no mode shapes
+
+
 def _structured(chain: Chain, modes: int) -> _Solved:
     return _structured_arrays(chain.link_lengths, chain.joint_stiffness, chain.tip, modes, True)
 
@@ -412,9 +415,13 @@ def _structured_arrays(lengths: FloatArray, k: FloatArray, tip: str, modes: int,
         # critical_force: the same eigenvalues as buckling's (eigh, not eigvalsh, whose other
         # LAPACK driver rounds differently), no modes, no residuals (no status to report)
         values = np.linalg.eigh(op.dense())[0][::-1][:modes]
-        with np.errstate(divide="ignore"):
-            forces = 1.0 / values
-        return forces, np.empty((lengths.size, 0)), np.full(modes, np.nan), dim, "dense symmetric flexibility"
+        if modes == 1:  # (np.errstate costs more than a 10-link solve's arithmetic)
+            top = float(values[0])
+            forces = np.array([1.0 / top if top else math.inf])
+        else:
+            with np.errstate(divide="ignore"):
+                forces = 1.0 / values
+        return forces, _NO_MODES, np.array([math.nan] * modes), dim, "dense symmetric flexibility"
     if _uses_dense_flexibility(dim, modes):
         h = op.dense()
         values, vectors = np.linalg.eigh(h)  # ascending

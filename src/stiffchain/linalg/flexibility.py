@@ -133,7 +133,32 @@ class FlexibilityOperator:
             h = suffix_sums(self.link_lengths)[np.maximum.outer(index, index)]
             h *= np.outer(self.inv_sqrt_k, self.inv_sqrt_k)
             return h
-        h = self.matvec(np.eye(self.dim))
+        # matvec(I) written out for the block (the same operations, fewer calls)
+        s, lengths, dim = self.inv_sqrt_k[:, None], self.link_lengths[:, None], self.dim
+        if self.passive is None:
+            assert self.normal is not None
+            c = self.normal
+            work = np.eye(dim) - np.outer(c, c)  # (c @ I is c exactly)
+            work *= s
+        else:
+            assert self.weights is not None
+            p, w = self.passive, self.weights
+            work = np.zeros((dim + 1, dim))
+            index = np.arange(dim)
+            work[index + (index >= p), index] = self.inv_sqrt_k
+            work[p] = -(w * self.inv_sqrt_k)  # the dot product of w with one non-zero per column
+        np.cumsum(work, axis=0, out=work)
+        work *= lengths
+        backwards = work[::-1]
+        np.cumsum(backwards, axis=0, out=backwards)
+        if self.passive is None:
+            work *= s
+            h = work - np.outer(c, c @ work)
+        else:
+            h = np.outer(w, -work[p])
+            h[:p] += work[:p]
+            h[p:] += work[p + 1 :]
+            h *= s
         return np.asarray(0.5 * (h + h.T), dtype=float)
 
     def fused_product(
