@@ -1,0 +1,438 @@
+"""The compiled loops of :mod:`stiffchain.continuation.kernels` (imports numba: load it through there).
+
+Module-level functions with ``cache=True`` so that a later process loads their machine code
+from the on-disk cache instead of compiling them (closures would be compiled every time).
+"""
+
+# mypy: disable-error-code="misc,no-untyped-def"
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+_njit = numba.njit(cache=True, fastmath=False, nogil=True)
+
+# sin and cos by Cody-Waite reduction by pi/2 and the polynomial kernels of fdlibm (FreeBSD's
+# k_sin.c and k_cos.c): within one unit in the last place of libm's, and without branches, so
+# that the loop vectorises (libm's sin and cos cost about five times as much per link)
+_INVPIO2 = 6.36619772367581382433e-01
+_PIO2_1 = 1.57079632673412561417e00  # the first 33 bits of pi/2
+_PIO2_2 = 6.07710050630396597660e-11  # the next 33 bits
+_PIO2_2T = 2.02226624879595063154e-21  # pi/2 - _PIO2_1 - _PIO2_2
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+_ROUND = 6755399441055744.0  # 1.5 * 2^52: x + _ROUND - _ROUND rounds x to an integer
+SINCOS_RANGE = 1e5  # |angle| up to which the reduction is exact; beyond, libm's functions
+
+
+@_njit
+def sincos(theta, s, c):
+    """``s = sin(theta)``, ``c = cos(theta)`` (see the constants above); True if every
+    ``|theta| <= SINCOS_RANGE`` (else the caller's libm values are used)."""
+    n = theta.size
+    inside = True
+    for i in range(n):
+        x = theta[i]
+        inside &= abs(x) <= SINCOS_RANGE
+        fn = (x * _INVPIO2 + _ROUND) - _ROUND
+        t = x - fn * _PIO2_1
+        w = fn * _PIO2_2
+        r = t - w
+        w2 = fn * _PIO2_2T - ((t - r) - w)
+        y0 = r - w2
+        y1 = (r - y0) - w2
+        z = y0 * y0
+        ww = z * z
+        rs = _S2 + z * (_S3 + z * _S4) + z * ww * (_S5 + z * _S6)
+        v = z * y0
+        ks = y0 - ((z * (0.5 * y1 - v * rs) - y1) - v * _S1)
+        rc = z * (_C1 + z * (_C2 + z * _C3)) + ww * ww * (_C4 + z * (_C5 + z * _C6))
+        hz = 0.5 * z
+        w3 = 1.0 - hz
+        kc = w3 + (((1.0 - w3) - hz) + (z * rc - y0 * y1))
+        q = int(fn) & 3
+        swap = q & 1
+        a = kc if swap else ks
+        b = ks if swap else kc
+        s[i] = (1.0 - (q & 2)) * a
+        c[i] = (1.0 - ((q + 1) & 2)) * b
+    return inside
+
+
+@_njit
+def roller_state(theta, lengths, k, q0, fx, fy, y_line, s, c, r):
+    """Fill ``s, c`` (sin, cos) and ``r`` (the residual in link angles); return the norms and tip.
+
+    The sines and cosines in one vectorised pass, then one pass from the tip to the base.
+    Returns ``(roller_norm_without_row, y_gap, core_norm_without_row, tip_x, tip_y)``.
+    """
+    n = theta.size
+    force = (fx * fx + fy * fy) ** 0.5
+    prev_tau = 0.0
+    # the roller problem's norm (RollerProblem.residual_norm): tail sums from the tip
+    tail_r = 0.0
+    tail_arm = 0.0
+    tail_springs = 0.0
+    worst = 0.0
+    # the core's norm (Potential.residual_norm, rigid links, tip force F): imbalance = spring
+    # torque minus the tail sum of the load moments, over k + |F| * tail of the arms
+    tail_moment = 0.0
+    worst_core = 0.0
+    # the tip by Neumaier's compensated sums (the control value dx is read from it)
+    tx, cx, ty, cy = 0.0, 0.0, 0.0, 0.0
+    if not sincos(theta, s, c):
+        for i in range(n):
+            s[i] = math.sin(theta[i])
+            c[i] = math.cos(theta[i])
+    for i in range(n - 1, -1, -1):
+        th = theta[i]
+        si = s[i]
+        ci = c[i]
+        li = lengths[i]
+        before = theta[i - 1] if i > 0 else 0.0
+        spring = k[i] * (th - before - q0[i])
+        ri = spring - prev_tau - li * (-si * fx + ci * fy)
+        r[i] = ri
+        prev_tau = spring
+        tail_r += ri
+        tail_arm += li
+        tail_springs += abs(spring)
+        angles = abs(th) + abs(q0[i]) + abs(before)
+        scale = force * tail_arm + k[i] * angles + tail_springs
+        imbalance = abs(tail_r)
+        # the largest ratio imbalance / scale, divided only where it may grow
+        if imbalance > worst * scale or imbalance != imbalance or scale != scale:
+            if scale > 0.0:
+                ratio = imbalance / scale
+            elif imbalance > 0.0:
+                ratio = math.inf
+            else:
+                ratio = 0.0
+            if ratio > worst or ratio != ratio:
+                worst = ratio
+        tail_moment += li * (ci * fy - si * fx)
+        core_imbalance = abs(spring - tail_moment)
+        stiff = k[i] + force * tail_arm
+        if core_imbalance > worst_core * stiff or core_imbalance != core_imbalance or stiff != stiff:
+            if stiff > 0.0:
+                core = core_imbalance / stiff
+            elif core_imbalance != 0.0:
+                core = math.inf
+            else:
+                core = 0.0
+            if core > worst_core or core != core:
+                worst_core = core
+        a = li * ci
+        t = tx + a
+        if abs(tx) >= abs(a):
+            cx += (tx - t) + a
+        else:
+            cx += (a - t) + tx
+        tx = t
+        b = li * si
+        t = ty + b
+        if abs(ty) >= abs(b):
+            cy += (ty - t) + b
+        else:
+            cy += (b - t) + ty
+        ty = t
+    tip_y = ty + cy
+    return worst, tip_y - y_line, worst_core, tx + cx, tip_y
+
+
+@_njit
+def roller_hessian(s, c, lengths, k, fx, fy, d):
+    """Fill ``d``, the diagonal of the Lagrangian's Hessian (off-diagonal ``-k[1:]``); return
+    ``max(|d|) + 2 max(|e|)`` and ``max(|d|, |e|)``."""
+    n = s.size
+    big_d = 0.0
+    big_e = 0.0
+    for j in range(n):
+        v = k[j] + lengths[j] * (fx * c[j] + fy * s[j])
+        if j + 1 < n:
+            v += k[j + 1]
+            if abs(k[j + 1]) > big_e:
+                big_e = abs(k[j + 1])
+        d[j] = v
+        if abs(v) > big_d:
+            big_d = abs(v)
+    return big_d + 2.0 * big_e, max(big_d, big_e)
+
+
+@_njit
+def ldl_factor(d, e, shift, inv, mult):
+    """``T - shift I = L D L^T``: ``inv = 1 / D``, ``mult = e / D[:-1]`` (the unit lower ``L``).
+
+    Returns ``(negative pivots, growth, ok)``: ``growth`` is
+    ``max_i (|D_i| + e_{i-1}^2 / |D_{i-1}|)``, the size of ``|L| |D| |L^T|`` (unscaled);
+    ``ok`` is False at a zero or non-finite pivot.
+    """
+    n = d.size
+    negative = 0
+    growth = 0.0
+    carry = 0.0  # e_{i-1}^2 / D_{i-1}
+    for i in range(n):
+        p = d[i] - shift - carry
+        if p == 0.0 or p != p or abs(p) == math.inf:
+            return negative, math.inf, False
+        if p < 0.0:
+            negative += 1
+        g = abs(p) + abs(carry)
+        if g > growth:
+            growth = g
+        q = 1.0 / p
+        inv[i] = q
+        if i + 1 < n:
+            m = e[i] * q
+            mult[i] = m
+            carry = m * e[i]
+    return negative, growth, True
+
+
+@_njit
+def ldl_solve(inv, mult, b):
+    """Solve ``L D L^T x = b`` in place, ``b`` of shape ``(n, p)`` (C order)."""
+    n, p = b.shape
+    for i in range(1, n):
+        m = mult[i - 1]
+        for j in range(p):
+            b[i, j] -= m * b[i - 1, j]
+    q = inv[n - 1]
+    for j in range(p):
+        b[n - 1, j] *= q
+    for i in range(n - 2, -1, -1):
+        m = mult[i]
+        q = inv[i]
+        for j in range(p):
+            b[i, j] = b[i, j] * q - m * b[i + 1, j]
+
+
+@_njit
+def ldl_solve_vector(inv, mult, b):
+    """Solve ``L D L^T x = b`` in place for ``b`` of shape ``(n,)``."""
+    n = b.size
+    for i in range(1, n):
+        b[i] -= mult[i - 1] * b[i - 1]
+    b[n - 1] *= inv[n - 1]
+    for i in range(n - 2, -1, -1):
+        b[i] = b[i] * inv[i] - mult[i] * b[i + 1]
+
+
+@_njit
+def roller_factor(s, c, lengths, k, fx, fy, d, inv, mult, rhs):
+    """Hessian, its ``L D L^T`` and the solve of ``rhs`` (n, p) in two passes.
+
+    Fills ``d`` (diagonal; off-diagonal ``-k[1:]``), ``inv``, ``mult`` and overwrites
+    ``rhs`` with ``T^{-1} rhs``.  Returns ``(negative pivots, growth, ok, hessian size,
+    scale)``: ``max|d| + 2 max|e|`` and ``max(|d|, |e|)``.
+    """
+    n = s.size
+    p_cols = rhs.shape[1]
+    big_d = 0.0
+    big_e = 0.0
+    negative = 0
+    growth = 0.0
+    carry = 0.0
+    ok = True
+    for i in range(n):
+        v = k[i] + lengths[i] * (fx * c[i] + fy * s[i])
+        if i + 1 < n:
+            v += k[i + 1]
+            if abs(k[i + 1]) > big_e:
+                big_e = abs(k[i + 1])
+        d[i] = v
+        if abs(v) > big_d:
+            big_d = abs(v)
+        if not ok:
+            continue
+        p = v - carry
+        if p == 0.0 or p != p or abs(p) == math.inf:
+            ok = False
+            continue
+        if p < 0.0:
+            negative += 1
+        g = abs(p) + abs(carry)
+        if g > growth:
+            growth = g
+        q = 1.0 / p
+        inv[i] = q
+        if i > 0:
+            m = mult[i - 1]
+            for j in range(p_cols):
+                rhs[i, j] -= m * rhs[i - 1, j]
+        if i + 1 < n:
+            m = -k[i + 1] * q
+            mult[i] = m
+            carry = -m * k[i + 1]
+    if ok:
+        for j in range(p_cols):
+            rhs[n - 1, j] *= inv[n - 1]
+        for i in range(n - 2, -1, -1):
+            m = mult[i]
+            q = inv[i]
+            for j in range(p_cols):
+                rhs[i, j] = rhs[i, j] * q - m * rhs[i + 1, j]
+    else:
+        growth = math.inf
+    return negative, growth, ok, big_d + 2.0 * big_e, max(big_d, big_e)
+
+
+@_njit
+def rayleigh(d, e, b, gram_inv, x, tx):
+    """Project ``x`` on the null space of the rows ``b`` and normalise it (in place), fill
+    ``tx = T x``; return ``(mu, rn)``: the Rayleigh quotient ``x . T x`` and the norm of the
+    projected residual ``P T x - mu x`` (``mu`` nan when the projection vanishes)."""
+    m, n = b.shape
+    coef = np.zeros(m)
+    for k in range(m):
+        acc = 0.0
+        for i in range(n):
+            acc += b[k, i] * x[i]
+        coef[k] = acc
+    coef = gram_inv @ coef
+    norm2 = 0.0
+    for i in range(n):
+        v = x[i]
+        for k in range(m):
+            v -= b[k, i] * coef[k]
+        x[i] = v
+        norm2 += v * v
+    norm = norm2**0.5
+    if not (norm > 0.0) or norm == math.inf:
+        return math.nan, math.nan
+    inv = 1.0 / norm
+    for i in range(n):
+        x[i] *= inv
+    mu = 0.0
+    btx = np.zeros(m)
+    for i in range(n):
+        v = d[i] * x[i]
+        if i > 0:
+            v += e[i - 1] * x[i - 1]
+        if i + 1 < n:
+            v += e[i] * x[i + 1]
+        tx[i] = v
+        mu += x[i] * v
+        for k in range(m):
+            btx[k] += b[k, i] * v
+    coef = gram_inv @ btx
+    rn2 = 0.0
+    for i in range(n):
+        v = tx[i] - mu * x[i]
+        for k in range(m):
+            v -= b[k, i] * coef[k]
+        rn2 += v * v
+    return mu, rn2**0.5
+
+
+@_njit
+def border_combine(sol, b, y):
+    """``S = b @ sol[:, 1:]`` (m x m) and ``y = sol[:, 0] - sol[:, 1:] @ S^{-1} (b @ sol[:, 0])``.
+
+    Returns ``(S, ok)``; ``ok`` False where ``S`` is singular (``y`` is then unset).
+    """
+    m, n = b.shape
+    schur = np.zeros((m, m))
+    by = np.zeros(m)
+    for i in range(n):
+        for k in range(m):
+            bk = b[k, i]
+            by[k] += bk * sol[i, 0]
+            for j in range(m):
+                schur[k, j] += bk * sol[i, 1 + j]
+    if m == 1:
+        if schur[0, 0] == 0.0 or schur[0, 0] != schur[0, 0]:
+            return schur, False
+        coef = np.array([by[0] / schur[0, 0]])
+    else:
+        det = schur[0, 0] * schur[1, 1] - schur[0, 1] * schur[1, 0]
+        if det == 0.0 or det != det:
+            return schur, False
+        coef = np.array(
+            [
+                (schur[1, 1] * by[0] - schur[0, 1] * by[1]) / det,
+                (schur[0, 0] * by[1] - schur[1, 0] * by[0]) / det,
+            ]
+        )
+    for i in range(n):
+        v = sol[i, 0]
+        for k in range(m):
+            v -= sol[i, 1 + k] * coef[k]
+        y[i] = v
+    return schur, True
+
+
+@_njit
+def corrector_combine(jy, row, xc, y, corner, g, x):
+    """The block elimination of ``[[T, C], [R, corner]] [x; z] = [f; g]`` for two border rows.
+
+    ``C = [L c, L s]`` with ``xc = T^{-1} C`` (n, 2), ``R = [jy; row]``, ``y = T^{-1} f``:
+    ``S = corner - R xc``, ``z = S^{-1} (g - R y)``, ``x = y - xc z`` (into ``x``).
+    Returns ``(z0, z1, ok)``; ``ok`` False where ``S`` is singular.
+    """
+    n = jy.size
+    a00 = 0.0
+    a01 = 0.0
+    a10 = 0.0
+    a11 = 0.0
+    r0 = 0.0
+    r1 = 0.0
+    for i in range(n):
+        u0 = xc[i, 0]
+        u1 = xc[i, 1]
+        a00 += jy[i] * u0
+        a01 += jy[i] * u1
+        a10 += row[i] * u0
+        a11 += row[i] * u1
+        r0 += jy[i] * y[i]
+        r1 += row[i] * y[i]
+    s00 = corner[0, 0] - a00
+    s01 = corner[0, 1] - a01
+    s10 = corner[1, 0] - a10
+    s11 = corner[1, 1] - a11
+    det = s00 * s11 - s01 * s10
+    if det == 0.0 or det != det or abs(det) == math.inf:
+        return 0.0, 0.0, False
+    h0 = g[0] - r0
+    h1 = g[1] - r1
+    z0 = (s11 * h0 - s01 * h1) / det
+    z1 = (s00 * h1 - s10 * h0) / det
+    if z0 != z0 or z1 != z1:
+        return 0.0, 0.0, False
+    for i in range(n):
+        x[i] = y[i] - xc[i, 0] * z0 - xc[i, 1] * z1
+    return z0, z1, True
+
+
+@_njit
+def tri_matvec(d, e, x, out):
+    """``out = T x`` for ``x`` of shape ``(n, p)``."""
+    n, p = x.shape
+    for i in range(n):
+        for j in range(p):
+            v = d[i] * x[i, j]
+            if i > 0:
+                v += e[i - 1] * x[i - 1, j]
+            if i + 1 < n:
+                v += e[i] * x[i + 1, j]
+            out[i, j] = v
+
+
+KERNELS = {
+    "roller_state": roller_state,
+    "sincos": sincos,
+    "roller_hessian": roller_hessian,
+    "roller_factor": roller_factor,
+    "ldl_factor": ldl_factor,
+    "ldl_solve": ldl_solve,
+    "ldl_solve_vector": ldl_solve_vector,
+    "tri_matvec": tri_matvec,
+    "corrector_combine": corrector_combine,
+    "rayleigh": rayleigh,
+    "border_combine": border_combine,
+}
