@@ -458,7 +458,8 @@ class LoadedState(Outcome):
     tip_angle : float
         Absolute angle of the last link.
     tip_force : (2,)
-        Total force on the tip: the dead force plus the reaction of the tip condition.
+        Force on the tip point: the applied (dead) tip force plus the reaction of the tip
+        condition.  A tip mass's weight is not in it (it loads the last link, like any mass).
     reactions : (m,)
         Multipliers of the tip condition (position rows, then a clamp's moment row).
     residual : float
@@ -469,6 +470,12 @@ class LoadedState(Outcome):
         Smallest reduced eigenvalue (``nan`` if not computed).
     stiffness : CartesianStiffness or None
         The loaded tip stiffness (None if not computed).
+    reaction_moment : float or None
+        A clamped tip's reaction moment on the last link (counter-clockwise); None for the
+        other tip conditions.
+    message : str
+        ``"converged"``, or what else holds: the chain snapped to this state (at which load
+        factor), or the tip stiffness is singular here (a critical point: no compliance).
     """
 
     chain: Chain
@@ -484,6 +491,7 @@ class LoadedState(Outcome):
     index: int
     min_eigenvalue: float = float("nan")
     stiffness: CartesianStiffness | None = None
+    reaction_moment: float | None = None
     status: Status = Status.SUCCESS
     message: str = "converged"
 
@@ -516,6 +524,7 @@ class LoadedState(Outcome):
             "joint_angles": [float(v) for v in self.joint_angles],
             "extensions": [float(v) for v in self.extensions],
             "tip_force": [float(v) for v in self.tip_force],
+            **({} if self.reaction_moment is None else {"reaction_moment": float(self.reaction_moment)}),
             "stability_index": int(self.index),
             "stable": self.stable,
             "min_eigenvalue": float(self.min_eigenvalue) if np.isfinite(self.min_eigenvalue) else None,

@@ -31,7 +31,7 @@ from .options import (
     solver_errors,
 )
 
-__all__ = ["case_dict", "describe_case", "register", "run"]
+__all__ = ["case_dict", "chain_dict", "describe_case", "register", "run"]
 
 DEFAULT_STEPS = 50  # nominal load steps from 0 to the full load
 SHOWN_ANGLES = 12  # the table lists the joint angles of chains up to this many links
@@ -47,6 +47,9 @@ def register(sub: Any) -> None:
         "reaches: tip position and angle, joint angles, stability, and the loaded tip stiffness "
         "(stiffness_matrix = d(applied tip force)/d(tip position), the tip free to rotate; "
         "stiffness_matrix_3 over (x, y, tip angle)) with its compliance and principal directions. "
+        "tip_force is the applied tip force plus the reaction of the tip condition (a tip mass's "
+        "weight is not in it); a clamped tip also reports reaction_moment.  The JSON's load_case.tip "
+        "is the tip condition used (the chain's own tip setting is left out).  "
         "Angles are radians; forces are applied to the tip in the base frame.",
     )
     add_chain_options(parser, initial_angles=True)
@@ -73,20 +76,27 @@ def run(args: argparse.Namespace) -> int:
     with solver_errors(args):
         state = loaded_equilibrium(chain, case, steps=args.steps)
     if args.json:
-        data = {"model": name, "chain": chain.to_dict(), "load_case": case_dict(case), **state.to_dict()}
+        data = {"model": name, "chain": chain_dict(chain), "load_case": case_dict(case), **state.to_dict()}
         print(json_text(data, indent=2))
     else:
         print(_text(name, chain, case, state))
     return 0 if state.status == 0 else 1
 
 
+def chain_dict(chain: Chain) -> dict[str, object]:
+    """The chain as JSON data without its ``tip``: the load commands use the load case's tip
+    condition (``load_case.tip``), and a second, different ``tip`` beside it would contradict it."""
+    return {key: value for key, value in chain.to_dict().items() if key != "tip"}
+
+
 def case_dict(case: LoadCase) -> dict[str, object]:
     """The load case as JSON data: the tip condition with what it holds, and every load."""
     out: dict[str, object] = {"tip": case.tip}
+    point = None if case.point is None else case.point.tolist()  # None: the unloaded tip
     if case.tip == "roller":
-        out.update(point=case.point.tolist(), roller_angle=case.roller_angle)
+        out.update(point=point, roller_angle=case.roller_angle)
     elif case.tip in ("pinned", "clamped"):
-        out["point"] = case.point.tolist()
+        out["point"] = point
         if case.tip == "clamped":
             out["tip_angle"] = case.tip_angle
     out.update(
@@ -102,7 +112,7 @@ def case_dict(case: LoadCase) -> dict[str, object]:
 
 def describe_case(case: LoadCase) -> str:
     """One line: how the tip is held and the loads that are not zero."""
-    at = f"({_g(case.point[0])}, {_g(case.point[1])})"
+    at = "the unloaded tip" if case.point is None else f"({_g(case.point[0])}, {_g(case.point[1])})"
     tip = {
         "free": "tip free",
         "roller": f"tip on a roller through {at} at {_g(case.roller_angle)} rad",
@@ -158,7 +168,12 @@ def _text(name: str, chain: Chain, case: LoadCase, state: LoadedState) -> str:
         f"tip position     x = {_g(state.tip[0], 10)}, y = {_g(state.tip[1], 10)}",
         f"tip angle        {_g(state.tip_angle, 10)} rad",
         f"tip force        ({_g(state.tip_force[0], 8)}, {_g(state.tip_force[1], 8)}) "
-        "(dead load and reaction)",
+        "(applied tip force and reaction; a tip mass's weight is not in it)",
+        *(
+            []
+            if state.reaction_moment is None
+            else [f"reaction moment  {_g(state.reaction_moment, 8)} (of the clamp, counter-clockwise)"]
+        ),
         f"stable           {'yes' if state.stable else 'no'} (stability index {state.index}, smallest "
         f"eigenvalue {_g(state.min_eigenvalue, 4)})",
         f"residual         {state.residual:.1e}",

@@ -21,7 +21,7 @@ from stiffchain.model.limits import MAX_POINTS
 from stiffchain.output import json_text, write_csv
 from stiffchain.results import LoadedState, LoadPath
 
-from .equilibrium import case_dict, describe_case
+from .equilibrium import case_dict, chain_dict, describe_case
 from .options import check_has_loads, load_case_from_args, load_flags_given, solver_errors
 
 __all__ = [
@@ -89,7 +89,7 @@ def run_force(args: argparse.Namespace, name: str, chain: Chain, inputs: list[st
     if args.json:
         data = {
             "model": name,
-            "chain": chain.to_dict(),
+            "chain": chain_dict(chain),
             "control": "force",
             "load_case": case_dict(case),
             "load_max": load_max,

@@ -59,6 +59,7 @@ EXTRA_TOL = 1e-12  # the corrector's plane (or load) equation is met to this (me
 REFINE_TOL = 1e-9  # Brent's tolerance on the fraction of a segment at an event (a short step: lam to ~1e-12)
 REFINE_ITERATIONS = 100
 STRETCH = 1.3  # a step may stretch by this factor to land on load_max
+SINGULAR = "the tip stiffness is singular here (a critical point)"
 LOAD_STEP_MARGIN = 1.5  # a step moves lam by at most this many nominal load steps
 MODE_ENTRY = 1e-6  # a mode entry below this times the largest is negligible (the side rule)
 NULL_SHIFT = -1e-9  # inverse iteration for a null vector is shifted by this times the Hessian's scale
@@ -316,6 +317,10 @@ class _Walk:
             stiffness = None
         residual = pot.residual_norm(theta, nu)
         ok = residual <= 10.0 * self.family.tol
+        # inf entries are a straight rigid chain's stiffness along its axis; nan is 0 / 0 at a critical point
+        if stiffness is None or stiffness.compliance is None or np.isnan(stiffness.matrix).any():
+            message = f"{message}; {SINGULAR}"
+        clamped = self.family.case.tip == "clamped"
         return LoadedState(
             chain=self.family.chain,
             load_factor=lam,
@@ -330,6 +335,7 @@ class _Walk:
             index=stab.index,
             min_eigenvalue=stab.min_eigenvalue,
             stiffness=stiffness,
+            reaction_moment=pot.reaction_moment(nu) if clamped else None,
             status=Status.SUCCESS if ok else Status.UNCERTAIN,
             message=message if ok else f"residual {residual:.3g} above the tolerance",
         )
@@ -857,7 +863,11 @@ def load_path(
     except ConvergenceError:
         # e.g. a rigid straight chain held at its full reach: locked, no path can be followed
         points.append(walk.state(x, walk.classify(x), f"start ({how})"))
-        why = "the bordered matrix is singular at the start (a rigid chain held at its full reach is locked)"
+        why = (
+            "the bordered matrix is singular at the start: a rigid chain held at its full reach is "
+            "locked (its axial reaction is statically indeterminate); give axial springs "
+            "(axial_stiffness) or a held point within reach"
+        )
         return _path(walk, points, events, others, None, Status.UNCERTAIN, why)
     if node.stability.index != 0:  # a held tip that makes the unloaded chain unstable
         unstable = walk.state(node.x, node.stability, f"start ({how}), unstable")
@@ -866,7 +876,7 @@ def load_path(
         if jumped is None:
             return _path(walk, points, events, others, None, Status.UNCERTAIN, "the start is unstable")
         node = jumped[0]
-        landed = walk.state(node.x, node.stability)
+        landed = walk.state(node.x, node.stability, "converged; the unstable start snapped to this state")
         events.append(_event("jump", unstable, "the start is unstable: landed at lam=0", True, landed))
         points.append(landed)
     else:
@@ -893,7 +903,7 @@ def load_path(
         stab = walk.classify(xe, stop.a.stability.eigenvector)
         lam_e = float(xe[-1])
         mode = _mode_at(walk, xe, stab)
-        event_state = walk.state(xe, stab)
+        event_state = walk.state(xe, stab, f"converged; at the {stop.kind} (a critical point)")
         note = "" if refined else "; not refined: reported at the step's end"
         if not refined:
             doubts.append(f"{stop.kind} near lam={lam_e:.6g} not refined")
@@ -921,7 +931,11 @@ def load_path(
                 events.append(_event("jump", event_state, "no stable state found", False))
                 break
             target = jumped[0]
-            target_state = walk.state(target.x, target.stability)
+            target_state = walk.state(
+                target.x,
+                target.stability,
+                f"converged; the chain snapped to this state at lam = {lam_e:.10g}",
+            )
             events.append(
                 _event("jump", event_state, f"landed at lam={target.lam():.10g}", True, target_state)
             )
@@ -995,6 +1009,14 @@ def loaded_equilibrium(
     """
     path = load_path(chain, case, load_max=1.0, steps=steps, options=options)
     end = path.points[-1]
+    history = [
+        f"the chain snapped at lam = {e.load_factor:.10g}"
+        for e in path.events
+        if e.kind == "jump" and e.success
+    ]
+    if history and end.success:
+        singular = [SINGULAR] if SINGULAR in end.message else []
+        end = replace(end, message="; ".join(["converged", *history, *singular]))
     doubts = [] if path.success else [path.message]
     if not end.stable:
         doubts.append(f"the end state is unstable (index {end.index})")
