@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from scipy.optimize import brentq
 
 from stiffchain.critical import BucklingMode, LoadFactorResult, buckling, critical_force, critical_load_factor
+from stiffchain.critical.loads import axial_compression
 from stiffchain.errors import InputError
 from stiffchain.mechanics.loading import LoadCase, Potential
 from stiffchain.mechanics.stability import classify
@@ -26,6 +27,7 @@ from stiffchain.model.chain import Chain
 
 FloatArray = NDArray[np.float64]
 TIPS = ("free", "roller", "pinned", "clamped")
+RIGID_TIPS = ("free", "roller")  # a rigid chain held at both ends is refused (statically indeterminate)
 
 
 def case_for(tip: str, chain: Chain, **loads: object) -> LoadCase:
@@ -100,12 +102,25 @@ def test_passive_joint_under_held_tips_matches_dense_eigensolve(tip: str, passiv
     rng = np.random.default_rng(passive)
     k = rng.uniform(0.5, 2.0, 5)
     k[passive] = 0.0
-    chain = Chain(rng.uniform(0.5, 1.5, 5), k)
+    axial = rng.uniform(50.0, 200.0, 5) if tip != "roller" else None
+    chain = Chain(rng.uniform(0.5, 1.5, 5), k, axial_stiffness=axial)
     case = random_case(rng, chain, tip, compress=True)
     result = critical_load_factor(chain, case, modes=2)
-    expected = dense_load_factors(chain, tip, result.compression, chain.link_lengths)[:2]
     assert result.success
-    assert_rel(result.load_factors, expected, 1e-10)
+    for i, lam in enumerate(result.load_factors):
+        compression, lengths = held_state(chain, case, lam)
+        assert abs(dense_load_factors(chain, tip, compression, lengths)[i] - 1.0) < 1e-9
+
+
+def held_state(chain: Chain, case: LoadCase, lam: float) -> tuple[FloatArray, FloatArray]:
+    """Independently: the links' compressions and lengths at ``lam``; a held tip's axial reaction keeps
+    the sum of the spring-shortened lengths at the held point."""
+    compression = lam * axial_compression(chain, case)
+    if case.tip in ("pinned", "clamped"):
+        f = 1.0 / chain.axial_stiffness
+        shortening = chain.total_length - case.held_point(chain)[0]
+        compression = compression + (shortening - compression @ f) / f.sum()
+    return compression, chain.link_lengths - compression / chain.axial_stiffness
 
 
 def _modes(chain: Chain) -> tuple[BucklingMode, ...]:
@@ -119,7 +134,7 @@ def assert_rel(actual: FloatArray, expected: FloatArray, rtol: float) -> None:
 # --- any axial load pattern: against the dense generalised eigensolve -----------------------
 
 
-@pytest.mark.parametrize("tip", TIPS)
+@pytest.mark.parametrize("tip", RIGID_TIPS)
 def test_random_chains_and_masses_match_dense_eigensolve(tip: str) -> None:
     rng = np.random.default_rng({"free": 1, "roller": 2, "pinned": 3, "clamped": 4}[tip])
     for _ in range(25):
@@ -156,21 +171,25 @@ def test_compression_is_the_weight_carried_beyond_each_link() -> None:
 
 def test_modes_are_the_dense_eigenvectors() -> None:
     rng = np.random.default_rng(7)
-    chain = random_chain(rng, 9, "clamped")
-    case = random_case(rng, chain, "clamped")
+    rigid = random_chain(rng, 9, "clamped")
+    chain = Chain(rigid.link_lengths, rigid.joint_stiffness, axial_stiffness=rng.uniform(100.0, 300.0, 9))
+    case = random_case(rng, chain, "clamped", compress=True)
     result = critical_load_factor(chain, case, modes=3)
     n = chain.n
     d = np.eye(n) - np.eye(n, k=-1)
     k_theta = d.T @ np.diag(chain.joint_stiffness) @ d
-    g = np.diag(result.compression * chain.link_lengths)
+    assert result.success and np.all(np.isfinite(result.load_factors))
     for mode in result.modes:
+        compression, lengths = held_state(chain, case, mode.load_factor)
+        assert_rel(mode.lengths, lengths, 1e-12)
+        g = np.diag(compression * lengths)
         theta = mode.link_angles
         assert abs(np.linalg.norm(theta) - 1) < 1e-14 and abs(np.linalg.norm(mode.joint_angles) - 1) < 1e-14
         assert_rel(np.cumsum(mode.joint_angles) / np.linalg.norm(np.cumsum(mode.joint_angles)), theta, 1e-12)
         # K_theta x - lam G x lies in the span of the tip rows (the reactions)
-        rows = np.array([chain.link_lengths, np.eye(n)[-1]])
+        rows = np.array([lengths, np.eye(n)[-1]])
         assert abs(rows @ theta).max() < 1e-13
-        r = k_theta @ theta - mode.load_factor * g @ theta
+        r = k_theta @ theta - g @ theta
         reaction = np.linalg.lstsq(rows.T, r, rcond=None)[0]
         assert np.linalg.norm(r - rows.T @ reaction) < 1e-10 * np.linalg.norm(k_theta @ theta)
 
@@ -185,7 +204,7 @@ def test_long_chain_lanczos_matches_dense() -> None:
     assert_rel(result.load_factors, reference[:3], 1e-9)
 
 
-@pytest.mark.parametrize("tip", TIPS)
+@pytest.mark.parametrize("tip", RIGID_TIPS)
 def test_scale_invariance(tip: str) -> None:
     """``lam`` depends on k / (N L): k -> a k, L -> b L, the loads kept, gives lam -> (a / b) lam."""
     rng = np.random.default_rng(5)
@@ -408,7 +427,7 @@ def test_tip_conditions_off_the_axis_are_refused_by_name() -> None:
     chain = Chain.uniform(4)
     bad = {
         "roller_angle": LoadCase("roller", force=(-1.0, 0.0), point=(4.0, 0.0), roller_angle=0.3),
-        "point": LoadCase("pinned", force=(-1.0, 0.0), point=(3.5, 0.0)),
+        "point": LoadCase("pinned", force=(-1.0, 0.0), point=(4.0, 0.5)),
         "tip_angle": LoadCase("clamped", force=(-1.0, 0.0), point=(4.0, 0.0), tip_angle=0.1),
     }
     for argument, case in bad.items():
@@ -434,7 +453,7 @@ def test_result_to_dict_is_plain_data() -> None:
     assert len(data["modes"]) == 2  # type: ignore[arg-type]
 
 
-@pytest.mark.parametrize("tip", TIPS)
+@pytest.mark.parametrize("tip", RIGID_TIPS)
 def test_nonlinear_stability_changes_at_the_rigid_critical_factor(tip: str) -> None:
     """The core potential's stability index of the straight state: 0 just below ``lam_cr``, 1 just above."""
     rng = np.random.default_rng(17)
@@ -464,7 +483,8 @@ def test_held_tip_with_axial_springs_against_the_core_potential(tip: str) -> Non
     flexibility = 1.0 / chain.axial_stiffness
     for factor, index in ((1 - 1e-6, 0), (1 + 1e-6, 1)):
         t = lam * factor
-        reaction = (chain.total_length - held - t * result.compression @ flexibility) / flexibility.sum()
+        dead = axial_compression(chain, case)
+        reaction = (chain.total_length - held - t * dead @ flexibility) / flexibility.sum()
         nu = np.zeros(case.constraint_count)
         nu[0] = reaction
         potential = Potential(chain, case.scaled(t))

@@ -30,6 +30,7 @@ LOAD_ARGUMENTS = {
     "initial_angles": "--initial-angles",
     "joint_stiffness": "--stiffness",
     "modes": "--modes",
+    "axial_stiffness": "--axial-stiffness",
 }
 
 
@@ -177,7 +178,9 @@ def _load_factor(args: argparse.Namespace, chain: Any, case: Any) -> LoadFactorR
         flag = LOAD_ARGUMENTS.get(exc.argument)
         if flag is None:
             raise
-        raise InputError(flag, exc.value, exc.why) from None
+        why = exc.why.replace("(axial_stiffness)", "(--axial-stiffness)")
+        why = why.replace("a roller tip", "--tip roller")
+        raise InputError(flag, exc.value, why) from None
 
 
 def _load_factor_dict(loaded: LoadFactorResult, per_joint: bool) -> dict[str, object]:

@@ -28,8 +28,10 @@ the lateral rows written with ``l_j``.  The critical factor then solves the scal
 ``mu_1(lam) = 1``, for a roller or free tip the fixed point ``lam = lam_cr(l(lam))``
 (:func:`critical_load_factor` iterates it, then refines by secant steps and checks the
 bracket).  A pinned or clamped tip with axial springs holds the chain's length, so the pin
-carries the axial reaction ``R(lam)`` that keeps ``sum_j l_j`` at the held point; a rigid
-chain's axial reaction is indeterminate and taken as zero.
+carries the axial reaction ``R(lam)`` that keeps ``sum_j l_j`` at the held point: a dead tip
+force there goes into the support and compresses no link.  A rigid chain held at both ends is
+statically indeterminate along its axis (its reaction depends on the links' axial compliance, any
+self-stress is an equilibrium): it is refused, naming ``axial_stiffness``.
 """
 
 from __future__ import annotations
@@ -70,12 +72,13 @@ class LoadCase(Protocol):
     @property
     def moment(self) -> float: ...
     @property
-    def point(self) -> FloatArray: ...
+    def point(self) -> FloatArray | None: ...
     @property
     def roller_angle(self) -> float: ...
     @property
     def tip_angle(self) -> float: ...
     def link_loads(self, n: int) -> FloatArray: ...
+    def held_point(self, chain: Chain) -> FloatArray: ...
 
 
 RESIDUAL_LIMIT = 1e-8  # relative error bound of a load factor above which it is UNCERTAIN
@@ -153,8 +156,12 @@ class LoadFactorMode(Outcome):
 class LoadFactorResult(Outcome):
     """Critical load factors of a straight chain under one load case, lowest first.
 
-    ``compression`` is ``N_j``, the compression each link carries from the dead loads at
-    ``lam = 1`` (negative: tension), without any axial reaction of a held tip.
+    ``compression`` is the compression each link really carries at ``lam = 1`` (negative:
+    tension): ``N_j`` of the dead loads (:func:`axial_compression`) plus, for a pinned or
+    clamped tip, the held tip's axial reaction at ``lam = 1`` (the support takes a tip force
+    applied there).  With a held tip the reaction is not proportional to ``lam`` when the tip
+    is held short of (or beyond) the chain's length; ``modes[i].lengths`` are at the critical
+    factor.
     """
 
     chain: Chain
@@ -221,7 +228,9 @@ def critical_load_factor(chain: Chain, case: LoadCase, *, modes: int = 1) -> Loa
         Dead loads along the chain's axis: a tip force ``(fx, 0)`` and/or gravity ``(gx, 0)``
         on the link, joint and tip masses; no moment.  Its tip condition (free, roller on the
         axis, pinned or clamped at a point on the axis, clamped with ``tip_angle = 0``) is the
-        one used, not ``chain.tip``.
+        one used, not ``chain.tip``.  A pinned or clamped tip needs axial springs
+        (``chain.axial_stiffness``): with rigid links the axial reaction of the held tip is
+        statically indeterminate, and so is the load factor.
     modes
         How many of the lowest load factors (and modes) to return.
 
@@ -244,13 +253,20 @@ def critical_load_factor(chain: Chain, case: LoadCase, *, modes: int = 1) -> Loa
     """
     if not isinstance(chain, Chain):
         raise InputError("chain", chain, "must be a stiffchain.Chain")
-    compression = axial_compression(chain, case)
+    dead = axial_compression(chain, case)
+    if case.tip in ("pinned", "clamped") and chain.axially_rigid:
+        raise InputError(
+            "axial_stiffness",
+            "inf (rigid links)",
+            "a rigid chain held at both ends is statically indeterminate along its axis: give axial "
+            "springs (axial_stiffness), or a roller tip for a load the tip itself carries",
+        )
     rows = _lateral_rows(case.tip)
     total = chain.n - rows
     if isinstance(modes, bool) or not isinstance(modes, (int, np.integer)) or not 1 <= modes <= total:
         raise InputError("modes", modes, f"must be a whole number from 1 to {total} for this chain and tip")
     _check_not_a_mechanism(chain, rows)
-    problem = _Problem(chain, case.tip, compression, _held_length(chain, case))
+    problem = _Problem(chain, case.tip, dead, _held_force(case), _held_length(chain, case))
     found = [problem.mode(i) for i in range(int(modes))] if problem.axial else problem.rigid(int(modes))
     unresolved = [i + 1 for i, m in enumerate(found) if not m.success]
     status, message = Status.SUCCESS, "converged"
@@ -261,7 +277,7 @@ def critical_load_factor(chain: Chain, case: LoadCase, *, modes: int = 1) -> Loa
         chain=chain,
         case=case,
         modes=tuple(found),
-        compression=compression,
+        compression=problem.loads_at(1.0)[0],
         total_modes=total,
         solver=problem.solver,
         status=status,
@@ -304,7 +320,7 @@ def axial_compression(chain: Chain, case: LoadCase) -> FloatArray:
             "gravity", gravity.tolist(), "must lie along the chain's axis (gy = 0) for a straight chain"
         )
     tip = case.tip
-    point = np.asarray(case.point, dtype=float)
+    point = np.asarray(case.held_point(chain), dtype=float)  # default: the unloaded tip
     if tip == "roller" and abs(np.sin(float(case.roller_angle))) > STRAIGHT_TOLERANCE:
         raise InputError(
             "roller_angle", float(case.roller_angle), "the roller must run along the chain's axis (angle 0)"
@@ -313,12 +329,6 @@ def axial_compression(chain: Chain, case: LoadCase) -> FloatArray:
         raise InputError("point", point.tolist(), "must lie on the chain's axis (y = 0) for a straight chain")
     if tip == "clamped" and abs(float(case.tip_angle)) > STRAIGHT_TOLERANCE:
         raise InputError("tip_angle", float(case.tip_angle), "a straight chain is clamped at angle 0")
-    if tip in ("pinned", "clamped") and chain.axially_rigid and abs(point[0] - length) > 1e-9 * length:
-        raise InputError(
-            "point",
-            point.tolist(),
-            f"a rigid straight chain reaches x = {length:.12g}: pin or clamp its tip there",
-        )
     out: FloatArray = -loads[:, 0].copy()
     out.setflags(write=False)
     return out
@@ -499,33 +509,48 @@ def _unit_mode(q: FloatArray) -> tuple[FloatArray, FloatArray]:
 def _held_length(chain: Chain, case: LoadCase) -> float | None:
     """The tip's held x for a pinned or clamped chain with axial springs, else ``None``."""
     if case.tip in ("pinned", "clamped") and not chain.axially_rigid:
-        return float(np.asarray(case.point, dtype=float)[0])
+        return float(np.asarray(case.held_point(chain), dtype=float)[0])
     return None
 
 
-class _Problem:
-    """One straight chain under one axial load pattern: eigen-solves at any load factor."""
+def _held_force(case: LoadCase) -> float:
+    """The compression a dead tip force adds to every link, ``-fx`` (what a held tip's support takes)."""
+    return -float(np.asarray(case.force, dtype=float)[0])
 
-    def __init__(self, chain: Chain, tip: str, compression: FloatArray, held: float | None) -> None:
-        self.chain, self.tip, self.compression, self.held = chain, tip, compression, held
+
+class _Problem:
+    """One straight chain under one axial load pattern: eigen-solves at any load factor.
+
+    The links' compression at load factor ``lam`` is ``lam * rate + prestress``: ``rate = N``
+    and no prestress for a free or roller tip; for a held tip with axial springs ``rate`` is
+    ``N`` less its ``1/a``-weighted mean (the reaction growing with the loads; the tip force,
+    the same in every link, drops out exactly) and ``prestress`` the compression that holding
+    the tip short of the chain's length puts in (zero within rounding of that length).
+    """
+
+    def __init__(
+        self, chain: Chain, tip: str, compression: FloatArray, tip_force: float, held: float | None
+    ) -> None:
+        self.chain, self.tip, self.held = chain, tip, held
         self.flexibility = 1.0 / chain.axial_stiffness  # 0 where rigid
         self.axial = not chain.axially_rigid
+        self.rate, self.prestress = compression, 0.0
+        if held is not None:
+            f = self.flexibility
+            weight = compression - tip_force  # the gravity share; exactly 0 without gravity
+            self.rate = weight - inner(weight, f) / f.sum()
+            shortening = float(chain.link_lengths.sum()) - held
+            if abs(shortening) > STRAIGHT_TOLERANCE * chain.total_length:
+                self.prestress = shortening / float(f.sum())
         self.products = 0
         self.steps = 0
         self.solver = ""
 
     # compression and lengths at load factor lam ------------------------------------------
 
-    def reaction(self, lam: float) -> float:
-        """Axial compression the held tip adds to every link (0 unless pinned/clamped with springs)."""
-        if self.held is None:
-            return 0.0
-        f, lengths = self.flexibility, self.chain.link_lengths
-        return float((lengths.sum() - self.held - lam * inner(self.compression, f)) / f.sum())
-
     def loads_at(self, lam: float) -> tuple[FloatArray, FloatArray]:
         """``(c, l)``: the links' compressions and lengths at load factor ``lam``."""
-        c = lam * self.compression + self.reaction(lam)
+        c = lam * self.rate + self.prestress
         return c, self.chain.link_lengths - c * self.flexibility
 
     def collapse(self) -> float:
@@ -555,7 +580,7 @@ class _Problem:
     def rigid(self, modes: int) -> list[LoadFactorMode]:
         """An axially rigid chain: ``G`` does not depend on ``lam``, so ``lam_i = 1 / mu_i``."""
         lengths = self.chain.link_lengths
-        found = self.solve(self.compression * lengths, lengths, modes)
+        found = self.solve(self.rate * lengths, lengths, modes)
         top = max(found.scale, np.finfo(float).tiny)
         out = []
         for i in range(modes):
@@ -584,7 +609,7 @@ class _Problem:
         self.steps = 0
         limit = self.collapse()
         c0, c1 = self.loads_at(0.0)[0], self.loads_at(1.0)[0]
-        slack = 1e-12 * max(float(np.max(np.abs(self.compression))), np.finfo(float).tiny)
+        slack = 1e-12 * max(float(np.max(np.abs(self.rate))), abs(self.prestress), np.finfo(float).tiny)
         if np.all(c0 <= slack) and np.all(c1 - c0 <= slack):  # compressed at no load factor
             nan = np.full(self.chain.n, np.nan)
             why = "no link is compressed: these loads never buckle the chain"
@@ -628,8 +653,7 @@ class _Problem:
     def _fixed_point(self, i: int, limit: float) -> float | None:
         """``lam <- lam / mu_i(lam)`` from the rigid estimate, then secant steps on ``mu_i - 1``."""
         lengths = self.chain.link_lengths
-        c1 = self.compression + self.reaction(1.0) - self.reaction(0.0)
-        first = self.solve(c1 * lengths, lengths, i + 1)
+        first = self.solve(self.rate * lengths, lengths, i + 1)
         self.steps += 1
         if not first.values[i] > 0:
             return None
