@@ -200,3 +200,21 @@ def test_blas_limit_restores_the_callers_setting() -> None:
             pass
         assert blas() == mine
     assert blas() == before
+
+
+def test_short_half_wave_runs_follow_the_shapes_rule() -> None:
+    """The plain-Python runs of short chains = model.shapes.half_wave_runs, zeros and tiny entries too."""
+    from stiffchain.critical.modes import _half_wave_runs_of
+    from stiffchain.model.shapes import half_wave_runs
+
+    rng = np.random.default_rng(0)
+    for _ in range(3000):
+        n = int(rng.integers(1, 12))
+        y = rng.standard_normal(n) * 10 ** rng.uniform(-5, 5)
+        if rng.random() < 0.3:
+            y[rng.integers(n)] = 0.0
+        if rng.random() < 0.3:
+            y[rng.integers(n)] = 1e-9 * np.abs(y).max() * rng.choice([0.5, 1.0, 2.0])
+        if rng.random() < 0.05:
+            y[:] = 0.0
+        assert _half_wave_runs_of(y.tolist()) == half_wave_runs(y), y

@@ -51,6 +51,7 @@ FloatArray = NDArray[np.float64]
 Method = Literal["structured", "dense"]
 RESIDUAL_LIMIT = 1e-8  # relative error bound above which a mode counts as unresolved (UNCERTAIN)
 DENSE_LIMIT = 200  # below this many reduced coordinates "structured" forms H densely
+SHORT_LINKS = 64  # up to this many links a mode's shape is read in plain Python
 
 
 @dataclass(frozen=True, eq=False)
@@ -558,15 +559,18 @@ def _describe_modes(
     with np.errstate(divide="ignore", invalid="ignore"):  # an unresolved mode gives nan, not a warning
         energy_factor = np.where(mtheta != 0, kqq / mtheta, np.nan)
         slope = np.where(mtheta != 0, 8.0 * quartic / mtheta**2, np.nan)
+    # a short chain's runs from Python lists: numpy's calls cost more than its arithmetic
+    short = lateral.T.tolist() if lateral.shape[0] <= SHORT_LINKS else None
     out = []
     for i, force in enumerate(forces.tolist()):
         finite = np.isfinite(force)
         lower = int(np.count_nonzero(forces[:i] < force * (1.0 - 1e-9))) if i else 0
-        runs = (
-            half_wave_runs(lateral[:, i])
-            if kernels is None
-            else kernels["half_wave_runs"](lateral[:, i], 1e-9).tolist()
-        )
+        if kernels is not None:
+            runs = kernels["half_wave_runs"](lateral[:, i], 1e-9).tolist()
+        elif short is not None and finite:
+            runs = _half_wave_runs_of(short[i])
+        else:
+            runs = half_wave_runs(lateral[:, i])
         out.append(
             BucklingMode(
                 load=force,
@@ -581,6 +585,27 @@ def _describe_modes(
             )
         )
     return tuple(out)
+
+
+def _half_wave_runs_of(lateral: list[float]) -> list[int]:
+    """:func:`stiffchain.model.shapes.half_wave_runs` (the same rule) of a short finite list."""
+    scale = max(map(abs, lateral), default=0.0)
+    if scale == 0.0:
+        return []
+    limit = 1e-9 * scale
+    runs: list[int] = []
+    positive, count = False, 0
+    for y in lateral:
+        if abs(y) <= limit:
+            continue
+        if count and (y > 0) != positive:
+            runs.append(count)
+            count = 0
+        positive = y > 0
+        count += 1
+    if count:
+        runs.append(count)
+    return runs
 
 
 def _column_dots(a: FloatArray, b: FloatArray) -> FloatArray:
