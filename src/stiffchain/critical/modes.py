@@ -106,7 +106,7 @@ class BucklingMode(Outcome):
     message: str = field(init=False)
 
     def __post_init__(self) -> None:
-        if not np.isfinite(self.load):
+        if not math.isfinite(self.load):
             status, message = Status.UNCERTAIN, "unresolved: no positive finite eigen-force"
         elif not self.residual <= RESIDUAL_LIMIT:
             status = Status.UNCERTAIN
@@ -561,10 +561,14 @@ def _describe_modes(
         slope = np.where(mtheta != 0, 8.0 * quartic / mtheta**2, np.nan)
     # a short chain's runs from Python lists: numpy's calls cost more than its arithmetic
     short = lateral.T.tolist() if lateral.shape[0] <= SHORT_LINKS else None
+    listed = forces.tolist()
+    reactions, factors, slopes = tip_reaction.tolist(), energy_factor.tolist(), slope.tolist()
+    quartics, bounds = quartic.tolist(), residuals.tolist()
     out = []
-    for i, force in enumerate(forces.tolist()):
-        finite = np.isfinite(force)
-        lower = int(np.count_nonzero(forces[:i] < force * (1.0 - 1e-9))) if i else 0
+    for i, force in enumerate(listed):
+        finite = math.isfinite(force)
+        below = force * (1.0 - 1e-9)
+        lower = sum(1 for f in listed[:i] if f < below)
         if kernels is not None:
             runs = kernels["half_wave_runs"](lateral[:, i], 1e-9).tolist()
         elif short is not None and finite:
@@ -575,13 +579,13 @@ def _describe_modes(
             BucklingMode(
                 load=force,
                 joint_angles=q[:, i],
-                tip_reaction=float(tip_reaction[i]),
-                energy_factor=float(energy_factor[i]),
+                tip_reaction=reactions[i],
+                energy_factor=factors[i],
                 shape=label_of_runs(runs) if finite else "unresolved",
                 half_waves=len(runs),
-                index=lower + (1 if quartic[i] < 0 else 0) if finite else -1,
-                postbuckling_slope=float(slope[i]),
-                residual=float(residuals[i]),
+                index=lower + (1 if quartics[i] < 0 else 0) if finite else -1,
+                postbuckling_slope=slopes[i],
+                residual=bounds[i],
             )
         )
     return tuple(out)
