@@ -230,7 +230,7 @@ def test_the_held_point_defaults_to_the_unloaded_tip() -> None:
         np.testing.assert_allclose(pot.constraints(theta)[: pot.case.position_rows], 0.0, atol=1e-15)
 
 
-@pytest.mark.parametrize("name", ["force", "moment", "gravity", "tip_mass", "point"])
+@pytest.mark.parametrize("name", ["force", "moment", "gravity", "tip_mass"])
 def test_loads_beyond_the_floating_point_range_are_refused(name: str) -> None:
     """Loads of 1e300 would overflow energies and squares: refused by name like chain values."""
     big: dict[str, object] = {
@@ -238,7 +238,6 @@ def test_loads_beyond_the_floating_point_range_are_refused(name: str) -> None:
         "moment": 1e300,
         "gravity": (0.0, -1e200),
         "tip_mass": 1e200,
-        "point": (1e300, 0.0),
     }
     extra: dict[str, object] = {"gravity": (0.0, -1.0)} if name == "tip_mass" else {}
     if name == "gravity":

@@ -170,9 +170,8 @@ class LoadCase:
             ("link_mass", links),
             ("joint_mass", joints),
             ("tip_mass", tip_m),
-            *(() if point is None else (("point", _frozen(point, "point", 2)),)),
         ):
-            check_magnitudes(name, values)
+            check_magnitudes(name, values)  # a held point is a position: sums of lengths may pass 1e50
         given = {"link_mass": links, "joint_mass": joints, "tip_mass": tip_m}
         massive = [name for name, values in given.items() if values.any()]
         if g.any() and not massive:
