@@ -32,10 +32,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from stiffchain.errors import InputError
-from stiffchain.model.chain import Chain, as_vector, check_magnitudes
+from stiffchain.model.chain import Chain, as_vector
 from stiffchain.model.kinematics import relative_angles, tip_jacobian_theta, tip_position, unloaded_tip
 
 __all__ = [
+    "LOAD_LIMIT",
     "NEGLIGIBLE_ROW",
     "TIP_SUPPORTS",
     "LinearConstraints",
@@ -55,6 +56,7 @@ FloatArray = NDArray[np.float64]
 TipSupport = Literal["free", "roller", "pinned", "clamped"]
 TIP_SUPPORTS: tuple[str, ...] = ("free", "roller", "pinned", "clamped")
 LegacyLoading = Literal["position", "roller", "free"]
+LOAD_LIMIT = 1e150  # loads above this overflow in energies and squares (k/L of valid chains reach 1e100)
 NEGLIGIBLE_ROW = 1e-13  # a tip row below this times the longest link vanishes (a straight chain along it)
 
 
@@ -171,7 +173,13 @@ class LoadCase:
             ("joint_mass", joints),
             ("tip_mass", tip_m),
         ):
-            check_magnitudes(name, values)  # a held point is a position: sums of lengths may pass 1e50
+            if np.any(np.abs(values) > LOAD_LIMIT):
+                raise InputError(
+                    name,
+                    values.tolist() if values.size > 1 else float(values[0]),
+                    f"is beyond {LOAD_LIMIT:g}: choose the units so that loads and their squares stay "
+                    "inside the floating-point range",
+                )
         given = {"link_mass": links, "joint_mass": joints, "tip_mass": tip_m}
         massive = [name for name, values in given.items() if values.any()]
         if g.any() and not massive:
