@@ -542,6 +542,7 @@ def test_reproduce_closes_only_the_figures_it_made(tmp_path: Path) -> None:
     import matplotlib.pyplot as plt
 
     mine = plt.figure()
+    kept = set(plt.get_fignums())  # the caller's (and any an earlier test in this worker left open)
 
     def pyplot_step(rec: Recorder) -> None:
         plt.figure()  # a step that (wrongly) used pyplot: its figure is closed
@@ -549,7 +550,7 @@ def test_reproduce_closes_only_the_figures_it_made(tmp_path: Path) -> None:
 
     try:
         reproduce(tmp_path / "r", steps=[Step("p", "pyplot", pyplot_step)])
-        assert plt.get_fignums() == [mine.number]
+        assert set(plt.get_fignums()) == kept and mine.number in kept
     finally:
         plt.close(mine)
 
