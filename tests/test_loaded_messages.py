@@ -149,3 +149,15 @@ def test_cli_rigid_chain_pinned_at_full_reach_says_why(capsys: pytest.CaptureFix
     assert code == 1 and data["status"] == 1
     assert "statically indeterminate" in data["message"] and "axial springs" in data["message"]
     assert "within reach" in data["message"]
+
+
+def test_help_texts_mention_load_control(capsys: pytest.CaptureFixture[str]) -> None:
+    from stiffchain.cli import main
+
+    for argv, words in (
+        (["--help"], ("tip shortening", "--control force")),
+        (["curve", "--help"], ("roller line", "With --control force and loads", "critical_load_factor")),
+    ):
+        assert main(argv) == 0
+        out = " ".join(capsys.readouterr().out.split())
+        assert all(word in out for word in words), out

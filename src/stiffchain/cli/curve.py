@@ -37,11 +37,15 @@ def register(sub: Any) -> None:
     """Add the ``curve`` parser to the subcommand set ``sub``."""
     parser = sub.add_parser(
         "curve",
-        help="force-deflection curve under tip shortening (tip on its roller), with events",
+        help="force-deflection curve under tip shortening (tip on its roller), or with "
+        "--control force the load path under the given loads, with events",
         description="Follow the equilibria of a chain whose tip is pushed along its roller line: "
         "force, stability index, tangent stiffness and shape at each shortening dx = x0 - x, and the "
         "events on the way (bifurcation, fold, stability_change, shape_change, quasi_buckling, jump). "
-        "Forces are applied to the tip in the base frame: compression has fx < 0.",
+        "With --control force and loads (--force, --moment, --gravity with masses; any --tip) it "
+        "follows the load factor from 0 to --load-max instead: every point carries load_factor and "
+        "stiffness_matrix, the events are bifurcation, fold and jump, and critical_load_factor is "
+        "reported. Forces are applied to the tip in the base frame: compression has fx < 0.",
     )
     add_chain_options(parser, initial_angles=True)
     add_load_arguments(parser, point_flag="--point")  # --at is the shortenings' flag here
