@@ -275,8 +275,7 @@ def _table(name: str, chain: Chain, branch: Branch, path: str) -> str:
         f"{name}: {chain.n} links, total length {chain.total_length:g}, tip on its roller; path {path}",
         "forces applied to the tip (compression: fx < 0); dx = x0 - x shortening",
         "",
-        f"{'dx':>10} {'fx':>13} {'fy':>11} {'index':>5} {'stable':<6} {'k_xx':>11} {'shape':<8} "
-        f"{'signs':<8}",
+        f"{'dx':>10} {'fx':>13} {'fy':>11} {'index':>5} {'stable':<6} {'k_xx':>11} {'shape':<8} {'signs':<8}",
     ]
     for p in branch.points:
         kt = "inf" if math.isinf(p.tangent_stiffness) else f"{p.tangent_stiffness:.5g}"
