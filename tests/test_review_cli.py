@@ -227,7 +227,7 @@ def test_per_joint_needs_json(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_curve_table_header_says_what_it_reports(capsys: pytest.CaptureFixture[str]) -> None:
-    """The column is k_xx = d fx/d x = d(-fx)/d(dx): positive on the rising U branch (fx falls as dx grows)."""
+    """The column is k_xx = d fx/dx = d(-fx)/d(dx): positive on the rising U branch (fx falls as dx grows)."""
     code, out, _ = run(capsys, "curve", "paper-four-link", "--at", "1.0", "1.01")
     assert code == 0 and "k_xx" in out and "dfx/dx" not in out and "d(-fx)/ddx" not in out
     rows = [line.split() for line in out.splitlines() if line.strip().startswith(("1 ", "1.01 "))]
