@@ -69,9 +69,9 @@ def test_defaults_roller_on_the_unloaded_tip_and_clamp_at_its_angle() -> None:
     _name, chain = chain_from_args(args)
     roller = load_case_from_args(args, chain)
     assert roller.tip == "roller" and roller.roller_angle == 0.0 and not roller.has_loads
-    assert_allclose(roller.point, unloaded_tip(chain), rtol=0, atol=0)
+    assert_allclose(roller.held_point(chain), unloaded_tip(chain), rtol=0, atol=0)
     clamped = case_of([*argv, "--tip", "clamped"])
-    assert_allclose(clamped.point, unloaded_tip(chain), rtol=0, atol=0)
+    assert_allclose(clamped.held_point(chain), unloaded_tip(chain), rtol=0, atol=0)
     assert clamped.tip_angle == pytest.approx(-0.1, abs=1e-15)  # the unloaded last link's angle
     held = case_of([*argv, "--tip", "clamped", "--at", "2.5", "0.4", "--tip-angle", "0.2"])
     assert_array_equal(held.point, [2.5, 0.4])

@@ -117,7 +117,7 @@ class _Case:
     @property
     def target(self) -> FloatArray:
         """The held point (position) or the roller's ``(y,)``; empty for a free tip."""
-        point = self.potential.case.point
+        point = self.potential.point
         return {"position": point, "roller": point[1:], "free": np.zeros(0)}[self.loading]
 
     def force(self, nu: FloatArray) -> FloatArray:
