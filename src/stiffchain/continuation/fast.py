@@ -26,7 +26,12 @@ from stiffchain.errors import ConvergenceError
 from stiffchain.linalg.bordered import ACCEPT_TOL, REFINE_STEPS, REFINE_TOL, bordered_solve
 from stiffchain.mechanics.loading import active_rows, live_rows
 from stiffchain.mechanics.stability import NEUTRAL, VERIFY_RELATIVE, VERIFY_SCALE, Stability, classify_matrix
-from stiffchain.mechanics.stiffness import COMPLIANCE_RCOND, _scaled_eigenvalues, _scales, _tip_matrices
+from stiffchain.mechanics.stiffness import (
+    COMPLIANCE_RCOND,
+    coordinate_scales,
+    scaled_eigenvalues,
+    tip_matrices,
+)
 
 if TYPE_CHECKING:
     from stiffchain.continuation.tracer import Tracer
@@ -521,11 +526,11 @@ class FastRoller:
             part = 0.5 * (part + part.T)
             if not np.all(np.isfinite(part)):
                 return None
-            scaled = _scaled_eigenvalues(part, _scales(p.d, self.e, rows[live], corner[sub]))
+            scaled = scaled_eigenvalues(part, coordinate_scales(p.d, self.e, rows[live], corner[sub]))
             if float(np.max(np.abs(scaled))) * COMPLIANCE_RCOND > 1.0:
                 return None
             compliance[sub] = part
-        matrix, _ = _tip_matrices(p.d, self.e, rows, corner, self.longest, compliance)
+        matrix, _ = tip_matrices(p.d, self.e, rows, corner, self.longest, compliance)
         if not np.all(np.isfinite(matrix)) and np.any(np.isnan(matrix)):
             return None
         return np.asarray(matrix, dtype=np.float64)

@@ -17,7 +17,7 @@ than the arithmetic.  These loops do each pass once.
   backward stable (else the caller uses the pivoted LAPACK path).
 * :func:`ldl_solve` and :func:`tri_matvec` solve with it and multiply by ``T``.
 
-The loops live in :mod:`stiffchain.continuation._kernels`, imported (with numba) when first
+The loops live in :mod:`stiffchain.continuation.roller_kernels`, imported (with numba) when first
 used (:func:`load`), and cached on disk; without numba (or with
 ``STIFFCHAIN_KERNELS=numpy`` in the environment) :func:`load` returns None and the tracer
 keeps its numpy path, which stays the tested reference; ``STIFFCHAIN_KERNELS=numba`` sends
@@ -69,6 +69,6 @@ def load() -> dict[str, Any] | None:
 
 
 def _build() -> dict[str, Any]:
-    from stiffchain.continuation._kernels import KERNELS
+    from stiffchain.continuation.roller_kernels import KERNELS
 
     return dict(KERNELS)

@@ -48,8 +48,11 @@ __all__ = [
     "COMPLIANCE_RCOND",
     "TipStiffness",
     "cartesian_stiffness",
+    "coordinate_scales",
+    "scaled_eigenvalues",
     "stiffness_matrix",
     "tangent_stiffness",
+    "tip_matrices",
     "tip_stiffness",
 ]
 
@@ -105,7 +108,7 @@ def _live(rows: FloatArray, corner: FloatArray, length: float) -> list[int]:
     return sorted(keep)
 
 
-def _scales(d: FloatArray, e: FloatArray, rows: FloatArray, corner: FloatArray) -> FloatArray:
+def coordinate_scales(d: FloatArray, e: FloatArray, rows: FloatArray, corner: FloatArray) -> FloatArray:
     """The compliance scale of each tip coordinate: ``|J_i|^2 / |H| + |C_a[i, i]|``.
 
     Compliances are compared in this scale (and stiffnesses in its reciprocal), so the
@@ -116,7 +119,7 @@ def _scales(d: FloatArray, e: FloatArray, rows: FloatArray, corner: FloatArray) 
     )
 
 
-def _scaled_eigenvalues(matrix: FloatArray, scale: FloatArray) -> FloatArray:
+def scaled_eigenvalues(matrix: FloatArray, scale: FloatArray) -> FloatArray:
     """Eigenvalues of ``S^{-1/2} matrix S^{-1/2}``, ``S = diag(scale)``: a compliance in its own scale."""
     root = 1.0 / np.sqrt(scale)
     return np.asarray(np.linalg.eigvalsh(matrix * np.outer(root, root)), dtype=np.float64)
@@ -128,7 +131,7 @@ def _compliance(
     """``C = J H^{-1} J^T - C_a`` (one tridiagonal factorisation), None where ``H`` is singular.
 
     Singular: ``H`` does not factor, or ``C`` has an eigenvalue above ``1 / COMPLIANCE_RCOND``
-    in the coordinates' own scale (:func:`_scales`): a pole, not a number.  The rows and
+    in the coordinates' own scale (:func:`coordinate_scales`): a pole, not a number.  The rows and
     columns of coordinates that are not ``live`` (vanishing rows) are zero.
     """
     factor = factor_tridiagonal(d, e)
@@ -142,7 +145,7 @@ def _compliance(
     part = 0.5 * (part + part.T)
     if not np.all(np.isfinite(part)):
         return None
-    scaled = _scaled_eigenvalues(part, _scales(d, e, rows[live], corner[sub]))
+    scaled = scaled_eigenvalues(part, coordinate_scales(d, e, rows[live], corner[sub]))
     if float(np.max(np.abs(scaled))) * COMPLIANCE_RCOND > 1.0:
         return None
     out[sub] = part
@@ -173,11 +176,11 @@ def _stiffness(
     if not live:
         return out
     sub = np.ix_(live, live)
-    scale = _scales(d, e, rows[live], corner[sub])
+    scale = coordinate_scales(d, e, rows[live], corner[sub])
     part = np.full((len(live), len(live)), np.nan)
     if compliance is not None:
         block = compliance[sub]
-        if float(np.min(np.abs(_scaled_eigenvalues(block, scale)))) > COMPLIANCE_RCOND:
+        if float(np.min(np.abs(scaled_eigenvalues(block, scale)))) > COMPLIANCE_RCOND:
             part = np.linalg.inv(block)
     else:
         try:
@@ -185,13 +188,13 @@ def _stiffness(
         except ConvergenceError:
             pass
         else:
-            if float(np.max(np.abs(_scaled_eigenvalues(part, 1.0 / scale)))) * COMPLIANCE_RCOND > 1.0:
+            if float(np.max(np.abs(scaled_eigenvalues(part, 1.0 / scale)))) * COMPLIANCE_RCOND > 1.0:
                 part[:] = np.nan  # a pole: the solve's numbers are rounding
     out[sub] = 0.5 * (part + part.T)
     return out
 
 
-def _tip_matrices(
+def tip_matrices(
     d: FloatArray,
     e: FloatArray,
     rows: FloatArray,
@@ -279,19 +282,21 @@ def cartesian_stiffness(potential: Potential, theta: FloatArray, nu: FloatArray)
     d, e = potential.hessian(theta, nu)
     rows = potential.tip_rows(theta, nu, orientation=True)
     corner = potential.tip_corner(theta, orientation=True)
-    matrix_3, compliance_3 = _tip_matrices(d, e, rows, corner, length)
+    matrix_3, compliance_3 = tip_matrices(d, e, rows, corner, length)
     if compliance_3 is None:  # H singular; the position block alone may still have a compliance
-        matrix, compliance = _tip_matrices(d, e, rows[:2], corner[:2, :2], length)
+        matrix, compliance = tip_matrices(d, e, rows[:2], corner[:2, :2], length)
     else:
         compliance = np.ascontiguousarray(compliance_3[:2, :2])
-        matrix, _ = _tip_matrices(d, e, rows[:2], corner[:2, :2], length, compliance)
+        matrix, _ = tip_matrices(d, e, rows[:2], corner[:2, :2], length, compliance)
     # the springs alone at the same pose: no load terms in H, J = (L + s) e' per link
     d0, e0 = lagrangian_hessian(chain, theta, np.zeros(2))
     rows0 = tip_jacobian_theta(chain.link_lengths + potential.extensions(theta, nu), theta)
-    elastic, _ = _tip_matrices(d0, e0, rows0, corner[:2, :2], length)
+    elastic, _ = tip_matrices(d0, e0, rows0, corner[:2, :2], length)
     with np.errstate(invalid="ignore"):
         geometric = matrix - elastic  # nan where both are infinite (the split is undefined there)
-    values, vectors = _principal(matrix, compliance, float(np.max(_scales(d, e, rows[:2], corner[:2, :2]))))
+    values, vectors = _principal(
+        matrix, compliance, float(np.max(coordinate_scales(d, e, rows[:2], corner[:2, :2])))
+    )
     return CartesianStiffness(
         matrix=matrix,
         matrix_3=matrix_3,
@@ -342,7 +347,7 @@ def tip_stiffness(
     d, e = potential.hessian(theta, nu)
     rows = potential.tip_rows(theta, nu, orientation=orientation)
     corner = potential.tip_corner(theta, orientation=orientation)
-    out, compliance = _tip_matrices(d, e, rows, corner, float(np.max(potential.chain.link_lengths)))
+    out, compliance = tip_matrices(d, e, rows, corner, float(np.max(potential.chain.link_lengths)))
     if not np.all(np.isfinite(out)):
         compliance = None
     return TipStiffness(out, compliance)
@@ -357,7 +362,7 @@ def tangent_stiffness(chain: Chain, theta: FloatArray, force: FloatArray) -> flo
     """
     lengths = chain.link_lengths
     d, e = lagrangian_hessian(chain, theta, force)
-    matrix, _ = _tip_matrices(
+    matrix, _ = tip_matrices(
         d, e, tip_jacobian_theta(lengths, theta), np.zeros((2, 2)), float(np.max(lengths))
     )
     return float(matrix[0, 0])
