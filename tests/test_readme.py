@@ -1,5 +1,6 @@
 """The README's Python blocks run as written, in order, in one namespace, and the values
-written in their comments (``expr  # 0.924...``) are what the expressions give."""
+written in their comments (``expr  # 0.924...``) are what the expressions give; its command lines
+run and exit 0 (the quick start's two are checked to be what ``.ci/run`` runs)."""
 
 from __future__ import annotations
 
@@ -94,7 +95,7 @@ def test_readme_python_blocks_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
     monkeypatch.setenv("MPLBACKEND", "Agg")
     monkeypatch.chdir(tmp_path)
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(encoding="utf-8"), flags=re.S)
-    assert len(blocks) >= 4
+    assert len(blocks) >= 3
     namespace: dict[str, object] = {}
     checked: list[str] = []
     for block in blocks:
@@ -138,3 +139,33 @@ def test_readme_python_blocks_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
 def test_readme_comment_check(value: Any, comment: str, verdict: bool | None) -> None:
     """The comment checker itself: it passes the right value and fails a wrong one."""
     assert _check(value, comment) is verdict
+
+
+# the quick start's lines: .ci/run runs them itself, verbatim (they install, and take minutes)
+QUICK_START = ('python -m pip install ".[dev]" && stiffchain reproduce', "python -m pytest")
+
+
+@pytest.mark.slow  # the tour's explorer page (about 10 s) and a curve
+def test_readme_commands_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every command line of the README runs and exits 0; the quick start's are those of .ci/run."""
+    import shlex
+
+    from stiffchain.cli import main
+
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    monkeypatch.chdir(tmp_path)
+    blocks = re.findall(r"```sh\n(.*?)```", README.read_text(encoding="utf-8"), flags=re.S)
+    lines = [
+        line.strip() for block in blocks for line in block.replace("\\\n", " ").splitlines() if line.strip()
+    ]
+    ci = (README.parent / ".ci" / "run").read_text(encoding="utf-8")
+    assert [line for line in lines if line in QUICK_START] == list(QUICK_START)
+    commands = [line for line in lines if line not in QUICK_START]
+    assert len(commands) >= 3
+    for line in QUICK_START:
+        assert line in ci, f"the quick start's {line!r} is not what .ci/run runs"
+    for line in commands:
+        argv = shlex.split(line, comments=True)
+        assert argv[0] == "stiffchain", line
+        assert main(argv[1:]) == 0, line
+    assert (tmp_path / "four-link-z.html").stat().st_size > 100_000  # the explorer page of the tour

@@ -1,6 +1,6 @@
 """Data shared by the equilibrium solver, path following, equilibrium search and plots.
 
-Conventions (the README states the same):
+Conventions (docs/conventions.md states the same):
 
 - ``joint_angles`` ``q : (n,)`` are relative joint angles; ``theta = cumsum(q)``.
 - The strain energy is ``E(q) = 1/2 sum_i k_i (q_i - q0_i)^2``, ``q0`` the chain's

@@ -25,7 +25,7 @@ def register(sub: Any) -> None:
         "sweep",
         help="evaluate a grid of chain parameters into a table",
         description="Read SWEEP.toml (a base model, a [grid] of parameter = [values] and a list of "
-        "quantities, see the README), evaluate every combination and write one row per grid point: "
+        "quantities, see docs/guide/design.md), evaluate every combination and write one row per grid point: "
         "the parameters, the quantities and a status (1 where the model refuses the chain, e.g. a "
         "mechanism; its values are nan).  The table goes to --out (.csv or .parquet), or as CSV to "
         "standard output; --json prints the grid and the rows as one JSON object.",
