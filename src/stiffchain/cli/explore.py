@@ -25,7 +25,7 @@ from .options import (
     check_dx_max,
     check_has_loads,
     load_case_from_args,
-    load_flags_given,
+    refuse_loads,
     solver_errors,
 )
 
@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
         with solver_errors(args):
             data = explore(chain, case, name=name, description=description, load_max=load_max, steps=steps)
     else:
-        _refuse_loads(args)
+        refuse_loads(args, "explore")
         if chain.tip != "roller":
             raise InputError(
                 "--tip", chain.tip, "the shortening path needs a roller tip (or --control force)"
@@ -95,36 +95,3 @@ def run(args: argparse.Namespace) -> int:
             data = explore(chain, name=name, description=description, dx_max=dx_max, points=args.points)
     print(write_file(target, explorer_page(data), argument="--out"))
     return 0
-
-
-def _refuse_loads(args: argparse.Namespace) -> None:
-    """Displacement control (the default) takes no loads: refuse the flags and a loaded or held file."""
-    given = load_flags_given(args)
-    given.update(
-        {
-            f: getattr(args, a)
-            for a, f in (("load_max", "--load-max"), ("steps", "--steps"))
-            if getattr(args, a)
-        }
-    )
-    for flag, value in given.items():
-        raise InputError(flag, value, "goes with --control force (a load-controlled path)")
-    if args.tip in ("pinned", "clamped"):
-        raise InputError("--tip", args.tip, "a held tip goes with --control force (a load-controlled path)")
-    model = getattr(args, "model_file", None)
-    if model is None:
-        return
-    if model.load.tip in ("pinned", "clamped") and args.tip is None:
-        raise InputError(
-            f"{model.source}: tip",
-            model.load.tip,
-            "a held tip goes with --control force (or give --tip roller)",
-        )
-    given = model.load.load_table()
-    if given:
-        raise InputError(
-            f"{model.source}: load",
-            None,
-            f"the [load] table ({', '.join(given)}) goes with --control force (a load-controlled path); "
-            "explore without it takes no loads",
-        )

@@ -554,3 +554,36 @@ def check_dx_max(chain: Chain, dx_max: float) -> float:
     if not at_pinned_base(chain, dx_max):
         check_shortening(chain, dx_max, "--dx-max")
     return float(dx_max)
+
+
+def refuse_loads(args: argparse.Namespace, command: str) -> None:
+    """Displacement control (the default) takes no loads: refuse the flags and a loaded or held file."""
+    given = load_flags_given(args)
+    given.update(
+        {
+            f: getattr(args, a)
+            for a, f in (("load_max", "--load-max"), ("steps", "--steps"))
+            if getattr(args, a)
+        }
+    )
+    for flag, value in given.items():
+        raise InputError(flag, value, "goes with --control force (a load-controlled path)")
+    if args.tip in ("pinned", "clamped"):
+        raise InputError("--tip", args.tip, "a held tip goes with --control force (a load-controlled path)")
+    model = getattr(args, "model_file", None)
+    if model is None:
+        return
+    if model.load.tip in ("pinned", "clamped") and args.tip is None:
+        raise InputError(
+            f"{model.source}: tip",
+            model.load.tip,
+            "a held tip goes with --control force (or give --tip roller)",
+        )
+    given = model.load.load_table()
+    if given:
+        raise InputError(
+            f"{model.source}: load",
+            None,
+            f"the [load] table ({', '.join(given)}) goes with --control force (a load-controlled path); "
+            f"{command} without it takes no loads",
+        )

@@ -45,7 +45,7 @@ from .options import (
     check_dx_max,
     check_has_loads,
     load_case_from_args,
-    load_flags_given,
+    refuse_loads,
     solver_errors,
 )
 
@@ -133,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     name, chain = chain_from_args(args, path=True)
     if args.control == "force":
         return _run_force(args, name, chain)
-    _refuse_loads(args)
+    refuse_loads(args, "plot")
     dx_max, map_dx = _check(args, chain)
     stem = Path(name).stem.replace(" ", "-")
     figures: dict[str, Any] = {}
@@ -211,39 +211,6 @@ def run(args: argparse.Namespace) -> int:
     for line in skipped:
         print(f"stiffchain plot: skipped {line}", file=sys.stderr)
     return 0
-
-
-def _refuse_loads(args: argparse.Namespace) -> None:
-    """Displacement control (the default) takes no loads: refuse the flags and a loaded or held file."""
-    given = load_flags_given(args)
-    given.update(
-        {
-            f: getattr(args, a)
-            for a, f in (("load_max", "--load-max"), ("steps", "--steps"))
-            if getattr(args, a)
-        }
-    )
-    for flag, value in given.items():
-        raise InputError(flag, value, "goes with --control force (a load-controlled path)")
-    if args.tip in ("pinned", "clamped"):
-        raise InputError("--tip", args.tip, "a held tip goes with --control force (a load-controlled path)")
-    model = getattr(args, "model_file", None)
-    if model is None:
-        return
-    if model.load.tip in ("pinned", "clamped") and args.tip is None:
-        raise InputError(
-            f"{model.source}: tip",
-            model.load.tip,
-            "a held tip goes with --control force (or give --tip roller)",
-        )
-    given = model.load.load_table()
-    if given:
-        raise InputError(
-            f"{model.source}: load",
-            None,
-            f"the [load] table ({', '.join(given)}) goes with --control force (a load-controlled path); "
-            "plot without it takes no loads",
-        )
 
 
 def _ellipse_note(scale: float) -> str:
