@@ -25,7 +25,9 @@ adds its loads in :meth:`Potential.link_forces` and its tip conditions in
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -64,10 +66,28 @@ def _frozen(values: ArrayLike, name: str, size: int | None = None) -> FloatArray
     out = np.array(values, dtype=np.float64)
     if size is not None and out.shape != (size,):
         raise InputError(name, out.tolist(), f"must have {size} entries")
-    if not np.all(np.isfinite(out)):
+    if not np.isfinite(out).all():
         raise InputError(name, out.tolist(), "must be finite")
     out.setflags(write=False)
     return out
+
+
+def _read_only(array: FloatArray) -> FloatArray:
+    array.setflags(write=False)
+    return array
+
+
+_NO_MASS = _read_only(np.zeros(1))
+_NO_GRAVITY = _read_only(np.zeros(2))
+
+
+def _no_weight(gravity: ArrayLike) -> bool:
+    """True for a gravity of two plain zeros (the default): the weightless fast path."""
+    return (
+        isinstance(gravity, tuple)
+        and len(gravity) == 2
+        and all(isinstance(v, (int, float)) and v == 0 for v in gravity)
+    )
 
 
 def _masses(values: ArrayLike, name: str) -> FloatArray:
@@ -158,37 +178,50 @@ class LoadCase:
         if tip not in TIP_SUPPORTS:
             raise InputError("tip", tip, f"must be one of {', '.join(TIP_SUPPORTS)}")
         for name, value in (("roller_angle", roller_angle), ("moment", moment), ("tip_angle", tip_angle)):
-            if not np.isfinite(value):
+            if not math.isfinite(value):
                 raise InputError(name, value, "must be finite")
-        tip_m = _masses(tip_mass, "tip_mass")
-        if tip_m.size != 1:
-            raise InputError("tip_mass", tip_mass, "must be one number")
-        g = _frozen(gravity, "gravity", 2)
-        links, joints = _masses(link_mass, "link_mass"), _masses(joint_mass, "joint_mass")
-        for name, values in (
-            ("force", _frozen(force, "force", 2)),
-            ("moment", np.array([moment], dtype=float)),
-            ("gravity", g),
-            ("link_mass", links),
-            ("joint_mass", joints),
-            ("tip_mass", tip_m),
-        ):
-            if np.any(np.abs(values) > LOAD_LIMIT):
+        f = _frozen(force, "force", 2)
+        weightless = _no_weight(gravity) and all(
+            isinstance(v, (int, float)) and v == 0 for v in (link_mass, joint_mass, tip_mass)
+        )
+        if weightless:  # a tip force alone, the hot path of every solver: nothing more to check
+            g, links, joints, tip_m = _NO_GRAVITY, _NO_MASS, _NO_MASS, _NO_MASS
+            big = abs(float(f[0])) > LOAD_LIMIT or abs(float(f[1])) > LOAD_LIMIT
+            loads: tuple[tuple[str, FloatArray], ...] = (("force", f),) if big else ()
+        else:
+            tip_m = _masses(tip_mass, "tip_mass")
+            if tip_m.size != 1:
+                raise InputError("tip_mass", tip_mass, "must be one number")
+            g = _frozen(gravity, "gravity", 2)
+            links, joints = _masses(link_mass, "link_mass"), _masses(joint_mass, "joint_mass")
+            loads = (
+                ("force", f),
+                ("gravity", g),
+                ("link_mass", links),
+                ("joint_mass", joints),
+                ("tip_mass", tip_m),
+            )
+            given = {"link_mass": links, "joint_mass": joints, "tip_mass": tip_m}
+            massive = [name for name, values in given.items() if values.any()]
+            if g.any() and not massive:
+                raise InputError(
+                    "gravity", g.tolist(), "acts on no mass: give link_mass, joint_mass or tip_mass"
+                )
+            if massive and not g.any():
+                raise InputError(massive[0], given[massive[0]].tolist(), "is given but gravity is zero")
+        if abs(moment) > LOAD_LIMIT:
+            loads = (*loads, ("moment", np.array([moment], dtype=float)))
+        for name, values in loads:
+            if float(np.max(np.abs(values))) > LOAD_LIMIT:
                 raise InputError(
                     name,
                     values.tolist() if values.size > 1 else float(values[0]),
                     f"is beyond {LOAD_LIMIT:g}: choose the units so that loads and their squares stay "
                     "inside the floating-point range",
                 )
-        given = {"link_mass": links, "joint_mass": joints, "tip_mass": tip_m}
-        massive = [name for name, values in given.items() if values.any()]
-        if g.any() and not massive:
-            raise InputError("gravity", g.tolist(), "acts on no mass: give link_mass, joint_mass or tip_mass")
-        if massive and not g.any():
-            raise InputError(massive[0], given[massive[0]].tolist(), "is given but gravity is zero")
         fields: tuple[tuple[str, object], ...] = (
             ("tip", tip),
-            ("force", _frozen(force, "force", 2)),
+            ("force", f),
             ("point", None if point is None else _frozen(point, "point", 2)),
             ("roller_angle", float(roller_angle)),
             ("moment", float(moment)),
@@ -383,13 +416,16 @@ class Potential:
     extra: LinearConstraints | None = None
     dead: Loads = field(init=False, repr=False)
     flexibility: FloatArray | None = field(init=False, repr=False)  # 1 / a_j, None when rigid
-    point: FloatArray = field(init=False, repr=False)  # the case's held point for this chain
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "dead", _dead_loads(self.case, self.chain.n))
-        object.__setattr__(self, "point", self.case.held_point(self.chain))
         rigid = self.chain.axially_rigid
         object.__setattr__(self, "flexibility", None if rigid else 1.0 / self.chain.axial_stiffness)
+
+    @cached_property
+    def point(self) -> FloatArray:
+        """The case's held point (or roller point) for this chain: given, or the unloaded tip."""
+        return self.case.held_point(self.chain)
 
     @property
     def n(self) -> int:
