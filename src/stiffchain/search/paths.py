@@ -91,6 +91,8 @@ SINGULAR_JACOBIAN = 1e-9
 constraint is singular (the chain along a line through the base)."""
 CANCEL_ULPS = 8
 """Roundings per trapezoid term that a reversible cycle's work may show (reported as 0)."""
+CYCLE_ACCURACY = 1e-10
+"""Relative accuracy of a cycle's work from its points' solves (a negative within it is 0)."""
 GLOBAL_MAX_LINKS = 20
 """Longest chain :func:`global_path` takes (the multistart search of a global minimum costs
 about a second a point at this size and is less likely to find it on longer chains)."""
@@ -751,14 +753,12 @@ def hysteresis(
     x1, f1 = _curve(load)
     x2, f2 = _curve(back)
     work = _trapezoid(f1, x1) + _trapezoid(f2, x2)
-    # a reversible cycle cancels to rounding: the sum of |terms| times eps per term bounds it
-    bound = (
-        CANCEL_ULPS
-        * (x1.size + x2.size)
-        * np.finfo(float).eps
-        * sum(float(np.sum(np.abs(0.5 * (f[1:] + f[:-1]) * np.diff(x)))) for x, f in ((x1, f1), (x2, f2)))
-    )
-    if -bound <= work < 0:  # a rounding-level negative is 0, not an energy gained
+    # a reversible cycle cancels to the accuracy of its points: rounding (eps per term of the
+    # sum of |terms|) or the points' own solve (CYCLE_ACCURACY of it: Newton at the singular
+    # straight end dx = 0 leaves force errors there), whichever is larger
+    size = sum(float(np.sum(np.abs(0.5 * (f[1:] + f[:-1]) * np.diff(x)))) for x, f in ((x1, f1), (x2, f2)))
+    bound = max(CANCEL_ULPS * (x1.size + x2.size) * np.finfo(float).eps, CYCLE_ACCURACY) * size
+    if -bound <= work < 0:  # a negative within that accuracy is 0, not an energy gained
         work = 0.0
     drops = sum(
         chain.strain_energy(e.point.joint_angles) - chain.strain_energy(e.target.joint_angles)
