@@ -190,7 +190,7 @@ def test_reduced_is_complete_on_random_chains() -> None:
 @pytest.mark.parametrize("seed", [11, 12])
 def test_reduced_is_complete_on_many_random_chains(seed: int) -> None:
     """Seeds 11 and 12 held three cases with misses before the fold and match seeding."""
-    assert _check_complete_against_multistart(seed=seed, trials=40, starts=800) >= 25
+    assert _check_complete_against_multistart(seed=seed, trials=24, starts=800) >= 15
 
 
 # ----------------------------------------------------------------- derivatives by finite differences

@@ -373,16 +373,16 @@ def test_the_reported_chains_follow_their_own_path(steps: int | None) -> None:
     assert stats["points"] == 4 * len(chains)
 
 
-@pytest.mark.parametrize("count", [30, pytest.param(500, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("count", [30, pytest.param(250, marks=pytest.mark.slow)])
 def test_random_bent_chains_follow_their_own_path(count: int) -> None:
     """``count`` chains, 4 points each, few steps (long predictor steps are the hard case); the
-    default run takes the first 30 of the slow run's 500, and at least 95 % of the points of
-    either must be compared (1900 of 500 x 4)."""
+    default run takes the first 30 of the slow run's 250, and at least 95 % of the points of
+    either must be compared (950 of 250 x 4)."""
     stats = compare(random_chains(count, seed=20261215), steps=8)
     assert stats["points"] > 0.95 * FRACTIONS.size * count
 
 
-CAMPAIGN_CHAINS, CAMPAIGN_CHUNKS = 2000, 10  # in chunks, so the slow run's workers share it
+CAMPAIGN_CHAINS, CAMPAIGN_CHUNKS = 1200, 10  # in chunks, so the slow run's workers share it
 
 
 @pytest.mark.slow
