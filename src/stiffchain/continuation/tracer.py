@@ -25,7 +25,7 @@ from stiffchain.errors import InputError
 from stiffchain.mechanics.loading import LoadCase, Potential
 from stiffchain.mechanics.newton import NewtonOptions, newton
 from stiffchain.mechanics.problem import CorrectorSystem, RollerProblem
-from stiffchain.mechanics.stability import classify
+from stiffchain.mechanics.stability import Stability, classify
 from stiffchain.mechanics.stiffness import tip_stiffness
 from stiffchain.model.chain import Chain
 from stiffchain.model.kinematics import relative_angles, tip_position, unloaded_tip
@@ -344,19 +344,7 @@ class Tracer:
             )
         rep = classify(potential, theta, nu, guess=guess)
         stiffness = tip_stiffness(potential, theta, nu).matrix
-        self.last_vector = rep.eigenvector
-        return Equilibrium(
-            chain=chain,
-            joint_angles=q,
-            tip=tip,
-            force=force,
-            loading=self.loading,
-            residual=residual,
-            index=rep.index,
-            min_eigenvalue=rep.min_eigenvalue,
-            tangent_stiffness=float(stiffness[0, 0]),
-            stiffness_matrix=stiffness,
-        )
+        return self._classified(chain, q, tip, force, residual, rep, stiffness)
 
     def _fast_equilibrium(
         self, fast: FastRoller, u: FloatArray, lam: float, guess: FloatArray | None, light: bool
@@ -385,6 +373,19 @@ class Tracer:
         if stiffness is None:
             potential, nu = self.potential(u, lam)
             stiffness = tip_stiffness(potential, theta, nu).matrix
+        return self._classified(chain, q, tip, force, residual, rep, stiffness)
+
+    def _classified(
+        self,
+        chain: Chain,
+        q: FloatArray,
+        tip: FloatArray,
+        force: FloatArray,
+        residual: float,
+        rep: Stability,
+        stiffness: FloatArray,
+    ) -> Equilibrium:
+        """The classified point both builders return; its eigenvector warm-starts the next one."""
         self.last_vector = rep.eigenvector
         return Equilibrium(
             chain=chain,
