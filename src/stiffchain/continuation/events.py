@@ -21,7 +21,6 @@ from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import brentq, minimize_scalar
 
 from stiffchain.continuation.tracer import Node, Tracer
 from stiffchain.errors import ConvergenceError
@@ -85,6 +84,8 @@ def _refine(
         elif fb == 0.0 or fa * fb > 0:
             tau = 1.0 if abs(fb) < abs(fa) else 0.0
         else:
+            from scipy.optimize import brentq  # here: scipy.optimize costs 0.6 s to import
+
             tau = brentq(g, 0.0, 1.0, xtol=REFINE_TOL, rtol=REFINE_TOL, maxiter=REFINE_ITERATIONS)
         solved = _segment(tr, a, b, tau)
     except (ConvergenceError, ValueError):
@@ -248,6 +249,8 @@ def _extremum(tr: Tracer, a: Node, m: Node, b: Node, sign: float) -> Equilibrium
         if solved is None:
             return float("inf")
         return sign * _reduced(tr, solved[0], solved[1], 1)
+
+    from scipy.optimize import minimize_scalar  # here: scipy.optimize costs 0.6 s to import
 
     lo, hi = min(ca, cb), max(ca, cb)
     res = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": tol})
