@@ -29,7 +29,7 @@ import math
 import os
 import stat
 import tempfile
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Collection, Iterable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -69,6 +69,8 @@ POINT_FIELDS = (
 
 def cell(value: object) -> str:
     """One CSV cell: the single spelling of every value the tool writes."""
+    if type(value) is float and math.isfinite(value):  # most cells: tested first
+        return repr(value + 0.0)  # "+ 0.0": no negative zeros
     if isinstance(value, (bool, np.bool_)):
         return "true" if value else "false"
     if isinstance(value, (int, np.integer)):
@@ -89,23 +91,46 @@ def cell(value: object) -> str:
 
 def csv_text(rows: Sequence[Mapping[str, object]]) -> str:
     """``rows`` as CSV; the header is the union of their keys, in order of appearance."""
-    keys: list[str] = []
+    keys: dict[str, None] = {}  # an ordered set: a path's rows have a column per joint
     for row in rows:
-        keys.extend(k for k in row if k not in keys)
+        keys.update(dict.fromkeys(row))
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(keys or ["empty"])
+    header = list(keys)
+    writer.writerow(header or ["empty"])
     for row in rows:
-        writer.writerow([cell(row[k]) if k in row else "" for k in keys])
+        if list(row) == header:  # every column, in order (the common case: no lookups)
+            writer.writerow(map(cell, row.values()))
+        else:
+            writer.writerow([cell(row[k]) if k in row else "" for k in header])
     return buffer.getvalue()
 
 
 def json_safe(value: object) -> object:
-    """``value`` as plain JSON data: non-finite floats ``None``, no negative zeros, no numpy scalars."""
+    """``value`` as plain JSON data: non-finite floats ``None``, no negative zeros, no numpy scalars.
+
+    Tuples and numpy arrays become lists.  A list of floats (a path's joint angles, a
+    chain's lengths) is converted in one numpy step: a long chain's output has millions.
+    """
     if isinstance(value, dict):
         return {key: json_safe(v) for key, v in value.items()}
     if isinstance(value, (list, tuple)):
+        kinds = set(map(type, value))
+        if kinds and kinds <= _FLOATS:
+            return _safe_floats(np.array(value, dtype=np.float64))
+        if kinds <= _PLAIN:
+            return list(value)
         return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        if value.ndim == 0:
+            return json_safe(value.item())
+        if value.ndim > 1:
+            return [json_safe(row) for row in value]
+        if value.dtype.kind == "f" and value.dtype.itemsize <= 8:
+            return _safe_floats(value.astype(np.float64))
+        if value.dtype.kind in "biu":
+            return value.tolist()  # plain bools and ints
+        return json_safe(value.tolist())
     if isinstance(value, (bool, np.bool_)):
         return bool(value)
     if isinstance(value, (int, np.integer)):
@@ -115,10 +140,70 @@ def json_safe(value: object) -> object:
     return value
 
 
+_FLOATS = frozenset({float, np.float64, np.float32, np.float16})  # exactly float64 values
+_PLAIN = frozenset({int, str, type(None)})  # the JSON spelling of these needs no change
+
+
+def _safe_floats(values: np.ndarray) -> list[float | None]:
+    """A 1-D float64 array as a list: ``+ 0.0`` drops negative zeros, non-finite ``None``."""
+    out: list[float | None] = (values + 0.0).tolist()
+    for i in np.flatnonzero(~np.isfinite(values)).tolist():
+        out[i] = None
+    return out
+
+
 def json_text(value: object, *, indent: int | None = None) -> str:
-    """``value`` (see :func:`json_safe`) as JSON: one line with no spaces, or indented by ``indent``."""
-    separators = (",", ":") if indent is None else (",", ": ")
-    return json.dumps(json_safe(value), indent=indent, separators=separators, allow_nan=False)
+    """``value`` (see :func:`json_safe`) as JSON: one line with no spaces, or indented by ``indent``.
+
+    The text is that of ``json.dumps(json_safe(value), indent=indent, allow_nan=False)``
+    (separators ``","`` and ``": "`` when indented), but every list or object that holds no
+    list or object is written by the C encoder in one call: ``json.dumps`` with ``indent``
+    runs the pure-Python encoder, one call per value.
+    """
+    safe = json_safe(value)
+    if indent is None:
+        return json.dumps(safe, separators=(",", ":"), allow_nan=False)
+    out: list[str] = []
+    _indented(safe, " " * indent, 0, out)
+    return "".join(out)
+
+
+def _indented(value: object, unit: str, level: int, out: list[str]) -> None:
+    """Append the indented JSON of ``value`` (plain data, at depth ``level``) to ``out``."""
+    if isinstance(value, dict) and value:
+        items: Collection[object] = value.values()
+        pairs: Iterable[tuple[object, object]] = value.items()
+        opening, closing = "{", "}"
+    elif isinstance(value, list) and value:
+        items = value
+        pairs = ((None, v) for v in value)
+        opening, closing = "[", "]"
+    else:  # a scalar, {} or []
+        out.append(json.dumps(value, allow_nan=False))
+        return
+    inner = "\n" + unit * (level + 1)
+    close = "\n" + unit * level + closing
+    kinds = set(map(type, items))
+    if dict not in kinds and list not in kinds:  # flat: the C encoder, an item per line
+        flat = json.dumps(value, separators=("," + inner, ": "), allow_nan=False)
+        out.append(opening + inner + flat[1:-1] + close)
+        return
+    out.append(opening)
+    for i, (key, item) in enumerate(pairs):
+        out.append(inner if i == 0 else "," + inner)
+        if opening == "{":
+            out.append(_key_text(key) + ": ")
+        _indented(item, unit, level + 1, out)
+    out.append(close)
+
+
+def _key_text(key: object) -> str:
+    """An object key as ``json.dumps`` spells it (str, int, float, bool or None keys)."""
+    if not isinstance(key, str):
+        if not (key is None or isinstance(key, (int, float))):
+            raise TypeError(f"keys must be str, int, float, bool or None, not {type(key).__name__}")
+        key = json.dumps(key, allow_nan=False)
+    return json.encoder.encode_basestring_ascii(key)
 
 
 def branch_rows(branches: Iterable[Branch]) -> list[dict[str, object]]:
