@@ -259,6 +259,10 @@ def test_sweep_writes_the_same_json(
 
 def test_a_traced_paths_csv_equals_the_recursive_writers() -> None:
     chain = Chain.uniform(30, length=1 / 30, stiffness=30.0)
-    rows = branch_rows([curve(chain, np.linspace(0.0, 0.2, 4))])
+    branch = curve(chain, np.linspace(0.0, 0.2, 4))
+    rows = branch_rows([branch])
     assert len(rows) >= 4 and list(rows[0])[-1] == "q30"
+    for row, point in zip(rows, branch.points, strict=True):
+        angles = [row[f"q{i}"] for i in range(1, 31)]
+        assert angles == point.joint_angles.tolist() and {type(q) for q in angles} == {float}
     assert csv_text(rows) == reference_csv(rows)

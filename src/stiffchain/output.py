@@ -216,6 +216,7 @@ def branch_rows(branches: Iterable[Branch]) -> list[dict[str, object]]:
     and ``k_yy`` are then ``nan``).
     """
     rows = []
+    names: list[str] = []  # q1 .. qn, made once: a long chain has a column per joint
     for b in branches:
         for p in b.points:
             k = p.stiffness_matrix
@@ -223,7 +224,10 @@ def branch_rows(branches: Iterable[Branch]) -> list[dict[str, object]]:
                 k = np.array([[p.tangent_stiffness, np.nan], [np.nan, np.nan]])
             data = dict(p.to_dict(), k_xx=float(k[0, 0]), k_xy=float(k[0, 1]), k_yy=float(k[1, 1]))
             row: dict[str, object] = {"branch": b.label, **{f: data[f] for f in POINT_FIELDS}}
-            row.update((f"q{i}", float(q)) for i, q in enumerate(p.joint_angles, 1))
+            angles = np.asarray(p.joint_angles, dtype=np.float64).tolist()
+            if len(names) != len(angles):
+                names = [f"q{i}" for i in range(1, len(angles) + 1)]
+            row.update(zip(names, angles, strict=True))
             rows.append(row)
     return rows
 
