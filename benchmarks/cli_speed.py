@@ -38,18 +38,11 @@ def _pinned(n: int) -> list[str]:
 def cases(csv_file: str) -> dict[str, list[str]]:
     """Name -> command line (after ``stiffchain``)."""
     curve = ["curve", *_pinned(10_000), "--dx-max", "0.5", "--points", "101"]
+    critical = ["critical", "--links", "1000000", "--stiffness", "1", "--modes", "1", "--json"]
     return {
         "critical n=10 (start-up)": ["critical", "--links", "10", "--stiffness", "1", "--json"],
-        "critical n=1e6 --modes 1": [
-            "critical",
-            "--links",
-            "1000000",
-            "--stiffness",
-            "1",
-            "--modes",
-            "1",
-            "--json",
-        ],
+        "critical n=1e6 --modes 1": critical,
+        "critical n=1e6 --per-joint": [*critical, "--per-joint"],
         "critical n=1e5 (200 modes)": ["critical", *_pinned(100_000), "--json"],
         "equilibrium n=1e4": ["equilibrium", *_pinned(10_000), "--force", "-0.5", "0.01", "--json"],
         "curve n=1e4 --json": [*curve, "--json"],

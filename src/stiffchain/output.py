@@ -116,6 +116,8 @@ def json_safe(value: object) -> object:
         return {key: json_safe(v) for key, v in value.items()}
     if isinstance(value, (list, tuple)):
         kinds = set(map(type, value))
+        if kinds == {float}:
+            return _safe_floats(np.array(value, dtype=np.float64), value)
         if kinds and kinds <= _FLOATS:
             return _safe_floats(np.array(value, dtype=np.float64))
         if kinds <= _PLAIN:
@@ -144,10 +146,17 @@ _FLOATS = frozenset({float, np.float64, np.float32, np.float16})  # exactly floa
 _PLAIN = frozenset({int, str, type(None)})  # the JSON spelling of these needs no change
 
 
-def _safe_floats(values: np.ndarray) -> list[float | None]:
-    """A 1-D float64 array as a list: ``+ 0.0`` drops negative zeros, non-finite ``None``."""
+def _safe_floats(values: np.ndarray, plain: Sequence[float] = ()) -> list[float | None]:
+    """A 1-D float64 array as a list: ``+ 0.0`` drops negative zeros, non-finite ``None``.
+
+    ``plain``, when given, holds the same values as Python floats: copied when nothing
+    needs a change (cheaper than ``tolist``).
+    """
+    finite = np.isfinite(values)
+    if plain and finite.all() and not np.signbit(values[values == 0.0]).any():
+        return list(plain)
     out: list[float | None] = (values + 0.0).tolist()
-    for i in np.flatnonzero(~np.isfinite(values)).tolist():
+    for i in np.flatnonzero(~finite).tolist():
         out[i] = None
     return out
 
