@@ -2,8 +2,10 @@
 
 Each command runs in a fresh interpreter (start, imports, solve, output to ``/dev/null`` or
 a CSV file) and is charged the children's CPU time (user + system, ``getrusage``), which
-a busy machine disturbs less than the wall clock.  ``--src`` runs another checkout's code,
-e.g. the baseline of a change:
+a busy machine disturbs less than the wall clock.  BLAS runs one thread unless
+``--blas-threads`` says otherwise: OpenBLAS's idle threads spin, and on a shared machine
+that alone made the CPU time of one ``curve`` run vary from 13 to 29 s (4.4 s on one
+thread).  ``--src`` runs another checkout's code, e.g. the baseline of a change:
 
     python benchmarks/cli_speed.py [--src /work/main/src] [--only curve] [--repeat 1]
 """
@@ -19,6 +21,7 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def _pinned(n: int) -> list[str]:
@@ -67,11 +70,16 @@ def main() -> None:
     parser.add_argument(
         "--only", nargs="*", default=(), help="run the cases whose name contains one of these"
     )
+    parser.add_argument(
+        "--blas-threads", default="1", help="BLAS threads per run ('' for the library default)"
+    )
     args = parser.parse_args()
     env = dict(os.environ, PYTHONPATH=args.src, MPLBACKEND="Agg")
+    if args.blas_threads:
+        env.update(dict.fromkeys(BLAS_THREADS, args.blas_threads))
     with tempfile.TemporaryDirectory() as folder:
         table = cases(str(Path(folder) / "curve.csv"))
-        print(f"source: {args.src}")
+        print(f"source: {args.src}, BLAS threads: {args.blas_threads or 'default'}")
         print(f"{'command':<28} {'CPU s':>8}  exit")
         for name, words in table.items():
             if args.only and not any(part in name for part in args.only):

@@ -15,8 +15,10 @@ lists as space-separated values.  :func:`branch_rows` gives the columns of a tra
 path, the same in the report and in ``curve --csv``.
 
 :func:`json_text` is the one JSON spelling (``critical --json``, ``curve --json``):
-:func:`json_safe` turns numpy scalars into plain numbers, negative zeros into zeros and
-every float that is not finite into ``null`` (JSON has no ``inf`` or ``nan``).
+:func:`json_safe` turns numpy scalars into plain numbers (numpy arrays into lists),
+negative zeros into zeros and every float that is not finite into ``null`` (JSON has no
+``inf`` or ``nan``).  Both stay fast for a long chain's millions of floats (one numpy step
+per float list, the C encoder for every flat list) and read back exactly.
 """
 
 from __future__ import annotations
