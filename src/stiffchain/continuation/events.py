@@ -40,6 +40,13 @@ EXTREMUM_TOL = 1e-10  # Brent's absolute tolerance on the control at an eigenval
 FLAT_SLOPE = 1e-12  # a control slope below this times the control size takes no Newton step on it
 
 
+def brentq(f: Callable[[float], float], a: float, b: float, **options: float) -> float:
+    """:func:`scipy.optimize.brentq`, imported on first use: ``scipy.optimize`` takes 0.6 s to import."""
+    from scipy.optimize import brentq as scipy_brentq
+
+    return float(scipy_brentq(f, a, b, **options))
+
+
 def _segment(tr: Tracer, a: Node, b: Node, tau: float) -> tuple[FloatArray, float] | None:
     xa, xb = np.append(a.u, a.lam), np.append(b.u, b.lam)
     xp = (1 - tau) * xa + tau * xb
@@ -84,8 +91,6 @@ def _refine(
         elif fb == 0.0 or fa * fb > 0:
             tau = 1.0 if abs(fb) < abs(fa) else 0.0
         else:
-            from scipy.optimize import brentq  # here: scipy.optimize costs 0.6 s to import
-
             tau = brentq(g, 0.0, 1.0, xtol=REFINE_TOL, rtol=REFINE_TOL, maxiter=REFINE_ITERATIONS)
         solved = _segment(tr, a, b, tau)
     except (ConvergenceError, ValueError):
