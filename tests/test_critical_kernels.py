@@ -202,19 +202,20 @@ def test_blas_limit_restores_the_callers_setting() -> None:
     assert blas() == before
 
 
-def test_short_half_wave_runs_follow_the_shapes_rule() -> None:
-    """The plain-Python runs of short chains = model.shapes.half_wave_runs, zeros and tiny entries too."""
-    from stiffchain.critical.modes import _half_wave_runs_of
+def test_runs_of_all_columns_follow_the_shapes_rule() -> None:
+    """The runs of all modes at once = model.shapes.half_wave_runs of each column, zeros and tiny entries."""
+    from stiffchain.critical.modes import _half_wave_runs_of_columns
     from stiffchain.model.shapes import half_wave_runs
 
     rng = np.random.default_rng(0)
-    for _ in range(3000):
-        n = int(rng.integers(1, 12))
-        y = rng.standard_normal(n) * 10 ** rng.uniform(-5, 5)
-        if rng.random() < 0.3:
-            y[rng.integers(n)] = 0.0
-        if rng.random() < 0.3:
-            y[rng.integers(n)] = 1e-9 * np.abs(y).max() * rng.choice([0.5, 1.0, 2.0])
-        if rng.random() < 0.05:
-            y[:] = 0.0
-        assert _half_wave_runs_of(y.tolist()) == half_wave_runs(y), y
+    for _ in range(1000):
+        n, modes = int(rng.integers(1, 12)), int(rng.integers(1, 6))
+        y = rng.standard_normal((n, modes)) * 10 ** rng.uniform(-5, 5, modes)
+        for column in y.T:
+            if rng.random() < 0.3:
+                column[rng.integers(n)] = 0.0
+            if rng.random() < 0.3:
+                column[rng.integers(n)] = 1e-9 * np.abs(column).max() * rng.choice([0.5, 1.0, 2.0])
+            if rng.random() < 0.05:
+                column[:] = 0.0
+        assert _half_wave_runs_of_columns(y) == [half_wave_runs(column) for column in y.T], y

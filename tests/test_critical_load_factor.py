@@ -526,7 +526,7 @@ def test_cli_reports_the_load_factor_beside_the_buckling_keys(capsys: pytest.Cap
     chain = Chain.uniform(12, length=0.25, stiffness=8.0, base_stiffness=16.0, tip="free")
     case = LoadCase("free", force=(-0.5, 0.0), gravity=(-2.0, 0.0), link_mass=0.1, tip_mass=0.3)
     assert data["critical_load_factor"] == critical_load_factor(chain, case).critical_load_factor
-    assert data["critical_force"] == critical_force(chain)  # the existing keys stay
+    assert data["critical_force"] == buckling(chain).critical_force  # the existing keys stay
     assert data["load_factor"]["modes"][0]["status"] == 0 and data["status"] == 0
     code, out, _ = cli(capsys, "critical", *argv, *loads)
     assert code == 0 and f"critical load factor: {data['critical_load_factor']:.12g}" in out

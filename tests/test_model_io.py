@@ -310,3 +310,53 @@ def test_a_wrong_size_says_what_one_entry_is() -> None:
         solve_equilibrium(Chain.uniform(3), tip=(1, 2, 3))
     with pytest.raises(InputError, match="base_stiffness"):
         Chain.uniform(3, tip="free", base_stiffness=0.0)
+
+
+@pytest.mark.parametrize(
+    ("field", "bad"),
+    [
+        ("link_lengths", np.nan),
+        ("link_lengths", np.inf),
+        ("link_lengths", -np.inf),
+        ("link_lengths", 0.0),
+        ("link_lengths", -0.0),
+        ("link_lengths", -1.0),
+        ("link_lengths", 1e-60),
+        ("link_lengths", 1e60),
+        ("joint_stiffness", np.nan),
+        ("joint_stiffness", -1e-300),
+        ("joint_stiffness", 1e-51),
+        ("joint_stiffness", 2e50),
+        ("initial_angles", np.inf),
+        ("initial_angles", np.nan),
+    ],
+)
+def test_short_and_long_chains_are_checked_alike(field: str, bad: float) -> None:
+    """A short chain's entries are checked in plain Python, a long one's by numpy: the same verdicts."""
+    from stiffchain.model.chain import SHORT_VECTOR
+
+    whys = []
+    for n in (5, SHORT_VECTOR, SHORT_VECTOR + 1, 3 * SHORT_VECTOR):
+        values = {"link_lengths": np.ones(n), "joint_stiffness": np.ones(n), "initial_angles": np.zeros(n)}
+        values[field][3] = bad
+        with pytest.raises(InputError) as info:
+            Chain(**values)  # type: ignore[arg-type]
+        assert info.value.argument == field
+        whys.append(info.value.why)
+    assert len(set(whys)) == 1 and "entry 4" in whys[0], whys
+
+
+@pytest.mark.parametrize("n", [3, 100])
+def test_values_derived_from_the_chain(n: int) -> None:
+    """The cached values, whether known from the arguments or computed on first use."""
+    lengths = np.linspace(1.0, 2.0, n)
+    plain = Chain(lengths, np.ones(n))
+    assert plain.is_straight and plain.axially_rigid
+    assert plain.total_length == pytest.approx(1.5 * n, rel=1e-14)
+    bent = Chain(lengths, np.ones(n), np.full(n, 0.1), axial_stiffness=np.full(n, 5.0))
+    assert not bent.is_straight and not bent.axially_rigid
+    assert Chain(lengths, np.ones(n), np.zeros(n), axial_stiffness=np.inf).is_straight
+    scaled = bent.in_units(2.0, 4.0)
+    assert scaled.total_length == pytest.approx(0.75 * n, rel=1e-14)
+    assert not scaled.is_straight and not scaled.axially_rigid
+    assert Chain(lengths, [0.0, *np.ones(n - 1)]).n == n  # one passive joint under a roller

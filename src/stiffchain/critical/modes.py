@@ -19,6 +19,8 @@ so the linearised equilibrium reads ``K q = P C^T M C q + f_y S_0``.
 
 from __future__ import annotations
 
+import bisect
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -51,7 +53,6 @@ FloatArray = NDArray[np.float64]
 Method = Literal["structured", "dense"]
 RESIDUAL_LIMIT = 1e-8  # relative error bound above which a mode counts as unresolved (UNCERTAIN)
 DENSE_LIMIT = 200  # below this many reduced coordinates "structured" forms H densely
-SHORT_LINKS = 64  # up to this many links a mode's shape is read in plain Python
 
 
 @dataclass(frozen=True, eq=False)
@@ -305,8 +306,9 @@ def buckling(chain: Chain, *, modes: int | None = None, method: Method = "struct
 def critical_force(chain: Chain, *, method: Method = "structured") -> float:
     """The buckling load of the straight ``chain`` (smallest eigen-force).
 
-    The same number as ``buckling(chain, modes=1).critical_force`` (the same solve and checks),
-    without describing the mode, which for a short chain costs more than the solve.
+    ``buckling(chain, modes=1).critical_force`` (the same checks and operator) without the mode
+    and its description, which for a short chain cost more than the force: within a few units
+    in the last place, as a short chain's eigenvalues come from LAPACK's driver without vectors.
 
     >>> round(critical_force(Chain.uniform(3, stiffness=1.0, base_stiffness=0.0)), 12)
     1.0
@@ -413,15 +415,16 @@ def _structured_arrays(lengths: FloatArray, k: FloatArray, tip: str, modes: int,
     op = operator_of(lengths, k, tip)
     dim = op.dim
     if not with_modes and _uses_dense_flexibility(dim, modes):
-        # critical_force: the same eigenvalues as buckling's (eigh, not eigvalsh, whose other
-        # LAPACK driver rounds differently), no modes, no residuals (no status to report)
-        values = np.linalg.eigh(op.dense())[0][::-1][:modes]
+        # critical_force: the eigenvalues alone, no modes, no residuals (no status to report);
+        # LAPACK's driver without vectors does half of eigh's work or less (n = 30 to 200) and
+        # rounds differently: buckling's forces to within a few units in the last place
+        values = np.asarray(np.linalg.eigvalsh(op.dense()), dtype=float)  # ascending
         if modes == 1:  # (np.errstate costs more than a 10-link solve's arithmetic)
-            top = float(values[0])
+            top = float(values[-1])
             forces = np.array([1.0 / top if top else math.inf])
         else:
             with np.errstate(divide="ignore"):
-                forces = 1.0 / values
+                forces = 1.0 / values[::-1][:modes]
         return forces, _NO_MODES, np.array([math.nan] * modes), dim, "dense symmetric flexibility"
     if _uses_dense_flexibility(dim, modes):
         h = op.dense()
@@ -559,31 +562,39 @@ def _describe_modes(
     with np.errstate(divide="ignore", invalid="ignore"):  # an unresolved mode gives nan, not a warning
         energy_factor = np.where(mtheta != 0, kqq / mtheta, np.nan)
         slope = np.where(mtheta != 0, 8.0 * quartic / mtheta**2, np.nan)
-    # a short chain's runs from Python lists: numpy's calls cost more than its arithmetic
-    short = lateral.T.tolist() if lateral.shape[0] <= SHORT_LINKS else None
     listed = forces.tolist()
     reactions, factors, slopes = tip_reaction.tolist(), energy_factor.tolist(), slope.tolist()
     quartics, bounds = quartic.tolist(), residuals.tolist()
+    finite = [math.isfinite(force) for force in listed]
+    if kernels is not None:
+        runs = [kernels["half_wave_runs"](lateral[:, 0], 1e-9).tolist()]
+    elif all(finite):
+        runs = _half_wave_runs_of_columns(lateral)
+    else:  # an unresolved mode's deflection is not finite: the general rule, mode by mode
+        runs = [half_wave_runs(lateral[:, i]) for i in range(len(listed))]
+    # forces ascend (nan aside): the modes below one are counted by bisection, not pairwise
+    ascending = all(a <= b for a, b in itertools.pairwise(listed))
     out = []
     for i, force in enumerate(listed):
-        finite = math.isfinite(force)
-        below = force * (1.0 - 1e-9)
-        lower = sum(1 for f in listed[:i] if f < below)
-        if kernels is not None:
-            runs = kernels["half_wave_runs"](lateral[:, i], 1e-9).tolist()
-        elif short is not None and finite:
-            runs = _half_wave_runs_of(short[i])
+        if finite[i]:
+            below = force * (1.0 - 1e-9)
+            lower = (
+                bisect.bisect_left(listed, below, 0, i)
+                if ascending
+                else sum(1 for f in listed[:i] if f < below)
+            )
+            index = lower + (1 if quartics[i] < 0 else 0)
         else:
-            runs = half_wave_runs(lateral[:, i])
+            index = -1
         out.append(
             BucklingMode(
                 load=force,
                 joint_angles=q[:, i],
                 tip_reaction=reactions[i],
                 energy_factor=factors[i],
-                shape=label_of_runs(runs) if finite else "unresolved",
-                half_waves=len(runs),
-                index=lower + (1 if quartics[i] < 0 else 0) if finite else -1,
+                shape=label_of_runs(runs[i]) if finite[i] else "unresolved",
+                half_waves=len(runs[i]),
+                index=index,
                 postbuckling_slope=slopes[i],
                 residual=bounds[i],
             )
@@ -591,24 +602,28 @@ def _describe_modes(
     return tuple(out)
 
 
-def _half_wave_runs_of(lateral: list[float]) -> list[int]:
-    """:func:`stiffchain.model.shapes.half_wave_runs` (the same rule) of a short finite list."""
-    scale = max(map(abs, lateral), default=0.0)
-    if scale == 0.0:
-        return []
-    limit = 1e-9 * scale
-    runs: list[int] = []
-    positive, count = False, 0
-    for y in lateral:
-        if abs(y) <= limit:
-            continue
-        if count and (y > 0) != positive:
-            runs.append(count)
-            count = 0
-        positive = y > 0
-        count += 1
-    if count:
-        runs.append(count)
+def _half_wave_runs_of_columns(lateral: FloatArray) -> list[list[int]]:
+    """:func:`stiffchain.model.shapes.half_wave_runs` (the same rule) of every finite column at once.
+
+    Runs of all columns in one pass of array operations: one call per mode costs more than
+    its arithmetic for the modes of a short chain, and a Python loop more for a long one.
+    """
+    magnitude = np.abs(lateral.T)  # (modes, nodes): a column's nodes are then contiguous
+    kept = magnitude > 1e-9 * magnitude.max(axis=1, initial=0.0)[:, None]
+    column, _ = np.nonzero(kept)
+    if not column.size:
+        return [[] for _ in range(lateral.shape[1])]
+    positive = lateral.T[kept] > 0
+    starts = np.flatnonzero(
+        np.concatenate(([True], (positive[1:] != positive[:-1]) | (column[1:] != column[:-1])))
+    )
+    lengths = np.diff(starts, append=positive.size).tolist()
+    counts = np.bincount(column[starts], minlength=lateral.shape[1]).tolist()
+    runs: list[list[int]] = []
+    first = 0
+    for count in counts:
+        runs.append(lengths[first : first + count])
+        first += count
     return runs
 
 

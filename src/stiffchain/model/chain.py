@@ -41,6 +41,7 @@ TipCondition = Literal["roller", "free"]
 TIP_CONDITIONS: tuple[str, ...] = get_args(TipCondition)
 
 FloatArray = NDArray[np.float64]
+SHORT_VECTOR = 32  # up to this many entries a vector is checked in plain Python
 
 
 def as_scalar(name: str, value: object) -> float:
@@ -85,16 +86,9 @@ def as_vector(
         raise InputError(
             name, value, f"must have {entries}{f', one per {per}' if per else ''}, not {array.size}"
         )
-    if array.size:  # the common case in two reductions (nan fails both tests); else say which entry
-        low, high = float(array.min()), float(array.max())
-        if (
-            -math.inf < low
-            and high < math.inf
-            and (low > 0 or not positive)
-            and (low >= 0 or not nonnegative)
-        ):
-            array.setflags(write=False)
-            return array
+    if array.size and _all_above(array, 0.0 if positive or nonnegative else -math.inf, inclusive=nonnegative):
+        array.setflags(write=False)  # the common case; else the checks below say which entry
+        return array
     bad = ~np.isfinite(array)
     if bad.any():
         raise InputError(name, value, f"entry {int(np.argmax(bad)) + 1} is not finite")
@@ -114,9 +108,14 @@ def check_magnitudes(name: str, values: FloatArray) -> None:
     Chain values and loads alike: products of forces and lengths must stay finite.
     """
     low, high = MAGNITUDE_RANGE
-    magnitude = np.abs(values)
-    if magnitude.size and low <= magnitude.min() and magnitude.max() <= high:  # the common case
-        return
+    if values.size <= SHORT_VECTOR:  # the common case without numpy's calls on a tiny array
+        if all(low <= abs(x) <= high or x == 0.0 for x in values.tolist()):
+            return
+        magnitude = np.abs(values)
+    else:
+        magnitude = np.abs(values)
+        if low <= magnitude.min() and magnitude.max() <= high:  # the common case
+            return
     bad = (magnitude != 0) & ((magnitude < low) | (magnitude > high))
     if bad.any():
         i = int(np.argmax(bad))
@@ -128,6 +127,19 @@ def check_magnitudes(name: str, values: FloatArray) -> None:
             f"{where}non-zero values must lie within {low:g} to {high:g} (choose the units) so that "
             "forces, energies and their squares stay inside the floating-point range",
         )
+
+
+def _all_above(array: FloatArray, low: float, *, inclusive: bool) -> bool:
+    """Whether every entry is finite and above ``low`` (or equal to it, ``inclusive``); nan fails.
+
+    A short vector is read as a list: two numpy reductions cost more than its arithmetic.
+    """
+    if array.size <= SHORT_VECTOR:
+        if inclusive:
+            return all(low <= x < math.inf for x in array.tolist())
+        return all(low < x < math.inf for x in array.tolist())
+    smallest, largest = float(array.min()), float(array.max())  # nan fails both tests
+    return (low <= smallest if inclusive else low < smallest) and largest < math.inf
 
 
 def _axial(value: ArrayLike | None, n: int) -> FloatArray:
@@ -201,22 +213,32 @@ class Chain:
         stiffness = as_vector("joint_stiffness", joint_stiffness, n, nonnegative=True, per="joint")
         check_magnitudes("link_lengths", lengths)
         check_magnitudes("joint_stiffness", stiffness)
+        fields = self.__dict__  # the fields, and the derived values known from the arguments
         if initial_angles is None:
             angles = np.zeros(n)
             angles.setflags(write=False)
+            fields["is_straight"] = True
         else:
             angles = as_vector("initial_angles", initial_angles, n, per="joint")
         if tip not in TIP_CONDITIONS:
             raise InputError("tip", tip, f"must be one of {', '.join(TIP_CONDITIONS)}")
-        object.__setattr__(self, "link_lengths", lengths)
-        object.__setattr__(self, "joint_stiffness", stiffness)
-        object.__setattr__(self, "initial_angles", angles)
-        object.__setattr__(self, "tip", tip)
-        object.__setattr__(self, "axial_stiffness", _axial(axial_stiffness, n))
+        if axial_stiffness is None:
+            fields["axially_rigid"] = True
+        fields.update(
+            link_lengths=lengths,
+            joint_stiffness=stiffness,
+            initial_angles=angles,
+            tip=tip,
+            axial_stiffness=_axial(axial_stiffness, n),
+        )
         self._check_not_a_mechanism()
 
     def _check_not_a_mechanism(self) -> None:
-        passive = np.flatnonzero(self.joint_stiffness == 0) + 1
+        k = self.joint_stiffness
+        if k.size <= SHORT_VECTOR:
+            passive = [joint for joint, value in enumerate(k.tolist(), 1) if value == 0.0]
+        else:
+            passive = (np.flatnonzero(k == 0) + 1).tolist()
         if self.tip == "roller":
             if self.n < 2:
                 raise InputError(
@@ -224,14 +246,14 @@ class Chain:
                     self.link_lengths.tolist(),
                     "a chain with its tip on a roller needs at least two links",
                 )
-            if passive.size >= 2:
+            if len(passive) >= 2:
                 raise InputError(
                     "joint_stiffness",
                     self.joint_stiffness.tolist(),
                     f"joints {', '.join(map(str, passive))} are passive: with the tip on a "
                     "roller the chain is a mechanism (at most one joint may have zero stiffness)",
                 )
-        elif passive.size:
+        elif passive:
             why = (
                 "the base joint is passive: a free-tip chain is a mechanism without an elastic base"
                 if passive[0] == 1
@@ -338,7 +360,7 @@ class Chain:
         """Number of links (and joints)."""
         return int(self.link_lengths.size)
 
-    @property
+    @cached_property
     def total_length(self) -> float:
         """Sum of the link lengths."""
         return float(self.link_lengths.sum())
@@ -348,7 +370,7 @@ class Chain:
         """True when no link has an axial spring (the paper's chain)."""
         return bool(np.all(np.isposinf(self.axial_stiffness)))
 
-    @property
+    @cached_property
     def is_straight(self) -> bool:
         """True when the unloaded chain is straight (all initial angles zero)."""
         return not bool(np.any(self.initial_angles))
