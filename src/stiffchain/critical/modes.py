@@ -608,22 +608,20 @@ def _half_wave_runs_of_columns(lateral: FloatArray) -> list[list[int]]:
     Runs of all columns in one pass of array operations: one call per mode costs more than
     its arithmetic for the modes of a short chain, and a Python loop more for a long one.
     """
-    magnitude = np.abs(lateral.T)  # (modes, nodes): a column's nodes are then contiguous
-    kept = magnitude > 1e-9 * magnitude.max(axis=1, initial=0.0)[:, None]
-    column, _ = np.nonzero(kept)
+    y = lateral.T  # (modes, nodes): a column's nodes are then contiguous
+    magnitude = np.abs(y)
+    kept = magnitude > 1e-9 * magnitude.max(axis=1, initial=0.0, keepdims=True)
+    column, _ = kept.nonzero()
     if not column.size:
-        return [[] for _ in range(lateral.shape[1])]
-    positive = lateral.T[kept] > 0
-    starts = np.flatnonzero(
-        np.concatenate(([True], (positive[1:] != positive[:-1]) | (column[1:] != column[:-1])))
-    )
-    lengths = np.diff(starts, append=positive.size).tolist()
-    counts = np.bincount(column[starts], minlength=lateral.shape[1]).tolist()
-    runs: list[list[int]] = []
-    first = 0
-    for count in counts:
-        runs.append(lengths[first : first + count])
-        first += count
+        return [[] for _ in range(y.shape[0])]
+    positive = y[kept] > 0
+    change = (positive[1:] != positive[:-1]) | (column[1:] != column[:-1])
+    starts = [0, *(change.nonzero()[0] + 1).tolist()]
+    ends = [*starts[1:], positive.size]
+    columns = column[starts].tolist()
+    runs: list[list[int]] = [[] for _ in range(y.shape[0])]
+    for mode, start, end in zip(columns, starts, ends, strict=True):
+        runs[mode].append(end - start)
     return runs
 
 
