@@ -306,9 +306,9 @@ def buckling(chain: Chain, *, modes: int | None = None, method: Method = "struct
 def critical_force(chain: Chain, *, method: Method = "structured") -> float:
     """The buckling load of the straight ``chain`` (smallest eigen-force).
 
-    ``buckling(chain, modes=1).critical_force`` (the same checks and operator) without the mode
-    and its description, which for a short chain cost more than the force: within a few units
-    in the last place, as a short chain's eigenvalues come from LAPACK's driver without vectors.
+    What ``buckling(chain, modes=1).critical_force`` gives (the same checks and operator) without
+    the mode and its description, which for a short chain cost more than the force; within a few
+    units in the last place, as a short chain's eigenvalue comes from LAPACK's driver without vectors.
 
     >>> round(critical_force(Chain.uniform(3, stiffness=1.0, base_stiffness=0.0)), 12)
     1.0
@@ -570,7 +570,7 @@ def _describe_modes(
         runs = [kernels["half_wave_runs"](lateral[:, 0], 1e-9).tolist()]
     elif all(finite):
         runs = _half_wave_runs_of_columns(lateral)
-    else:  # an unresolved mode's deflection is not finite: the general rule, mode by mode
+    else:  # an unresolved mode's deflection may not be finite: the general rule, mode by mode
         runs = [half_wave_runs(lateral[:, i]) for i in range(len(listed))]
     # forces ascend (nan aside): the modes below one are counted by bisection, not pairwise
     ascending = all(a <= b for a, b in itertools.pairwise(listed))
