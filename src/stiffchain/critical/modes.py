@@ -337,14 +337,9 @@ def _solve(chain: Chain, modes: int | None, method: str, *, with_modes: bool = T
     # the problem is homogeneous (P scales as k/L, the mode shapes not at all): solve it in
     # units of the stiffest joint and the mean link, so that no method depends on the units
     k_ref, l_ref = float(chain.joint_stiffness.max()), chain.total_length / chain.n
-    if method == "structured":  # the arrays in those units, without a new Chain
-        lengths, k = chain.link_lengths, chain.joint_stiffness
-        if l_ref != 1.0:
-            lengths = lengths / l_ref
-        if k_ref != 1.0:
-            k = k / k_ref
+    if method == "structured":  # the arrays in those units (the operator's own pass), without a new Chain
         forces, angles, residuals, products, solver = _structured_arrays(
-            lengths, k, chain.tip, int(modes), with_modes
+            chain.link_lengths, chain.joint_stiffness, chain.tip, int(modes), with_modes, (l_ref, k_ref)
         )
     else:
         forces, angles, residuals, products, solver = solvers(chain.in_units(l_ref, k_ref), int(modes))
@@ -409,8 +404,15 @@ def _structured(chain: Chain, modes: int) -> _Solved:
     return _structured_arrays(chain.link_lengths, chain.joint_stiffness, chain.tip, modes, True)
 
 
-def _structured_arrays(lengths: FloatArray, k: FloatArray, tip: str, modes: int, with_modes: bool) -> _Solved:
-    op = operator_of(lengths, k, tip)
+def _structured_arrays(
+    lengths: FloatArray,
+    k: FloatArray,
+    tip: str,
+    modes: int,
+    with_modes: bool,
+    units: tuple[float, float] = (1.0, 1.0),
+) -> _Solved:
+    op = operator_of(lengths, k, tip, *units)
     dim = op.dim
     if not with_modes and _uses_dense_flexibility(dim, modes):
         # critical_force: the same eigenvalues as buckling's (eigh, not eigvalsh, whose other
@@ -441,7 +443,8 @@ def _structured_arrays(lengths: FloatArray, k: FloatArray, tip: str, modes: int,
                 dim,
                 modes,
                 product=None if kernels is None else op.fused_product(kernels),
-                iteration=None if kernels is None else op.fused_iteration(kernels),
+                fused=None if kernels is None else op.fused_steps(kernels),
+                guess=op.start_guess() if kernels is None else None,
             )
         values, vectors, residuals = found.values, found.vectors, found.residuals
         products, solver = found.matvecs, f"{found.method} on the flexibility operator"
@@ -453,7 +456,12 @@ def _structured_arrays(lengths: FloatArray, k: FloatArray, tip: str, modes: int,
         floor = np.finfo(float).eps * abs(float(values[0])) / np.abs(values)
         forces = 1.0 / values
     # one mode as a vector: the 1-D operator path is several times faster than broadcasting
-    angles = op.to_joint_angles(vectors[:, 0])[:, None] if modes == 1 else op.to_joint_angles(vectors)
+    if not with_modes:
+        angles = _NO_MODES
+    elif modes == 1:
+        angles = op.to_joint_angles(vectors[:, 0])[:, None]
+    else:
+        angles = op.to_joint_angles(vectors)
     return forces, angles, np.maximum(residuals, floor), products, solver
 
 

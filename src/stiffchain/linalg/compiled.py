@@ -8,7 +8,10 @@ each pass once:
 * ``flexibility_product`` is :meth:`~stiffchain.linalg.flexibility.FlexibilityOperator.matvec`
   for one vector, and also returns ``z . (H z)``;
 * ``lanczos_iteration`` is one step of the Lanczos recurrence on that operator: the product,
-  ``alpha``, the next vector and its norm, in four passes over the links;
+  ``alpha``, the next vector, its norm and its constraint product, in three passes over the
+  links; ``lanczos_start`` writes the first vector and ``ritz_check`` normalises the Ritz
+  vector and computes its residual in three passes;
+* ``operator_arrays`` rescales a chain's arrays and builds the operator's in two passes;
 * ``mode_sums`` normalises a mode and gives the sums :func:`stiffchain.critical.modes.buckling`
   reports for it, with the lateral deflection; ``half_wave_runs`` reads its shape from that.
 
@@ -40,6 +43,10 @@ WARM_MIN_LINKS = 20_000
 KERNELS = (
     "flexibility_product",
     "lanczos_iteration",
+    "lanczos_start",
+    "ritz_check",
+    "operator_arrays",
+    "passive_joint",
     "mode_sums",
     "half_wave_runs",
     "suffix_sums",
@@ -101,9 +108,24 @@ def warm_up() -> bool:
 
     z, out, empty = np.ones(4), np.empty(4), np.empty(0)
     kernels["flexibility_product"](z, z, z, empty, -1, empty, out)
-    kernels["lanczos_iteration"](z, 1.0, z, 1.0, 0.0, z, z, empty, -1, empty, np.empty(4), out)
-    kernels["lanczos_iteration"](z[:3], 1.0, z[:3], 1.0, 0.0, z, z[:3], empty, 1, z[:3], np.empty(3), out[:3])
-    kernels["lanczos_iteration"](z, 1.0, z, 1.0, 0.0, z, z, z / 2, -1, empty, np.empty(4), out)
+    for roller, k in ((False, z), (True, z), (True, np.array([0.0, 1.0, 1.0, 1.0]))):
+        passive = int(kernels["passive_joint"](k)) if roller else -1
+        dim = 3 if passive >= 0 else 4
+        lengths, scale, weights, normal, guess = (
+            np.empty(4),
+            np.empty(dim),
+            np.empty(dim),
+            np.empty(4),
+            np.empty(dim),
+        )
+        weights, normal = weights[: dim if passive >= 0 else 0], normal[: 4 if roller and passive < 0 else 0]
+        kernels["operator_arrays"](z, k, 2.0, 2.0, roller, passive, lengths, scale, weights, normal, guess)
+        row, w = np.full(dim, 0.7), np.empty(dim)
+        norm, carry = kernels["lanczos_start"](row, guess, scale, normal, passive, weights)
+        kernels["lanczos_iteration"](
+            row, norm, carry, row, norm, 0.0, lengths, scale, normal, passive, weights, w, out[:dim]
+        )
+        kernels["ritz_check"](row, carry, 1.0, lengths, scale, normal, passive, weights, w)
     kernels["mode_sums"](z.copy(), z, z, 1.0, True, z, np.empty(4))
     kernels["half_wave_runs"](z, 1e-9)
     kernels["suffix_sums"](z)

@@ -33,7 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stiffchain.linalg import compiled
-from stiffchain.linalg.lanczos import inner, norm
+from stiffchain.linalg.lanczos import FusedSteps, inner, norm
 from stiffchain.model.chain import Chain
 
 __all__ = ["FlexibilityOperator", "flexibility_operator", "operator_of", "suffix_sums"]
@@ -58,6 +58,7 @@ class FlexibilityOperator:
     passive: int | None  # index of the joint solved from the constraint, if any
     weights: FloatArray | None  # S0 of the other joints / S0[passive]
     normal: FloatArray | None  # unit normal of the constraint in z, no-passive roller case
+    guess: FloatArray | None = None  # a smooth Lanczos start (see start_guess), when built with the arrays
 
     @property
     def dim(self) -> int:
@@ -72,6 +73,23 @@ class FlexibilityOperator:
             return z
         c = self.normal
         return z - c * inner(c, z) if z.ndim == 1 else z - np.outer(c, c @ z)
+
+    def start_guess(self) -> FloatArray:
+        """A vector near the top eigenvector: ``K^{-1/2}`` times a bending-moment hump along the chain.
+
+        The moment of a pinned-pinned column's first mode is near ``s0 (S - s0)``, a cantilever's
+        near ``s0 (2 S - s0)`` (``s0`` the length from a joint to the tip, ``S`` the whole), and
+        ``z = K^{1/2} q = K^{-1/2} M``; a Lanczos start with it converges a step sooner.
+        """
+        if self.guess is not None:
+            return self.guess
+        s0 = suffix_sums(self.link_lengths)
+        reach = s0[0] if self.normal is not None or self.passive is not None else 2.0 * s0[0]
+        moment: FloatArray = s0 * (reach - s0)
+        if self.passive is not None:
+            moment = _without(moment, self.passive)
+        guess: FloatArray = moment * self.inv_sqrt_k
+        return guess
 
     def to_joint_angles(self, z: FloatArray) -> FloatArray:
         """``q = R z``."""
@@ -176,31 +194,55 @@ class FlexibilityOperator:
 
         return product
 
-    def fused_iteration(
-        self, kernels: dict[str, Callable[..., Any]]
-    ) -> Callable[[FloatArray, float, FloatArray, float, float, FloatArray, FloatArray], tuple[float, float]]:
-        """One Lanczos step on this operator by the compiled kernel (see ``largest_eigenpairs``)."""
-        kernel = kernels["lanczos_iteration"]
+    def fused_steps(self, kernels: dict[str, Callable[..., Any]]) -> FusedSteps:
+        """A one-pair Lanczos run on this operator by the compiled kernels (see ``largest_eigenpairs``)."""
+        step, begin, ritz_kernel = (
+            kernels["lanczos_iteration"],
+            kernels["lanczos_start"],
+            kernels["ritz_check"],
+        )
         lengths, scale, normal, passive, weights = self._kernel_arguments()
+        guess = self.start_guess()
         dim = self.dim
+
+        def start(row: FloatArray) -> tuple[float, float]:
+            if row.shape != (dim,):
+                raise ValueError(f"a vector of {dim} entries expected")
+            size, carry = begin(row, guess, scale, normal, passive, weights)
+            return float(size), float(carry)
 
         def iteration(
             v: FloatArray,
             v_norm: float,
+            v_carry: float,
             prev: FloatArray,
             prev_norm: float,
             beta: float,
             w: FloatArray,
             out: FloatArray,
-        ) -> tuple[float, float]:
+        ) -> tuple[float, float, float]:
             if not v.shape == prev.shape == w.shape == out.shape == (dim,):
                 raise ValueError(f"vectors of {dim} entries expected")
-            alpha, norm = kernel(
-                v, v_norm, prev, prev_norm, beta, lengths, scale, normal, passive, weights, w, out
+            alpha, size, carry = step(
+                v, v_norm, v_carry, prev, prev_norm, beta, lengths, scale, normal, passive, weights, w, out
             )
-            return float(alpha), float(norm)
+            return float(alpha), float(size), float(carry)
 
-        return iteration
+        def ritz(
+            rows: FloatArray,
+            coefficients: FloatArray,
+            carries: FloatArray,
+            value: float,
+            x: FloatArray,
+            work: FloatArray,
+        ) -> float:
+            if not (rows.shape == (coefficients.size, dim) and x.shape == work.shape == (dim,)):
+                raise ValueError(f"{coefficients.size} rows of {dim} entries expected")
+            np.dot(coefficients, rows, out=x)  # BLAS streams the rows faster than a loop
+            carry = float(coefficients @ carries)
+            return float(ritz_kernel(x, carry, value, lengths, scale, normal, passive, weights, work))
+
+        return FusedSteps(start, iteration, ritz)
 
     def _kernel_arguments(self) -> tuple[FloatArray, FloatArray, FloatArray, int, FloatArray]:
         empty = np.empty(0)
@@ -220,12 +262,50 @@ def flexibility_operator(chain: Chain) -> FlexibilityOperator:
     return operator_of(chain.link_lengths, chain.joint_stiffness, chain.tip)
 
 
-def operator_of(lengths: FloatArray, k: FloatArray, tip: str) -> FlexibilityOperator:
-    """:func:`flexibility_operator` from a chain's arrays (already checked, e.g. in its own units)."""
+def operator_of(
+    lengths: FloatArray, k: FloatArray, tip: str, length_unit: float = 1.0, stiffness_unit: float = 1.0
+) -> FlexibilityOperator:
+    """:func:`flexibility_operator` from a chain's arrays (already checked), in the units given.
+
+    ``lengths / length_unit`` and ``k / stiffness_unit`` are the arrays the operator is built
+    on; the compiled kernels do that and the rest in two passes over the links.
+    """
     kernels = compiled.load(lengths.size)
+    if kernels is not None:
+        n = lengths.size
+        p = int(kernels["passive_joint"](k)) if tip != "free" else -1
+        dim = n - 1 if p >= 0 else n
+        scaled = np.empty(n if length_unit != 1.0 else 0)
+        inv_sqrt_k, guess = np.empty(dim), np.empty(dim)
+        weights, normal = np.empty(dim if p >= 0 else 0), np.empty(n if tip != "free" and p < 0 else 0)
+        kernels["operator_arrays"](
+            lengths,
+            k,
+            float(length_unit),
+            float(stiffness_unit),
+            tip != "free",
+            p,
+            scaled,
+            inv_sqrt_k,
+            weights,
+            normal,
+            guess,
+        )
+        return FlexibilityOperator(
+            scaled if scaled.size else lengths,
+            inv_sqrt_k,
+            None if p < 0 else p,
+            weights if p >= 0 else None,
+            normal if normal.size else None,
+            guess,
+        )
+    if length_unit != 1.0:
+        lengths = lengths / length_unit
+    if stiffness_unit != 1.0:
+        k = k / stiffness_unit
     if tip == "free":
         return FlexibilityOperator(lengths, _inverse_sqrt(k), None, None, None)
-    s0 = suffix_sums(lengths) if kernels is None else kernels["suffix_sums"](lengths)
+    s0 = suffix_sums(lengths)
     passive = np.flatnonzero(k == 0)
     if passive.size:
         p = int(passive[0])

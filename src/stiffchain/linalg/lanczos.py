@@ -16,17 +16,34 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["LanczosResult", "inner", "largest_eigenpairs", "no_convergence_error", "norm"]
+__all__ = ["FusedSteps", "LanczosResult", "inner", "largest_eigenpairs", "no_convergence_error", "norm"]
 
 FloatArray = NDArray[np.float64]
 #: ``product(v, out)`` writes ``H v`` into ``out`` and returns ``v . H v`` (a fused kernel)
 Product = Callable[[FloatArray, FloatArray], float]
-#: ``iteration(v_raw, v_norm, prev_raw, prev_norm, beta_prev, w, out) -> (alpha, beta)``: one
-#: fused Lanczos step on unnormalised vectors (``lanczos_iteration`` of
-#: :mod:`stiffchain.linalg.compiled`), ``w`` a work vector, ``out`` the next raw vector
+#: ``iteration(v_raw, v_norm, v_carry, prev_raw, prev_norm, beta_prev, w, out) -> (alpha, beta,
+#: out_carry)``: one fused Lanczos step on unnormalised vectors (``lanczos_iteration`` of
+#: :mod:`stiffchain.linalg.compiled`), ``w`` a work vector, ``out`` the next raw vector; a carry
+#: is a number the operator wants with each vector (its constraint's product with it)
 Iteration = Callable[
-    [FloatArray, float, FloatArray, float, float, FloatArray, FloatArray], tuple[float, float]
+    [FloatArray, float, float, FloatArray, float, float, FloatArray, FloatArray], tuple[float, float, float]
 ]
+#: ``start(row) -> (norm, carry)``: the first raw vector from uniform numbers in ``row``, in place
+Start = Callable[[FloatArray], tuple[float, float]]
+#: ``ritz(rows, coefficients, carries, value, x, work) -> residual``: ``x`` the normalised
+#: ``coefficients @ rows`` and its relative residual ``||H x - value x|| / |value|``, computed
+Ritz = Callable[[FloatArray, FloatArray, FloatArray, float, FloatArray, FloatArray], float]
+
+
+@dataclass(frozen=True, eq=False)
+class FusedSteps:
+    """The compiled kernels of one operator for a one-pair run (``FlexibilityOperator.fused_steps``)."""
+
+    start: Start
+    iteration: Iteration
+    ritz: Ritz
+
+
 REORTHOGONALISE = 0.7  # Kahan-Parlett: repeat Gram-Schmidt when a pass keeps less than this
 
 
@@ -73,7 +90,8 @@ def largest_eigenpairs(
     max_basis: int | None = None,
     seed: int = 0,
     product: Product | None = None,
-    iteration: Iteration | None = None,
+    fused: FusedSteps | None = None,
+    guess: FloatArray | None = None,
 ) -> LanczosResult:
     """The ``k`` largest eigenpairs of the symmetric positive semidefinite operator ``matvec``.
 
@@ -84,9 +102,11 @@ def largest_eigenpairs(
     when needed).  For one pair (``k = 1``) only against the last vector: the largest Ritz
     value is the first to converge, and the basis loses orthogonality only as it does
     (Paige), so the stopping test comes first; this saves passes over a basis of up to 40
-    vectors of ``dim`` entries.  ``product`` and ``iteration`` are fused kernels of the same
-    arithmetic (:mod:`stiffchain.linalg.compiled`): given, they serve the final checks and,
-    for one pair, every step.
+    vectors of ``dim`` entries.  ``product`` and ``fused`` are fused kernels of the same
+    arithmetic (:mod:`stiffchain.linalg.compiled`): given, ``product`` serves the final
+    checks, and ``fused`` a one-pair run from start to check.  ``guess``, a vector near the
+    wanted one (the fused kernels know their own), joins the random start with equal weight:
+    the random part keeps every direction present, and the run is a step shorter.
     """
     if max_basis is None:
         max_basis = min(dim, max(4 * k + 20, 40))
@@ -95,23 +115,29 @@ def largest_eigenpairs(
     basis = np.empty((max_basis + 1, dim))  # row j + 1 receives the next vector before the test
     alpha = np.empty(max_basis)
     beta = np.empty(max_basis)
-    # with a fused iteration the rows stay unnormalised: v_j = basis[j] / scale[j]
+    # with fused kernels the rows stay unnormalised: v_j = basis[j] / scale[j]
     scale = np.ones(max_basis + 1)
+    carry = np.zeros(max_basis + 1)
     v = basis[0]  # each Lanczos vector is written straight into its row (no copy, no temporary)
-    v[:] = rng.random(dim)  # uniform in [0, 1), centred: a third of the cost of normal deviates
-    v -= 0.5
-    v /= norm(v)
+    rng.random(out=v)  # uniform in [0, 1), centred: a third of the cost of normal deviates
+    fused_run = fused if not full else None
+    if fused_run is not None:
+        scale[0], carry[0] = fused_run.start(v)
+    else:
+        v -= 0.5
+        v /= norm(v)
+        if guess is not None:
+            v += guess / norm(guess)
+            v /= norm(v)
     w = np.empty(dim)
-    fused = iteration is not None and not full
     matvecs = 0
     for j in range(max_basis):
         previous, beta_prev = (basis[j - 1], float(beta[j - 1])) if j else (v, 0.0)
         matvecs += 1
-        if fused:
-            assert iteration is not None
+        if fused_run is not None:
             previous_scale = float(scale[j - 1]) if j else 1.0
-            alpha[j], beta[j] = iteration(
-                v, float(scale[j]), previous, previous_scale, beta_prev, w, basis[j + 1]
+            alpha[j], beta[j], carry[j + 1] = fused_run.iteration(
+                v, float(scale[j]), float(carry[j]), previous, previous_scale, beta_prev, w, basis[j + 1]
             )
             scale[j + 1] = beta[j]
         else:
@@ -147,6 +173,14 @@ def largest_eigenpairs(
             estimates = np.abs(beta[j] * s[-1, order])
             top = max(abs(float(theta[order[0]])), np.finfo(float).tiny)
             if np.all(estimates <= tol * top) or beta[j] <= tol * top:
+                if fused_run is not None:
+                    value = float(theta[order[0]])
+                    coefficients = s[:, order[0]] / scale[:steps]
+                    x = np.empty(dim)
+                    residual = fused_run.ritz(basis[:steps], coefficients, carry[:steps], value, x, w)
+                    return LanczosResult(
+                        np.array([value]), x[:, None], np.array([residual]), matvecs + 1, "lanczos"
+                    )
                 vectors = basis[:steps].T @ (s[:, order] / scale[:steps, None])
                 return _checked(matvec, product, theta[order], vectors, matvecs, "lanczos")
         if beta[j] == 0.0 or steps == dim or steps == max_basis:

@@ -10,30 +10,50 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-_jit = numba.njit(cache=True, nogil=True)
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
-def apply(z, scale, lengths, inv_sqrt_k, normal, passive, weights, out, defer_projection):
+def _constraint(i, inv_sqrt_k, normal, passive, weights):
+    """Entry ``i`` of the constraint row ``d`` whose product ``d . z`` a vector carries (see ``apply``)."""
+    if passive >= 0:
+        return weights[i] * inv_sqrt_k[i]
+    if normal.size > 0:
+        return normal[i]
+    return 0.0
+
+
+@_jit
+def carried(z, inv_sqrt_k, normal, passive, weights):
+    """``d . z``, the number that travels with a vector ``z`` (see ``apply``); 0 for a free tip."""
+    total = 0.0
+    if passive < 0 and normal.size == 0:
+        return total
+    for i in range(z.size):
+        total += _constraint(i, inv_sqrt_k, normal, passive, weights) * z[i]
+    return total
+
+
+@_jit
+def apply(z, scale, carry, lengths, inv_sqrt_k, normal, passive, weights, out, defer_projection):
     """``out = H (scale z)`` (FlexibilityOperator.matvec) in two or three passes, no temporaries.
 
     ``normal`` empty and ``passive < 0``: free tip; ``normal`` given: roller, projected;
     ``passive >= 0``: roller with that joint solved from the constraint (``weights``), so
-    that ``z`` and ``out`` have one entry fewer than ``lengths``.  Returns
-    ``(c . out, out . z, c . z)`` (``c`` the projection's normal, zeros without one), with
-    ``out`` before its last projection ``out -= c (c . out)``; ``defer_projection`` leaves that
-    projection to the caller, who folds it into a pass of its own.
+    that ``z`` and ``out`` have one entry fewer than ``lengths``.  ``carry = d . z`` is the
+    constraint's row applied to ``z`` (``d = c``, the projection's normal, or ``d = w K^{-1/2}``,
+    whose product gives the passive joint's angle; :func:`carried`): the caller has it from the
+    pass that wrote ``z``, which spares a pass here.  Returns ``(c . out, out . z)`` (zero
+    ``c . out`` without a normal), with ``out`` before its last projection ``out -= c (c . out)``;
+    ``defer_projection`` leaves that projection to the caller, who folds it into a pass of its own.
     """
     n = lengths.size
     dim = z.size
     projected = normal.size > 0
     dot_c = 0.0
     dot_z = 0.0
-    shift = 0.0
     if passive < 0:
-        if projected:
-            for i in range(dim):
-                shift += normal[i] * z[i]
+        shift = carry if projected else 0.0
         # forward: q = R z, theta = C q; out holds L theta for now
         theta = 0.0
         for i in range(n):
@@ -52,13 +72,11 @@ def apply(z, scale, lengths, inv_sqrt_k, normal, passive, weights, out, defer_pr
         if projected and not defer_projection:
             for i in range(n):
                 out[i] -= normal[i] * dot_c
-        return dot_c, dot_z, shift
+        return dot_c, dot_z
     # passive joint p: q_p = -w . q_rest; link j of the chain sits in out[j] (j < p) or
     # out[j - 1] (j > p); the passive link's entries are kept in scalars
     p = passive
-    qp = 0.0
-    for i in range(dim):
-        qp -= weights[i] * inv_sqrt_k[i] * (scale * z[i])
+    qp = -(scale * carry)
     theta = 0.0
     at_p = 0.0
     for j in range(n):
@@ -82,13 +100,14 @@ def apply(z, scale, lengths, inv_sqrt_k, normal, passive, weights, out, defer_pr
         o = inv_sqrt_k[i] * (out[i] - weights[i] * at_p)
         out[i] = o
         dot_z += o * z[i]
-    return dot_c, dot_z, shift
+    return dot_c, dot_z
 
 
 @_jit
 def flexibility_product(z, lengths, inv_sqrt_k, normal, passive, weights, out):
     """``out = H z``; returns ``z . out``."""
-    apply(z, 1.0, lengths, inv_sqrt_k, normal, passive, weights, out, False)
+    carry = carried(z, inv_sqrt_k, normal, passive, weights)
+    apply(z, 1.0, carry, lengths, inv_sqrt_k, normal, passive, weights, out, False)
     alpha = 0.0
     for i in range(z.size):
         alpha += out[i] * z[i]
@@ -97,31 +116,225 @@ def flexibility_product(z, lengths, inv_sqrt_k, normal, passive, weights, out):
 
 @_jit
 def lanczos_iteration(
-    v_raw, v_norm, prev_raw, prev_norm, beta_prev, lengths, inv_sqrt_k, normal, passive, weights, w, out
+    v_raw,
+    v_norm,
+    v_carry,
+    prev_raw,
+    prev_norm,
+    beta_prev,
+    lengths,
+    inv_sqrt_k,
+    normal,
+    passive,
+    weights,
+    w,
+    out,
 ):
     """One Lanczos step on unnormalised rows: ``v = v_raw / v_norm``, ``v_prev = prev_raw / prev_norm``.
 
     ``alpha = v . H v`` and ``out = H v - alpha v - beta_prev v_prev``, the next row, left
-    unnormalised: its norm, returned with ``alpha``, scales it in the next step.  The
-    product's last projection and ``alpha`` ride on the product's own passes, so a step
-    is four passes over the links (three for a free tip).
+    unnormalised: its norm, returned with ``alpha``, scales it in the next step, and its
+    ``d . out`` (``v_carry`` is ``d . v_raw``, see ``apply``) is returned for the next step
+    too.  The product's last projection, ``alpha`` and the next carry ride on the product's
+    own passes, so a step is three passes over the links.
     """
     dim = v_raw.size
     inv_v = 1.0 / v_norm
-    dot_c, dot_v, shift = apply(v_raw, inv_v, lengths, inv_sqrt_k, normal, passive, weights, w, True)
+    dot_c, dot_v = apply(v_raw, inv_v, v_carry, lengths, inv_sqrt_k, normal, passive, weights, w, True)
     projected = normal.size > 0
+    carries = projected or passive >= 0
     # H v = w - c dot_c (projected), so v . H v = (w . v_raw - dot_c c . v_raw) / |v_raw|
-    alpha = (dot_v - dot_c * shift) * inv_v
+    alpha = (dot_v - dot_c * v_carry) * inv_v if projected else dot_v * inv_v
     step = alpha * inv_v
     scale_prev = beta_prev / prev_norm
     norm2 = 0.0
+    carry = 0.0
     for i in range(dim):
         r = w[i] - step * v_raw[i] - scale_prev * prev_raw[i]
         if projected:
             r -= normal[i] * dot_c
         out[i] = r
         norm2 += r * r
-    return alpha, norm2**0.5
+        if carries:
+            carry += _constraint(i, inv_sqrt_k, normal, passive, weights) * r
+    return alpha, np.sqrt(norm2), carry
+
+
+@_jit
+def lanczos_start(row, guess, inv_sqrt_k, normal, passive, weights):
+    """The first Lanczos row from uniform numbers in ``row``: ``r = row - 1/2``, then
+    ``r / |r| + guess / |guess|`` (``r`` alone for an empty ``guess``), left unnormalised.
+
+    Returns its norm and its carry ``d . row`` (see ``apply``).
+    """
+    dim = row.size
+    r2 = 0.0
+    for i in range(dim):
+        r = row[i] - 0.5
+        row[i] = r
+        r2 += r * r
+    g2 = 0.0
+    for i in range(guess.size):
+        g2 += guess[i] * guess[i]
+    a = 1.0 / np.sqrt(r2)
+    b = 1.0 / np.sqrt(g2) if g2 > 0.0 else 0.0
+    norm2 = 0.0
+    carry = 0.0
+    for i in range(dim):
+        x = a * row[i]
+        if b != 0.0:
+            x += b * guess[i]
+        row[i] = x
+        norm2 += x * x
+        carry += _constraint(i, inv_sqrt_k, normal, passive, weights) * x
+    return np.sqrt(norm2), carry
+
+
+@_jit
+def ritz_check(x, carry, value, lengths, inv_sqrt_k, normal, passive, weights, work):
+    """Normalise the Ritz vector ``x`` in place; return its residual ``||H x - value x|| / |value|``.
+
+    ``carry`` is ``d . x`` (see ``apply``), known from the basis rows' own, so that the
+    product needs no pass of its own for it: three passes (forward with ``||x||``, backward,
+    the residual with the normalisation); ``work`` is scratch.
+    """
+    dim = x.size
+    projected = normal.size > 0
+    norm2 = 0.0
+    theta = 0.0
+    at_p = 0.0
+    # forward: work = L theta (per link, the passive one aside)
+    if passive >= 0:
+        for i in range(passive):
+            norm2 += x[i] * x[i]
+            theta += inv_sqrt_k[i] * x[i]
+            work[i] = lengths[i] * theta
+        theta -= carry  # the passive link, just before the reduced coordinate p
+        at_p = lengths[passive] * theta
+        for i in range(passive, dim):
+            norm2 += x[i] * x[i]
+            theta += inv_sqrt_k[i] * x[i]
+            work[i] = lengths[i + 1] * theta
+    elif projected:
+        for i in range(dim):
+            norm2 += x[i] * x[i]
+            theta += inv_sqrt_k[i] * (x[i] - normal[i] * carry)
+            work[i] = lengths[i] * theta
+    else:
+        for i in range(dim):
+            norm2 += x[i] * x[i]
+            theta += inv_sqrt_k[i] * x[i]
+            work[i] = lengths[i] * theta
+    acc = 0.0
+    dot_c = 0.0
+    if passive >= 0:
+        for i in range(dim - 1, passive - 1, -1):
+            acc += work[i]
+            work[i] = acc
+        acc += at_p
+        at_p = acc
+        for i in range(passive - 1, -1, -1):
+            acc += work[i]
+            work[i] = acc
+    else:
+        for i in range(dim - 1, -1, -1):
+            acc += work[i]
+            o = inv_sqrt_k[i] * acc
+            work[i] = o
+            if projected:
+                dot_c += normal[i] * o
+    size = np.sqrt(norm2)
+    residual2 = 0.0
+    if passive >= 0:
+        for i in range(dim):
+            r = inv_sqrt_k[i] * (work[i] - weights[i] * at_p) - value * x[i]
+            residual2 += r * r
+    elif projected:
+        for i in range(dim):
+            r = work[i] - normal[i] * dot_c - value * x[i]
+            residual2 += r * r
+    else:
+        for i in range(dim):
+            r = work[i] - value * x[i]
+            residual2 += r * r
+    if size > 0.0:
+        for i in range(dim):
+            x[i] = x[i] / size
+    tiny = 2.2250738585072014e-308
+    return np.sqrt(residual2) / max(size * abs(value), tiny)
+
+
+@_jit
+def _inverse_sqrt(k, unit, out, start, stop, offset):
+    """``out[i - offset] = 1 / sqrt(k[i] / unit)`` for ``start <= i < stop`` (one vector loop)."""
+    if unit != 1.0:
+        for i in range(start, stop):
+            out[i - offset] = 1.0 / np.sqrt(k[i] / unit)
+    else:
+        for i in range(start, stop):
+            out[i - offset] = 1.0 / np.sqrt(k[i])
+
+
+@_jit
+def passive_joint(k):
+    """Index of the first zero stiffness, -1 without one."""
+    for j in range(k.size):
+        if k[j] == 0.0:
+            return j
+    return -1
+
+
+@_jit
+def operator_arrays(
+    lengths, k, length_unit, stiffness_unit, roller, passive, scaled, inv_sqrt_k, weights, normal, guess
+):
+    """The arrays of ``linalg.flexibility.operator_of`` in the units given, into the arrays given.
+
+    Writes ``scaled = lengths / length_unit`` (unless ``scaled`` is empty: a unit of 1),
+    ``inv_sqrt_k = K^{-1/2}`` (without the ``passive`` joint, when it is >= 0), ``weights``
+    (passive joint only), ``normal`` (projected roller only, else empty) and ``guess``,
+    ``K^{-1/2}`` times a smooth bending-moment shape (a Lanczos start).  The caller allocates
+    them: numpy's allocations of large arrays fault their pages in faster than numba's.
+    """
+    n = lengths.size
+    dim = inv_sqrt_k.size
+    if scaled.size:
+        for j in range(n):
+            scaled[j] = lengths[j] / length_unit
+    else:
+        scaled = lengths
+    if passive >= 0:
+        _inverse_sqrt(k, stiffness_unit, inv_sqrt_k, 0, passive, 0)
+        _inverse_sqrt(k, stiffness_unit, inv_sqrt_k, passive + 1, n, 1)
+    else:
+        _inverse_sqrt(k, stiffness_unit, inv_sqrt_k, 0, n, 0)
+    # suffix sums s0 of the scaled lengths, held in guess until the last pass
+    acc = 0.0
+    at_p = 0.0
+    for j in range(n - 1, passive, -1):
+        acc += scaled[j]
+        guess[j - 1 if passive >= 0 else j] = acc
+    if passive >= 0:
+        acc += scaled[passive]
+        at_p = acc
+        for j in range(passive - 1, -1, -1):
+            acc += scaled[j]
+            guess[j] = acc
+    reach = acc if roller else 2.0 * acc  # moment ~ s0 (S - s0) pinned, s0 (2 S - s0) free
+    if passive >= 0:
+        for i in range(dim):
+            weights[i] = guess[i] / at_p
+    elif normal.size:
+        norm2 = 0.0
+        for i in range(n):
+            c = inv_sqrt_k[i] * guess[i]
+            normal[i] = c
+            norm2 += c * c
+        size = np.sqrt(norm2)
+        for i in range(n):
+            normal[i] = normal[i] / size
+    for i in range(dim):
+        guess[i] = inv_sqrt_k[i] * (guess[i] * (reach - guess[i]))
 
 
 @_jit
