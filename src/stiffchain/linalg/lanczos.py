@@ -16,7 +16,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["FusedSteps", "LanczosResult", "inner", "largest_eigenpairs", "no_convergence_error", "norm"]
+__all__ = [
+    "FusedSteps",
+    "LanczosResult",
+    "inner",
+    "largest_eigenpairs",
+    "no_convergence_error",
+    "norm",
+    "release_workspace",
+]
 
 FloatArray = NDArray[np.float64]
 #: ``product(v, out)`` writes ``H v`` into ``out`` and returns ``v . H v`` (a fused kernel)
@@ -110,9 +118,29 @@ def largest_eigenpairs(
     """
     if max_basis is None:
         max_basis = min(dim, max(4 * k + 20, 40))
+    workspace = _take_workspace(max_basis + 2, dim)
+    try:
+        return _lanczos(matvec, dim, k, tol, max_basis, seed, product, fused, guess, workspace)
+    finally:
+        _keep_workspace(workspace)
+
+
+def _lanczos(
+    matvec: Callable[[FloatArray], FloatArray],
+    dim: int,
+    k: int,
+    tol: float,
+    max_basis: int,
+    seed: int,
+    product: Product | None,
+    fused: FusedSteps | None,
+    guess: FloatArray | None,
+    workspace: FloatArray,
+) -> LanczosResult:
+    """:func:`largest_eigenpairs` in ``workspace``: the basis rows, then the work vector."""
     full = k > 1
     rng = np.random.default_rng(seed)
-    basis = np.empty((max_basis + 1, dim))  # row j + 1 receives the next vector before the test
+    basis = workspace[: max_basis + 1]  # row j + 1 receives the next vector before the test
     alpha = np.empty(max_basis)
     beta = np.empty(max_basis)
     # with fused kernels the rows stay unnormalised: v_j = basis[j] / scale[j]
@@ -129,7 +157,7 @@ def largest_eigenpairs(
         if guess is not None:
             v += guess / norm(guess)
             v /= norm(v)
-    w = np.empty(dim)
+    w = workspace[max_basis + 1]
     matvecs = 0
     for j in range(max_basis):
         previous, beta_prev = (basis[j - 1], float(beta[j - 1])) if j else (v, 0.0)
@@ -192,6 +220,34 @@ def largest_eigenpairs(
     values, vectors = eigsh(op, k=k, which="LA", tol=tol)
     order = np.argsort(values)[::-1]
     return _checked(matvec, None, values[order], vectors[:, order], matvecs, "arpack")
+
+
+#: the workspace of the last run (its basis rows and work vector), kept for the next run of the
+#: same size: a fresh one's rows fault their pages in on first touch, about 1 ms per 8 MB row
+#: measured (several on a busy machine), a tenth of a million-link solve.  A run takes it out of
+#: this list while it works in it, so that two threads never share one.
+_spare: list[FloatArray] = []
+SPARE_LIMIT = 1 << 29  # bytes: a larger workspace is not kept (at 42 rows, up to ~1.6e6 entries)
+
+
+def release_workspace() -> None:
+    """Free the workspace kept from the last run (see :data:`SPARE_LIMIT`)."""
+    _spare.clear()
+
+
+def _take_workspace(rows: int, dim: int) -> FloatArray:
+    try:
+        spare = _spare.pop()
+    except IndexError:
+        spare = None
+    if spare is not None and spare.shape == (rows, dim):
+        return spare
+    return np.empty((rows, dim))
+
+
+def _keep_workspace(workspace: FloatArray) -> None:
+    if workspace.nbytes <= SPARE_LIMIT:
+        _spare[:] = [workspace]
 
 
 def _tridiagonal_eigh(diagonal: FloatArray, off: FloatArray) -> tuple[FloatArray, FloatArray]:

@@ -35,7 +35,7 @@ def carried(z, inv_sqrt_k, normal, passive, weights):
 
 
 @_jit
-def apply(z, scale, carry, lengths, inv_sqrt_k, normal, passive, weights, out, defer_projection):
+def apply(z, scale, carry, lengths, inv_sqrt_k, normal, passive, weights, out, defer):
     """``out = H (scale z)`` (FlexibilityOperator.matvec) in two or three passes, no temporaries.
 
     ``normal`` empty and ``passive < 0``: free tip; ``normal`` given: roller, projected;
@@ -43,9 +43,11 @@ def apply(z, scale, carry, lengths, inv_sqrt_k, normal, passive, weights, out, d
     that ``z`` and ``out`` have one entry fewer than ``lengths``.  ``carry = d . z`` is the
     constraint's row applied to ``z`` (``d = c``, the projection's normal, or ``d = w K^{-1/2}``,
     whose product gives the passive joint's angle; :func:`carried`): the caller has it from the
-    pass that wrote ``z``, which spares a pass here.  Returns ``(c . out, out . z)`` (zero
-    ``c . out`` without a normal), with ``out`` before its last projection ``out -= c (c . out)``;
-    ``defer_projection`` leaves that projection to the caller, who folds it into a pass of its own.
+    pass that wrote ``z``, which spares a pass here.  Returns ``(c . out, z . H z / scale, a_p)``.
+
+    ``defer`` leaves the last step to the caller, who folds it into a pass of its own: with a
+    normal, ``out`` is ``H z`` before its projection ``out -= c (c . out)``; with a passive
+    joint, ``out`` holds the suffix sums ``a`` and ``H z = K^{-1/2} (a - w a_p)``.
     """
     n = lengths.size
     dim = z.size
@@ -56,10 +58,14 @@ def apply(z, scale, carry, lengths, inv_sqrt_k, normal, passive, weights, out, d
         shift = carry if projected else 0.0
         # forward: q = R z, theta = C q; out holds L theta for now
         theta = 0.0
-        for i in range(n):
-            zi = z[i] - normal[i] * shift if projected else z[i]
-            theta += inv_sqrt_k[i] * (scale * zi)
-            out[i] = lengths[i] * theta
+        if projected:
+            for i in range(n):
+                theta += inv_sqrt_k[i] * (scale * (z[i] - normal[i] * shift))
+                out[i] = lengths[i] * theta
+        else:
+            for i in range(n):
+                theta += inv_sqrt_k[i] * (scale * z[i])
+                out[i] = lengths[i] * theta
         # backward: C^T M theta scaled by K^{-1/2}
         acc = 0.0
         for i in range(n - 1, -1, -1):
@@ -69,38 +75,41 @@ def apply(z, scale, carry, lengths, inv_sqrt_k, normal, passive, weights, out, d
             dot_z += o * z[i]
             if projected:
                 dot_c += normal[i] * o
-        if projected and not defer_projection:
+        if projected and not defer:
             for i in range(n):
                 out[i] -= normal[i] * dot_c
-        return dot_c, dot_z
+        return dot_c, dot_z, 0.0
     # passive joint p: q_p = -w . q_rest; link j of the chain sits in out[j] (j < p) or
     # out[j - 1] (j > p); the passive link's entries are kept in scalars
     p = passive
-    qp = -(scale * carry)
     theta = 0.0
-    at_p = 0.0
-    for j in range(n):
-        if j == p:
-            theta += qp
-            at_p = lengths[j] * theta
-        else:
-            i = j if j < p else j - 1
-            theta += inv_sqrt_k[i] * (scale * z[i])
-            out[i] = lengths[j] * theta
+    for i in range(p):
+        theta += inv_sqrt_k[i] * (scale * z[i])
+        out[i] = lengths[i] * theta
+    theta -= scale * carry
+    at_p = lengths[p] * theta
+    for i in range(p, dim):
+        theta += inv_sqrt_k[i] * (scale * z[i])
+        out[i] = lengths[i + 1] * theta
     acc = 0.0
-    for j in range(n - 1, -1, -1):
-        if j == p:
-            acc += at_p
-            at_p = acc
-        else:
-            i = j if j < p else j - 1
-            acc += out[i]
-            out[i] = acc
+    for i in range(dim - 1, p - 1, -1):
+        acc += out[i]
+        out[i] = acc
+        dot_z += inv_sqrt_k[i] * acc * z[i]
+    acc += at_p
+    at_p = acc
+    for i in range(p - 1, -1, -1):
+        acc += out[i]
+        out[i] = acc
+        dot_z += inv_sqrt_k[i] * acc * z[i]
+    if defer:  # z . H z = sum s a z - a_p sum s w z
+        return dot_c, dot_z - at_p * carry, at_p
+    dot_z = 0.0
     for i in range(dim):
         o = inv_sqrt_k[i] * (out[i] - weights[i] * at_p)
         out[i] = o
         dot_z += o * z[i]
-    return dot_c, dot_z
+    return dot_c, dot_z, at_p
 
 
 @_jit
@@ -135,28 +144,36 @@ def lanczos_iteration(
     ``alpha = v . H v`` and ``out = H v - alpha v - beta_prev v_prev``, the next row, left
     unnormalised: its norm, returned with ``alpha``, scales it in the next step, and its
     ``d . out`` (``v_carry`` is ``d . v_raw``, see ``apply``) is returned for the next step
-    too.  The product's last projection, ``alpha`` and the next carry ride on the product's
-    own passes, so a step is three passes over the links.
+    too.  The product's last step, ``alpha`` and the next carry ride on the product's own
+    passes, so a step is three passes over the links.
     """
     dim = v_raw.size
     inv_v = 1.0 / v_norm
-    dot_c, dot_v = apply(v_raw, inv_v, v_carry, lengths, inv_sqrt_k, normal, passive, weights, w, True)
+    dot_c, dot_v, at_p = apply(v_raw, inv_v, v_carry, lengths, inv_sqrt_k, normal, passive, weights, w, True)
     projected = normal.size > 0
-    carries = projected or passive >= 0
     # H v = w - c dot_c (projected), so v . H v = (w . v_raw - dot_c c . v_raw) / |v_raw|
     alpha = (dot_v - dot_c * v_carry) * inv_v if projected else dot_v * inv_v
     step = alpha * inv_v
     scale_prev = beta_prev / prev_norm
     norm2 = 0.0
     carry = 0.0
-    for i in range(dim):
-        r = w[i] - step * v_raw[i] - scale_prev * prev_raw[i]
-        if projected:
-            r -= normal[i] * dot_c
-        out[i] = r
-        norm2 += r * r
-        if carries:
-            carry += _constraint(i, inv_sqrt_k, normal, passive, weights) * r
+    if passive >= 0:
+        for i in range(dim):
+            r = inv_sqrt_k[i] * (w[i] - weights[i] * at_p) - step * v_raw[i] - scale_prev * prev_raw[i]
+            out[i] = r
+            norm2 += r * r
+            carry += weights[i] * inv_sqrt_k[i] * r
+    elif projected:
+        for i in range(dim):
+            r = w[i] - step * v_raw[i] - scale_prev * prev_raw[i] - normal[i] * dot_c
+            out[i] = r
+            norm2 += r * r
+            carry += normal[i] * r
+    else:
+        for i in range(dim):
+            r = w[i] - step * v_raw[i] - scale_prev * prev_raw[i]
+            out[i] = r
+            norm2 += r * r
     return alpha, np.sqrt(norm2), carry
 
 
