@@ -18,7 +18,7 @@ import pytest
 from stiffchain import Chain, buckling, critical_force
 from stiffchain.critical.modes import paper_matrices
 from stiffchain.linalg import compiled
-from stiffchain.linalg.flexibility import flexibility_operator
+from stiffchain.linalg.flexibility import flexibility_operator, operator_of
 from stiffchain.linalg.lanczos import largest_eigenpairs
 from stiffchain.linalg.threads import blas_threads
 from stiffchain.model.chain import TipCondition
@@ -112,6 +112,117 @@ def test_compiled_and_numpy_paths_agree(
         # the same mode shape, sign convention included
         shapes = fast_result.modes[0].joint_angles, numpy_result.modes[0].joint_angles
         assert np.max(np.abs(shapes[0] - shapes[1])) <= 1e-9
+
+
+@pytest.mark.parametrize(("tip", "passive"), CASES)
+def test_compiled_operator_arrays_are_the_numpy_ones(
+    compiled_path: None, monkeypatch: pytest.MonkeyPatch, tip: TipCondition, passive: int | None
+) -> None:
+    """The one-kernel rescaling and build: the numpy path's arrays, the smooth start guess too."""
+    rng = np.random.default_rng(21)
+    for n in (2, 9, 500):
+        chain = random_chain(rng, n, tip, passive if passive is None or passive < n else n - 1)
+        for units in ((1.0, 1.0), (0.37, 4.1)):
+            fast = operator_of(chain.link_lengths, chain.joint_stiffness, chain.tip, *units)
+            monkeypatch.setenv(compiled.KERNEL_ENV, "numpy")
+            reference = operator_of(chain.link_lengths, chain.joint_stiffness, chain.tip, *units)
+            monkeypatch.setenv(compiled.KERNEL_ENV, "numba")
+            assert fast.passive == reference.passive and reference.guess is None
+            for a, b in (
+                (fast.link_lengths, reference.link_lengths),
+                (fast.inv_sqrt_k, reference.inv_sqrt_k),
+                (fast.weights, reference.weights),
+                (fast.normal, reference.normal),
+                (fast.start_guess(), reference.start_guess()),
+            ):
+                assert (a is None) == (b is None)
+                if a is not None and b is not None:
+                    np.testing.assert_allclose(a, b, rtol=1e-14, atol=0.0)
+            # the units' own effect: lengths / L_unit and k / k_unit give H (k_unit / L_unit)
+            plain = operator_of(chain.link_lengths, chain.joint_stiffness, chain.tip)
+            z = rng.standard_normal(plain.dim)
+            expected = plain.matvec(z) * (units[1] / units[0])
+            np.testing.assert_allclose(
+                fast.matvec(z), expected, rtol=0.0, atol=1e-13 * np.abs(expected).max()
+            )
+
+
+@pytest.mark.parametrize(("tip", "passive"), CASES)
+def test_fused_lanczos_steps_carry_the_constraint_and_check_the_ritz_vector(
+    compiled_path: None, tip: TipCondition, passive: int | None
+) -> None:
+    """Start, step and Ritz check against the operator in numpy: carries ``d . v``, residual recomputed."""
+    rng = np.random.default_rng(9)
+    chain = random_chain(rng, 400, tip, passive)
+    op = flexibility_operator(chain)
+    kernels = compiled.load(chain.n)
+    assert kernels is not None
+    fused = op.fused_steps(kernels)
+    if op.normal is not None:
+        d = op.normal
+    elif op.weights is not None:
+        d = op.weights * op.inv_sqrt_k
+    else:
+        d = np.zeros(op.dim)
+    row = rng.random(op.dim)
+    guess = op.start_guess()
+    expected = (row - 0.5) / np.linalg.norm(row - 0.5) + guess / np.linalg.norm(guess)
+    size, carry = fused.start(row)
+    np.testing.assert_allclose(row, expected, rtol=0.0, atol=1e-15 * np.abs(expected).max())
+    assert size == pytest.approx(np.linalg.norm(expected), rel=1e-14)
+    assert carry == pytest.approx(float(d @ row), rel=1e-12, abs=1e-15 * size)
+    # one step from a projected (valid) vector and an arbitrary previous one
+    v, prev = rng.standard_normal(op.dim), rng.standard_normal(op.dim)
+    v_norm, prev_norm, beta = 2.0 * np.linalg.norm(v), 0.5 * np.linalg.norm(prev), 0.3
+    w, out = np.empty(op.dim), np.empty(op.dim)
+    alpha, beta_next, carry_next = fused.iteration(v, v_norm, float(d @ v), prev, prev_norm, beta, w, out)
+    hv = op.matvec(v / v_norm)
+    reference = hv - (v / v_norm) @ hv * (v / v_norm) - beta * prev / prev_norm
+    assert alpha == pytest.approx(float((v / v_norm) @ hv), rel=1e-12)
+    np.testing.assert_allclose(out, reference, rtol=0.0, atol=1e-12 * np.abs(reference).max())
+    assert beta_next == pytest.approx(float(np.linalg.norm(reference)), rel=1e-12)
+    assert carry_next == pytest.approx(float(d @ out), rel=1e-10, abs=1e-13 * beta_next)
+    # the Ritz check: x = coefficients @ rows, normalised, and its residual recomputed
+    rows = rng.standard_normal((3, op.dim))
+    coefficients = rng.standard_normal(3)
+    value = 0.8
+    x = np.empty(op.dim)
+    residual = fused.ritz(rows, coefficients, rows @ d, value, x, w)
+    plain = coefficients @ rows
+    np.testing.assert_allclose(x, plain / np.linalg.norm(plain), rtol=1e-12, atol=1e-15)
+    exact = np.linalg.norm(op.matvec(x) - value * x) / value
+    assert residual == pytest.approx(float(exact), rel=1e-10)
+    with pytest.raises(ValueError, match="entries expected"):
+        fused.ritz(rows[:, :-1], coefficients, rows @ d, value, x, w)
+
+
+def test_workspace_is_reused_and_never_shared(compiled_path: None) -> None:
+    """A kept workspace gives the same answer again, and the pair returned does not live in it."""
+    from stiffchain.linalg import lanczos
+
+    chain = random_chain(np.random.default_rng(2), 3000, "roller", None)
+    lanczos.release_workspace()
+    first = buckling(chain, modes=1).modes[0]
+    kept = list(lanczos._spare)
+    assert len(kept) == 1 and kept[0].shape[1] == chain.n
+    again = buckling(chain, modes=1).modes[0]
+    assert lanczos._spare[0] is kept[0]  # taken and given back
+    assert again.load == first.load and np.array_equal(again.joint_angles, first.joint_angles)
+    assert not np.shares_memory(again.joint_angles, kept[0])
+    lanczos.release_workspace()
+    assert lanczos._spare == []
+
+
+def test_the_start_guess_only_shortens_the_run(numpy_path: None) -> None:
+    """The random start alone and with the smooth guess: the same pair, the guess never slower."""
+    rng = np.random.default_rng(6)
+    for tip, passive in CASES:
+        op = flexibility_operator(random_chain(rng, 3000, tip, passive))
+        plain = largest_eigenpairs(op.matvec, op.dim, 1)
+        guessed = largest_eigenpairs(op.matvec, op.dim, 1, guess=op.start_guess())
+        assert guessed.values[0] == pytest.approx(plain.values[0], rel=1e-13)
+        assert guessed.matvecs <= plain.matvecs and guessed.residuals[0] <= 1e-13
+        assert abs(float(guessed.vectors[:, 0] @ plain.vectors[:, 0])) == pytest.approx(1.0, abs=1e-12)
 
 
 def test_local_reorthogonalisation_finds_the_largest_pair() -> None:
