@@ -4,7 +4,8 @@ For each chain size ``n`` (a pinned-pinned roller chain of equal links, the Chai
 the timing), one table row gives
 
 * ``stiffchain``: ``critical_force(Chain(L, k))``, numpy path, and with the compiled kernels
-  warm (numba, when installed; a column of dashes otherwise);
+  warm (numba, when installed; a column of dashes otherwise); ``solve``: the compiled
+  ``critical_force(chain)`` of a chain built before the timing (the solve alone);
 * ``dense``: the plain dense reference, eigenvalues of ``B^-1 A`` from the same arrays
   (``A``, ``B`` built, ``np.linalg.solve``, ``np.linalg.eigvals``), up to ``--dense-max`` links;
 * ``ptsv``: one LAPACK tridiagonal solve (``dptsv``, one right-hand side) of size ``n``, the
@@ -96,6 +97,8 @@ def row(n: int, args: argparse.Namespace, has_kernels: bool) -> dict[str, float]
     out["error"] = abs(force - math.pi**2 * (1 + 0 * n)) / math.pi**2  # against Euler's column
     if has_kernels and n >= compiled.WARM_MIN_LINKS:
         out["compiled"] = best_time(stiffchain, args.repeat)
+        built = Chain(lengths, k)
+        out["solve"] = best_time(lambda: critical_force(built), args.repeat)
     if n <= args.dense_max:
         out["dense"] = best_time(lambda: dense_reference(lengths, k), args.repeat)
         out["dense_diff"] = abs(dense_reference(lengths, k) - force) / force
@@ -171,7 +174,8 @@ def main() -> None:
     )
     head = (
         f"{'n':>9} {'stiffchain ms':>13} {'compiled ms':>11} {'dense ms':>9} {'ptsv ms':>8} "
-        f"{'/dense':>7} {'/ptsv':>7} {'compiled/ptsv':>13} {'buckling ms':>11} {'buckl/dense':>11} "
+        f"{'/dense':>7} {'/ptsv':>7} {'compiled/ptsv':>13} {'solve ms':>8} {'solve/ptsv':>10} "
+        f"{'buckling ms':>11} {'buckl/dense':>11} "
         f"{'|P-dense|/P':>11} {'|P-pi^2|/pi^2':>13}"
     )
     print(head)
@@ -182,7 +186,8 @@ def main() -> None:
                 f"{n:>9} {milliseconds(r['stiffchain']):>13} {milliseconds(r.get('compiled')):>11} "
                 f"{milliseconds(r.get('dense')):>9} {milliseconds(r['ptsv']):>8} "
                 f"{ratio(r['stiffchain'], r.get('dense')):>7} {ratio(r['stiffchain'], r['ptsv']):>7} "
-                f"{ratio(r.get('compiled'), r['ptsv']):>13} {milliseconds(r.get('buckling')):>11} "
+                f"{ratio(r.get('compiled'), r['ptsv']):>13} {milliseconds(r.get('solve')):>8} "
+                f"{ratio(r.get('solve'), r['ptsv']):>10} {milliseconds(r.get('buckling')):>11} "
                 f"{ratio(r.get('buckling'), r.get('dense')):>11} "
                 f"{r.get('dense_diff', math.nan):>11.1e} {r['error']:>13.1e}",
                 flush=True,

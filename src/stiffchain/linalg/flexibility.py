@@ -129,12 +129,34 @@ class FlexibilityOperator:
 
     def matvec(self, z: FloatArray) -> FloatArray:
         """``H z`` in O(n)."""
+        if z.ndim == 1 and self.passive is None:
+            return self._vector_matvec(z)
         work = self.to_joint_angles(z)  # a fresh array: the sums below run in place in it
         np.cumsum(work, axis=0, out=work)  # theta = C q
         work *= self.link_lengths if work.ndim == 1 else self.link_lengths[:, None]
         backwards = work[::-1]
         np.cumsum(backwards, axis=0, out=backwards)  # C^T M theta
         return self.from_joint_angles_transposed(work)
+
+    def _vector_matvec(self, z: FloatArray) -> FloatArray:
+        """:meth:`matvec` of one vector without a passive joint: the same operations, in place in
+        one array (a temporary fewer per step, each a fresh 8 MB at a million links)."""
+        s, c = self.inv_sqrt_k, self.normal
+        work = np.empty_like(z)
+        if c is None:
+            np.multiply(z, s, out=work)
+        else:  # s (z - c (c . z))
+            np.multiply(c, -inner(c, z), out=work)
+            work += z
+            work *= s
+        np.cumsum(work, out=work)
+        work *= self.link_lengths
+        backwards = work[::-1]
+        np.cumsum(backwards, out=backwards)
+        work *= s
+        if c is not None:
+            work -= c * inner(c, work)
+        return work
 
     def dense(self) -> FloatArray:
         """``H`` as a dense symmetric matrix (for small chains and for all modes at once).

@@ -118,7 +118,7 @@ def largest_eigenpairs(
     """
     if max_basis is None:
         max_basis = min(dim, max(4 * k + 20, 40))
-    workspace = _take_workspace(max_basis + 2, dim)
+    workspace = _take_workspace(max_basis + 3, dim)
     try:
         return _lanczos(matvec, dim, k, tol, max_basis, seed, product, fused, guess, workspace)
     finally:
@@ -137,7 +137,7 @@ def _lanczos(
     guess: FloatArray | None,
     workspace: FloatArray,
 ) -> LanczosResult:
-    """:func:`largest_eigenpairs` in ``workspace``: the basis rows, then the work vector."""
+    """:func:`largest_eigenpairs` in ``workspace``: the basis rows, then two work vectors."""
     full = k > 1
     rng = np.random.default_rng(seed)
     basis = workspace[: max_basis + 1]  # row j + 1 receives the next vector before the test
@@ -157,7 +157,7 @@ def _lanczos(
         if guess is not None:
             v += guess / norm(guess)
             v /= norm(v)
-    w = workspace[max_basis + 1]
+    w, scratch = workspace[max_basis + 1], workspace[max_basis + 2]
     matvecs = 0
     for j in range(max_basis):
         previous, beta_prev = (basis[j - 1], float(beta[j - 1])) if j else (v, 0.0)
@@ -176,11 +176,13 @@ def _lanczos(
                 alpha[j] = inner(w, v)
             # the three-term recurrence, then reorthogonalisation by classical Gram-Schmidt;
             # a second pass only when the first cancelled most of w ("twice is enough")
-            w -= alpha[j] * v
+            np.multiply(v, alpha[j], out=scratch)  # (w -= alpha v without a temporary)
+            w -= scratch
             if j:
-                w -= beta_prev * previous
-            before = norm(w)
+                np.multiply(previous, beta_prev, out=scratch)
+                w -= scratch
             if full:
+                before = norm(w)
                 block = basis[: j + 1]
                 w -= (block @ w) @ block
                 beta[j] = norm(w)
@@ -189,7 +191,8 @@ def _lanczos(
                     beta[j] = norm(w)
             else:
                 drift = inner(w, v)
-                w -= drift * v
+                np.multiply(v, drift, out=scratch)
+                w -= scratch
                 alpha[j] += drift
                 beta[j] = norm(w)
             if beta[j] > 0.0:
@@ -227,7 +230,7 @@ def _lanczos(
 #: measured (several on a busy machine), a tenth of a million-link solve.  A run takes it out of
 #: this list while it works in it, so that two threads never share one.
 _spare: list[FloatArray] = []
-SPARE_LIMIT = 1 << 29  # bytes: a larger workspace is not kept (at 42 rows, up to ~1.6e6 entries)
+SPARE_LIMIT = 1 << 29  # bytes: a larger workspace is not kept (43 rows of up to 1.5e6 entries)
 
 
 def release_workspace() -> None:
