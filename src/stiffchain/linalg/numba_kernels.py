@@ -43,7 +43,8 @@ def apply(z, scale, carry, lengths, inv_sqrt_k, normal, passive, weights, out, d
     that ``z`` and ``out`` have one entry fewer than ``lengths``.  ``carry = d . z`` is the
     constraint's row applied to ``z`` (``d = c``, the projection's normal, or ``d = w K^{-1/2}``,
     whose product gives the passive joint's angle; :func:`carried`): the caller has it from the
-    pass that wrote ``z``, which spares a pass here.  Returns ``(c . out, z . H z / scale, a_p)``.
+    pass that wrote ``z``, which spares a pass here.  Returns ``(c . out, v . H v, a_p)`` for
+    ``v = scale z`` (``v . H v = sum L theta^2`` over the links, summed on the forward pass).
 
     ``defer`` leaves the last step to the caller, who folds it into a pass of its own: with a
     normal, ``out`` is ``H z`` before its projection ``out -= c (c . out)``; with a passive
@@ -53,7 +54,7 @@ def apply(z, scale, carry, lengths, inv_sqrt_k, normal, passive, weights, out, d
     dim = z.size
     projected = normal.size > 0
     dot_c = 0.0
-    dot_z = 0.0
+    quad = 0.0  # (scale z) . H (scale z) = sum L theta^2, positive terms, on the forward pass
     if passive < 0:
         shift = carry if projected else 0.0
         # forward: q = R z, theta = C q; out holds L theta for now
@@ -61,55 +62,61 @@ def apply(z, scale, carry, lengths, inv_sqrt_k, normal, passive, weights, out, d
         if projected:
             for i in range(n):
                 theta += inv_sqrt_k[i] * (scale * (z[i] - normal[i] * shift))
-                out[i] = lengths[i] * theta
+                weighted = lengths[i] * theta
+                out[i] = weighted
+                quad += weighted * theta
         else:
             for i in range(n):
                 theta += inv_sqrt_k[i] * (scale * z[i])
-                out[i] = lengths[i] * theta
+                weighted = lengths[i] * theta
+                out[i] = weighted
+                quad += weighted * theta
         # backward: C^T M theta scaled by K^{-1/2}
         acc = 0.0
-        for i in range(n - 1, -1, -1):
-            acc += out[i]
-            o = inv_sqrt_k[i] * acc
-            out[i] = o
-            dot_z += o * z[i]
-            if projected:
+        if projected:
+            for i in range(n - 1, -1, -1):
+                acc += out[i]
+                o = inv_sqrt_k[i] * acc
+                out[i] = o
                 dot_c += normal[i] * o
-        if projected and not defer:
-            for i in range(n):
-                out[i] -= normal[i] * dot_c
-        return dot_c, dot_z, 0.0
+            if not defer:
+                for i in range(n):
+                    out[i] -= normal[i] * dot_c
+        else:
+            for i in range(n - 1, -1, -1):
+                acc += out[i]
+                out[i] = inv_sqrt_k[i] * acc
+        return dot_c, quad, 0.0
     # passive joint p: q_p = -w . q_rest; link j of the chain sits in out[j] (j < p) or
     # out[j - 1] (j > p); the passive link's entries are kept in scalars
     p = passive
     theta = 0.0
     for i in range(p):
         theta += inv_sqrt_k[i] * (scale * z[i])
-        out[i] = lengths[i] * theta
+        weighted = lengths[i] * theta
+        out[i] = weighted
+        quad += weighted * theta
     theta -= scale * carry
     at_p = lengths[p] * theta
+    quad += at_p * theta
     for i in range(p, dim):
         theta += inv_sqrt_k[i] * (scale * z[i])
-        out[i] = lengths[i + 1] * theta
+        weighted = lengths[i + 1] * theta
+        out[i] = weighted
+        quad += weighted * theta
     acc = 0.0
     for i in range(dim - 1, p - 1, -1):
         acc += out[i]
         out[i] = acc
-        dot_z += inv_sqrt_k[i] * acc * z[i]
     acc += at_p
     at_p = acc
     for i in range(p - 1, -1, -1):
         acc += out[i]
         out[i] = acc
-        dot_z += inv_sqrt_k[i] * acc * z[i]
-    if defer:  # z . H z = sum s a z - a_p sum s w z
-        return dot_c, dot_z - at_p * carry, at_p
-    dot_z = 0.0
-    for i in range(dim):
-        o = inv_sqrt_k[i] * (out[i] - weights[i] * at_p)
-        out[i] = o
-        dot_z += o * z[i]
-    return dot_c, dot_z, at_p
+    if not defer:
+        for i in range(dim):
+            out[i] = inv_sqrt_k[i] * (out[i] - weights[i] * at_p)
+    return dot_c, quad, at_p
 
 
 @_jit
@@ -149,10 +156,8 @@ def lanczos_iteration(
     """
     dim = v_raw.size
     inv_v = 1.0 / v_norm
-    dot_c, dot_v, at_p = apply(v_raw, inv_v, v_carry, lengths, inv_sqrt_k, normal, passive, weights, w, True)
+    dot_c, alpha, at_p = apply(v_raw, inv_v, v_carry, lengths, inv_sqrt_k, normal, passive, weights, w, True)
     projected = normal.size > 0
-    # H v = w - c dot_c (projected), so v . H v = (w . v_raw - dot_c c . v_raw) / |v_raw|
-    alpha = (dot_v - dot_c * v_carry) * inv_v if projected else dot_v * inv_v
     step = alpha * inv_v
     scale_prev = beta_prev / prev_norm
     norm2 = 0.0
