@@ -444,7 +444,7 @@ def _structured_arrays(
                 modes,
                 product=None if kernels is None else op.fused_product(kernels),
                 fused=None if kernels is None else op.fused_steps(kernels),
-                guess=op.start_guess() if kernels is None else None,
+                guess=op.start_guess(),
             )
         values, vectors, residuals = found.values, found.vectors, found.residuals
         products, solver = found.matvecs, f"{found.method} on the flexibility operator"

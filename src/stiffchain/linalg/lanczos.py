@@ -225,7 +225,7 @@ def _lanczos(
     return _checked(matvec, None, values[order], vectors[:, order], matvecs, "arpack")
 
 
-#: the workspace of the last run (its basis rows and work vector), kept for the next run of the
+#: the workspace of the last run (its basis rows and two work vectors), kept for the next run of the
 #: same size: a fresh one's rows fault their pages in on first touch, about 1 ms per 8 MB row
 #: measured (several on a busy machine), a tenth of a million-link solve.  A run takes it out of
 #: this list while it works in it, so that two threads never share one.
