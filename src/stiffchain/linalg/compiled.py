@@ -32,9 +32,10 @@ __all__ = ["KERNELS", "KERNEL_ENV", "MIN_LINKS", "WARM_MIN_LINKS", "enabled", "l
 KERNEL_ENV = "STIFFCHAIN_KERNELS"  # "numpy" turns the compiled kernels off, "numba" always on
 #: a process that has not loaded the kernels yet uses them from this many links on: importing
 #: numba and starting its compiler costs about 0.7 s of CPU once (the cache spares the
-#: compilation itself), and a critical force saves about 0.3 s per million links, so below this
-#: the whole ``stiffchain critical`` process is faster on the numpy path (measured)
-MIN_LINKS = 2_500_000
+#: compilation itself), and ``stiffchain critical --modes 1`` saves about 0.35 s of CPU per
+#: million links, so below this the whole process is faster on the numpy path (measured: CPU
+#: 0.69 / 1.40 s numpy / numba at 1e6 links, 1.70 / 2.32 s at 3e6, 3.16 / 2.74 s at 6e6)
+MIN_LINKS = 5_000_000
 #: once loaded (by a long chain, :func:`warm_up` or ``STIFFCHAIN_KERNELS=numba``) the kernels
 #: serve chains from this many links on; below it the numpy path is as fast
 WARM_MIN_LINKS = 20_000
