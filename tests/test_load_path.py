@@ -383,3 +383,61 @@ def test_straight_chain_held_short_of_its_reach_starts_bent() -> None:
     assert_allclose(start.tip, [5.7, 0.0], atol=1e-12)
     assert np.max(np.abs(start.theta)) > 0.1  # bent to reach the point
     assert path.points[-1].stable
+
+
+def si_chain() -> Chain:
+    """A bent five-link chain in SI units (links of 5-15 cm, joints of 50-200 N m/rad)."""
+    rng = np.random.default_rng(11)
+    return Chain(
+        link_lengths=rng.uniform(0.05, 0.15, 5),
+        joint_stiffness=rng.uniform(50.0, 200.0, 5),
+        initial_angles=rng.uniform(-0.2, 0.2, 5),
+        tip="free",
+    )
+
+
+HUGE_LOADS = [
+    pytest.param(*p, marks=pytest.mark.slow) if slow else p
+    for p, slow in [
+        (("unit", (0.0, -1.0), 1e12), False),
+        (("unit", (0.0, -1.0), 1e47), False),
+        (("si", (-1.0, -0.3), 1e12), False),
+        (("si", (-1.0, -0.3), 1e47), False),
+        *(
+            ((w, d, m), True)
+            for w in ("unit", "si")
+            for d in ((0.0, -1.0), (-1.0, -0.3))
+            for m in (1e2, 1e8, 1e20)
+        ),
+    ]
+]
+
+
+@pytest.mark.parametrize(("which", "direction", "load_max"), HUGE_LOADS)
+def test_a_free_chain_aligning_with_a_huge_load_keeps_to_its_branch(
+    load_max: float, direction: tuple[float, float], which: str
+) -> None:
+    # past lam ~ k / (F L) the chain's angles approach the load's direction like 1 / lam; in the
+    # metric (lam counted in load_max) a step across that angle landed a short distance away on the
+    # branch coming back from lam = -inf, and a negative critical load factor was reported
+    chain = Chain.uniform(4, stiffness=1.0, tip="free") if which == "unit" else si_chain()
+    force = 100.0 if which == "si" else 1.0
+    case = LoadCase("free", force=(force * direction[0], force * direction[1]))
+    path = load_path(chain, case, load_max=load_max, steps=60)
+    lams = np.array([p.load_factor for p in path.points])
+    assert np.all((lams >= 0.0) & (lams <= load_max))
+    for e in path.events:
+        assert 0.0 < e.load_factor <= load_max
+    assert path.critical_load_factor == np.inf or 0.0 < path.critical_load_factor <= load_max
+    assert path.events == [] and path.critical_kind is None  # a dead pull on a free chain: always stable
+    if path.status != Status.SUCCESS:
+        assert path.message  # UNCERTAIN says why (steps too short to round the corner at lam ~ 1e9)
+        return
+    assert np.all(np.diff(lams) >= 0.0) and lams[-1] == load_max
+    assert all(p.success and p.stable for p in path.points)
+    # the end against the core Newton from the chain laid along the load
+    pot = Potential(chain, case.scaled(load_max))
+    guess = np.full(chain.n, np.arctan2(direction[1], direction[0]))
+    out = newton(KKTSystem(pot), guess, np.zeros(0), NewtonOptions(tol=1e-13))
+    assert out.converged
+    assert_allclose(path.points[-1].theta, out.theta, atol=1e-9)

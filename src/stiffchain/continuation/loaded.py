@@ -58,6 +58,7 @@ FloatArray = NDArray[np.float64]
 EXTRA_TOL = 1e-12  # the corrector's plane (or load) equation is met to this (metric units)
 REFINE_TOL = 1e-9  # Brent's tolerance on the fraction of a segment at an event (a short step: lam to ~1e-12)
 REFINE_ITERATIONS = 100
+LOAD_SLACK = 1e-9  # a step's load change may go against both its tangents by this fraction of lam
 STRETCH = 1.3  # a step may stretch by this factor to land on load_max
 SINGULAR = "the tip stiffness is singular here (a critical point)"
 LOAD_STEP_MARGIN = 1.5  # a step moves lam by at most this many nominal load steps
@@ -475,6 +476,25 @@ def _node(walk: _Walk, x: FloatArray, previous: FloatArray, guess: FloatArray | 
     return _Node(x, t, walk.classify(x, guess))
 
 
+def _left_branch(a: _Node, b: _Node) -> bool:
+    """True when the load change from ``a`` to ``b`` contradicts the load direction of the
+    tangents at both ends: no smooth branch does that within one step.
+
+    In the scaled metric ``lam`` counts in ``load_max``, so where the path runs to ``lam = inf``
+    at a finite angle (a free chain aligning with its load) a step across that angle lands,
+    a short metric distance away, on the branch that comes back from ``lam = -inf``.  The
+    slack is relative to ``lam`` itself, not to ``load_max``: the jump is small against it.
+    """
+    rise = b.lam() - a.lam()
+    slack = LOAD_SLACK * max(abs(a.lam()), abs(b.lam()))
+    up_a, up_b = float(a.tangent[-1]), float(b.tangent[-1])
+    if up_a > 0.0 and up_b > 0.0:
+        return rise < -slack
+    if up_a < 0.0 and up_b < 0.0:
+        return rise > slack
+    return False
+
+
 def _advance(
     walk: _Walk, node: _Node, end: float, budget: int, *, detect: bool, ds: float
 ) -> tuple[list[_Node], _Stop, float]:
@@ -515,6 +535,8 @@ def _advance(
                 except ConvergenceError:
                     new = None
                 if new is not None and fam.dot(new.tangent, t) < np.cos(opt.max_turn):
+                    new = None
+                if new is not None and _left_branch(node, new):
                     new = None
         if new is None:
             ds = 0.5 * step
