@@ -13,6 +13,7 @@ from stiffchain.linalg.bordered import (
     bordered_solve,
     count_below,
     factor_tridiagonal,
+    inverse_iteration,
     reduced_count,
     reduced_eigenpair_near,
     reduced_eigenvalue,
@@ -117,3 +118,23 @@ def test_counts_and_reduced_eigenvalues_match_dense(seed: int) -> None:
     near = reduced_eigenpair_near(d, e, b, z @ np.linalg.eigh(z.T @ _dense(d, e) @ z)[1][:, 0])
     assert near is not None
     assert_allclose(near[0], reduced[0], rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_inverse_iteration_finds_the_reduced_null_vector(seed: int) -> None:
+    # a reduced matrix Z^T T Z made singular by shifting T by its smallest reduced eigenvalue:
+    # the iteration next to 0 gives the dense null vector, and the border part closes T x + B^T psi = 0
+    rng = np.random.default_rng(seed)
+    n, m = 7, int(rng.integers(0, 3))
+    scale = 10.0 ** rng.uniform(-4, 4)
+    d, e = scale * rng.uniform(1.0, 3.0, n), scale * rng.uniform(-1.0, 1.0, n - 1)
+    b = rng.normal(size=(m, n))
+    z = null_space(b) if m else np.eye(n)
+    w, v = np.linalg.eigh(z.T @ _dense(d, e) @ z)
+    d = d - w[0]
+    x, psi = inverse_iteration(d, e, b, np.zeros((m, m)), np.ones(n), -1e-9 * scale, 3)
+    expected = z @ v[:, 0]
+    assert_allclose(abs(float(x @ expected)), 1.0, atol=1e-12)
+    assert_allclose(tri_matvec(d, e, x) + b.T @ psi, 0.0, atol=1e-7 * scale)
+    with pytest.raises(ConvergenceError):
+        inverse_iteration(d, e, b, np.zeros((m, m)), np.zeros(n), 0.0, 3)

@@ -28,7 +28,7 @@ from stiffchain.continuation.arclength import (
 from stiffchain.continuation.tracer import Node, TraceOptions, Tracer, make_tracer
 from stiffchain.critical.modes import BucklingMode, buckling
 from stiffchain.errors import InputError
-from stiffchain.linalg.bordered import bordered_solve, tri_matvec
+from stiffchain.linalg.bordered import inverse_iteration, tri_matvec
 from stiffchain.model.chain import Chain, as_scalar, require_rigid
 from stiffchain.model.kinematics import absolute_angles
 from stiffchain.model.reach import at_pinned_base, check_shortening
@@ -273,12 +273,8 @@ def bifurcation_direction(tr: Tracer, u: FloatArray, lam: float) -> FloatArray:
     d, e = potential.hessian(theta, nu)
     b = potential.constraint_rows(theta)
     scale = float(np.max(np.abs(d))) + SCALE_FLOOR
-    shift = NULL_SHIFT * scale
-    x = np.cos(np.arange(chain.n) * NULL_START_FREQUENCY) + NULL_START_OFFSET
-    zero = np.zeros((2, 2))
-    for _ in range(NULL_ITERATIONS):
-        y, _ = bordered_solve(d - shift, e, b.T, b, zero, x, np.zeros(2))
-        x = y / float(np.linalg.norm(y))
+    start = np.cos(np.arange(chain.n) * NULL_START_FREQUENCY) + NULL_START_OFFSET
+    x, _ = inverse_iteration(d, e, b, np.zeros((2, 2)), start, NULL_SHIFT * scale, NULL_ITERATIONS)
     hx = tri_matvec(d, e, x)
     nu = -np.linalg.solve(b @ b.T, b @ hx)  # H x + B^T nu = 0 (up to the tiny eigenvalue)
     direction = np.concatenate([x, [nu[1], -nu[0]]])

@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stiffchain.errors import ConvergenceError, InputError
-from stiffchain.linalg.bordered import bordered_solve, matrix_scale
+from stiffchain.linalg.bordered import bordered_solve, inverse_iteration, matrix_scale
 from stiffchain.mechanics.landing import critical_direction, land_from
 from stiffchain.mechanics.loading import LoadCase, Potential
 from stiffchain.mechanics.newton import BorderedMatrix, KKTSystem, NewtonOptions, newton
@@ -658,16 +658,9 @@ def _null_pair(walk: _Walk, x: FloatArray, start: FloatArray) -> tuple[FloatArra
     d, e = pot.hessian(theta, nu)
     b = pot.constraint_rows(theta, nu)
     corner = pot.corner(theta)
-    shift = NULL_SHIFT * matrix_scale(d, e)
-    v = np.asarray(start, dtype=np.float64) / float(np.linalg.norm(start))
-    psi = np.zeros(fam.m)
+    sigma = -NULL_SHIFT * matrix_scale(d, e)
     try:
-        for _ in range(NULL_ITERATIONS):
-            y, psi = bordered_solve(d + shift, e, b.T, b, corner, v, np.zeros(fam.m))
-            size = float(np.linalg.norm(y))
-            if not np.isfinite(size) or size == 0.0:
-                return None
-            v, psi = y / size, psi / size
+        v, psi = inverse_iteration(d, e, b, corner, start, sigma, NULL_ITERATIONS)
     except ConvergenceError:
         return None
     phi = _unit_mode(v)

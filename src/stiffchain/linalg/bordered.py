@@ -22,7 +22,8 @@ every stability test of a Hencky chain takes in absolute link angles.
   between eigenvalues ``k`` and ``k + m`` of ``T``, :func:`tridiagonal_eigenvalues`) and
   the secular equation (an eigenvalue of ``S(mu)`` crosses zero there, monotonically);
   :func:`reduced_eigenpair_near` refines a known nearby eigenvector by Rayleigh-quotient
-  iteration on the constrained problem.
+  iteration on the constrained problem, and :func:`inverse_iteration` finds the vector of
+  the bordered matrix nearest a fixed shift (a null vector at a critical point).
 
 Nothing here knows about chains.
 """
@@ -48,6 +49,7 @@ __all__ = [
     "bordered_solve",
     "count_below",
     "factor_tridiagonal",
+    "inverse_iteration",
     "matrix_scale",
     "project_null",
     "reduced_count",
@@ -458,3 +460,45 @@ def reduced_eigenpair_near(
     if reduced_count(d, e, b, mu - eps) != 0:
         return None
     return mu, x
+
+
+def inverse_iteration(
+    d: FloatArray,
+    e: FloatArray,
+    b: FloatArray,
+    corner: FloatArray,
+    start: FloatArray,
+    sigma: float,
+    iterations: int,
+) -> tuple[FloatArray, FloatArray]:
+    """Inverse iteration on ``[[T - sigma I, B^T], [B, corner]]`` from ``start``.
+
+    Each iteration is one :func:`bordered_solve` of ``[x; 0]``; with ``sigma`` next to the
+    reduced eigenvalue sought (a hair off zero at a critical point, where the unshifted
+    matrix is singular) the iterate turns to its eigenvector.
+
+    Returns
+    -------
+    x : (n,)
+        The last iterate, unit length (its sign as the iteration left it).
+    psi : (m,)
+        The border part of the same solve, scaled with ``x``.
+
+    Raises
+    ------
+    ConvergenceError
+        If a solve fails or an iterate vanishes or overflows.
+    """
+    m = b.shape[0]
+    size = float(np.linalg.norm(start))
+    if not np.isfinite(size) or size == 0.0:
+        raise ConvergenceError("inverse iteration needs a finite non-zero start vector")
+    x = np.asarray(start, dtype=np.float64) / size
+    psi = np.zeros(m)
+    for _ in range(iterations):
+        y, z = bordered_solve(d - sigma, e, b.T, b, corner, x, np.zeros(m))
+        size = float(np.linalg.norm(y))
+        if not np.isfinite(size) or size == 0.0:
+            raise ConvergenceError("inverse iteration: an iterate vanished or overflowed")
+        x, psi = y / size, z / size
+    return x, psi

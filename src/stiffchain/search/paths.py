@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from stiffchain.critical.modes import critical_force
 from stiffchain.errors import ConvergenceError, InputError
 from stiffchain.linalg.bordered import bordered_solve
-from stiffchain.mechanics import LandingOptions, NewtonOptions, land_from
+from stiffchain.mechanics import KKTSystem, LandingOptions, NewtonOptions, land_from
 from stiffchain.model.chain import Chain, as_scalar, as_vector, require_rigid
 from stiffchain.model.kinematics import (
     absolute_angles,
@@ -177,17 +177,13 @@ def _tip_motion(
 ) -> tuple[FloatArray, FloatArray]:
     """First-order change ``(dq, dF)`` of an equilibrium when its held tip moves to ``target``.
 
-    The core's KKT matrix in ``theta`` (one bordered solve):
+    The core's KKT matrix in ``theta`` (:class:`~stiffchain.mechanics.KKTSystem`, one bordered solve):
     ``[[H, B^T], [B, 0]] [dtheta; dnu] = [0; target - tip]``, ``dF = -dnu``; ``nan`` where
     the matrix is singular (a straight chain at full reach).
     """
-    potential = held_potential(chain, tip)
-    theta = absolute_angles(q)
-    nu = -np.asarray(force, dtype=float)
-    d, e = potential.hessian(theta, nu)
-    rows = potential.constraint_rows(theta)
+    kkt = KKTSystem(held_potential(chain, tip)).jacobian(absolute_angles(q), -np.asarray(force, dtype=float))
     try:
-        dtheta, dnu = bordered_solve(d, e, rows.T, rows, np.zeros((2, 2)), np.zeros(chain.n), target - tip)
+        dtheta, dnu = bordered_solve(kkt.d, kkt.e, kkt.c, kkt.r, kkt.corner, np.zeros(chain.n), target - tip)
     except ConvergenceError:
         return np.full(chain.n, np.nan), np.full(2, np.nan)
     return relative_angles(dtheta), -dnu
