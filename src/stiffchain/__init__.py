@@ -35,11 +35,11 @@ earlier releases (``stiffchain.io``, ``stiffchain.equilibria``, ...) still impor
 
 from __future__ import annotations
 
-import importlib
 import sys
 from typing import TYPE_CHECKING
 
 from stiffchain import legacy
+from stiffchain.lazy import lazy_names
 
 __version__ = "0.1.0"
 
@@ -188,19 +188,7 @@ if TYPE_CHECKING:  # the names as type checkers and editors see them
     from stiffchain.solve import PATH_METHODS, solve_path
 
 
-def __getattr__(name: str) -> object:
-    """Import the module of a public name on first use and keep the name (PEP 562)."""
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    """Every public name, imported or not yet, with the module's own."""
-    return sorted({*globals(), *_LAZY})
+__getattr__, __dir__ = lazy_names(__name__, _LAZY)
 
 
 class _LazyPackage(legacy.Package):

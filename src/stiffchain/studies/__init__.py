@@ -21,8 +21,9 @@ optimiser, SALib or the sweep tables it does not use.
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
+
+from stiffchain.lazy import lazy_names
 
 #: public name -> the module that defines it
 _LAZY: dict[str, str] = {
@@ -86,16 +87,4 @@ if TYPE_CHECKING:  # the names as type checkers and editors see them
     from stiffchain.studies.sweep import SweepSpec, SweepTable, load_sweep, sweep
 
 
-def __getattr__(name: str) -> object:
-    """Import the module of a public name on first use and keep the name (PEP 562)."""
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    """Every public name, imported or not yet."""
-    return sorted({*globals(), *_LAZY})
+__getattr__, __dir__ = lazy_names(__name__, _LAZY)
