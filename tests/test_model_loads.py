@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-from stiffchain import ModelFileError, load_model
+from stiffchain import Chain, InputError, ModelFileError, load_model
+from stiffchain.model.chain import HELD_FREEDOMS, mechanism_reason
 from stiffchain.model.files import LOAD_KEYS, TIP_KEYS, LoadSpec, chain_from_mapping
+from stiffchain.model.kinematics import tip_jacobian
 
 FULL = """\
 name = "loaded"
@@ -139,6 +141,51 @@ def test_a_held_tip_needs_two_links_and_says_so(tmp_path: Path) -> None:
         load_model(path)
 
 
+@pytest.mark.parametrize(
+    ("tip", "stiffness", "accepted"),
+    [
+        ("pinned", [1.0, 0.0, 1.0, 0.0], True),  # two passive joints: the pin holds two freedoms
+        ("pinned", [0.0, 0.0, 1.0, 0.0], False),
+        ("clamped", [0.0, 0.0, 1.0, 0.0], True),  # three: the clamp holds three
+        ("clamped", [0.0, 0.0, 0.0, 0.0], False),
+        ("roller", [1.0, 0.0, 1.0, 0.0], False),
+    ],
+)
+def test_a_held_tip_accepts_as_many_passive_joints_as_it_holds_freedoms(
+    tmp_path: Path, tip: str, stiffness: list[float], accepted: bool
+) -> None:
+    text = f"link_lengths = [1.0, 1.0, 1.0, 1.0]\njoint_stiffness = {stiffness}\ntip = '{tip}'\n"
+    path = write(tmp_path, "held.toml", text)
+    if accepted:
+        model = load_model(path)
+        assert (model.chain.tip, model.chain.support, model.load.tip) == ("roller", tip, tip)
+        with pytest.raises(InputError, match="on a roller the chain is a mechanism"):
+            Chain(model.chain.link_lengths, model.chain.joint_stiffness)  # not as a roller
+    else:
+        with pytest.raises(ModelFileError, match=f"tip {'on a roller' if tip == 'roller' else tip}") as info:
+            load_model(path)
+        assert info.value.argument == f"{path}: joint_stiffness" and "mechanism" in info.value.why
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_the_passive_joint_count_is_the_rank_of_the_held_rows(seed: int) -> None:
+    # independent: a bent chain is a mechanism when the held tip's rows (in relative angles)
+    # restricted to its passive joints leave them a motion no spring resists
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 7))
+    lengths, q = rng.uniform(0.5, 1.5, n), rng.uniform(-0.8, 0.8, n)
+    stiffness = np.where(rng.random(n) < 0.5, 0.0, 1.0)
+    rows = {"free": np.zeros((0, n)), "roller": tip_jacobian(lengths, q)[1:]}
+    rows["pinned"] = tip_jacobian(lengths, q)
+    rows["clamped"] = np.vstack([rows["pinned"], np.ones(n)])
+    passive = np.flatnonzero(stiffness == 0)
+    for support, held in HELD_FREEDOMS.items():
+        assert rows[support].shape[0] == held
+        restricted = rows[support][:, passive]
+        mechanism = passive.size > 0 and np.linalg.matrix_rank(restricted) < passive.size
+        assert (mechanism_reason(stiffness, support) is not None) == mechanism
+
+
 def test_toml_refuses_a_tip_string_and_a_tip_table_together(tmp_path: Path) -> None:
     path = write(
         tmp_path, "twice.toml", "links = 3\nstiffness = 1\ntip = 'free'\n[tip]\ncondition = 'pinned'\n"
@@ -207,3 +254,15 @@ def test_the_readmes_model_file_examples_parse() -> None:
     assert_array_equal(loaded.chain.axial_stiffness, [1e4] * 3)
     held = chain_from_mapping(tomllib.loads("links = 4\nstiffness = 1\n" + blocks[1]))
     assert held.load.tip == "clamped" and held.load.point == (3.5, 0.5) and held.load.tip_angle == 0.1
+
+
+def test_a_held_file_asked_as_a_roller_is_checked_as_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from stiffchain.cli import main
+
+    text = "link_lengths = [1.0, 1.0, 1.0, 1.0]\njoint_stiffness = [1.0, 0.0, 1.0, 0.0]\ntip = 'pinned'\n"
+    path = write(tmp_path, "held.toml", text)
+    assert main(["critical", str(path), "--tip", "roller"]) == 2
+    err = capsys.readouterr().err
+    assert "--tip='roller'" in err and "on a roller the chain is a mechanism" in err

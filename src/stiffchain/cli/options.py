@@ -137,9 +137,9 @@ def chain_from_args(args: argparse.Namespace, *, path: bool = False) -> tuple[st
         args.model_file = model  # for load_case_from_args: the file's [load] table and tip
         _check_served(args, model)
         tip = _chain_tip(args.tip)
-        if tip is not None and tip != chain.tip:
+        if tip is not None and (tip != chain.tip or args.tip != chain.support):
             try:
-                chain = replace(chain, tip=tip)
+                chain = replace(chain, tip=tip, support=args.tip)  # checked for the asked tip
             except InputError as exc:  # the file's chain under the asked tip: a mechanism, too short
                 raise InputError("--tip", args.tip, f"{exc.why} ({model.source})") from None
         return model.name, _with_axial(args, chain)

@@ -28,17 +28,47 @@ from stiffchain.errors import InputError
 from stiffchain.model.limits import MAGNITUDE_RANGE, check_links
 
 __all__ = [
+    "HELD_FREEDOMS",
     "TIP_CONDITIONS",
     "Chain",
     "TipCondition",
     "as_scalar",
     "as_vector",
     "check_magnitudes",
+    "mechanism_reason",
     "require_rigid",
 ]
 
 TipCondition = Literal["roller", "free"]
 TIP_CONDITIONS: tuple[str, ...] = get_args(TipCondition)
+#: degrees of freedom each tip support takes from the chain: at most this many joints may be
+#: passive, each more is a rigid-body motion no spring resists (a mechanism)
+HELD_FREEDOMS: dict[str, int] = {"free": 0, "roller": 1, "pinned": 2, "clamped": 3}
+_COUNT_WORDS = ("no", "one", "two", "three")
+
+
+def mechanism_reason(joint_stiffness: FloatArray, support: str) -> str | None:
+    """Why ``joint_stiffness`` makes a mechanism of the chain under the tip ``support``, or None.
+
+    Each passive joint (``k_i = 0``) is a degree of freedom no spring holds; the support holds
+    :data:`HELD_FREEDOMS` of them (a roller one, a pinned tip two, a clamped tip three), so
+    more passive joints than that leave the chain free to move at no energy.
+    """
+    passive = np.flatnonzero(np.asarray(joint_stiffness) == 0) + 1
+    held = HELD_FREEDOMS[support]
+    if passive.size <= held:
+        return None
+    if support == "free":
+        if passive[0] == 1:
+            return "the base joint is passive: a free-tip chain is a mechanism without an elastic base"
+        return f"joint {passive[0]} is passive: with a free tip the chain is a mechanism"
+    where = "on a roller" if support == "roller" else support
+    joints = "joint" if held == 1 else "joints"
+    return (
+        f"joints {', '.join(map(str, passive))} are passive: with the tip {where} the chain is a "
+        f"mechanism (at most {_COUNT_WORDS[held]} {joints} may have zero stiffness)"
+    )
+
 
 FloatArray = NDArray[np.float64]
 
@@ -168,6 +198,11 @@ class Chain:
     axial_stiffness : (n,) or float, optional
         Rate ``a_j > 0`` of an axial (prismatic) spring along each link (force per length);
         one number stands for every link.  Default rigid (``inf``): the paper's chain.
+    support : {"pinned", "clamped"}, optional
+        The held tip a ``tip="roller"`` chain stands for (the tip condition itself is a
+        :class:`~stiffchain.mechanics.loading.LoadCase`'s): its passive joints are counted
+        against what that support holds (:func:`mechanism_reason`).  Any other value, or any
+        other tip, is the tip itself.
 
     Examples
     --------
@@ -181,6 +216,7 @@ class Chain:
     initial_angles: FloatArray
     tip: TipCondition
     axial_stiffness: FloatArray
+    support: str
 
     def __init__(
         self,
@@ -190,6 +226,7 @@ class Chain:
         tip: TipCondition = "roller",
         *,
         axial_stiffness: ArrayLike | None = None,
+        support: str | None = None,
     ) -> None:
         # written out (not the dataclass's own) so that callers may pass any array-like: the
         # fields hold validated read-only float arrays
@@ -213,30 +250,20 @@ class Chain:
         object.__setattr__(self, "initial_angles", angles)
         object.__setattr__(self, "tip", tip)
         object.__setattr__(self, "axial_stiffness", _axial(axial_stiffness, n))
+        held = tip == "roller" and support in ("pinned", "clamped")
+        object.__setattr__(self, "support", support if held else tip)
         self._check_not_a_mechanism()
 
     def _check_not_a_mechanism(self) -> None:
-        passive = np.flatnonzero(self.joint_stiffness == 0) + 1
-        if self.tip == "roller":
-            if self.n < 2:
-                raise InputError(
-                    "link_lengths",
-                    self.link_lengths.tolist(),
-                    "a chain with its tip on a roller needs at least two links",
-                )
-            if passive.size >= 2:
-                raise InputError(
-                    "joint_stiffness",
-                    self.joint_stiffness.tolist(),
-                    f"joints {', '.join(map(str, passive))} are passive: with the tip on a "
-                    "roller the chain is a mechanism (at most one joint may have zero stiffness)",
-                )
-        elif passive.size:
-            why = (
-                "the base joint is passive: a free-tip chain is a mechanism without an elastic base"
-                if passive[0] == 1
-                else f"joint {passive[0]} is passive: with a free tip the chain is a mechanism"
+        if self.tip == "roller" and self.n < 2:
+            held = "on a roller" if self.support == "roller" else self.support
+            raise InputError(
+                "link_lengths",
+                self.link_lengths.tolist(),
+                f"a chain with its tip {held} needs at least two links",
             )
+        why = mechanism_reason(self.joint_stiffness, self.support)
+        if why is not None:
             raise InputError("joint_stiffness", self.joint_stiffness.tolist(), why)
 
     @classmethod
@@ -329,6 +356,7 @@ class Chain:
             ("initial_angles", self.initial_angles),
             ("tip", self.tip),
             ("axial_stiffness", axial),
+            ("support", self.support),
         ):
             object.__setattr__(scaled, name, value)
         return scaled

@@ -143,9 +143,10 @@ class ModelFile:
     """A chain read from a model file, with the file's name, description and loads.
 
     ``chain.tip`` is the file's tip condition when it is ``roller`` or ``free``; a file that
-    pins or clamps the tip (``load.tip``) gets a chain with ``tip="roller"``, the condition
-    whose checks (at least two links, at most one passive joint) its chain must pass, and
-    commands that cannot hold a tip that way refuse the file by name.
+    pins or clamps the tip (``load.tip``) gets a chain with ``tip="roller"`` and ``support``
+    the held tip: at least two links, and at most two (pinned) or three (clamped) passive
+    joints, the degrees of freedom that tip holds.  Commands that cannot hold a tip that way
+    refuse the file by name.
     """
 
     name: str
@@ -190,8 +191,8 @@ def build_chain(
 
     ``names`` maps the argument names used here to what the user typed (file keys or
     command-line flags), so that one validation serves both.  ``tip`` may be any of
-    :data:`TIP_SUPPORTS`: a pinned or clamped tip gives a chain with ``tip="roller"``
-    (see :class:`ModelFile`).
+    :data:`TIP_SUPPORTS`: a pinned or clamped tip gives a chain with ``tip="roller"`` whose
+    ``support`` is that tip (see :class:`ModelFile`).
     """
     label = dict(names or {}).get
 
@@ -250,6 +251,7 @@ def build_chain(
             q0,
             cast(TipCondition, tip if tip in TIP_CONDITIONS else "roller"),
             axial_stiffness=axial,
+            support=tip,  # a held tip's passive joints are counted against what it holds
         )
     except InputError as exc:
         key = {
