@@ -441,3 +441,22 @@ def test_a_free_chain_aligning_with_a_huge_load_keeps_to_its_branch(
     out = newton(KKTSystem(pot), guess, np.zeros(0), NewtonOptions(tol=1e-13))
     assert out.converged
     assert_allclose(path.points[-1].theta, out.theta, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("tip", "stiffness"), [("pinned", [1.0, 0.0, 1.0, 0.0]), ("clamped", [0.0, 0.0, 1.0, 0.0])]
+)
+def test_a_held_tip_with_passive_joints_takes_its_tip_force_undeformed(
+    tip: str, stiffness: list[float]
+) -> None:
+    # the held tip carries a force applied at it: the chain keeps its unloaded shape, however many
+    # of its joints are passive (the residual's joint stiffness was 0 / 0 there: the path stalled)
+    q0 = np.array([0.2, 0.1, -0.1, 0.1])
+    chain = Chain(np.ones(4), stiffness, q0, "roller", support=tip)
+    theta0 = absolute_angles(q0)
+    case = LoadCase(tip, force=(0.3, -0.1), tip_angle=float(theta0[-1]))  # type: ignore[arg-type]
+    path = load_path(chain, case, load_max=1.0, steps=20)
+    assert path.success, path.message
+    end = path.points[-1]
+    assert end.load_factor == 1.0 and end.stable
+    assert_allclose(end.theta, theta0, atol=1e-12)

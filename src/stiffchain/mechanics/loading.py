@@ -673,8 +673,9 @@ class Potential:
         of the loads beyond the joint, so each carries only its own rounding), is divided by
         that joint's own stiffness against rotation ``k_i + sum_{j >= i} |w_j| (L_j + s_j)``
         (``k_i + |F| R_i`` for a tip force, ``R_i`` the length from joint ``i`` to the tip;
-        a tip moment and a clamp's reaction moment add their sizes): a soft joint in a stiff
-        chain is held to the same angle accuracy as the others.  Tip gaps are divided by the
+        ``|w_j|`` is the size of the dead load plus that of the tip reaction, which a held
+        tip may cancel; a tip moment and a clamp's reaction moment add their sizes): a soft
+        joint in a stiff chain is held to the same angle accuracy as the others.  Tip gaps are divided by the
         total length; angle gaps (clamp, extra rows) are taken as they are.  The largest of
         these is the norm.
         """
@@ -690,10 +691,18 @@ class Potential:
         if self.extra is not None and self.extra.count:
             push = self.extra.rows.T @ nu[mt:]
             imbalance = imbalance + np.cumsum(push[::-1])[::-1]
-        if np.ndim(wx) == 0:
-            stiff = chain.joint_stiffness + float(np.hypot(wx, wy)) * np.cumsum(arms[::-1])[::-1]
+        # the sizes of the dead loads and of the reactions, not of their sum: where a held tip
+        # carries the load (a pinned tip under a tip force) the sum vanishes, and so did the
+        # stiffness of a passive joint (its angle error was rounding / rounding)
+        dead_x, dead_y = self.dead
+        size = np.hypot(dead_x, dead_y)
+        dirs = self.case.directions()
+        if dirs.shape[0]:
+            size = size + float(np.hypot(*(dirs.T @ nu[: dirs.shape[0]])))
+        if np.ndim(size) == 0:
+            stiff = chain.joint_stiffness + float(size) * np.cumsum(arms[::-1])[::-1]
         else:
-            stiff = chain.joint_stiffness + np.cumsum((np.hypot(wx, wy) * arms)[::-1])[::-1]
+            stiff = chain.joint_stiffness + np.cumsum((size * arms)[::-1])[::-1]
         stiff = stiff + abs(self.reaction_moment(nu)) + abs(self.case.moment)
         angle = np.divide(np.abs(imbalance), stiff, out=np.zeros_like(imbalance), where=stiff > 0)
         angle[(stiff <= 0) & (imbalance != 0)] = np.inf
