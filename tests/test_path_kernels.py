@@ -202,16 +202,32 @@ def test_factorisation_inertia_and_solves(compiled: None) -> None:
         # the fused Hessian + factor + solve gives the same
         s, c = np.sin(theta), np.cos(theta)
         dd, inv, mult = np.empty(n), np.empty(n), np.empty(n - 1)
-        rhs = rng.standard_normal((n, 2))
-        want = np.linalg.solve(dense, rhs)
-        negative, growth, ok, size, _scale = loaded["roller_factor"](
-            s, c, chain.link_lengths, chain.joint_stiffness, force[0], force[1], dd, inv, mult, rhs
-        )
-        assert ok
-        assert_allclose(dd, d, rtol=1e-14, atol=1e-14)
-        assert negative == count_below(d, e, 0.0)
-        assert_allclose(rhs, want, rtol=1e-7, atol=1e-9 * float(np.abs(want).max()))
-        assert size == pytest.approx(float(np.abs(d).max() + 2 * np.abs(e).max()))
+        lengths = chain.link_lengths
+        f = rng.standard_normal(n)
+        want = np.linalg.solve(dense, np.column_stack([lengths * c, lengths * s, f]))
+        jy, jx, border, y = np.empty(n), np.empty(n), np.empty((n, 2)), np.empty(n)
+        for rhs, solved in ((f, y), (None, None)):
+            negative, growth, ok, size, _scale = loaded["roller_factor"](
+                *(s, c, lengths, chain.joint_stiffness, force[0], force[1], rhs),
+                *(dd, inv, mult, jy, jx, border, solved),
+            )
+            assert ok
+            assert_allclose(dd, d, rtol=1e-14, atol=1e-14)
+            assert_allclose(jy, lengths * c, rtol=1e-15)
+            assert_allclose(jx, lengths * s, rtol=1e-15)
+            assert negative == count_below(d, e, 0.0)
+            assert_allclose(border, want[:, :2], rtol=1e-7, atol=1e-9 * float(np.abs(want).max()))
+            assert size == pytest.approx(float(np.abs(d).max() + 2 * np.abs(e).max()))
+        assert_allclose(y, want[:, 2], rtol=1e-7, atol=1e-9 * float(np.abs(want).max()))
+        # the fused shifted factor and solve is the two calls, to the bit
+        shift = float(np.median(d)) + 0.1234
+        b = rng.standard_normal((n, 3))
+        out = np.empty_like(b)
+        fused = loaded["ldl_factor_solve"](d, np.ascontiguousarray(e), shift, inv, mult, b, out)
+        inv2, mult2, x = np.empty(n), np.empty(n - 1), b.copy()
+        assert fused == loaded["ldl_factor"](d, np.ascontiguousarray(e), shift, inv2, mult2)
+        loaded["ldl_solve"](inv2, mult2, x)
+        assert np.array_equal(out, x) and np.array_equal(inv, inv2)
     # a zero pivot is refused (the caller takes LAPACK's pivoted path)
     inv, mult = np.empty(2), np.empty(1)
     _, growth, ok = loaded["ldl_factor"](np.array([0.0, 1.0]), np.array([1.0]), 0.0, inv, mult)

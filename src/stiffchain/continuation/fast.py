@@ -129,22 +129,19 @@ class FastRoller:
             self.k["ldl_solve_vector"](p.inv, p.mult, y)
             return y
         n = p.s.size
-        rhs = np.empty((n, 2 if f is None else 3))
-        np.multiply(self.lengths, p.c, out=rhs[:, 0])
-        np.multiply(self.lengths, p.s, out=rhs[:, 1])
-        if f is not None:
-            rhs[:, 2] = f
-        d = np.empty(n)
-        inv, mult = np.empty(n), np.empty(max(n - 1, 0))
-        jy, jx = rhs[:, 0].copy(), rhs[:, 1].copy()
+        d, inv, mult = np.empty(n), np.empty(n), np.empty(max(n - 1, 0))
+        jy, jx, border = np.empty(n), np.empty(n), np.empty((n, 2))
+        solved = None if f is None else np.empty(n)
+        fc = None if f is None else np.ascontiguousarray(f, dtype=np.float64)
         negative, growth, ok, p.hessian_size, p.scale = self.k["roller_factor"](
-            p.s, p.c, self.lengths, self.joint_k, p.lam, -float(p.u[-1]), d, inv, mult, rhs
+            *(p.s, p.c, self.lengths, self.joint_k, p.lam, -float(p.u[-1]), fc),
+            *(d, inv, mult, jy, jx, border, solved),
         )
         p.d, p.jy, p.jx = d, jy, jx
-        if ok and growth <= GROWTH_LIMIT * max(p.scale, 1e-300) and np.all(np.isfinite(rhs)):
+        if ok and growth <= GROWTH_LIMIT * max(p.scale, 1e-300):
             p.inv, p.mult, p.negative = inv, mult, int(negative)
-            p.border = rhs[:, :2]
-            return rhs[:, 2] if f is not None else None
+            p.border = border
+            return solved
         return None
 
     # --- bordered solves with a known factor ----------------------------------------------
@@ -245,13 +242,12 @@ class FastRoller:
         n = u.size - 1
         force_control = tr.control == "force"
 
-        def extra(p: PointData, theta: FloatArray, nu: float, lm: float) -> float:
+        def extra(p: PointData, theta: FloatArray, nu: float, lm: float, moved: float | None = None) -> float:
             if kind == "plane":
                 assert plane is not None
                 wn, base = plane
-                return float(
-                    np.dot(wn[:n], theta - base[:n]) + wn[n] * (nu - base[n]) + wn[n + 1] * (lm - base[n + 1])
-                )
+                along = float(np.dot(wn[:n], theta - base[:n])) if moved is None else moved
+                return float(along + wn[n] * (nu - base[n]) + wn[n + 1] * (lm - base[n + 1]))
             if force_control:
                 return (lm - value) / unit
             return (tr.x0 - p.tip_x - value) / unit
@@ -269,42 +265,54 @@ class FastRoller:
             out[n] = 0.0
             return out, 0.0
 
+        update = self.k["corrector_update"]
+        plane_w, plane_base = (None, None)
+        if plane is not None and kind == "plane":
+            plane_w, plane_base = plane[0][:n], plane[1][:n]
         for check in (False, True):
-            theta = np.array(u[:-1], dtype=np.float64)
+            uu = np.array(u, dtype=np.float64)
+            theta, start = uu[:n], uu[:n]
             nu, lm = float(u[-1]), float(lam)
-            start = theta.copy()
-            p = self.evaluate(theta, nu, lm)
+            p = self.evaluate(theta, nu, lm, uu)
             r = p.r
             ex = extra(p, theta, nu, lm)
             res = max(p.roller_norm, abs(p.y_gap) / self.total, abs(ex) / extra_scale)
             steps = 0
             done = False
+            before: PointData | None = None  # the last point whose factor solved a step
             for _ in range(opts.max_corrector):
                 if not np.isfinite(res):
                     break
                 f, g = -r, -np.array([p.y_gap, ex])
-                solved_f = self.factored(p, f)
-                ru, rl = row(p)
+                # met the tolerance: the last (guarded) correction is a chord step with the
+                # factor of the point before (the accepted point is factored once, afterwards)
+                base = before if res <= tol and before is not None else p
+                solved_f = self.factored(base, f)
+                ru, rl = row(base)
                 corner = np.array([[0.0, 0.0], [ru[-1], rl]])
                 solved = (
-                    self.bordered(p, ru[:-1], corner, f, g, check=check, solved_f=solved_f)
+                    self.bordered(base, ru[:-1], corner, f, g, check=check, solved_f=solved_f)
                     if solved_f is not None
                     else None
                 )
                 if solved is None:
-                    m = self._matrix(p, ru, rl)
+                    m = self._matrix(base, ru, rl)
                     try:
                         solved = bordered_solve(m[0], self.e, m[1], m[2], m[3], f, g, check=check)
                     except ConvergenceError:
                         if res <= tol:
                             done = True
                         break
+                before = base
                 dtheta, dz = solved
-                t_new = theta + dtheta
+                u_new = np.empty(n + 1)
+                t_new = u_new[:n]
                 nu_new, lm_new = nu + float(dz[0]), lm + float(dz[1])
-                q = self.evaluate(t_new, nu_new, lm_new)
+                u_new[n] = nu_new
+                reach, moved = update(theta, dtheta, start, plane_w, plane_base, t_new)
+                q = self.evaluate(t_new, nu_new, lm_new, u_new)
                 r_next = q.r
-                ex_new = extra(q, t_new, nu_new, lm_new)
+                ex_new = extra(q, t_new, nu_new, lm_new, moved)
                 r_new = max(q.roller_norm, abs(q.y_gap) / self.total, abs(ex_new) / extra_scale)
                 if res <= tol:
                     if np.isfinite(r_new) and r_new <= max(res, tol):
@@ -312,13 +320,12 @@ class FastRoller:
                         steps += 1
                     done = True
                     break
-                if float(np.max(np.abs(t_new - start))) > opts.corrector_reach:
+                if reach > opts.corrector_reach:
                     break
                 theta, nu, lm, p, r, ex, res = t_new, nu_new, lm_new, q, r_next, ex_new, r_new
                 steps += 1
             tr.newton_iterations += steps
             if done:
-                p.u = np.append(theta, nu)
                 p.lam = lm
                 self.remember(p)
                 return p.u, lm
@@ -381,28 +388,24 @@ class FastRoller:
         index = 0 if mu - margin > -neutral else self.reduced_count(p, b, -neutral)
         return Stability(index, mu, vector, neutral)
 
-    def shifted_solve(
-        self, p: PointData, sigma: float, rhs: FloatArray, *, overwrite: bool = False
-    ) -> tuple[FloatArray, int] | None:
-        """``(T - sigma I)^{-1} rhs`` and the negative pivots (the Sturm count below ``sigma``).
-
-        ``overwrite`` lets the solve work in ``rhs`` (a C-ordered ``(n, p)`` array)."""
+    def shifted_solve(self, p: PointData, sigma: float, rhs: FloatArray) -> tuple[FloatArray, int] | None:
+        """``(T - sigma I)^{-1} rhs`` and the negative pivots (the Sturm count below ``sigma``)."""
         assert p.d is not None
         n = p.d.size
         inv, mult = np.empty(n), np.empty(max(n - 1, 0))
-        negative, growth, ok = self.k["ldl_factor"](p.d, self.e, float(sigma), inv, mult)
+        rhs = np.ascontiguousarray(rhs, dtype=np.float64).reshape(n, -1)
+        out = np.empty_like(rhs)
+        negative, growth, ok = self.k["ldl_factor_solve"](p.d, self.e, float(sigma), inv, mult, rhs, out)
         if not ok:
             return None
-        out = rhs if overwrite else np.ascontiguousarray(rhs, dtype=np.float64).reshape(n, -1).copy()
         if growth <= GROWTH_LIMIT * p.scale:
-            self.k["ldl_solve"](inv, mult, out)
             return out, int(negative)
         from scipy.linalg import lapack
 
         dl, dd, du, du2, ipiv, info = lapack.dgttrf(self.e, p.d - sigma, self.e)
         if info != 0:
             return None
-        sol, _ = lapack.dgttrs(dl, dd, du, du2, ipiv, out)
+        sol, _ = lapack.dgttrs(dl, dd, du, du2, ipiv, rhs)
         return np.asarray(sol), int(negative)
 
     def reduced_count(self, p: PointData, b: FloatArray, mu: float) -> int:
@@ -464,12 +467,12 @@ class FastRoller:
             sigma = mu - 0.5 * margin(mu, rn)
             rhs[:, 0] = x
             rhs[:, 1:] = b.T
-            out = self.shifted_solve(p, sigma, rhs, overwrite=True)
+            out = self.shifted_solve(p, sigma, rhs)
             if out is None:
                 below = None
                 break
             sol, negative = out
-            schur, ok = combine(np.ascontiguousarray(sol), b, x)
+            schur, ok = combine(sol, b, x)
             if not ok:
                 below = None
                 break

@@ -195,6 +195,51 @@ def ldl_factor(d, e, shift, inv, mult):
 
 
 @_njit
+def ldl_factor_solve(d, e, shift, inv, mult, rhs, out):
+    """:func:`ldl_factor` and :func:`ldl_solve` of ``rhs`` (n, p) into ``out`` in two passes.
+
+    The same arithmetic as the two calls (the forward elimination rides on the factor's
+    pass); ``rhs`` is left as it was (for the pivoted fallback).  Returns what
+    :func:`ldl_factor` returns; ``out`` is unset unless ``ok``.
+    """
+    n, p_cols = rhs.shape
+    negative = 0
+    growth = 0.0
+    carry = 0.0
+    for i in range(n):
+        p = d[i] - shift - carry
+        if p == 0.0 or p != p or abs(p) == math.inf:
+            return negative, math.inf, False
+        if p < 0.0:
+            negative += 1
+        g = abs(p) + abs(carry)
+        if g > growth:
+            growth = g
+        q = 1.0 / p
+        inv[i] = q
+        if i > 0:
+            m = mult[i - 1]
+            for j in range(p_cols):
+                out[i, j] = rhs[i, j] - m * out[i - 1, j]
+        else:
+            for j in range(p_cols):
+                out[0, j] = rhs[0, j]
+        if i + 1 < n:
+            m = e[i] * q
+            mult[i] = m
+            carry = m * e[i]
+    q = inv[n - 1]
+    for j in range(p_cols):
+        out[n - 1, j] *= q
+    for i in range(n - 2, -1, -1):
+        m = mult[i]
+        q = inv[i]
+        for j in range(p_cols):
+            out[i, j] = out[i, j] * q - m * out[i + 1, j]
+    return negative, growth, True
+
+
+@_njit
 def ldl_solve(inv, mult, b):
     """Solve ``L D L^T x = b`` in place, ``b`` of shape ``(n, p)`` (C order)."""
     n, p = b.shape
@@ -224,23 +269,30 @@ def ldl_solve_vector(inv, mult, b):
 
 
 @_njit
-def roller_factor(s, c, lengths, k, fx, fy, d, inv, mult, rhs):
-    """Hessian, its ``L D L^T`` and the solve of ``rhs`` (n, p) in two passes.
+def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, border, y):
+    """Hessian, its ``L D L^T`` and the solves of the tip columns (and of ``f``) in two passes.
 
-    Fills ``d`` (diagonal; off-diagonal ``-k[1:]``), ``inv``, ``mult`` and overwrites
-    ``rhs`` with ``T^{-1} rhs``.  Returns ``(negative pivots, growth, ok, hessian size,
-    scale)``: ``max|d| + 2 max|e|`` and ``max(|d|, |e|)``.
+    Fills ``d`` (diagonal; off-diagonal ``-k[1:]``), ``inv``, ``mult``, the tip columns
+    ``jy = L c`` and ``jx = L s``, ``border = T^{-1} [jy, jx]`` (n, 2) and, unless ``f`` is
+    None, ``y = T^{-1} f``.  Returns ``(negative pivots, growth, ok, hessian size, scale)``:
+    ``max|d| + 2 max|e|`` and ``max(|d|, |e|)``; ``ok`` is False at a zero or non-finite
+    pivot or a non-finite solve.
     """
     n = s.size
-    p_cols = rhs.shape[1]
     big_d = 0.0
     big_e = 0.0
     negative = 0
     growth = 0.0
     carry = 0.0
     ok = True
+    b0 = 0.0
+    b1 = 0.0
+    b2 = 0.0
     for i in range(n):
-        v = k[i] + lengths[i] * (fx * c[i] + fy * s[i])
+        li = lengths[i]
+        ci = c[i]
+        si = s[i]
+        v = k[i] + li * (fx * ci + fy * si)
         if i + 1 < n:
             v += k[i + 1]
             if abs(k[i + 1]) > big_e:
@@ -248,6 +300,10 @@ def roller_factor(s, c, lengths, k, fx, fy, d, inv, mult, rhs):
         d[i] = v
         if abs(v) > big_d:
             big_d = abs(v)
+        a0 = li * ci
+        a1 = li * si
+        jy[i] = a0
+        jx[i] = a1
         if not ok:
             continue
         p = v - carry
@@ -263,21 +319,48 @@ def roller_factor(s, c, lengths, k, fx, fy, d, inv, mult, rhs):
         inv[i] = q
         if i > 0:
             m = mult[i - 1]
-            for j in range(p_cols):
-                rhs[i, j] -= m * rhs[i - 1, j]
+            b0 = a0 - m * b0
+            b1 = a1 - m * b1
+            if f is not None:
+                b2 = f[i] - m * b2
+        else:
+            b0 = a0
+            b1 = a1
+            if f is not None:
+                b2 = f[0]
+        border[i, 0] = b0
+        border[i, 1] = b1
+        if f is not None:
+            y[i] = b2
         if i + 1 < n:
             m = -k[i + 1] * q
             mult[i] = m
             carry = -m * k[i + 1]
     if ok:
-        for j in range(p_cols):
-            rhs[n - 1, j] *= inv[n - 1]
+        q = inv[n - 1]
+        b0 = border[n - 1, 0] * q
+        b1 = border[n - 1, 1] * q
+        border[n - 1, 0] = b0
+        border[n - 1, 1] = b1
+        finite = abs(b0) + abs(b1)
+        if f is not None:
+            b2 = y[n - 1] * q
+            y[n - 1] = b2
+            finite += abs(b2)
         for i in range(n - 2, -1, -1):
             m = mult[i]
             q = inv[i]
-            for j in range(p_cols):
-                rhs[i, j] = rhs[i, j] * q - m * rhs[i + 1, j]
-    else:
+            b0 = border[i, 0] * q - m * b0
+            b1 = border[i, 1] * q - m * b1
+            border[i, 0] = b0
+            border[i, 1] = b1
+            finite += abs(b0) + abs(b1)
+            if f is not None:
+                b2 = y[i] * q - m * b2
+                y[i] = b2
+                finite += abs(b2)
+        ok = finite < math.inf  # False for an inf or a nan anywhere
+    if not ok:
         growth = math.inf
     return negative, growth, ok, big_d + 2.0 * big_e, max(big_d, big_e)
 
@@ -410,6 +493,33 @@ def corrector_combine(jy, row, xc, y, corner, g, x):
 
 
 @_njit
+def corrector_update(theta, step, start, w, base, out):
+    """``out = theta + step``; returns ``max |out - start|`` (the corrector's reach) and
+    ``w . (out - base)`` (the plane's equation; 0 when ``w`` is None)."""
+    n = theta.size
+    reach = 0.0
+    for i in range(n):
+        v = theta[i] + step[i]
+        out[i] = v
+        a = abs(v - start[i])
+        if a > reach or a != a:
+            reach = a
+    moved = 0.0
+    if w is not None:
+        a0, a1, a2, a3 = 0.0, 0.0, 0.0, 0.0
+        m = n - n % 4
+        for i in range(0, m, 4):
+            a0 += w[i] * (out[i] - base[i])
+            a1 += w[i + 1] * (out[i + 1] - base[i + 1])
+            a2 += w[i + 2] * (out[i + 2] - base[i + 2])
+            a3 += w[i + 3] * (out[i + 3] - base[i + 3])
+        for i in range(m, n):
+            a0 += w[i] * (out[i] - base[i])
+        moved = (a0 + a1) + (a2 + a3)
+    return reach, moved
+
+
+@_njit
 def tri_matvec(d, e, x, out):
     """``out = T x`` for ``x`` of shape ``(n, p)``."""
     n, p = x.shape
@@ -430,9 +540,11 @@ KERNELS = {
     "roller_factor": roller_factor,
     "ldl_factor": ldl_factor,
     "ldl_solve": ldl_solve,
+    "ldl_factor_solve": ldl_factor_solve,
     "ldl_solve_vector": ldl_solve_vector,
     "tri_matvec": tri_matvec,
     "corrector_combine": corrector_combine,
+    "corrector_update": corrector_update,
     "rayleigh": rayleigh,
     "border_combine": border_combine,
 }
