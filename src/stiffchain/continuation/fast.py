@@ -41,6 +41,7 @@ __all__ = ["GROWTH_LIMIT", "FastRoller", "PointData"]
 FloatArray = NDArray[np.float64]
 GROWTH_LIMIT = 1e6  # element growth of L D L^T (relative to |T|) above which the pivoted path is used
 CACHE_SIZE = 6  # accepted or trial points whose factorisation is kept
+CLOSE_RESIDUAL = 1e-10  # an eigenvector guess this close (residual / scale) is shifted at the margin
 
 
 @dataclass(eq=False)
@@ -433,11 +434,12 @@ class FastRoller:
 
         The same iteration, the same acceptance, with one change that saves a factorisation:
         each inverse-iteration step is shifted just *below* the Rayleigh quotient
-        (``mu - eps/2``, ``eps`` the margin of the final check) instead of just above it, so
-        the inertia of that factorisation (:meth:`reduced_count` from its pivots and border
-        solves) is the final check itself: no reduced eigenvalue below the shift, and the
-        shift within ``eps`` of the final ``mu``, prove that no eigenvalue lies below
-        ``mu - eps``.  When that does not hold the check is made as before.
+        (``mu - eps/2``, ``eps`` the margin of the final check, without its residual term
+        when the residual is already below :data:`CLOSE_RESIDUAL` of the scale) instead of
+        just above it, so the inertia of that factorisation (:meth:`reduced_count` from its
+        pivots and border solves) is the final check itself: no reduced eigenvalue below the
+        shift, and the shift within ``eps`` of the final ``mu``, prove that no eigenvalue
+        lies below ``mu - eps``.  When that does not hold the check is made as before.
         """
         assert p.d is not None
         d, e = p.d, self.e
@@ -464,7 +466,10 @@ class FastRoller:
             if rn <= 1e-13 * scale or (rn > 0.5 * previous and rn <= 1e-10 * scale):
                 break
             previous = rn
-            sigma = mu - 0.5 * margin(mu, rn)
+            # a close start (rn within the acceptance below) has mu within about rn^2 / gap of
+            # the eigenvalue, far inside the margin: the shift need not stay rn below mu, and
+            # then lies above the final mu - eps (the count below it is the final check)
+            sigma = mu - 0.5 * margin(mu, rn if rn > CLOSE_RESIDUAL * scale else 0.0)
             rhs[:, 0] = x
             rhs[:, 1:] = b.T
             out = self.shifted_solve(p, sigma, rhs)
