@@ -274,3 +274,27 @@ def test_sincos_within_one_unit_of_libm(compiled: None) -> None:
     assert tr.fast is not None
     p = tr.fast.evaluate(np.array([0.1, 3e5, 0.2]), 0.0, 0.0)
     assert_allclose(p.s, np.sin([0.1, 3e5, 0.2]), rtol=0, atol=1e-15)
+
+
+def test_lateral_runs_are_the_shape_labels_runs(compiled: None) -> None:
+    """The shape kernel gives numpy's half-wave runs: random shapes, zigzags, a straight chain."""
+    from stiffchain.model.shapes import half_wave_runs
+
+    loaded = kernels.load()
+    assert loaded is not None
+    rng = np.random.default_rng(5)
+    n = 400
+    lengths = rng.uniform(0.5, 1.5, n)
+    cases = [
+        0.3 * np.sin(np.linspace(0.0, 2.0 * np.pi * rng.uniform(0.5, 4.0), n)) + 1e-3 * rng.standard_normal(n)
+        for _ in range(20)
+    ]
+    cases += [0.01 * (-1.0) ** np.arange(n), np.zeros(n), np.full(n, 0.2)]
+    for theta in cases:
+        jy, jx = lengths * np.cos(theta), lengths * np.sin(theta)
+        xs, ys = np.cumsum(jy), np.cumsum(jx)
+        chord = np.array([xs[-1], ys[-1]]) / np.hypot(xs[-1], ys[-1])
+        want = half_wave_runs(ys[:-1] * chord[0] - xs[:-1] * chord[1])
+        runs = np.empty(n, dtype=np.int64)
+        count = loaded["lateral_runs"](jy, jx, 1e-9, np.empty(n - 1), runs)
+        assert runs[:count].tolist() == want

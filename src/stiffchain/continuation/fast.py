@@ -16,6 +16,7 @@ hands the work to the numpy path, which is the reference (the tests run both).
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -173,16 +174,19 @@ class FastRoller:
             y = np.zeros(n) if solved_f is None else solved_f
             x = np.empty(n)
             z0, z1, ok = self.k["corrector_combine"](jy, row, xc, y, corner, g, x)
-            return (x, np.array([z0, z1])) if ok and np.all(np.isfinite(x)) else None
-        rows = np.vstack([jy, row])
-        schur = corner - rows @ xc
+            return (x, np.array([z0, z1])) if ok else None
+
+        def times_rows(v: FloatArray) -> FloatArray:  # R v
+            return np.array([jy @ v, row @ v])
+
+        schur = corner - times_rows(xc)
         try:
             inv = np.linalg.inv(schur)
         except np.linalg.LinAlgError:
             return None
         if not np.all(np.isfinite(inv)):
             return None
-        inv_d, mult, e = p.inv, p.mult, self.e
+        inv_d, mult = p.inv, p.mult
 
         def apply(rf: FloatArray | None, rg: FloatArray) -> tuple[FloatArray, FloatArray]:
             if rf is None:
@@ -190,26 +194,27 @@ class FastRoller:
                 return -(xc @ z), z
             y1 = np.array(rf, dtype=np.float64)
             self.k["ldl_solve_vector"](inv_d, mult, y1)
-            z = inv @ (rg - rows @ y1)
+            z = inv @ (rg - times_rows(y1))
             return y1 - xc @ z, z
 
         if solved_f is not None:
-            z = inv @ (g - rows @ solved_f)
+            z = inv @ (g - times_rows(solved_f))
             x = solved_f - xc @ z
         else:
             x, z = apply(f, g)
-        cols = np.column_stack([jy, p.jx])
-        f0 = np.zeros(n) if f is None else f
-        bnorm = max(float(np.abs(f0).max()), float(np.abs(g).max()))
-        tnorm, cnorm = p.scale, float(np.abs(cols).max())
+        f_in = None if f is None else np.ascontiguousarray(f, dtype=np.float64)
+        residual = self.k["bordered_residual"]
+        tnorm = p.scale
         previous = np.inf
-        tx = np.empty((n, 1))
+        rf = np.empty(n)
         for _ in range(REFINE_STEPS + 1):
-            self.k["tri_matvec"](p.d, e, x.reshape(n, 1), tx)
-            rf = f0 - tx[:, 0] - cols @ z
-            rg = g - rows @ x - corner @ z
-            xnorm, znorm = float(np.abs(x).max()), float(np.abs(z).max())
-            err = max(float(np.abs(rf).max()), float(np.abs(rg).max())) / (
+            rf_max, rg0, rg1, xnorm, cnorm, fnorm = residual(
+                p.d, self.e, jy, p.jx, row, corner, f_in, g, x, z, rf
+            )
+            rg = np.array([rg0, rg1])
+            bnorm = max(fnorm, float(np.abs(g).max()))
+            znorm = float(np.abs(z).max())
+            err = max(rf_max, float(np.abs(rg).max())) / (
                 tnorm * xnorm + cnorm * (xnorm + znorm) + bnorm + 1e-300
             )
             if not np.isfinite(err):
@@ -503,19 +508,16 @@ class FastRoller:
         return mu, x
 
     def shape(self, p: PointData) -> str:
-        """:attr:`Equilibrium.shape` of the point from its kernels' sines and cosines."""
-        from stiffchain.model.shapes import shape_label
+        """:attr:`Equilibrium.shape` of the point from its kernels' link vectors."""
+        from stiffchain.model.shapes import half_wave_runs, label_of_runs
 
         self.factored(p)
         assert p.jx is not None and p.jy is not None
-        xs, ys = np.cumsum(p.jy), np.cumsum(p.jx)
-        chord = np.array([xs[-1], ys[-1]])
-        length = float(np.hypot(*chord))
-        if length < 1e-12:
-            chord, length = np.array([1.0, 0.0]), 1.0
-        normal = np.array([-chord[1], chord[0]]) / length
-        lateral = xs[:-1] * normal[0] + ys[:-1] * normal[1]
-        return shape_label(lateral)
+        n = p.jy.size
+        rel_tol = inspect.signature(half_wave_runs).parameters["rel_tol"].default
+        runs = np.empty(max(n, 1), dtype=np.int64)
+        count = self.k["lateral_runs"](p.jy, p.jx, float(rel_tol), np.empty(max(n - 1, 1)), runs)
+        return label_of_runs([int(r) for r in runs[:count]])
 
     # --- the loaded stiffness -------------------------------------------------------------
     def stiffness(self, p: PointData) -> FloatArray | None:

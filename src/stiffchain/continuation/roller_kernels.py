@@ -456,7 +456,7 @@ def corrector_combine(jy, row, xc, y, corner, g, x):
 
     ``C = [L c, L s]`` with ``xc = T^{-1} C`` (n, 2), ``R = [jy; row]``, ``y = T^{-1} f``:
     ``S = corner - R xc``, ``z = S^{-1} (g - R y)``, ``x = y - xc z`` (into ``x``).
-    Returns ``(z0, z1, ok)``; ``ok`` False where ``S`` is singular.
+    Returns ``(z0, z1, ok)``; ``ok`` False where ``S`` is singular or ``x`` not finite.
     """
     n = jy.size
     a00 = 0.0
@@ -487,9 +487,12 @@ def corrector_combine(jy, row, xc, y, corner, g, x):
     z1 = (s00 * h1 - s10 * h0) / det
     if z0 != z0 or z1 != z1:
         return 0.0, 0.0, False
+    size = 0.0
     for i in range(n):
-        x[i] = y[i] - xc[i, 0] * z0 - xc[i, 1] * z1
-    return z0, z1, True
+        v = y[i] - xc[i, 0] * z0 - xc[i, 1] * z1
+        x[i] = v
+        size += abs(v)
+    return z0, z1, size < math.inf  # False for an inf or a nan in x
 
 
 @_njit
@@ -520,6 +523,108 @@ def corrector_update(theta, step, start, w, base, out):
 
 
 @_njit
+def lateral_runs(jy, jx, rel_tol, lateral, runs):
+    """:func:`~stiffchain.model.shapes.half_wave_runs` of the joints' lateral deflection.
+
+    The joints are the running sums of the link vectors ``(jy, jx)`` (the order of
+    ``np.cumsum``), the deflection is taken normal to the chord, into ``lateral``
+    (n - 1); the run lengths go into ``runs``, their number is returned.
+    """
+    n = jy.size
+    sx = 0.0
+    sy = 0.0
+    for i in range(n):
+        sx += jy[i]
+        sy += jx[i]
+    length = math.hypot(sx, sy)
+    if length < 1e-12:
+        sx, sy, length = 1.0, 0.0, 1.0
+    n0 = -sy / length
+    n1 = sx / length
+    m = n - 1
+    if m <= 0:
+        return 0
+    xs = 0.0
+    ys = 0.0
+    scale = 0.0
+    for i in range(m):
+        xs += jy[i]
+        ys += jx[i]
+        v = xs * n0 + ys * n1
+        lateral[i] = v
+        a = abs(v)
+        if a > scale or a != a:
+            scale = a
+    if scale == 0.0:
+        return 0
+    tol = rel_tol * scale
+    count = 0
+    last = 0.0
+    for i in range(m):
+        v = lateral[i]
+        if abs(v) > tol:
+            sign = 1.0 if v > 0.0 else -1.0
+            if count > 0 and sign == last:
+                runs[count - 1] += 1
+            else:
+                runs[count] = 1
+                count += 1
+                last = sign
+    if count == 0:  # nothing above the tolerance (a nan scale): one empty run, as numpy's
+        runs[0] = 0
+        return 1
+    return count
+
+
+@_njit
+def bordered_residual(d, e, jy, jx, row, corner, f, g, x, z, rf):
+    """The residual of ``[[T, C], [R, corner]] [x; z] = [f; g]``, ``C = [jy, jx]``, ``R = [jy; row]``.
+
+    Fills ``rf = f - T x - C z`` (``f`` None: zero) and returns ``(max|rf|, rg0, rg1,
+    max|x|, max|C|, max|f|)`` with ``rg = g - R x - corner z``; the maxima are nan where an
+    entry is.
+    """
+    n = d.size
+    z0 = z[0]
+    z1 = z[1]
+    rf_max = 0.0
+    x_max = 0.0
+    c_max = 0.0
+    f_max = 0.0
+    r0 = 0.0
+    r1 = 0.0
+    for i in range(n):
+        xi = x[i]
+        v = d[i] * xi
+        if i > 0:
+            v += e[i - 1] * x[i - 1]
+        if i + 1 < n:
+            v += e[i] * x[i + 1]
+        fi = 0.0 if f is None else f[i]
+        a = jy[i]
+        b = jx[i]
+        res = (fi - v) - (a * z0 + b * z1)
+        rf[i] = res
+        r0 += a * xi
+        r1 += row[i] * xi
+        m = abs(res)
+        if m > rf_max or m != m:
+            rf_max = m
+        m = abs(xi)
+        if m > x_max or m != m:
+            x_max = m
+        m = max(abs(a), abs(b))
+        if m > c_max or m != m:
+            c_max = m
+        m = abs(fi)
+        if m > f_max or m != m:
+            f_max = m
+    rg0 = g[0] - r0 - (corner[0, 0] * z0 + corner[0, 1] * z1)
+    rg1 = g[1] - r1 - (corner[1, 0] * z0 + corner[1, 1] * z1)
+    return rf_max, rg0, rg1, x_max, c_max, f_max
+
+
+@_njit
 def tri_matvec(d, e, x, out):
     """``out = T x`` for ``x`` of shape ``(n, p)``."""
     n, p = x.shape
@@ -543,6 +648,8 @@ KERNELS = {
     "ldl_factor_solve": ldl_factor_solve,
     "ldl_solve_vector": ldl_solve_vector,
     "tri_matvec": tri_matvec,
+    "bordered_residual": bordered_residual,
+    "lateral_runs": lateral_runs,
     "corrector_combine": corrector_combine,
     "corrector_update": corrector_update,
     "rayleigh": rayleigh,
