@@ -289,7 +289,7 @@ def test_lateral_runs_are_the_shape_labels_runs(compiled: None) -> None:
         0.3 * np.sin(np.linspace(0.0, 2.0 * np.pi * rng.uniform(0.5, 4.0), n)) + 1e-3 * rng.standard_normal(n)
         for _ in range(20)
     ]
-    cases += [0.01 * (-1.0) ** np.arange(n), np.zeros(n), np.full(n, 0.2)]
+    cases += [0.01 * np.where(np.arange(n) % 2 == 0, 1.0, -1.0), np.zeros(n), np.full(n, 0.2)]
     for theta in cases:
         jy, jx = lengths * np.cos(theta), lengths * np.sin(theta)
         xs, ys = np.cumsum(jy), np.cumsum(jx)
