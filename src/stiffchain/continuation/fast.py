@@ -454,7 +454,7 @@ class FastRoller:
         scale = p.scale
         b = np.ascontiguousarray(b)
         gram_inv = np.linalg.inv(b @ b.T)
-        rayleigh, combine = self.k["rayleigh"], self.k["border_combine"]
+        rayleigh, inverse_step = self.k["rayleigh"], self.k["inverse_step"]
 
         def margin(mu: float, rn: float) -> float:
             return 1e-9 * abs(mu) + 1e-12 * scale + 2.0 * rn
@@ -482,7 +482,7 @@ class FastRoller:
                 below = None
                 break
             sol, negative = out
-            schur, ok = combine(sol, b, x)
+            schur, ok, mu, rn = inverse_step(sol, b, gram_inv, d, e, x, tx)
             if not ok:
                 below = None
                 break
@@ -493,7 +493,6 @@ class FastRoller:
                 else None
             )
             below = (sigma, count)
-            mu, rn = rayleigh(d, e, b, gram_inv, x, tx)
             if not np.isfinite(mu):
                 return None
         else:

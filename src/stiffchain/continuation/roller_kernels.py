@@ -377,6 +377,13 @@ def rayleigh(d, e, b, gram_inv, x, tx):
         for i in range(n):
             acc += b[k, i] * x[i]
         coef[k] = acc
+    return _projected_rayleigh(d, e, b, gram_inv, x, tx, coef)
+
+
+@_njit
+def _projected_rayleigh(d, e, b, gram_inv, x, tx, coef):
+    """:func:`rayleigh` once ``coef = b x`` is known."""
+    m, n = b.shape
     coef = gram_inv @ coef
     norm2 = 0.0
     for i in range(n):
@@ -389,11 +396,12 @@ def rayleigh(d, e, b, gram_inv, x, tx):
     if not (norm > 0.0) or norm == math.inf:
         return math.nan, math.nan
     inv = 1.0 / norm
-    for i in range(n):
-        x[i] *= inv
     mu = 0.0
     btx = np.zeros(m)
-    for i in range(n):
+    x[0] *= inv
+    for i in range(n):  # normalised one entry ahead of its use
+        if i + 1 < n:
+            x[i + 1] *= inv
         v = d[i] * x[i]
         if i > 0:
             v += e[i - 1] * x[i - 1]
@@ -414,10 +422,13 @@ def rayleigh(d, e, b, gram_inv, x, tx):
 
 
 @_njit
-def border_combine(sol, b, y):
-    """``S = b @ sol[:, 1:]`` (m x m) and ``y = sol[:, 0] - sol[:, 1:] @ S^{-1} (b @ sol[:, 0])``.
+def inverse_step(sol, b, gram_inv, d, e, x, tx):
+    """One reduced inverse-iteration step and the :func:`rayleigh` quotient of its result.
 
-    Returns ``(S, ok)``; ``ok`` False where ``S`` is singular (``y`` is then unset).
+    ``sol = (T - sigma I)^{-1} [x, b^T]``: ``S = b @ sol[:, 1:]`` (m x m) and
+    ``x = sol[:, 0] - sol[:, 1:] @ S^{-1} (b @ sol[:, 0])``, then :func:`rayleigh` of ``x``
+    (its ``b x`` summed while ``x`` is formed).  Returns ``(S, ok, mu, rn)``; ``ok`` False
+    where ``S`` is singular (``x`` is then unchanged, ``mu`` and ``rn`` nan).
     """
     m, n = b.shape
     schur = np.zeros((m, m))
@@ -430,24 +441,28 @@ def border_combine(sol, b, y):
                 schur[k, j] += bk * sol[i, 1 + j]
     if m == 1:
         if schur[0, 0] == 0.0 or schur[0, 0] != schur[0, 0]:
-            return schur, False
+            return schur, False, math.nan, math.nan
         coef = np.array([by[0] / schur[0, 0]])
     else:
         det = schur[0, 0] * schur[1, 1] - schur[0, 1] * schur[1, 0]
         if det == 0.0 or det != det:
-            return schur, False
+            return schur, False, math.nan, math.nan
         coef = np.array(
             [
                 (schur[1, 1] * by[0] - schur[0, 1] * by[1]) / det,
                 (schur[0, 0] * by[1] - schur[1, 0] * by[0]) / det,
             ]
         )
+    bx = np.zeros(m)
     for i in range(n):
         v = sol[i, 0]
         for k in range(m):
             v -= sol[i, 1 + k] * coef[k]
-        y[i] = v
-    return schur, True
+        x[i] = v
+        for k in range(m):
+            bx[k] += b[k, i] * v
+    mu, rn = _projected_rayleigh(d, e, b, gram_inv, x, tx, bx)
+    return schur, True, mu, rn
 
 
 @_njit
@@ -653,5 +668,5 @@ KERNELS = {
     "corrector_combine": corrector_combine,
     "corrector_update": corrector_update,
     "rayleigh": rayleigh,
-    "border_combine": border_combine,
+    "inverse_step": inverse_step,
 }
