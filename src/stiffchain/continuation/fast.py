@@ -42,6 +42,7 @@ __all__ = ["GROWTH_LIMIT", "FastRoller", "PointData"]
 FloatArray = NDArray[np.float64]
 GROWTH_LIMIT = 1e6  # element growth of L D L^T (relative to |T|) above which the pivoted path is used
 CACHE_SIZE = 6  # accepted or trial points whose factorisation is kept
+SETTLED_FLOOR = float(np.finfo(np.float64).eps)  # residuals this small are rounding: no settling step
 CLOSE_RESIDUAL = 1e-10  # an eigenvector guess this close (residual / scale) is shifted at the margin
 
 
@@ -238,7 +239,12 @@ class FastRoller:
         plane: tuple[FloatArray, FloatArray] | None = None,
         value: float = 0.0,
     ) -> tuple[FloatArray, float] | None:
-        """:meth:`Tracer.correct` with the kernels: the same Newton, the same acceptance."""
+        """:meth:`Tracer.correct` with the kernels: the same Newton, the same acceptance.
+
+        Two changes save work, each by rounding: the settling correction (the one after the
+        tolerance is met) is a chord step with the factor of the point before, and it is
+        skipped (but counted) when every equation is already met to :data:`SETTLED_FLOOR`.
+        """
         from stiffchain.continuation.tracer import EXTRA_TOL
 
         opts = tr.options
@@ -288,6 +294,12 @@ class FastRoller:
             before: PointData | None = None  # the last point whose factor solved a step
             for _ in range(opts.max_corrector):
                 if not np.isfinite(res):
+                    break
+                if res <= tol and max(p.roller_norm, abs(p.y_gap) / self.total, abs(ex)) <= SETTLED_FLOOR:
+                    # every equation met to rounding: the settling correction would move the
+                    # point by rounding only; counted as made (the step control counts it)
+                    steps += 1
+                    done = True
                     break
                 f, g = -r, -np.array([p.y_gap, ex])
                 # met the tolerance: the last (guarded) correction is a chord step with the
