@@ -222,12 +222,14 @@ def test_factorisation_inertia_and_solves(compiled: None) -> None:
         # the fused shifted factor and solve is the two calls, to the bit
         shift = float(np.median(d)) + 0.1234
         b = rng.standard_normal((n, 3))
-        out = np.empty_like(b)
-        fused = loaded["ldl_factor_solve"](d, np.ascontiguousarray(e), shift, inv, mult, b, out)
         inv2, mult2, x = np.empty(n), np.empty(n - 1), b.copy()
-        assert fused == loaded["ldl_factor"](d, np.ascontiguousarray(e), shift, inv2, mult2)
+        two_calls = loaded["ldl_factor"](d, np.ascontiguousarray(e), shift, inv2, mult2)
         loaded["ldl_solve"](inv2, mult2, x)
-        assert np.array_equal(out, x) and np.array_equal(inv, inv2)
+        for first, rows, want_out in ((b[:, 0].copy(), b[:, 1:].T.copy(), x), (None, b.T.copy(), x)):
+            out = np.empty_like(want_out)
+            fused = loaded["ldl_factor_solve"](d, np.ascontiguousarray(e), shift, inv, mult, first, rows, out)
+            assert fused == two_calls
+            assert np.array_equal(out, want_out) and np.array_equal(inv, inv2)
     # a zero pivot is refused (the caller takes LAPACK's pivoted path)
     inv, mult = np.empty(2), np.empty(1)
     _, growth, ok = loaded["ldl_factor"](np.array([0.0, 1.0]), np.array([1.0]), 0.0, inv, mult)

@@ -69,6 +69,7 @@ class PointData:
     border: FloatArray | None = None  # T^{-1} [L c, L s], (n, 2); None where the factor is unsafe
     jy: FloatArray | None = None  # L c, the roller row (d tip_y / d theta)
     jx: FloatArray | None = None  # L s (= -d tip_x / d theta)
+    rows: FloatArray | None = None  # the tip rows [-jx; jy], (2, n)
 
 
 class FastRoller:
@@ -383,11 +384,21 @@ class FastRoller:
     # --- classification -------------------------------------------------------------------
     def rows(self, tr: Tracer, p: PointData) -> FloatArray:
         """The constraint rows of the point's potential (tip held: both; roller: the ``y`` row)."""
-        self.factored(p)
-        assert p.jx is not None and p.jy is not None
         if tr.loading == "position":
-            return np.vstack([-p.jx, p.jy])
+            return self.tip_rows(p)
+        self.factored(p)
+        assert p.jy is not None
         return p.jy.reshape(1, -1)
+
+    def tip_rows(self, p: PointData) -> FloatArray:
+        """``J``, the rows ``[-L s; L c]`` of the tip's ``(x, y)`` (made once per point)."""
+        if p.rows is None:
+            self.factored(p)
+            assert p.jx is not None and p.jy is not None
+            p.rows = np.empty((2, p.jx.size))
+            np.negative(p.jx, out=p.rows[0])
+            p.rows[1] = p.jy
+        return p.rows
 
     def classify(self, tr: Tracer, p: PointData, guess: FloatArray | None) -> Stability:
         """:func:`~stiffchain.mechanics.stability.classify_matrix` with the kernels."""
@@ -406,14 +417,16 @@ class FastRoller:
         index = 0 if mu - margin > -neutral else self.reduced_count(p, b, -neutral)
         return Stability(index, mu, vector, neutral)
 
-    def shifted_solve(self, p: PointData, sigma: float, rhs: FloatArray) -> tuple[FloatArray, int] | None:
-        """``(T - sigma I)^{-1} rhs`` and the negative pivots (the Sturm count below ``sigma``)."""
+    def shifted_solve(
+        self, p: PointData, sigma: float, x: FloatArray | None, b: FloatArray
+    ) -> tuple[FloatArray, int] | None:
+        """``(T - sigma I)^{-1} [x, b^T]`` (``x`` None: ``b^T`` alone) and the negative pivots
+        (the Sturm count below ``sigma``)."""
         assert p.d is not None
         n = p.d.size
         inv, mult = np.empty(n), np.empty(max(n - 1, 0))
-        rhs = np.ascontiguousarray(rhs, dtype=np.float64).reshape(n, -1)
-        out = np.empty_like(rhs)
-        negative, growth, ok = self.k["ldl_factor_solve"](p.d, self.e, float(sigma), inv, mult, rhs, out)
+        out = np.empty((n, b.shape[0] + (x is not None)))
+        negative, growth, ok = self.k["ldl_factor_solve"](p.d, self.e, float(sigma), inv, mult, x, b, out)
         if not ok:
             return None
         if growth <= GROWTH_LIMIT * p.scale:
@@ -423,6 +436,7 @@ class FastRoller:
         dl, dd, du, du2, ipiv, info = lapack.dgttrf(self.e, p.d - sigma, self.e)
         if info != 0:
             return None
+        rhs = b.T if x is None else np.column_stack([x, b.T])
         sol, _ = lapack.dgttrs(dl, dd, du, du2, ipiv, rhs)
         return np.asarray(sol), int(negative)
 
@@ -434,7 +448,7 @@ class FastRoller:
         m = b.shape[0]
         for nudge in (0.0, 1e-13, -1e-13, 1e-11):
             shifted = mu + nudge * p.scale
-            out = self.shifted_solve(p, shifted, b.T)
+            out = self.shifted_solve(p, shifted, None, np.ascontiguousarray(b))
             if out is None:
                 continue
             y, negative = out
@@ -478,7 +492,6 @@ class FastRoller:
             return None
         previous = np.inf
         below: tuple[float, int | None] | None = None  # (shift, reduced count below it) of the last step
-        rhs = np.empty((n, 1 + m))
         for _ in range(10):
             if rn <= 1e-13 * scale or (rn > 0.5 * previous and rn <= 1e-10 * scale):
                 break
@@ -487,9 +500,7 @@ class FastRoller:
             # the eigenvalue, far inside the margin: the shift need not stay rn below mu, and
             # then lies above the final mu - eps (the count below it is the final check)
             sigma = mu - 0.5 * margin(mu, rn if rn > CLOSE_RESIDUAL * scale else 0.0)
-            rhs[:, 0] = x
-            rhs[:, 1:] = b.T
-            out = self.shifted_solve(p, sigma, rhs)
+            out = self.shifted_solve(p, sigma, x, b)
             if out is None:
                 below = None
                 break
@@ -536,14 +547,14 @@ class FastRoller:
         self.factored(p)
         if p.border is None or p.d is None or p.jx is None or p.jy is None:
             return None
-        rows = np.vstack([-p.jx, p.jy])
+        rows = self.tip_rows(p)
         corner = np.zeros((2, 2))
         live = sorted(set(live_rows(rows, self.longest, tip_rows=2)))
-        solved = np.column_stack([-p.border[:, 1], p.border[:, 0]])  # T^{-1} J^T
+        product = rows @ p.border  # R T^{-1} [jy, jx], and T^{-1} R^T = [-border[:, 1], border[:, 0]]
         compliance = np.zeros((2, 2))
         if live:
             sub = np.ix_(live, live)
-            part = (rows @ solved)[sub]
+            part = np.column_stack([-product[:, 1], product[:, 0]])[sub]
             part = 0.5 * (part + part.T)
             if not np.all(np.isfinite(part)):
                 return None

@@ -195,14 +195,17 @@ def ldl_factor(d, e, shift, inv, mult):
 
 
 @_njit
-def ldl_factor_solve(d, e, shift, inv, mult, rhs, out):
-    """:func:`ldl_factor` and :func:`ldl_solve` of ``rhs`` (n, p) into ``out`` in two passes.
+def ldl_factor_solve(d, e, shift, inv, mult, x, b, out):
+    """:func:`ldl_factor` and :func:`ldl_solve` of the columns ``[x, b^T]`` into ``out`` in two passes.
 
-    The same arithmetic as the two calls (the forward elimination rides on the factor's
-    pass); ``rhs`` is left as it was (for the pivoted fallback).  Returns what
+    ``x`` (n,) or None, ``b`` (m, n) rows; ``out`` (n, 1 + m) or (n, m).  The same
+    arithmetic as the two calls (the forward elimination rides on the factor's pass); the
+    inputs are left as they were (for the pivoted fallback).  Returns what
     :func:`ldl_factor` returns; ``out`` is unset unless ``ok``.
     """
-    n, p_cols = rhs.shape
+    m, n = b.shape
+    first = 0 if x is None else 1
+    p_cols = first + m
     negative = 0
     growth = 0.0
     carry = 0.0
@@ -218,24 +221,28 @@ def ldl_factor_solve(d, e, shift, inv, mult, rhs, out):
         q = 1.0 / p
         inv[i] = q
         if i > 0:
-            m = mult[i - 1]
-            for j in range(p_cols):
-                out[i, j] = rhs[i, j] - m * out[i - 1, j]
+            mi = mult[i - 1]
+            if x is not None:
+                out[i, 0] = x[i] - mi * out[i - 1, 0]
+            for j in range(m):
+                out[i, first + j] = b[j, i] - mi * out[i - 1, first + j]
         else:
-            for j in range(p_cols):
-                out[0, j] = rhs[0, j]
+            if x is not None:
+                out[0, 0] = x[0]
+            for j in range(m):
+                out[0, first + j] = b[j, 0]
         if i + 1 < n:
-            m = e[i] * q
-            mult[i] = m
-            carry = m * e[i]
+            mi = e[i] * q
+            mult[i] = mi
+            carry = mi * e[i]
     q = inv[n - 1]
     for j in range(p_cols):
         out[n - 1, j] *= q
     for i in range(n - 2, -1, -1):
-        m = mult[i]
+        mi = mult[i]
         q = inv[i]
         for j in range(p_cols):
-            out[i, j] = out[i, j] * q - m * out[i + 1, j]
+            out[i, j] = out[i, j] * q - mi * out[i + 1, j]
     return negative, growth, True
 
 
