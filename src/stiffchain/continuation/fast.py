@@ -475,7 +475,7 @@ class FastRoller:
         assert p.d is not None
         d, e = p.d, self.e
         n, m = d.size, b.shape[0]
-        if vector.shape != (n,) or not np.all(np.isfinite(vector)) or n <= 2 or m not in (1, 2):
+        if vector.shape != (n,) or n <= 2 or m not in (1, 2):  # (a non-finite vector: mu is nan)
             return None
         scale = p.scale
         b = np.ascontiguousarray(b)
@@ -558,7 +558,8 @@ class FastRoller:
             part = 0.5 * (part + part.T)
             if not np.all(np.isfinite(part)):
                 return None
-            scaled = scaled_eigenvalues(part, coordinate_scales(p.d, self.e, rows[live], corner[sub]))
+            live_rows_of = rows if len(live) == rows.shape[0] else rows[live]
+            scaled = scaled_eigenvalues(part, coordinate_scales(p.d, self.e, live_rows_of, corner[sub]))
             if float(np.max(np.abs(scaled))) * COMPLIANCE_RCOND > 1.0:
                 return None
             compliance[sub] = part

@@ -212,6 +212,8 @@ class Tracer:
         if self.control == "force":
             return np.zeros(u.size), 1.0
         known = self.fast.cached(u, lam) if self.fast is not None else None
+        if known is not None and known.jx is not None:  # L sin(theta), made by the factorisation
+            return np.append(known.jx, 0.0), 0.0
         sines = np.sin(u[:-1]) if known is None else known.s
         g = np.append(self.problem.chain.link_lengths * sines, 0.0)
         return g, 0.0
