@@ -43,6 +43,7 @@ FloatArray = NDArray[np.float64]
 GROWTH_LIMIT = 1e6  # element growth of L D L^T (relative to |T|) above which the pivoted path is used
 CACHE_SIZE = 6  # accepted or trial points whose factorisation is kept
 SETTLED_FLOOR = float(np.finfo(np.float64).eps)  # residuals this small are rounding: no settling step
+EXTRAPOLATION_REACH = 2.0  # the eigenvector secant is used at most this many spans ahead
 CLOSE_RESIDUAL = 1e-10  # an eigenvector guess this close (residual / scale) is shifted at the margin
 
 
@@ -72,6 +73,15 @@ class PointData:
     rows: FloatArray | None = None  # the tip rows [-jx; jy], (2, n)
 
 
+@dataclass(eq=False)
+class Seed:
+    """One point's smallest reduced eigenvector, the guess it was found from, and the control there."""
+
+    guess: FloatArray | None
+    control: float
+    vector: FloatArray
+
+
 class FastRoller:
     """The compiled kernels bound to one chain's arrays (see the module docstring)."""
 
@@ -86,6 +96,7 @@ class FastRoller:
         self.longest = float(np.max(self.lengths))
         self.y_line = float(tracer.problem.y_line)
         self.cache: list[PointData] = []
+        self.seeds: list[Seed] = []  # the last two classified points (eigenvector extrapolation)
 
     # --- one point ----------------------------------------------------------------------
     def evaluate(self, theta: FloatArray, nu: float, lam: float, u: FloatArray | None = None) -> PointData:
@@ -408,14 +419,38 @@ class FastRoller:
         m_all = 2 if tr.loading == "position" else 1
         b = active_rows(self.rows(tr, p), self.longest, m_all)
         n = d.size
-        near = self.eigenpair_near(p, b, guess) if guess is not None and n > b.shape[0] else None
+        control = tr.value(p.u, p.lam)
+        near = None
+        if guess is not None and n > b.shape[0]:
+            start = self.extrapolated(guess, control)
+            near = self.eigenpair_near(p, b, start)
+            if near is None and start is not guess:
+                near = self.eigenpair_near(p, b, guess)
         if near is None:
+            self.seeds = []
             return classify_matrix(d, e, b, guess=None)
         mu, vector = near
+        self.seeds = [*self.seeds[-1:], Seed(guess, control, vector)]
         neutral = NEUTRAL * p.scale
         margin = VERIFY_RELATIVE * abs(mu) + VERIFY_SCALE * p.scale
         index = 0 if mu - margin > -neutral else self.reduced_count(p, b, -neutral)
         return Stability(index, mu, vector, neutral)
+
+    def extrapolated(self, guess: FloatArray, control: float) -> FloatArray:
+        """The eigenvector guess at ``control``: the secant through the last two points' vectors
+        when ``guess`` is the last one and that was found from the one before (consecutive
+        points of a path), else ``guess`` itself.  A closer start saves the inverse iteration.
+        """
+        if len(self.seeds) < 2:
+            return guess
+        before, last = self.seeds
+        span = last.control - before.control
+        if guess is not last.vector or last.guess is not before.vector or span == 0.0:
+            return guess
+        ratio = (control - last.control) / span
+        if not 0.0 < ratio <= EXTRAPOLATION_REACH:
+            return guess
+        return last.vector + ratio * (last.vector - before.vector)
 
     def shifted_solve(
         self, p: PointData, sigma: float, x: FloatArray | None, b: FloatArray
