@@ -91,6 +91,8 @@ def test_post_buckling_path_of_a_pinned_chain(monkeypatch: pytest.MonkeyPatch) -
     reference, fast = _both(monkeypatch, run)
     _same(reference, fast)
     assert fast.points[-1].dx == pytest.approx(0.5, abs=1e-12)
+    # the settling corrections skipped at rounding are counted: the step control sees the same
+    assert fast.newton_iterations == reference.newton_iterations
 
 
 def test_force_control_through_bifurcations(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -300,3 +302,22 @@ def test_lateral_runs_are_the_shape_labels_runs(compiled: None) -> None:
         runs = np.empty(n, dtype=np.int64)
         count = loaded["lateral_runs"](jy, jx, 1e-9, np.empty(n - 1), runs)
         assert runs[:count].tolist() == want
+
+
+def test_eigenvector_secant_only_along_consecutive_points(compiled: None) -> None:
+    """The eigenvector guess is the secant through the last two points' vectors only when the
+    guess is the last vector and that one grew from the one before; else the guess itself."""
+    from stiffchain.continuation.fast import Seed
+
+    chain = Chain.uniform(30, length=1.0 / 30, stiffness=30.0, base_stiffness=0.0)
+    fast = make_tracer(chain, "dx").fast
+    assert fast is not None
+    first, second = np.linspace(0.0, 1.0, 30), np.linspace(0.5, 2.0, 30)
+    fast.seeds = [Seed(None, 0.1, first), Seed(first, 0.2, second)]
+    assert_allclose(fast.extrapolated(second, 0.25), second + 0.5 * (second - first), rtol=1e-15)
+    other = second.copy()
+    assert fast.extrapolated(other, 0.25) is other  # not the last point's vector
+    assert fast.extrapolated(second, 0.2) is second  # no step ahead
+    assert fast.extrapolated(second, 0.9) is second  # too far ahead
+    fast.seeds = [Seed(None, 0.1, first), Seed(None, 0.2, second)]
+    assert fast.extrapolated(second, 0.25) is second  # not grown from the one before

@@ -15,7 +15,11 @@ than the arithmetic.  These loops do each pass once.
   minus a shift, without pivoting: its pivots give the inertia (Sylvester: the same
   numbers as a Sturm count) and its element growth says whether a solve with it is
   backward stable (else the caller uses the pivoted LAPACK path).
-* :func:`ldl_solve` and :func:`tri_matvec` solve with it and multiply by ``T``.
+* :func:`ldl_solve` and :func:`tri_matvec` solve with it and multiply by ``T``;
+  :func:`roller_factor` and :func:`ldl_factor_solve` fuse the Hessian, the factorisation
+  and the solves, :func:`inverse_step` and :func:`rayleigh` the stability test's
+  iteration, :func:`lateral_runs` the shape label, :func:`corrector_update` and
+  :func:`bordered_residual` the corrector's and the tangent's vector work.
 
 The loops live in :mod:`stiffchain.continuation.roller_kernels`, imported (with numba) when first
 used (:func:`load`), and cached on disk; without numba (or with
