@@ -17,6 +17,7 @@ hands the work to the numpy path, which is the reference (the tests run both).
 from __future__ import annotations
 
 import inspect
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -298,7 +299,6 @@ class FastRoller:
             theta, start = uu[:n], uu[:n]
             nu, lm = float(u[-1]), float(lam)
             p = self.evaluate(theta, nu, lm, uu)
-            r = p.r
             ex = extra(p, theta, nu, lm)
             res = max(p.roller_norm, abs(p.y_gap) / self.total, abs(ex) / extra_scale)
             steps = 0
@@ -313,37 +313,34 @@ class FastRoller:
                     steps += 1
                     done = True
                     break
-                f, g = -r, -np.array([p.y_gap, ex])
                 # met the tolerance: the last (guarded) correction is a chord step with the
-                # factor of the point before (the accepted point is factored once, afterwards)
+                # factor of the point before (the accepted point is factored once, afterwards),
+                # made again with the point's own factor if it leaves more than rounding
                 base = before if res <= tol and before is not None else p
-                solved_f = self.factored(base, f)
-                ru, rl = row(base)
-                corner = np.array([[0.0, 0.0], [ru[-1], rl]])
-                solved = (
-                    self.bordered(base, ru[:-1], corner, f, g, check=check, solved_f=solved_f)
-                    if solved_f is not None
-                    else None
-                )
+                solved = self._newton_step(base, p, ex, row, check)
                 if solved is None:
-                    m = self._matrix(base, ru, rl)
-                    try:
-                        solved = bordered_solve(m[0], self.e, m[1], m[2], m[3], f, g, check=check)
-                    except ConvergenceError:
-                        if res <= tol:
-                            done = True
+                    if res <= tol:
+                        done = True
+                    break
+                while True:
+                    before = base
+                    dtheta, dz = solved
+                    u_new = np.empty(n + 1)
+                    t_new = u_new[:n]
+                    nu_new, lm_new = nu + float(dz[0]), lm + float(dz[1])
+                    u_new[n] = nu_new
+                    reach, moved = update(theta, dtheta, start, plane_w, plane_base, t_new)
+                    q = self.evaluate(t_new, nu_new, lm_new, u_new)
+                    ex_new = extra(q, t_new, nu_new, lm_new, moved)
+                    r_new = max(q.roller_norm, abs(q.y_gap) / self.total, abs(ex_new) / extra_scale)
+                    rounding = max(q.roller_norm, abs(q.y_gap) / self.total, abs(ex_new)) <= SETTLED_FLOOR
+                    if res > tol or base is p or rounding:
                         break
-                before = base
-                dtheta, dz = solved
-                u_new = np.empty(n + 1)
-                t_new = u_new[:n]
-                nu_new, lm_new = nu + float(dz[0]), lm + float(dz[1])
-                u_new[n] = nu_new
-                reach, moved = update(theta, dtheta, start, plane_w, plane_base, t_new)
-                q = self.evaluate(t_new, nu_new, lm_new, u_new)
-                r_next = q.r
-                ex_new = extra(q, t_new, nu_new, lm_new, moved)
-                r_new = max(q.roller_norm, abs(q.y_gap) / self.total, abs(ex_new) / extra_scale)
+                    base = p
+                    again = self._newton_step(base, p, ex, row, check)
+                    if again is None:
+                        break
+                    solved = again
                 if res <= tol:
                     if np.isfinite(r_new) and r_new <= max(res, tol):
                         theta, nu, lm, p = t_new, nu_new, lm_new, q
@@ -352,7 +349,7 @@ class FastRoller:
                     break
                 if reach > opts.corrector_reach:
                     break
-                theta, nu, lm, p, r, ex, res = t_new, nu_new, lm_new, q, r_next, ex_new, r_new
+                theta, nu, lm, p, ex, res = t_new, nu_new, lm_new, q, ex_new, r_new
                 steps += 1
             tr.newton_iterations += steps
             if done:
@@ -360,6 +357,33 @@ class FastRoller:
                 self.remember(p)
                 return p.u, lm
         return None
+
+    def _newton_step(
+        self,
+        base: PointData,
+        p: PointData,
+        ex: float,
+        row: Callable[[PointData], tuple[FloatArray, float]],
+        check: bool,
+    ) -> tuple[FloatArray, FloatArray] | None:
+        """The correction of ``p`` (residuals ``p.r``, ``p.y_gap``, ``ex``) with the Jacobian at
+        ``base`` (``p`` itself: Newton; the point before: a chord step); None if it fails."""
+        f, g = -p.r, -np.array([p.y_gap, ex])
+        solved_f = self.factored(base, f)
+        ru, rl = row(base)
+        corner = np.array([[0.0, 0.0], [ru[-1], rl]])
+        solved = (
+            self.bordered(base, ru[:-1], corner, f, g, check=check, solved_f=solved_f)
+            if solved_f is not None
+            else None
+        )
+        if solved is None:
+            m = self._matrix(base, ru, rl)
+            try:
+                solved = bordered_solve(m[0], self.e, m[1], m[2], m[3], f, g, check=check)
+            except ConvergenceError:
+                return None
+        return solved
 
     def _matrix(
         self, p: PointData, ru: FloatArray, rl: float
