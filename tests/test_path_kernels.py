@@ -91,6 +91,8 @@ def test_post_buckling_path_of_a_pinned_chain(monkeypatch: pytest.MonkeyPatch) -
     reference, fast = _both(monkeypatch, run)
     _same(reference, fast)
     assert fast.points[-1].dx == pytest.approx(0.5, abs=1e-12)
+    # the settling corrections skipped at rounding are counted: the step control sees the same
+    assert fast.newton_iterations == reference.newton_iterations
 
 
 def test_force_control_through_bifurcations(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -202,16 +204,34 @@ def test_factorisation_inertia_and_solves(compiled: None) -> None:
         # the fused Hessian + factor + solve gives the same
         s, c = np.sin(theta), np.cos(theta)
         dd, inv, mult = np.empty(n), np.empty(n), np.empty(n - 1)
-        rhs = rng.standard_normal((n, 2))
-        want = np.linalg.solve(dense, rhs)
-        negative, growth, ok, size, _scale = loaded["roller_factor"](
-            s, c, chain.link_lengths, chain.joint_stiffness, force[0], force[1], dd, inv, mult, rhs
-        )
-        assert ok
-        assert_allclose(dd, d, rtol=1e-14, atol=1e-14)
-        assert negative == count_below(d, e, 0.0)
-        assert_allclose(rhs, want, rtol=1e-7, atol=1e-9 * float(np.abs(want).max()))
-        assert size == pytest.approx(float(np.abs(d).max() + 2 * np.abs(e).max()))
+        lengths = chain.link_lengths
+        f = rng.standard_normal(n)
+        want = np.linalg.solve(dense, np.column_stack([lengths * c, lengths * s, f]))
+        jy, jx, border, y = np.empty(n), np.empty(n), np.empty((n, 2)), np.empty(n)
+        for rhs, solved in ((f, y), (None, None)):
+            negative, growth, ok, size, _scale = loaded["roller_factor"](
+                *(s, c, lengths, chain.joint_stiffness, force[0], force[1], rhs),
+                *(dd, inv, mult, jy, jx, border, solved),
+            )
+            assert ok
+            assert_allclose(dd, d, rtol=1e-14, atol=1e-14)
+            assert_allclose(jy, lengths * c, rtol=1e-15)
+            assert_allclose(jx, lengths * s, rtol=1e-15)
+            assert negative == count_below(d, e, 0.0)
+            assert_allclose(border, want[:, :2], rtol=1e-7, atol=1e-9 * float(np.abs(want).max()))
+            assert size == pytest.approx(float(np.abs(d).max() + 2 * np.abs(e).max()))
+        assert_allclose(y, want[:, 2], rtol=1e-7, atol=1e-9 * float(np.abs(want).max()))
+        # the fused shifted factor and solve is the two calls, to the bit
+        shift = float(np.median(d)) + 0.1234
+        b = rng.standard_normal((n, 3))
+        inv2, mult2, x = np.empty(n), np.empty(n - 1), b.copy()
+        two_calls = loaded["ldl_factor"](d, np.ascontiguousarray(e), shift, inv2, mult2)
+        loaded["ldl_solve"](inv2, mult2, x)
+        for first, rows, want_out in ((b[:, 0].copy(), b[:, 1:].T.copy(), x), (None, b.T.copy(), x)):
+            out = np.empty_like(want_out)
+            fused = loaded["ldl_factor_solve"](d, np.ascontiguousarray(e), shift, inv, mult, first, rows, out)
+            assert fused == two_calls
+            assert np.array_equal(out, want_out) and np.array_equal(inv, inv2)
     # a zero pivot is refused (the caller takes LAPACK's pivoted path)
     inv, mult = np.empty(2), np.empty(1)
     _, growth, ok = loaded["ldl_factor"](np.array([0.0, 1.0]), np.array([1.0]), 0.0, inv, mult)
@@ -258,3 +278,46 @@ def test_sincos_within_one_unit_of_libm(compiled: None) -> None:
     assert tr.fast is not None
     p = tr.fast.evaluate(np.array([0.1, 3e5, 0.2]), 0.0, 0.0)
     assert_allclose(p.s, np.sin([0.1, 3e5, 0.2]), rtol=0, atol=1e-15)
+
+
+def test_lateral_runs_are_the_shape_labels_runs(compiled: None) -> None:
+    """The shape kernel gives numpy's half-wave runs: random shapes, zigzags, a straight chain."""
+    from stiffchain.model.shapes import half_wave_runs
+
+    loaded = kernels.load()
+    assert loaded is not None
+    rng = np.random.default_rng(5)
+    n = 400
+    lengths = rng.uniform(0.5, 1.5, n)
+    cases = [
+        0.3 * np.sin(np.linspace(0.0, 2.0 * np.pi * rng.uniform(0.5, 4.0), n)) + 1e-3 * rng.standard_normal(n)
+        for _ in range(20)
+    ]
+    cases += [0.01 * np.where(np.arange(n) % 2 == 0, 1.0, -1.0), np.zeros(n), np.full(n, 0.2)]
+    for theta in cases:
+        jy, jx = lengths * np.cos(theta), lengths * np.sin(theta)
+        xs, ys = np.cumsum(jy), np.cumsum(jx)
+        chord = np.array([xs[-1], ys[-1]]) / np.hypot(xs[-1], ys[-1])
+        want = half_wave_runs(ys[:-1] * chord[0] - xs[:-1] * chord[1])
+        runs = np.empty(n, dtype=np.int64)
+        count = loaded["lateral_runs"](jy, jx, 1e-9, np.empty(n - 1), runs)
+        assert runs[:count].tolist() == want
+
+
+def test_eigenvector_secant_only_along_consecutive_points(compiled: None) -> None:
+    """The eigenvector guess is the secant through the last two points' vectors only when the
+    guess is the last vector and that one grew from the one before; else the guess itself."""
+    from stiffchain.continuation.fast import Seed
+
+    chain = Chain.uniform(30, length=1.0 / 30, stiffness=30.0, base_stiffness=0.0)
+    fast = make_tracer(chain, "dx").fast
+    assert fast is not None
+    first, second = np.linspace(0.0, 1.0, 30), np.linspace(0.5, 2.0, 30)
+    fast.seeds = [Seed(None, 0.1, first), Seed(first, 0.2, second)]
+    assert_allclose(fast.extrapolated(second, 0.25), second + 0.5 * (second - first), rtol=1e-15)
+    other = second.copy()
+    assert fast.extrapolated(other, 0.25) is other  # not the last point's vector
+    assert fast.extrapolated(second, 0.2) is second  # no step ahead
+    assert fast.extrapolated(second, 0.9) is second  # too far ahead
+    fast.seeds = [Seed(None, 0.1, first), Seed(None, 0.2, second)]
+    assert fast.extrapolated(second, 0.25) is second  # not grown from the one before

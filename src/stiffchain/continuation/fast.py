@@ -16,6 +16,8 @@ hands the work to the numpy path, which is the reference (the tests run both).
 
 from __future__ import annotations
 
+import inspect
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -41,6 +43,9 @@ __all__ = ["GROWTH_LIMIT", "FastRoller", "PointData"]
 FloatArray = NDArray[np.float64]
 GROWTH_LIMIT = 1e6  # element growth of L D L^T (relative to |T|) above which the pivoted path is used
 CACHE_SIZE = 6  # accepted or trial points whose factorisation is kept
+SETTLED_FLOOR = float(np.finfo(np.float64).eps)  # residuals this small are rounding: no settling step
+EXTRAPOLATION_REACH = 2.0  # the eigenvector secant is used at most this many spans ahead
+CLOSE_RESIDUAL = 1e-10  # an eigenvector guess this close (residual / scale) is shifted at the margin
 
 
 @dataclass(eq=False)
@@ -66,6 +71,16 @@ class PointData:
     border: FloatArray | None = None  # T^{-1} [L c, L s], (n, 2); None where the factor is unsafe
     jy: FloatArray | None = None  # L c, the roller row (d tip_y / d theta)
     jx: FloatArray | None = None  # L s (= -d tip_x / d theta)
+    rows: FloatArray | None = None  # the tip rows [-jx; jy], (2, n)
+
+
+@dataclass(eq=False)
+class Seed:
+    """One point's smallest reduced eigenvector, the guess it was found from, and the control there."""
+
+    guess: FloatArray | None
+    control: float
+    vector: FloatArray
 
 
 class FastRoller:
@@ -82,6 +97,7 @@ class FastRoller:
         self.longest = float(np.max(self.lengths))
         self.y_line = float(tracer.problem.y_line)
         self.cache: list[PointData] = []
+        self.seeds: list[Seed] = []  # the last two classified points (eigenvector extrapolation)
 
     # --- one point ----------------------------------------------------------------------
     def evaluate(self, theta: FloatArray, nu: float, lam: float, u: FloatArray | None = None) -> PointData:
@@ -129,22 +145,19 @@ class FastRoller:
             self.k["ldl_solve_vector"](p.inv, p.mult, y)
             return y
         n = p.s.size
-        rhs = np.empty((n, 2 if f is None else 3))
-        np.multiply(self.lengths, p.c, out=rhs[:, 0])
-        np.multiply(self.lengths, p.s, out=rhs[:, 1])
-        if f is not None:
-            rhs[:, 2] = f
-        d = np.empty(n)
-        inv, mult = np.empty(n), np.empty(max(n - 1, 0))
-        jy, jx = rhs[:, 0].copy(), rhs[:, 1].copy()
+        d, inv, mult = np.empty(n), np.empty(n), np.empty(max(n - 1, 0))
+        jy, jx, border = np.empty(n), np.empty(n), np.empty((n, 2))
+        solved = None if f is None else np.empty(n)
+        fc = None if f is None else np.ascontiguousarray(f, dtype=np.float64)
         negative, growth, ok, p.hessian_size, p.scale = self.k["roller_factor"](
-            p.s, p.c, self.lengths, self.joint_k, p.lam, -float(p.u[-1]), d, inv, mult, rhs
+            *(p.s, p.c, self.lengths, self.joint_k, p.lam, -float(p.u[-1]), fc),
+            *(d, inv, mult, jy, jx, border, solved),
         )
         p.d, p.jy, p.jx = d, jy, jx
-        if ok and growth <= GROWTH_LIMIT * max(p.scale, 1e-300) and np.all(np.isfinite(rhs)):
+        if ok and growth <= GROWTH_LIMIT * max(p.scale, 1e-300):
             p.inv, p.mult, p.negative = inv, mult, int(negative)
-            p.border = rhs[:, :2]
-            return rhs[:, 2] if f is not None else None
+            p.border = border
+            return solved
         return None
 
     # --- bordered solves with a known factor ----------------------------------------------
@@ -175,16 +188,19 @@ class FastRoller:
             y = np.zeros(n) if solved_f is None else solved_f
             x = np.empty(n)
             z0, z1, ok = self.k["corrector_combine"](jy, row, xc, y, corner, g, x)
-            return (x, np.array([z0, z1])) if ok and np.all(np.isfinite(x)) else None
-        rows = np.vstack([jy, row])
-        schur = corner - rows @ xc
+            return (x, np.array([z0, z1])) if ok else None
+
+        def times_rows(v: FloatArray) -> FloatArray:  # R v
+            return np.array([jy @ v, row @ v])
+
+        schur = corner - times_rows(xc)
         try:
             inv = np.linalg.inv(schur)
         except np.linalg.LinAlgError:
             return None
         if not np.all(np.isfinite(inv)):
             return None
-        inv_d, mult, e = p.inv, p.mult, self.e
+        inv_d, mult = p.inv, p.mult
 
         def apply(rf: FloatArray | None, rg: FloatArray) -> tuple[FloatArray, FloatArray]:
             if rf is None:
@@ -192,26 +208,27 @@ class FastRoller:
                 return -(xc @ z), z
             y1 = np.array(rf, dtype=np.float64)
             self.k["ldl_solve_vector"](inv_d, mult, y1)
-            z = inv @ (rg - rows @ y1)
+            z = inv @ (rg - times_rows(y1))
             return y1 - xc @ z, z
 
         if solved_f is not None:
-            z = inv @ (g - rows @ solved_f)
+            z = inv @ (g - times_rows(solved_f))
             x = solved_f - xc @ z
         else:
             x, z = apply(f, g)
-        cols = np.column_stack([jy, p.jx])
-        f0 = np.zeros(n) if f is None else f
-        bnorm = max(float(np.abs(f0).max()), float(np.abs(g).max()))
-        tnorm, cnorm = p.scale, float(np.abs(cols).max())
+        f_in = None if f is None else np.ascontiguousarray(f, dtype=np.float64)
+        residual = self.k["bordered_residual"]
+        tnorm = p.scale
         previous = np.inf
-        tx = np.empty((n, 1))
+        rf = np.empty(n)
         for _ in range(REFINE_STEPS + 1):
-            self.k["tri_matvec"](p.d, e, x.reshape(n, 1), tx)
-            rf = f0 - tx[:, 0] - cols @ z
-            rg = g - rows @ x - corner @ z
-            xnorm, znorm = float(np.abs(x).max()), float(np.abs(z).max())
-            err = max(float(np.abs(rf).max()), float(np.abs(rg).max())) / (
+            rf_max, rg0, rg1, xnorm, cnorm, fnorm = residual(
+                p.d, self.e, jy, p.jx, row, corner, f_in, g, x, z, rf
+            )
+            rg = np.array([rg0, rg1])
+            bnorm = max(fnorm, float(np.abs(g).max()))
+            znorm = float(np.abs(z).max())
+            err = max(rf_max, float(np.abs(rg).max())) / (
                 tnorm * xnorm + cnorm * (xnorm + znorm) + bnorm + 1e-300
             )
             if not np.isfinite(err):
@@ -235,7 +252,12 @@ class FastRoller:
         plane: tuple[FloatArray, FloatArray] | None = None,
         value: float = 0.0,
     ) -> tuple[FloatArray, float] | None:
-        """:meth:`Tracer.correct` with the kernels: the same Newton, the same acceptance."""
+        """:meth:`Tracer.correct` with the kernels: the same Newton, the same acceptance.
+
+        Two changes save work, each by rounding: the settling correction (the one after the
+        tolerance is met) is a chord step with the factor of the point before, and it is
+        skipped (but counted) when every equation is already met to :data:`SETTLED_FLOOR`.
+        """
         from stiffchain.continuation.tracer import EXTRA_TOL
 
         opts = tr.options
@@ -245,13 +267,12 @@ class FastRoller:
         n = u.size - 1
         force_control = tr.control == "force"
 
-        def extra(p: PointData, theta: FloatArray, nu: float, lm: float) -> float:
+        def extra(p: PointData, theta: FloatArray, nu: float, lm: float, moved: float | None = None) -> float:
             if kind == "plane":
                 assert plane is not None
                 wn, base = plane
-                return float(
-                    np.dot(wn[:n], theta - base[:n]) + wn[n] * (nu - base[n]) + wn[n + 1] * (lm - base[n + 1])
-                )
+                along = float(np.dot(wn[:n], theta - base[:n])) if moved is None else moved
+                return float(along + wn[n] * (nu - base[n]) + wn[n + 1] * (lm - base[n + 1]))
             if force_control:
                 return (lm - value) / unit
             return (tr.x0 - p.tip_x - value) / unit
@@ -269,60 +290,100 @@ class FastRoller:
             out[n] = 0.0
             return out, 0.0
 
+        update = self.k["corrector_update"]
+        plane_w, plane_base = (None, None)
+        if plane is not None and kind == "plane":
+            plane_w, plane_base = plane[0][:n], plane[1][:n]
         for check in (False, True):
-            theta = np.array(u[:-1], dtype=np.float64)
+            uu = np.array(u, dtype=np.float64)
+            theta, start = uu[:n], uu[:n]
             nu, lm = float(u[-1]), float(lam)
-            start = theta.copy()
-            p = self.evaluate(theta, nu, lm)
-            r = p.r
+            p = self.evaluate(theta, nu, lm, uu)
             ex = extra(p, theta, nu, lm)
             res = max(p.roller_norm, abs(p.y_gap) / self.total, abs(ex) / extra_scale)
             steps = 0
             done = False
+            before: PointData | None = None  # the last point whose factor solved a step
             for _ in range(opts.max_corrector):
                 if not np.isfinite(res):
                     break
-                f, g = -r, -np.array([p.y_gap, ex])
-                solved_f = self.factored(p, f)
-                ru, rl = row(p)
-                corner = np.array([[0.0, 0.0], [ru[-1], rl]])
-                solved = (
-                    self.bordered(p, ru[:-1], corner, f, g, check=check, solved_f=solved_f)
-                    if solved_f is not None
-                    else None
-                )
+                if res <= tol and max(p.roller_norm, abs(p.y_gap) / self.total, abs(ex)) <= SETTLED_FLOOR:
+                    # every equation met to rounding: the settling correction would move the
+                    # point by rounding only; counted as made (the step control counts it)
+                    steps += 1
+                    done = True
+                    break
+                # met the tolerance: the last (guarded) correction is a chord step with the
+                # factor of the point before (the accepted point is factored once, afterwards),
+                # made again with the point's own factor if it leaves more than rounding
+                base = before if res <= tol and before is not None else p
+                solved = self._newton_step(base, p, ex, row, check)
                 if solved is None:
-                    m = self._matrix(p, ru, rl)
-                    try:
-                        solved = bordered_solve(m[0], self.e, m[1], m[2], m[3], f, g, check=check)
-                    except ConvergenceError:
-                        if res <= tol:
-                            done = True
+                    if res <= tol:
+                        done = True
+                    break
+                while True:
+                    before = base
+                    dtheta, dz = solved
+                    u_new = np.empty(n + 1)
+                    t_new = u_new[:n]
+                    nu_new, lm_new = nu + float(dz[0]), lm + float(dz[1])
+                    u_new[n] = nu_new
+                    reach, moved = update(theta, dtheta, start, plane_w, plane_base, t_new)
+                    q = self.evaluate(t_new, nu_new, lm_new, u_new)
+                    ex_new = extra(q, t_new, nu_new, lm_new, moved)
+                    r_new = max(q.roller_norm, abs(q.y_gap) / self.total, abs(ex_new) / extra_scale)
+                    rounding = max(q.roller_norm, abs(q.y_gap) / self.total, abs(ex_new)) <= SETTLED_FLOOR
+                    if res > tol or base is p or rounding:
                         break
-                dtheta, dz = solved
-                t_new = theta + dtheta
-                nu_new, lm_new = nu + float(dz[0]), lm + float(dz[1])
-                q = self.evaluate(t_new, nu_new, lm_new)
-                r_next = q.r
-                ex_new = extra(q, t_new, nu_new, lm_new)
-                r_new = max(q.roller_norm, abs(q.y_gap) / self.total, abs(ex_new) / extra_scale)
+                    base = p
+                    again = self._newton_step(base, p, ex, row, check)
+                    if again is None:
+                        break
+                    solved = again
                 if res <= tol:
                     if np.isfinite(r_new) and r_new <= max(res, tol):
                         theta, nu, lm, p = t_new, nu_new, lm_new, q
                         steps += 1
                     done = True
                     break
-                if float(np.max(np.abs(t_new - start))) > opts.corrector_reach:
+                if reach > opts.corrector_reach:
                     break
-                theta, nu, lm, p, r, ex, res = t_new, nu_new, lm_new, q, r_next, ex_new, r_new
+                theta, nu, lm, p, ex, res = t_new, nu_new, lm_new, q, ex_new, r_new
                 steps += 1
             tr.newton_iterations += steps
             if done:
-                p.u = np.append(theta, nu)
                 p.lam = lm
                 self.remember(p)
                 return p.u, lm
         return None
+
+    def _newton_step(
+        self,
+        base: PointData,
+        p: PointData,
+        ex: float,
+        row: Callable[[PointData], tuple[FloatArray, float]],
+        check: bool,
+    ) -> tuple[FloatArray, FloatArray] | None:
+        """The correction of ``p`` (residuals ``p.r``, ``p.y_gap``, ``ex``) with the Jacobian at
+        ``base`` (``p`` itself: Newton; the point before: a chord step); None if it fails."""
+        f, g = -p.r, -np.array([p.y_gap, ex])
+        solved_f = self.factored(base, f)
+        ru, rl = row(base)
+        corner = np.array([[0.0, 0.0], [ru[-1], rl]])
+        solved = (
+            self.bordered(base, ru[:-1], corner, f, g, check=check, solved_f=solved_f)
+            if solved_f is not None
+            else None
+        )
+        if solved is None:
+            m = self._matrix(base, ru, rl)
+            try:
+                solved = bordered_solve(m[0], self.e, m[1], m[2], m[3], f, g, check=check)
+            except ConvergenceError:
+                return None
+        return solved
 
     def _matrix(
         self, p: PointData, ru: FloatArray, rl: float
@@ -358,11 +419,21 @@ class FastRoller:
     # --- classification -------------------------------------------------------------------
     def rows(self, tr: Tracer, p: PointData) -> FloatArray:
         """The constraint rows of the point's potential (tip held: both; roller: the ``y`` row)."""
-        self.factored(p)
-        assert p.jx is not None and p.jy is not None
         if tr.loading == "position":
-            return np.vstack([-p.jx, p.jy])
+            return self.tip_rows(p)
+        self.factored(p)
+        assert p.jy is not None
         return p.jy.reshape(1, -1)
+
+    def tip_rows(self, p: PointData) -> FloatArray:
+        """``J``, the rows ``[-L s; L c]`` of the tip's ``(x, y)`` (made once per point)."""
+        if p.rows is None:
+            self.factored(p)
+            assert p.jx is not None and p.jy is not None
+            p.rows = np.empty((2, p.jx.size))
+            np.negative(p.jx, out=p.rows[0])
+            p.rows[1] = p.jy
+        return p.rows
 
     def classify(self, tr: Tracer, p: PointData, guess: FloatArray | None) -> Stability:
         """:func:`~stiffchain.mechanics.stability.classify_matrix` with the kernels."""
@@ -372,37 +443,60 @@ class FastRoller:
         m_all = 2 if tr.loading == "position" else 1
         b = active_rows(self.rows(tr, p), self.longest, m_all)
         n = d.size
-        near = self.eigenpair_near(p, b, guess) if guess is not None and n > b.shape[0] else None
+        control = tr.value(p.u, p.lam)
+        near = None
+        if guess is not None and n > b.shape[0]:
+            start = self.extrapolated(guess, control)
+            near = self.eigenpair_near(p, b, start)
+            if near is None and start is not guess:
+                near = self.eigenpair_near(p, b, guess)
         if near is None:
+            self.seeds = []
             return classify_matrix(d, e, b, guess=None)
         mu, vector = near
+        self.seeds = [*self.seeds[-1:], Seed(guess, control, vector)]
         neutral = NEUTRAL * p.scale
         margin = VERIFY_RELATIVE * abs(mu) + VERIFY_SCALE * p.scale
         index = 0 if mu - margin > -neutral else self.reduced_count(p, b, -neutral)
         return Stability(index, mu, vector, neutral)
 
-    def shifted_solve(
-        self, p: PointData, sigma: float, rhs: FloatArray, *, overwrite: bool = False
-    ) -> tuple[FloatArray, int] | None:
-        """``(T - sigma I)^{-1} rhs`` and the negative pivots (the Sturm count below ``sigma``).
+    def extrapolated(self, guess: FloatArray, control: float) -> FloatArray:
+        """The eigenvector guess at ``control``: the secant through the last two points' vectors
+        when ``guess`` is the last one and that was found from the one before (consecutive
+        points of a path), else ``guess`` itself.  A closer start saves the inverse iteration.
+        """
+        if len(self.seeds) < 2:
+            return guess
+        before, last = self.seeds
+        span = last.control - before.control
+        if guess is not last.vector or last.guess is not before.vector or span == 0.0:
+            return guess
+        ratio = (control - last.control) / span
+        if not 0.0 < ratio <= EXTRAPOLATION_REACH:
+            return guess
+        return last.vector + ratio * (last.vector - before.vector)
 
-        ``overwrite`` lets the solve work in ``rhs`` (a C-ordered ``(n, p)`` array)."""
+    def shifted_solve(
+        self, p: PointData, sigma: float, x: FloatArray | None, b: FloatArray
+    ) -> tuple[FloatArray, int] | None:
+        """``(T - sigma I)^{-1} [x, b^T]`` (``x`` None: ``b^T`` alone) and the negative pivots
+        (the Sturm count below ``sigma``)."""
         assert p.d is not None
         n = p.d.size
         inv, mult = np.empty(n), np.empty(max(n - 1, 0))
-        negative, growth, ok = self.k["ldl_factor"](p.d, self.e, float(sigma), inv, mult)
+        out = np.empty((n, b.shape[0] + (x is not None)))
+        negative, growth, ok = self.k["ldl_factor_solve"](p.d, self.e, float(sigma), inv, mult, x, b, out)
         if not ok:
             return None
-        out = rhs if overwrite else np.ascontiguousarray(rhs, dtype=np.float64).reshape(n, -1).copy()
         if growth <= GROWTH_LIMIT * p.scale:
-            self.k["ldl_solve"](inv, mult, out)
             return out, int(negative)
         from scipy.linalg import lapack
 
         dl, dd, du, du2, ipiv, info = lapack.dgttrf(self.e, p.d - sigma, self.e)
         if info != 0:
             return None
-        sol, _ = lapack.dgttrs(dl, dd, du, du2, ipiv, out)
+        rhs = b.T if x is None else np.column_stack([x, b.T])
+        sol, _ = lapack.dgttrs(dl, dd, du, du2, ipiv, rhs)
         return np.asarray(sol), int(negative)
 
     def reduced_count(self, p: PointData, b: FloatArray, mu: float) -> int:
@@ -413,7 +507,7 @@ class FastRoller:
         m = b.shape[0]
         for nudge in (0.0, 1e-13, -1e-13, 1e-11):
             shifted = mu + nudge * p.scale
-            out = self.shifted_solve(p, shifted, b.T)
+            out = self.shifted_solve(p, shifted, None, np.ascontiguousarray(b))
             if out is None:
                 continue
             y, negative = out
@@ -430,21 +524,22 @@ class FastRoller:
 
         The same iteration, the same acceptance, with one change that saves a factorisation:
         each inverse-iteration step is shifted just *below* the Rayleigh quotient
-        (``mu - eps/2``, ``eps`` the margin of the final check) instead of just above it, so
-        the inertia of that factorisation (:meth:`reduced_count` from its pivots and border
-        solves) is the final check itself: no reduced eigenvalue below the shift, and the
-        shift within ``eps`` of the final ``mu``, prove that no eigenvalue lies below
-        ``mu - eps``.  When that does not hold the check is made as before.
+        (``mu - eps/2``, ``eps`` the margin of the final check, without its residual term
+        when the residual is already below :data:`CLOSE_RESIDUAL` of the scale) instead of
+        just above it, so the inertia of that factorisation (:meth:`reduced_count` from its
+        pivots and border solves) is the final check itself: no reduced eigenvalue below the
+        shift, and the shift within ``eps`` of the final ``mu``, prove that no eigenvalue
+        lies below ``mu - eps``.  When that does not hold the check is made as before.
         """
         assert p.d is not None
         d, e = p.d, self.e
         n, m = d.size, b.shape[0]
-        if vector.shape != (n,) or not np.all(np.isfinite(vector)) or n <= 2 or m not in (1, 2):
+        if vector.shape != (n,) or n <= 2 or m not in (1, 2):  # (a non-finite vector: mu is nan)
             return None
         scale = p.scale
         b = np.ascontiguousarray(b)
         gram_inv = np.linalg.inv(b @ b.T)
-        rayleigh, combine = self.k["rayleigh"], self.k["border_combine"]
+        rayleigh, inverse_step = self.k["rayleigh"], self.k["inverse_step"]
 
         def margin(mu: float, rn: float) -> float:
             return 1e-9 * abs(mu) + 1e-12 * scale + 2.0 * rn
@@ -456,20 +551,20 @@ class FastRoller:
             return None
         previous = np.inf
         below: tuple[float, int | None] | None = None  # (shift, reduced count below it) of the last step
-        rhs = np.empty((n, 1 + m))
         for _ in range(10):
             if rn <= 1e-13 * scale or (rn > 0.5 * previous and rn <= 1e-10 * scale):
                 break
             previous = rn
-            sigma = mu - 0.5 * margin(mu, rn)
-            rhs[:, 0] = x
-            rhs[:, 1:] = b.T
-            out = self.shifted_solve(p, sigma, rhs, overwrite=True)
+            # a close start (rn within the acceptance below) has mu within about rn^2 / gap of
+            # the eigenvalue, far inside the margin: the shift need not stay rn below mu, and
+            # then lies above the final mu - eps (the count below it is the final check)
+            sigma = mu - 0.5 * margin(mu, rn if rn > CLOSE_RESIDUAL * scale else 0.0)
+            out = self.shifted_solve(p, sigma, x, b)
             if out is None:
                 below = None
                 break
             sol, negative = out
-            schur, ok = combine(np.ascontiguousarray(sol), b, x)
+            schur, ok, mu, rn = inverse_step(sol, b, gram_inv, d, e, x, tx)
             if not ok:
                 below = None
                 break
@@ -480,7 +575,6 @@ class FastRoller:
                 else None
             )
             below = (sigma, count)
-            mu, rn = rayleigh(d, e, b, gram_inv, x, tx)
             if not np.isfinite(mu):
                 return None
         else:
@@ -495,19 +589,16 @@ class FastRoller:
         return mu, x
 
     def shape(self, p: PointData) -> str:
-        """:attr:`Equilibrium.shape` of the point from its kernels' sines and cosines."""
-        from stiffchain.model.shapes import shape_label
+        """:attr:`Equilibrium.shape` of the point from its kernels' link vectors."""
+        from stiffchain.model.shapes import half_wave_runs, label_of_runs
 
         self.factored(p)
         assert p.jx is not None and p.jy is not None
-        xs, ys = np.cumsum(p.jy), np.cumsum(p.jx)
-        chord = np.array([xs[-1], ys[-1]])
-        length = float(np.hypot(*chord))
-        if length < 1e-12:
-            chord, length = np.array([1.0, 0.0]), 1.0
-        normal = np.array([-chord[1], chord[0]]) / length
-        lateral = xs[:-1] * normal[0] + ys[:-1] * normal[1]
-        return shape_label(lateral)
+        n = p.jy.size
+        rel_tol = inspect.signature(half_wave_runs).parameters["rel_tol"].default
+        runs = np.empty(max(n, 1), dtype=np.int64)
+        count = self.k["lateral_runs"](p.jy, p.jx, float(rel_tol), np.empty(max(n - 1, 1)), runs)
+        return label_of_runs([int(r) for r in runs[:count]])
 
     # --- the loaded stiffness -------------------------------------------------------------
     def stiffness(self, p: PointData) -> FloatArray | None:
@@ -515,18 +606,19 @@ class FastRoller:
         self.factored(p)
         if p.border is None or p.d is None or p.jx is None or p.jy is None:
             return None
-        rows = np.vstack([-p.jx, p.jy])
+        rows = self.tip_rows(p)
         corner = np.zeros((2, 2))
         live = sorted(set(live_rows(rows, self.longest, tip_rows=2)))
-        solved = np.column_stack([-p.border[:, 1], p.border[:, 0]])  # T^{-1} J^T
+        product = rows @ p.border  # R T^{-1} [jy, jx], and T^{-1} R^T = [-border[:, 1], border[:, 0]]
         compliance = np.zeros((2, 2))
         if live:
             sub = np.ix_(live, live)
-            part = (rows @ solved)[sub]
+            part = np.column_stack([-product[:, 1], product[:, 0]])[sub]
             part = 0.5 * (part + part.T)
             if not np.all(np.isfinite(part)):
                 return None
-            scaled = scaled_eigenvalues(part, coordinate_scales(p.d, self.e, rows[live], corner[sub]))
+            live_rows_of = rows if len(live) == rows.shape[0] else rows[live]
+            scaled = scaled_eigenvalues(part, coordinate_scales(p.d, self.e, live_rows_of, corner[sub]))
             if float(np.max(np.abs(scaled))) * COMPLIANCE_RCOND > 1.0:
                 return None
             compliance[sub] = part

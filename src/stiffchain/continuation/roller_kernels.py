@@ -195,6 +195,58 @@ def ldl_factor(d, e, shift, inv, mult):
 
 
 @_njit
+def ldl_factor_solve(d, e, shift, inv, mult, x, b, out):
+    """:func:`ldl_factor` and :func:`ldl_solve` of the columns ``[x, b^T]`` into ``out`` in two passes.
+
+    ``x`` (n,) or None, ``b`` (m, n) rows; ``out`` (n, 1 + m) or (n, m).  The same
+    arithmetic as the two calls (the forward elimination rides on the factor's pass); the
+    inputs are left as they were (for the pivoted fallback).  Returns what
+    :func:`ldl_factor` returns; ``out`` is unset unless ``ok``.
+    """
+    m, n = b.shape
+    first = 0 if x is None else 1
+    p_cols = first + m
+    negative = 0
+    growth = 0.0
+    carry = 0.0
+    for i in range(n):
+        p = d[i] - shift - carry
+        if p == 0.0 or p != p or abs(p) == math.inf:
+            return negative, math.inf, False
+        if p < 0.0:
+            negative += 1
+        g = abs(p) + abs(carry)
+        if g > growth:
+            growth = g
+        q = 1.0 / p
+        inv[i] = q
+        if i > 0:
+            mi = mult[i - 1]
+            if x is not None:
+                out[i, 0] = x[i] - mi * out[i - 1, 0]
+            for j in range(m):
+                out[i, first + j] = b[j, i] - mi * out[i - 1, first + j]
+        else:
+            if x is not None:
+                out[0, 0] = x[0]
+            for j in range(m):
+                out[0, first + j] = b[j, 0]
+        if i + 1 < n:
+            mi = e[i] * q
+            mult[i] = mi
+            carry = mi * e[i]
+    q = inv[n - 1]
+    for j in range(p_cols):
+        out[n - 1, j] *= q
+    for i in range(n - 2, -1, -1):
+        mi = mult[i]
+        q = inv[i]
+        for j in range(p_cols):
+            out[i, j] = out[i, j] * q - mi * out[i + 1, j]
+    return negative, growth, True
+
+
+@_njit
 def ldl_solve(inv, mult, b):
     """Solve ``L D L^T x = b`` in place, ``b`` of shape ``(n, p)`` (C order)."""
     n, p = b.shape
@@ -224,23 +276,30 @@ def ldl_solve_vector(inv, mult, b):
 
 
 @_njit
-def roller_factor(s, c, lengths, k, fx, fy, d, inv, mult, rhs):
-    """Hessian, its ``L D L^T`` and the solve of ``rhs`` (n, p) in two passes.
+def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, border, y):
+    """Hessian, its ``L D L^T`` and the solves of the tip columns (and of ``f``) in two passes.
 
-    Fills ``d`` (diagonal; off-diagonal ``-k[1:]``), ``inv``, ``mult`` and overwrites
-    ``rhs`` with ``T^{-1} rhs``.  Returns ``(negative pivots, growth, ok, hessian size,
-    scale)``: ``max|d| + 2 max|e|`` and ``max(|d|, |e|)``.
+    Fills ``d`` (diagonal; off-diagonal ``-k[1:]``), ``inv``, ``mult``, the tip columns
+    ``jy = L c`` and ``jx = L s``, ``border = T^{-1} [jy, jx]`` (n, 2) and, unless ``f`` is
+    None, ``y = T^{-1} f``.  Returns ``(negative pivots, growth, ok, hessian size, scale)``:
+    ``max|d| + 2 max|e|`` and ``max(|d|, |e|)``; ``ok`` is False at a zero or non-finite
+    pivot or a non-finite solve.
     """
     n = s.size
-    p_cols = rhs.shape[1]
     big_d = 0.0
     big_e = 0.0
     negative = 0
     growth = 0.0
     carry = 0.0
     ok = True
+    b0 = 0.0
+    b1 = 0.0
+    b2 = 0.0
     for i in range(n):
-        v = k[i] + lengths[i] * (fx * c[i] + fy * s[i])
+        li = lengths[i]
+        ci = c[i]
+        si = s[i]
+        v = k[i] + li * (fx * ci + fy * si)
         if i + 1 < n:
             v += k[i + 1]
             if abs(k[i + 1]) > big_e:
@@ -248,6 +307,10 @@ def roller_factor(s, c, lengths, k, fx, fy, d, inv, mult, rhs):
         d[i] = v
         if abs(v) > big_d:
             big_d = abs(v)
+        a0 = li * ci
+        a1 = li * si
+        jy[i] = a0
+        jx[i] = a1
         if not ok:
             continue
         p = v - carry
@@ -263,21 +326,48 @@ def roller_factor(s, c, lengths, k, fx, fy, d, inv, mult, rhs):
         inv[i] = q
         if i > 0:
             m = mult[i - 1]
-            for j in range(p_cols):
-                rhs[i, j] -= m * rhs[i - 1, j]
+            b0 = a0 - m * b0
+            b1 = a1 - m * b1
+            if f is not None:
+                b2 = f[i] - m * b2
+        else:
+            b0 = a0
+            b1 = a1
+            if f is not None:
+                b2 = f[0]
+        border[i, 0] = b0
+        border[i, 1] = b1
+        if f is not None:
+            y[i] = b2
         if i + 1 < n:
             m = -k[i + 1] * q
             mult[i] = m
             carry = -m * k[i + 1]
     if ok:
-        for j in range(p_cols):
-            rhs[n - 1, j] *= inv[n - 1]
+        q = inv[n - 1]
+        b0 = border[n - 1, 0] * q
+        b1 = border[n - 1, 1] * q
+        border[n - 1, 0] = b0
+        border[n - 1, 1] = b1
+        finite = abs(b0) + abs(b1)
+        if f is not None:
+            b2 = y[n - 1] * q
+            y[n - 1] = b2
+            finite += abs(b2)
         for i in range(n - 2, -1, -1):
             m = mult[i]
             q = inv[i]
-            for j in range(p_cols):
-                rhs[i, j] = rhs[i, j] * q - m * rhs[i + 1, j]
-    else:
+            b0 = border[i, 0] * q - m * b0
+            b1 = border[i, 1] * q - m * b1
+            border[i, 0] = b0
+            border[i, 1] = b1
+            finite += abs(b0) + abs(b1)
+            if f is not None:
+                b2 = y[i] * q - m * b2
+                y[i] = b2
+                finite += abs(b2)
+        ok = finite < math.inf  # False for an inf or a nan anywhere
+    if not ok:
         growth = math.inf
     return negative, growth, ok, big_d + 2.0 * big_e, max(big_d, big_e)
 
@@ -294,6 +384,13 @@ def rayleigh(d, e, b, gram_inv, x, tx):
         for i in range(n):
             acc += b[k, i] * x[i]
         coef[k] = acc
+    return _projected_rayleigh(d, e, b, gram_inv, x, tx, coef)
+
+
+@_njit
+def _projected_rayleigh(d, e, b, gram_inv, x, tx, coef):
+    """:func:`rayleigh` once ``coef = b x`` is known."""
+    m, n = b.shape
     coef = gram_inv @ coef
     norm2 = 0.0
     for i in range(n):
@@ -306,11 +403,12 @@ def rayleigh(d, e, b, gram_inv, x, tx):
     if not (norm > 0.0) or norm == math.inf:
         return math.nan, math.nan
     inv = 1.0 / norm
-    for i in range(n):
-        x[i] *= inv
     mu = 0.0
     btx = np.zeros(m)
-    for i in range(n):
+    x[0] *= inv
+    for i in range(n):  # normalised one entry ahead of its use
+        if i + 1 < n:
+            x[i + 1] *= inv
         v = d[i] * x[i]
         if i > 0:
             v += e[i - 1] * x[i - 1]
@@ -331,10 +429,13 @@ def rayleigh(d, e, b, gram_inv, x, tx):
 
 
 @_njit
-def border_combine(sol, b, y):
-    """``S = b @ sol[:, 1:]`` (m x m) and ``y = sol[:, 0] - sol[:, 1:] @ S^{-1} (b @ sol[:, 0])``.
+def inverse_step(sol, b, gram_inv, d, e, x, tx):
+    """One reduced inverse-iteration step and the :func:`rayleigh` quotient of its result.
 
-    Returns ``(S, ok)``; ``ok`` False where ``S`` is singular (``y`` is then unset).
+    ``sol = (T - sigma I)^{-1} [x, b^T]``: ``S = b @ sol[:, 1:]`` (m x m) and
+    ``x = sol[:, 0] - sol[:, 1:] @ S^{-1} (b @ sol[:, 0])``, then :func:`rayleigh` of ``x``
+    (its ``b x`` summed while ``x`` is formed).  Returns ``(S, ok, mu, rn)``; ``ok`` False
+    where ``S`` is singular (``x`` is then unchanged, ``mu`` and ``rn`` nan).
     """
     m, n = b.shape
     schur = np.zeros((m, m))
@@ -347,24 +448,28 @@ def border_combine(sol, b, y):
                 schur[k, j] += bk * sol[i, 1 + j]
     if m == 1:
         if schur[0, 0] == 0.0 or schur[0, 0] != schur[0, 0]:
-            return schur, False
+            return schur, False, math.nan, math.nan
         coef = np.array([by[0] / schur[0, 0]])
     else:
         det = schur[0, 0] * schur[1, 1] - schur[0, 1] * schur[1, 0]
         if det == 0.0 or det != det:
-            return schur, False
+            return schur, False, math.nan, math.nan
         coef = np.array(
             [
                 (schur[1, 1] * by[0] - schur[0, 1] * by[1]) / det,
                 (schur[0, 0] * by[1] - schur[1, 0] * by[0]) / det,
             ]
         )
+    bx = np.zeros(m)
     for i in range(n):
         v = sol[i, 0]
         for k in range(m):
             v -= sol[i, 1 + k] * coef[k]
-        y[i] = v
-    return schur, True
+        x[i] = v
+        for k in range(m):
+            bx[k] += b[k, i] * v
+    mu, rn = _projected_rayleigh(d, e, b, gram_inv, x, tx, bx)
+    return schur, True, mu, rn
 
 
 @_njit
@@ -373,7 +478,7 @@ def corrector_combine(jy, row, xc, y, corner, g, x):
 
     ``C = [L c, L s]`` with ``xc = T^{-1} C`` (n, 2), ``R = [jy; row]``, ``y = T^{-1} f``:
     ``S = corner - R xc``, ``z = S^{-1} (g - R y)``, ``x = y - xc z`` (into ``x``).
-    Returns ``(z0, z1, ok)``; ``ok`` False where ``S`` is singular.
+    Returns ``(z0, z1, ok)``; ``ok`` False where ``S`` is singular or ``x`` not finite.
     """
     n = jy.size
     a00 = 0.0
@@ -404,9 +509,141 @@ def corrector_combine(jy, row, xc, y, corner, g, x):
     z1 = (s00 * h1 - s10 * h0) / det
     if z0 != z0 or z1 != z1:
         return 0.0, 0.0, False
+    size = 0.0
     for i in range(n):
-        x[i] = y[i] - xc[i, 0] * z0 - xc[i, 1] * z1
-    return z0, z1, True
+        v = y[i] - xc[i, 0] * z0 - xc[i, 1] * z1
+        x[i] = v
+        size += abs(v)
+    return z0, z1, size < math.inf  # False for an inf or a nan in x
+
+
+@_njit
+def corrector_update(theta, step, start, w, base, out):
+    """``out = theta + step``; returns ``max |out - start|`` (the corrector's reach) and
+    ``w . (out - base)`` (the plane's equation; 0 when ``w`` is None)."""
+    n = theta.size
+    reach = 0.0
+    for i in range(n):
+        v = theta[i] + step[i]
+        out[i] = v
+        a = abs(v - start[i])
+        if a > reach or a != a:
+            reach = a
+    moved = 0.0
+    if w is not None:
+        a0, a1, a2, a3 = 0.0, 0.0, 0.0, 0.0
+        m = n - n % 4
+        for i in range(0, m, 4):
+            a0 += w[i] * (out[i] - base[i])
+            a1 += w[i + 1] * (out[i + 1] - base[i + 1])
+            a2 += w[i + 2] * (out[i + 2] - base[i + 2])
+            a3 += w[i + 3] * (out[i + 3] - base[i + 3])
+        for i in range(m, n):
+            a0 += w[i] * (out[i] - base[i])
+        moved = (a0 + a1) + (a2 + a3)
+    return reach, moved
+
+
+@_njit
+def lateral_runs(jy, jx, rel_tol, lateral, runs):
+    """:func:`~stiffchain.model.shapes.half_wave_runs` of the joints' lateral deflection.
+
+    The joints are the running sums of the link vectors ``(jy, jx)`` (the order of
+    ``np.cumsum``), the deflection is taken normal to the chord, into ``lateral``
+    (n - 1); the run lengths go into ``runs``, their number is returned.
+    """
+    n = jy.size
+    sx = 0.0
+    sy = 0.0
+    for i in range(n):
+        sx += jy[i]
+        sy += jx[i]
+    length = math.hypot(sx, sy)
+    if length < 1e-12:
+        sx, sy, length = 1.0, 0.0, 1.0
+    n0 = -sy / length
+    n1 = sx / length
+    m = n - 1
+    if m <= 0:
+        return 0
+    xs = 0.0
+    ys = 0.0
+    scale = 0.0
+    for i in range(m):
+        xs += jy[i]
+        ys += jx[i]
+        v = xs * n0 + ys * n1
+        lateral[i] = v
+        a = abs(v)
+        if a > scale or a != a:
+            scale = a
+    if scale == 0.0:
+        return 0
+    tol = rel_tol * scale
+    count = 0
+    last = 0.0
+    for i in range(m):
+        v = lateral[i]
+        if abs(v) > tol:
+            sign = 1.0 if v > 0.0 else -1.0
+            if count > 0 and sign == last:
+                runs[count - 1] += 1
+            else:
+                runs[count] = 1
+                count += 1
+                last = sign
+    if count == 0:  # nothing above the tolerance (a nan scale): one empty run, as numpy's
+        runs[0] = 0
+        return 1
+    return count
+
+
+@_njit
+def bordered_residual(d, e, jy, jx, row, corner, f, g, x, z, rf):
+    """The residual of ``[[T, C], [R, corner]] [x; z] = [f; g]``, ``C = [jy, jx]``, ``R = [jy; row]``.
+
+    Fills ``rf = f - T x - C z`` (``f`` None: zero) and returns ``(max|rf|, rg0, rg1,
+    max|x|, max|C|, max|f|)`` with ``rg = g - R x - corner z``; the maxima are nan where an
+    entry is.
+    """
+    n = d.size
+    z0 = z[0]
+    z1 = z[1]
+    rf_max = 0.0
+    x_max = 0.0
+    c_max = 0.0
+    f_max = 0.0
+    r0 = 0.0
+    r1 = 0.0
+    for i in range(n):
+        xi = x[i]
+        v = d[i] * xi
+        if i > 0:
+            v += e[i - 1] * x[i - 1]
+        if i + 1 < n:
+            v += e[i] * x[i + 1]
+        fi = 0.0 if f is None else f[i]
+        a = jy[i]
+        b = jx[i]
+        res = (fi - v) - (a * z0 + b * z1)
+        rf[i] = res
+        r0 += a * xi
+        r1 += row[i] * xi
+        m = abs(res)
+        if m > rf_max or m != m:
+            rf_max = m
+        m = abs(xi)
+        if m > x_max or m != m:
+            x_max = m
+        m = max(abs(a), abs(b))
+        if m > c_max or m != m:
+            c_max = m
+        m = abs(fi)
+        if m > f_max or m != m:
+            f_max = m
+    rg0 = g[0] - r0 - (corner[0, 0] * z0 + corner[0, 1] * z1)
+    rg1 = g[1] - r1 - (corner[1, 0] * z0 + corner[1, 1] * z1)
+    return rf_max, rg0, rg1, x_max, c_max, f_max
 
 
 @_njit
@@ -430,9 +667,13 @@ KERNELS = {
     "roller_factor": roller_factor,
     "ldl_factor": ldl_factor,
     "ldl_solve": ldl_solve,
+    "ldl_factor_solve": ldl_factor_solve,
     "ldl_solve_vector": ldl_solve_vector,
     "tri_matvec": tri_matvec,
+    "bordered_residual": bordered_residual,
+    "lateral_runs": lateral_runs,
     "corrector_combine": corrector_combine,
+    "corrector_update": corrector_update,
     "rayleigh": rayleigh,
-    "border_combine": border_combine,
+    "inverse_step": inverse_step,
 }
