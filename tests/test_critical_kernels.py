@@ -8,6 +8,7 @@ the BLAS thread limit that leaves the caller's setting as it was.
 
 from __future__ import annotations
 
+import itertools
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -16,12 +17,13 @@ import numpy as np
 import pytest
 
 from stiffchain import Chain, buckling, critical_force
-from stiffchain.critical.modes import paper_matrices
+from stiffchain.critical.modes import _eigenpairs, _eigenvalues, paper_matrices
 from stiffchain.linalg import compiled
 from stiffchain.linalg.flexibility import flexibility_operator, operator_of
 from stiffchain.linalg.lanczos import largest_eigenpairs
 from stiffchain.linalg.threads import blas_threads
 from stiffchain.model.chain import TipCondition
+from stiffchain.model.shapes import label_of_runs
 
 
 @pytest.fixture
@@ -263,10 +265,59 @@ def test_dense_flexibility_matrix_equals_the_operator() -> None:
             )
 
 
+def test_direct_lapack_calls_give_the_wrappers_numbers() -> None:
+    """The eigen-solves of the small-chain path call LAPACK's gufunc directly: bit for bit
+    ``np.linalg``'s results, and the wrapper's outcome (an error or nan) for a matrix that is not finite."""
+    rng = np.random.default_rng(12)
+    for n in (1, 2, 9, 30):
+        a = rng.standard_normal((n, n)) * 10.0 ** rng.uniform(-5, 5)
+        h = a + a.T
+        assert np.array_equal(_eigenvalues(h), np.linalg.eigvalsh(h))
+        values, vectors = _eigenpairs(h)
+        reference = np.linalg.eigh(h)
+        assert np.array_equal(values, reference.eigenvalues)
+        assert np.array_equal(vectors, reference.eigenvectors)
+    with pytest.raises(np.linalg.LinAlgError):
+        _eigenvalues(np.full((3, 3), np.nan))
+    with pytest.raises(np.linalg.LinAlgError):
+        _eigenpairs(np.full((3, 3), np.nan))
+    infinite = np.eye(3)
+    infinite[0, 1] = infinite[1, 0] = np.inf
+    assert np.isnan(_eigenvalues(infinite)).all() == np.isnan(np.linalg.eigvalsh(infinite)).all()
+
+
+def test_kernel_setting_follows_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The parsed setting is cached but read again whenever the variable changes."""
+    monkeypatch.setenv(compiled.KERNEL_ENV, "numpy")
+    assert not compiled.enabled()
+    monkeypatch.setenv(compiled.KERNEL_ENV, " NumPy ")
+    assert not compiled.enabled()
+    monkeypatch.setenv(compiled.KERNEL_ENV, "numba")
+    assert compiled.enabled()
+    monkeypatch.delenv(compiled.KERNEL_ENV)
+    assert compiled.enabled()
+    monkeypatch.setenv(compiled.KERNEL_ENV, "numpy")
+    assert compiled.load() is None
+    for setting in ("numpy", "numba", ""):  # short chains keep the numpy path whatever the setting
+        monkeypatch.setenv(compiled.KERNEL_ENV, setting)
+        assert compiled.load(compiled.WARM_MIN_LINKS - 1) is None
+
+
+def test_shape_label_counts_arcs_and_zigzags() -> None:
+    """``label_of_runs`` against the rule written out: one ``U`` per run of two or more nodes,
+    one ``Z`` in front for any single-node runs among several."""
+    for size in range(6):
+        for runs in itertools.product((1, 2, 3), repeat=size):
+            arcs = sum(1 for r in runs if r >= 2)
+            zigzag = "Z" if 1 in runs and len(runs) > 1 else ""
+            expected = "straight" if not runs else (zigzag + "U" * arcs or "U")
+            assert label_of_runs(list(runs)) == expected
+
+
 def test_import_stays_lean() -> None:
     """``import stiffchain`` and the critical command's modules load no scipy.optimize or matplotlib."""
     code = (
-        "import sys, stiffchain, stiffchain.cli.critical; "
+        "import sys, stiffchain, stiffchain.cli.critical, stiffchain.linalg.bordered; "
         "from stiffchain import Chain, critical_force; critical_force(Chain.uniform(4)); "
         "heavy = ('scipy.optimize', 'matplotlib', 'scipy.sparse', 'numba'); "
         "print(sorted(m for m in heavy if m in sys.modules))"

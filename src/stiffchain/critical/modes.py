@@ -401,6 +401,11 @@ def _force_spread(chain: Chain) -> float:
 
 _NO_MODES = np.empty((0, 0))  # critical_force asks for no mode shapes
 
+# what np.linalg.eigvalsh and eigh call (see _eigenvalues); None (the public wrappers) if numpy moves them
+_LAPACK_GUFUNCS = getattr(np.linalg, "_umath_linalg", None)
+_eigvalsh_lower: Callable[..., FloatArray] | None = getattr(_LAPACK_GUFUNCS, "eigvalsh_lo", None)
+_eigh_lower: Callable[..., tuple[FloatArray, FloatArray]] | None = getattr(_LAPACK_GUFUNCS, "eigh_lo", None)
+
 
 def _structured(chain: Chain, modes: int) -> _Solved:
     return _structured_arrays(chain.link_lengths, chain.joint_stiffness, chain.tip, modes, True)
@@ -420,7 +425,7 @@ def _structured_arrays(
         # critical_force: the eigenvalues alone, no modes, no residuals (no status to report);
         # LAPACK's driver without vectors does half of eigh's work or less (n = 30 to 200) and
         # rounds differently: buckling's forces to within a few units in the last place
-        values = np.asarray(np.linalg.eigvalsh(op.dense()), dtype=float)  # ascending
+        values = _eigenvalues(op.dense())  # ascending
         if modes == 1:  # (np.errstate costs more than a 10-link solve's arithmetic)
             top = float(values[-1])
             forces = np.array([1.0 / top if top else math.inf])
@@ -430,7 +435,7 @@ def _structured_arrays(
         return forces, _NO_MODES, np.array([math.nan] * modes), dim, "dense symmetric flexibility"
     if _uses_dense_flexibility(dim, modes):
         h = op.dense()
-        values, vectors = np.linalg.eigh(h)  # ascending
+        values, vectors = _eigenpairs(h)  # ascending
         values, vectors = values[::-1][:modes], vectors[:, ::-1][:, :modes]
         # relative to each mode's own eigenvalue: |d lambda| <= ||r||, so this bounds the
         # relative error of its force (high modes of chains with a huge force range show it)
@@ -466,6 +471,27 @@ def _structured_arrays(
     else:
         angles = op.to_joint_angles(vectors)
     return forces, angles, np.maximum(residuals, floor), products, solver
+
+
+def _eigenvalues(h: FloatArray) -> FloatArray:
+    """``np.linalg.eigvalsh(h)``, the same numbers from the same LAPACK gufunc, called directly.
+
+    The wrapper's ``np.errstate`` (which turns a failed convergence into ``LinAlgError``) costs
+    more than a 10-link chain's eigenvalues.  A finite symmetric matrix converges in practice
+    (were it not to, the values would come back nan with a warning, reported as unresolved);
+    a matrix with an entry that is not finite goes through the wrapper.
+    """
+    if _eigvalsh_lower is not None and np.isfinite(h).all():
+        return _eigvalsh_lower(h, signature="d->d")
+    return np.asarray(np.linalg.eigvalsh(h), dtype=float)
+
+
+def _eigenpairs(h: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``np.linalg.eigh(h)`` the same way as :func:`_eigenvalues`."""
+    if _eigh_lower is not None and np.isfinite(h).all():
+        return _eigh_lower(h, signature="d->dd")
+    values, vectors = np.linalg.eigh(h)
+    return values, vectors
 
 
 def paper_matrices(chain: Chain) -> tuple[FloatArray, FloatArray]:

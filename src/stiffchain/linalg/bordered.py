@@ -34,7 +34,6 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import lapack
-from scipy.optimize import brentq
 
 from stiffchain.errors import ConvergenceError, InputError
 
@@ -389,6 +388,8 @@ def reduced_eigenvalue(d: FloatArray, e: FloatArray, b: FloatArray, k: int = 1) 
         fc = crossing(c)
         if fc <= 0.0:
             continue
+        from scipy.optimize import brentq  # here: importing scipy.optimize costs 0.3 s a process
+
         root: float = brentq(crossing, a, c, xtol=4e-15 * scale, rtol=8.9e-16, maxiter=200)
         return root
     return float(poles[-1])

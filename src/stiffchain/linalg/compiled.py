@@ -62,8 +62,16 @@ def enabled() -> bool:
     return _setting() != "numpy"
 
 
+_parsed: tuple[str, str] = ("", "")  # the last value of the variable read and its meaning
+
+
 def _setting() -> str:
-    return os.environ.get(KERNEL_ENV, "").strip().lower()
+    """The variable's value, normalised; parsed again only when it changes (tests set it)."""
+    global _parsed
+    raw = os.environ.get(KERNEL_ENV, "")
+    if raw != _parsed[0]:
+        _parsed = (raw, raw.strip().lower())
+    return _parsed[1]
 
 
 def load(size: int | None = None) -> dict[str, Any] | None:
@@ -74,13 +82,12 @@ def load(size: int | None = None) -> dict[str, Any] | None:
     ``STIFFCHAIN_KERNELS=numba``).  ``size=None`` loads them regardless.
     """
     global _tried
+    if size is not None and size < WARM_MIN_LINKS:  # whatever the setting: no look at the environment
+        return None
     setting = _setting()
     if setting == "numpy":
         return None
-    if size is not None and not _compiled:
-        if size < (WARM_MIN_LINKS if setting == "numba" else MIN_LINKS):
-            return None
-    elif size is not None and size < WARM_MIN_LINKS:
+    if size is not None and not _compiled and size < (WARM_MIN_LINKS if setting == "numba" else MIN_LINKS):
         return None
     if _compiled:
         return _compiled

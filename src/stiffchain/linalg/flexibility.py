@@ -184,8 +184,10 @@ class FlexibilityOperator:
             assert self.weights is not None
             p, w = self.passive, self.weights
             work = np.zeros((dim + 1, dim))
-            index = np.arange(dim)
-            work[index + (index >= p), index] = self.inv_sqrt_k
+            # R's entries: row i (i < p) and row i + 1 (i >= p) of column i, two strided slices
+            diagonal = work.reshape(-1)
+            diagonal[: p * (dim + 1) : dim + 1] = self.inv_sqrt_k[:p]
+            diagonal[p * (dim + 1) + dim :: dim + 1] = self.inv_sqrt_k[p:]
             work[p] = -(w * self.inv_sqrt_k)  # the dot product of w with one non-zero per column
         np.cumsum(work, axis=0, out=work)
         work *= lengths
@@ -195,11 +197,13 @@ class FlexibilityOperator:
             work *= s
             h = work - np.outer(c, c @ work)
         else:
-            h = np.outer(w, -work[p])
+            h = w[:, None] * -work[p]  # np.outer's products, one call fewer
             h[:p] += work[:p]
             h[p:] += work[p + 1 :]
             h *= s
-        return np.asarray(0.5 * (h + h.T), dtype=float)
+        symmetric: FloatArray = h + h.T
+        symmetric *= 0.5
+        return symmetric
 
     def fused_product(
         self, kernels: dict[str, Callable[..., Any]]
@@ -328,10 +332,10 @@ def operator_of(
     if tip == "free":
         return FlexibilityOperator(lengths, _inverse_sqrt(k), None, None, None)
     s0 = suffix_sums(lengths)
-    passive = np.flatnonzero(k == 0)
-    if passive.size:
-        p = int(passive[0])
-        weights = _without(s0, p) / s0[p]
+    p = int(k.argmin())  # the first passive joint, if any (k >= 0)
+    if k[p] == 0:
+        weights = _without(s0, p)
+        weights /= s0[p]
         return FlexibilityOperator(lengths, _inverse_sqrt(_without(k, p)), p, weights, None)
     inv_sqrt_k = _inverse_sqrt(k)
     normal = inv_sqrt_k * s0

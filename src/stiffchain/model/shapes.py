@@ -72,8 +72,9 @@ def label_of_runs(runs: list[int]) -> str:
     """
     if not runs:
         return "straight"
-    arcs = sum(1 for r in runs if r >= 2)
-    zigzag = "Z" if any(r == 1 for r in runs) and len(runs) > 1 else ""
+    single = runs.count(1)  # runs are lengths, >= 1: list methods, no generator per call
+    arcs = len(runs) - single
+    zigzag = "Z" if single and len(runs) > 1 else ""
     if not zigzag and arcs == 0:  # a single node out of line: one arc
         return "U"
     return zigzag + "U" * arcs
