@@ -43,7 +43,7 @@ FloatArray = NDArray[np.float64]
 
 def suffix_sums(values: FloatArray) -> FloatArray:
     """``out[i] = sum_{j >= i} values[j]`` along axis 0 (``C^T`` applied to ``values``)."""
-    return np.cumsum(values[::-1], axis=0)[::-1]
+    return values[::-1].cumsum(axis=0)[::-1]  # the method: np.cumsum's wrapper costs more at n = 10
 
 
 @dataclass(frozen=True, eq=False)
@@ -186,19 +186,21 @@ class FlexibilityOperator:
             work = np.zeros((dim + 1, dim))
             # R's entries: row i (i < p) and row i + 1 (i >= p) of column i, two strided slices
             diagonal = work.reshape(-1)
-            diagonal[: p * (dim + 1) : dim + 1] = self.inv_sqrt_k[:p]
+            if p:
+                diagonal[: p * (dim + 1) : dim + 1] = self.inv_sqrt_k[:p]
             diagonal[p * (dim + 1) + dim :: dim + 1] = self.inv_sqrt_k[p:]
             work[p] = -(w * self.inv_sqrt_k)  # the dot product of w with one non-zero per column
-        np.cumsum(work, axis=0, out=work)
+        work.cumsum(axis=0, out=work)
         work *= lengths
         backwards = work[::-1]
-        np.cumsum(backwards, axis=0, out=backwards)
+        backwards.cumsum(axis=0, out=backwards)
         if self.passive is None:
             work *= s
             h = work - np.outer(c, c @ work)
         else:
             h = w[:, None] * -work[p]  # np.outer's products, one call fewer
-            h[:p] += work[:p]
+            if p:
+                h[:p] += work[:p]
             h[p:] += work[p + 1 :]
             h *= s
         symmetric: FloatArray = h + h.T
@@ -333,10 +335,11 @@ def operator_of(
         return FlexibilityOperator(lengths, _inverse_sqrt(k), None, None, None)
     s0 = suffix_sums(lengths)
     p = int(k.argmin())  # the first passive joint, if any (k >= 0)
-    if k[p] == 0:
-        weights = _without(s0, p)
-        weights /= s0[p]
-        return FlexibilityOperator(lengths, _inverse_sqrt(_without(k, p)), p, weights, None)
+    if k[p] == 0:  # (a passive base joint, the usual case, leaves one slice: no concatenation)
+        weights = s0[1:] / s0[0] if p == 0 else _without(s0, p) / s0[p]
+        return FlexibilityOperator(
+            lengths, _inverse_sqrt(k[1:] if p == 0 else _without(k, p)), p, weights, None
+        )
     inv_sqrt_k = _inverse_sqrt(k)
     normal = inv_sqrt_k * s0
     normal /= norm(normal)
