@@ -21,7 +21,7 @@ from stiffchain.critical.modes import _eigenpairs, _eigenvalues, paper_matrices
 from stiffchain.linalg import compiled
 from stiffchain.linalg.flexibility import flexibility_operator, operator_of
 from stiffchain.linalg.lanczos import largest_eigenpairs
-from stiffchain.linalg.threads import blas_threads
+from stiffchain.linalg.threads import blas_threads, one_blas_thread
 from stiffchain.model.chain import TipCondition
 from stiffchain.model.shapes import label_of_runs
 
@@ -362,6 +362,34 @@ def test_blas_limit_restores_the_callers_setting() -> None:
             pass
         assert blas() == mine
     assert blas() == before
+
+
+def test_path_solvers_run_on_one_blas_thread_for_long_chains() -> None:
+    """``one_blas_thread``: one thread inside a call on a long chain, the caller's pools
+    untouched for a short one and restored after; every path solver wears it."""
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    from stiffchain import continuation
+    from stiffchain.continuation import loaded
+
+    def threads() -> list[int]:
+        return [p["num_threads"] for p in threadpoolctl.threadpool_info() if p["user_api"] == "blas"]
+
+    @one_blas_thread
+    def seen(chain: object) -> list[int]:
+        return threads()
+
+    class Sized:
+        def __init__(self, n: int) -> None:
+            self.n = n
+
+    with threadpoolctl.threadpool_limits(2, user_api="blas"):
+        mine = threads()
+        assert seen(Sized(100_000)) == [1] * len(mine)
+        assert seen(Sized(10)) == mine  # a short chain's vectors are below OpenBLAS's threading size
+        assert threads() == mine
+    solvers = [continuation.curve, continuation.buckled_branches, continuation.bifurcation_branches]
+    solvers += [continuation.solve_equilibrium, loaded.load_path, loaded.loaded_equilibrium]
+    assert all(hasattr(solver, "__wrapped__") for solver in solvers)
 
 
 def test_runs_of_all_columns_follow_the_shapes_rule() -> None:

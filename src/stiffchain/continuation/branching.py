@@ -29,6 +29,7 @@ from stiffchain.continuation.tracer import Node, TraceOptions, Tracer, make_trac
 from stiffchain.critical.modes import BucklingMode, buckling
 from stiffchain.errors import InputError
 from stiffchain.linalg.bordered import inverse_iteration, tri_matvec
+from stiffchain.linalg.threads import one_blas_thread
 from stiffchain.model.chain import Chain, as_scalar, require_rigid
 from stiffchain.model.kinematics import absolute_angles
 from stiffchain.model.reach import at_pinned_base, check_shortening
@@ -52,6 +53,7 @@ NULL_SHIFT = 1e-7  # inverse iteration for the null vector is shifted by this fr
 NULL_ITERATIONS = 4  # inverse iterations for the null vector
 
 
+@one_blas_thread
 def buckled_branches(
     chain: Chain,
     *,
@@ -209,6 +211,7 @@ def _leave(
     return None
 
 
+@one_blas_thread
 def bifurcation_branches(
     chain: Chain,
     *,

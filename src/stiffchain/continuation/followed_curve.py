@@ -29,6 +29,7 @@ from stiffchain.continuation.branching import buckled_branches, switch_at
 from stiffchain.continuation.tracer import TraceOptions, make_tracer
 from stiffchain.critical.modes import buckling
 from stiffchain.errors import InputError
+from stiffchain.linalg.threads import one_blas_thread
 from stiffchain.mechanics.landing import land_from
 from stiffchain.mechanics.loading import LoadCase, Potential
 from stiffchain.model.chain import Chain, as_scalar, require_rigid
@@ -49,6 +50,7 @@ def default_dx_max(chain: Chain) -> float:
     return DEFAULT_DX_FRACTION * chain.total_length
 
 
+@one_blas_thread
 def curve(
     chain: Chain,
     dx_values: ArrayLike | None = None,

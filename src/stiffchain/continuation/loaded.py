@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 
 from stiffchain.errors import ConvergenceError, InputError
 from stiffchain.linalg.bordered import bordered_solve, inverse_iteration, matrix_scale
+from stiffchain.linalg.threads import one_blas_thread
 from stiffchain.mechanics.landing import critical_direction, land_from
 from stiffchain.mechanics.loading import LoadCase, Potential
 from stiffchain.mechanics.newton import BorderedMatrix, KKTSystem, NewtonOptions, newton
@@ -789,6 +790,7 @@ def _switch(
     return taken.node, f"took the stable side {'+' if taken.sign > 0 else '-'}", sides
 
 
+@one_blas_thread
 def load_path(
     chain: Chain,
     case: LoadCase,
@@ -1005,6 +1007,7 @@ def _path(
     )
 
 
+@one_blas_thread
 def loaded_equilibrium(
     chain: Chain, case: LoadCase, *, steps: int = 50, options: LoadPathOptions | None = None
 ) -> LoadedState:

@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from stiffchain.critical.modes import buckling
 from stiffchain.errors import InputError
+from stiffchain.linalg.threads import one_blas_thread
 from stiffchain.mechanics.equilibrium import LoadingName, legacy_case, solve_case
 from stiffchain.model.chain import Chain, require_rigid
 from stiffchain.results import Equilibrium
@@ -27,6 +28,7 @@ __all__ = ["solve_equilibrium"]
 FloatArray = NDArray[np.float64]
 
 
+@one_blas_thread
 def solve_equilibrium(
     chain: Chain,
     *,

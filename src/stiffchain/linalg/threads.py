@@ -11,14 +11,20 @@ threadpoolctl it does nothing.
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator
-from typing import Any
+import functools
+import sys
+from collections.abc import Callable, Iterator
+from typing import Any, ParamSpec, TypeVar
 
-__all__ = ["MIN_SIZE", "blas_threads"]
+__all__ = ["MIN_SIZE", "blas_threads", "one_blas_thread"]
 
-#: below this many entries a block is left alone: OpenBLAS runs small products on one thread
-#: anyway, and inspecting the loaded libraries costs about half a millisecond
-MIN_SIZE = 20_000
+#: below this many entries a block is left alone: OpenBLAS runs its vector routines (dot, axpy)
+#: on one thread up to 10,000 entries anyway, and setting a limit costs about 20 us (2 ms the
+#: first time, to find the libraries); a path's vectors have n + 2 entries
+MIN_SIZE = 8192
+
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
 
 
 @contextlib.contextmanager
@@ -39,17 +45,36 @@ def blas_threads(limit: int, size: int | None = None) -> Iterator[None]:
         yield
 
 
-_controllers: list[Any] = []
+def one_blas_thread(function: Callable[_P, _R]) -> Callable[_P, _R]:
+    """Decorator: run ``function(chain, ...)`` under ``blas_threads(1, chain.n)``.
+
+    For the path solvers, whose every step is a string of O(n) passes and dot products of
+    vectors of about ``n`` entries: with OpenBLAS's threads on a busy 2-core machine a
+    10,000-link ``curve`` took 13 to 29 s of CPU against 4.4 s on one thread (measured).
+    """
+
+    @functools.wraps(function)
+    def wrapper(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+        size = getattr(args[0], "n", None) if args else None
+        with blas_threads(1, size if isinstance(size, int) else None):
+            return function(*args, **kwargs)
+
+    return wrapper
+
+
+_controllers: list[tuple[int, Any]] = []  # (modules loaded when it was made, the controller)
 
 
 def _controller() -> Any:
-    """One ``ThreadpoolController`` per process: finding the loaded BLAS libraries takes about
-    2 ms, setting a limit on the ones found 20 us.  Libraries loaded after the first call (scipy's
-    own OpenBLAS, imported later) are not limited; the solves here use numpy's."""
-    if not _controllers:
+    """A ``ThreadpoolController`` of the BLAS libraries loaded now: finding them takes about
+    2 ms, setting a limit on the ones found 20 us, so it is made again only after more modules
+    were imported (scipy brings its own OpenBLAS, which a controller made before that import
+    would not limit; the path solvers use both numpy's and scipy's LAPACK)."""
+    loaded = len(sys.modules)
+    if not _controllers or _controllers[0][0] != loaded:
         try:
             from threadpoolctl import ThreadpoolController
         except ImportError:  # pragma: no cover
             return None
-        _controllers.append(ThreadpoolController())
-    return _controllers[0]
+        _controllers[:] = [(len(sys.modules), ThreadpoolController())]
+    return _controllers[0][1]
