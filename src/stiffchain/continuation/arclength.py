@@ -54,6 +54,7 @@ HIT_SLACK = 1e-15  # a stretched step short of a target by less than this (times
 CONFIRM_SLACK = 1e-9  # relative slack of the step test that confirms a suspected event
 STEP_ALLOWANCE = 20  # accepted steps a trace may take per planned step (steps shrink near events) ...
 STEP_RESERVE = 200  # ... plus this many, before it gives up
+AIM_BEND = 0.5  # the second-order aim at a target only while its correction to the step is below ~this/2
 
 
 def default_max_steps(steps: int) -> int:
@@ -98,6 +99,8 @@ def advance(
     node = first
     suspect: float | None = None  # length of the step that first saw an unconfirmed fold or index change
     since = 0.0  # arclength travelled since then (the suspicion lapses beyond the suspect step)
+    bend: FloatArray | None = None  # the path's curvature over the last accepted step (see _bend)
+    turn = 0.0  # with it, the rate of change of dc/ds over that step
     for _ in range(max_steps):
         c_now = tr.value(node.u, node.lam)
         gu, gl = tr.gradient(node.u, node.lam)
@@ -113,25 +116,33 @@ def advance(
         step = min(STRETCH * ds, (target - c_now) / slope) if hit else ds
         up = node.u + step * node.tangent[:-1]
         lp = node.lam + step * node.tangent[-1]
+        # the corrector starts from the second-order predictor; the plane of the step and
+        # the acceptance tests stay those of the first-order one (the same points, steps)
+        su, sl = (
+            (up, lp)
+            if bend is None
+            else _predicted(node, bend, _aim(target - c_now, slope, turn) if hit else step)
+        )
         before = tr.newton_iterations
-        solved = tr.at_value(up, lp, target) if hit else tr.on_plane(up, lp, node.tangent)
+        solved = tr.at_value(su, sl, target) if hit else tr.on_plane(su, sl, node.tangent, base=(up, lp))
         new = None if solved is None else _checked(tr, node, solved, up, lp, step)
         if new == "unsure" and step <= LAST_RESORT_STEPS * ds_min:
             new = _checked(tr, node, solved, up, lp, step, strict=False)  # type: ignore[arg-type]
         if new is None or new == "unsure":
-            ds = 0.5 * step
+            ds, bend = 0.5 * step, None
             if ds < ds_min:
                 return nodes, Status.UNCERTAIN, f"step size fell below {ds_min:g} at {tr.control}={c_now:.6g}"
             continue
         assert isinstance(new, Node)
         gun, gln = tr.gradient(new.u, new.lam)
-        folded = slope * float(np.dot(gun, new.tangent[:-1]) + gln * new.tangent[-1]) < 0
+        slope_new = float(np.dot(gun, new.tangent[:-1]) + gln * new.tangent[-1])
+        folded = slope * slope_new < 0
         index_a, index_b = node.point.index, new.point.index
         if folded and index_a == index_b >= 0:
             # at a real fold of the control the reduced Hessian is singular, so the index
             # changes: a turn without one is a jump onto a nearby branch (the predictor
             # overshot a knee sharper than the step, near an imperfect bifurcation)
-            ds = 0.5 * step
+            ds, bend = 0.5 * step, None
             if ds < ds_min:
                 return nodes, Status.UNCERTAIN, f"step size fell below {ds_min:g} at {tr.control}={c_now:.6g}"
             continue
@@ -145,7 +156,7 @@ def advance(
                 suspect, since = step, 0.0
             elif step > crossing:
                 suspect = min(suspect, step)
-            ds = min(0.5 * step, suspect / confirm)
+            ds, bend = min(0.5 * step, suspect / confirm), None
             continue
         # the suspicion holds while the path approaches the change in shorter steps (else
         # each new sighting would ask for a yet shorter step and the trace would creep)
@@ -154,6 +165,9 @@ def advance(
             suspect = None
         new.target = hit
         record_events(tr, node, new)
+        bend, turn = (
+            _bend(tr, node, new, slope_new - slope) if index_a == index_b and not changed else (None, 0.0)
+        )
         nodes.append(new)
         node = new
         used = tr.newton_iterations - before
@@ -222,6 +236,42 @@ def _checked(
     if strict and np.isfinite(change) and change > limit:
         return "unsure"
     return Node(u_new, l_new, t_new, point, vector=tr.last_vector, shape=tr.shape_of(u_new, l_new, point))
+
+
+def _bend(tr: Tracer, old: Node, new: Node, slope_change: float) -> tuple[FloatArray | None, float]:
+    """The path's curvature over the accepted step ``old`` -> ``new``, for the next predictor.
+
+    The change of the unit tangent, and ``slope_change`` (that of ``dc/ds``), over the
+    step's chord length (in the tracer's metric): the second-order predictor
+    ``x + s t + s**2 / 2 * bend`` starts the corrector a step's curvature closer to the
+    path, and :func:`_aim` lands it on a target to second order.  ``(None, 0)`` (the
+    first-order predictor) when the chord is empty.
+    """
+    chord = np.append(new.u - old.u, new.lam - old.lam)
+    length = float(np.sqrt(tr.dot(chord, chord)))
+    if not length > 0.0:
+        return None, 0.0
+    return (new.tangent - old.tangent) / length, slope_change / length
+
+
+def _predicted(node: Node, bend: FloatArray, step: float) -> tuple[FloatArray, float]:
+    """The second-order predictor ``x + step * t + step**2 / 2 * bend`` from ``node``."""
+    ahead = node.tangent + (0.5 * step) * bend
+    return node.u + step * ahead[:-1], float(node.lam + step * ahead[-1])
+
+
+def _aim(gap: float, slope: float, turn: float) -> float:
+    """The step ``s`` with ``slope * s + turn * s**2 / 2 = gap`` nearest ``gap / slope``.
+
+    The root of the quadratic that tends to the linear one (stable form); the linear step
+    where there is no such root or the quadratic term is large (the curvature estimate is
+    then not to be trusted this far).
+    """
+    linear = gap / slope
+    disc = 1.0 + 2.0 * turn * linear / slope
+    if not abs(disc - 1.0) <= AIM_BEND:
+        return linear
+    return 2.0 * linear / (1.0 + float(np.sqrt(disc)))
 
 
 def _stalled(tr: Tracer, nodes: list[Node], end: float, dc_max: float) -> bool:

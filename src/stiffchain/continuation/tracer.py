@@ -402,14 +402,17 @@ class Tracer:
             stiffness_matrix=stiffness,
         )
 
-    def on_plane(self, u: FloatArray, lam: float, normal: FloatArray) -> tuple[FloatArray, float] | None:
+    def on_plane(
+        self, u: FloatArray, lam: float, normal: FloatArray, base: tuple[FloatArray, float] | None = None
+    ) -> tuple[FloatArray, float] | None:
+        """Newton from ``(u, lam)`` onto the plane normal to ``normal`` through ``base`` (default: start)."""
         wn = self.weights * normal
-        base = np.append(u, lam)
+        anchor = np.append(u, lam) if base is None else np.append(base[0], base[1])
         if self.fast is not None:
-            return self.fast.correct(self, u, lam, "plane", plane=(wn, base))
+            return self.fast.correct(self, u, lam, "plane", plane=(wn, anchor))
 
         def extra(uu: FloatArray, ll: float) -> float:
-            return float(np.dot(wn, np.append(uu, ll) - base))
+            return float(np.dot(wn, np.append(uu, ll) - anchor))
 
         return self.correct(u, lam, extra, lambda uu, ll: (wn[:-1], float(wn[-1])))
 
