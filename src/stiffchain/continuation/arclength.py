@@ -116,15 +116,15 @@ def advance(
         step = min(STRETCH * ds, (target - c_now) / slope) if hit else ds
         up = node.u + step * node.tangent[:-1]
         lp = node.lam + step * node.tangent[-1]
-        # the corrector starts from the second-order predictor; the plane of the step and
-        # the acceptance tests stay those of the first-order one (the same points, steps)
-        su, sl = (
-            (up, lp)
-            if bend is None
-            else _predicted(node, bend, _aim(target - c_now, slope, turn) if hit else step)
-        )
+        # a step aimed at a target starts its corrector from the second-order predictor (its
+        # point is the target's either way); the acceptance tests stay the first-order ones.
+        # A free step keeps the first-order start: fewer iterations grow later steps sooner
         before = tr.newton_iterations
-        solved = tr.at_value(su, sl, target) if hit else tr.on_plane(su, sl, node.tangent, base=(up, lp))
+        if hit:
+            su, sl = (up, lp) if bend is None else _predicted(node, bend, _aim(target - c_now, slope, turn))
+            solved = tr.at_value(su, sl, target)
+        else:
+            solved = tr.on_plane(up, lp, node.tangent)
         new = None if solved is None else _checked(tr, node, solved, up, lp, step)
         if new == "unsure" and step <= LAST_RESORT_STEPS * ds_min:
             new = _checked(tr, node, solved, up, lp, step, strict=False)  # type: ignore[arg-type]

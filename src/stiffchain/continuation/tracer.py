@@ -402,17 +402,14 @@ class Tracer:
             stiffness_matrix=stiffness,
         )
 
-    def on_plane(
-        self, u: FloatArray, lam: float, normal: FloatArray, base: tuple[FloatArray, float] | None = None
-    ) -> tuple[FloatArray, float] | None:
-        """Newton from ``(u, lam)`` onto the plane normal to ``normal`` through ``base`` (default: start)."""
+    def on_plane(self, u: FloatArray, lam: float, normal: FloatArray) -> tuple[FloatArray, float] | None:
         wn = self.weights * normal
-        anchor = np.append(u, lam) if base is None else np.append(base[0], base[1])
+        base = np.append(u, lam)
         if self.fast is not None:
-            return self.fast.correct(self, u, lam, "plane", plane=(wn, anchor))
+            return self.fast.correct(self, u, lam, "plane", plane=(wn, base))
 
         def extra(uu: FloatArray, ll: float) -> float:
-            return float(np.dot(wn, np.append(uu, ll) - anchor))
+            return float(np.dot(wn, np.append(uu, ll) - base))
 
         return self.correct(u, lam, extra, lambda uu, ll: (wn[:-1], float(wn[-1])))
 
