@@ -256,7 +256,8 @@ class FastRoller:
 
         Two changes save work, each by rounding: the settling correction (the one after the
         tolerance is met) is a chord step with the factor of the point before, and it is
-        skipped (but counted) when every equation is already met to :data:`SETTLED_FLOOR`.
+        skipped (but counted) when every equation is already met to :data:`SETTLED_FLOOR` (the
+        extra one, a sum over the links unless it fixes the force, to ``sqrt(n)`` times that).
         """
         from stiffchain.continuation.tracer import EXTRA_TOL
 
@@ -266,6 +267,8 @@ class FastRoller:
         unit = tr.unit
         n = u.size - 1
         force_control = tr.control == "force"
+        # the extra equation of a plane or of dx is a sum over the links: rounding at ~sqrt(n) eps
+        extra_floor = SETTLED_FLOOR * (1.0 if kind == "value" and force_control else float(np.sqrt(n)))
 
         def extra(p: PointData, theta: FloatArray, nu: float, lm: float, moved: float | None = None) -> float:
             if kind == "plane":
@@ -276,6 +279,9 @@ class FastRoller:
             if force_control:
                 return (lm - value) / unit
             return (tr.x0 - p.tip_x - value) / unit
+
+        def settled(p: PointData, ex: float) -> bool:
+            return max(p.roller_norm, abs(p.y_gap) / self.total) <= SETTLED_FLOOR and abs(ex) <= extra_floor
 
         def row(p: PointData) -> tuple[FloatArray, float]:
             if kind == "plane":
@@ -307,7 +313,7 @@ class FastRoller:
             for _ in range(opts.max_corrector):
                 if not np.isfinite(res):
                     break
-                if res <= tol and max(p.roller_norm, abs(p.y_gap) / self.total, abs(ex)) <= SETTLED_FLOOR:
+                if res <= tol and settled(p, ex):
                     # every equation met to rounding: the settling correction would move the
                     # point by rounding only; counted as made (the step control counts it)
                     steps += 1
@@ -333,7 +339,7 @@ class FastRoller:
                     q = self.evaluate(t_new, nu_new, lm_new, u_new)
                     ex_new = extra(q, t_new, nu_new, lm_new, moved)
                     r_new = max(q.roller_norm, abs(q.y_gap) / self.total, abs(ex_new) / extra_scale)
-                    rounding = max(q.roller_norm, abs(q.y_gap) / self.total, abs(ex_new)) <= SETTLED_FLOOR
+                    rounding = settled(q, ex_new)
                     if res > tol or base is p or rounding:
                         break
                     base = p
