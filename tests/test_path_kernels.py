@@ -194,12 +194,13 @@ def test_factorisation_inertia_and_solves(compiled: None) -> None:
         dense = np.diag(d) + np.diag(e, 1) + np.diag(e, -1)
         for shift in (0.0, float(np.median(d)) + 0.1234, -1.0):
             inv, mult = np.empty(n), np.empty(n - 1)
-            negative, growth, ok = loaded["ldl_factor"](d, np.ascontiguousarray(e), shift, inv, mult)
+            b = rng.standard_normal((n, 3))
+            x = np.empty_like(b)
+            negative, growth, ok = loaded["ldl_factor_solve"](
+                d, np.ascontiguousarray(e), shift, inv, mult, None, b.T.copy(), x
+            )
             assert ok and np.isfinite(growth)
             assert negative == count_below(d, e, shift)
-            b = rng.standard_normal((n, 3))
-            x = b.copy()
-            loaded["ldl_solve"](inv, mult, x)
             assert_allclose((dense - shift * np.eye(n)) @ x, b, atol=1e-8 * growth * float(np.abs(x).max()))
         # the fused Hessian + factor + solve gives the same
         s, c = np.sin(theta), np.cos(theta)
@@ -221,20 +222,23 @@ def test_factorisation_inertia_and_solves(compiled: None) -> None:
             assert_allclose(border, want[:, :2], rtol=1e-7, atol=1e-9 * float(np.abs(want).max()))
             assert size == pytest.approx(float(np.abs(d).max() + 2 * np.abs(e).max()))
         assert_allclose(y, want[:, 2], rtol=1e-7, atol=1e-9 * float(np.abs(want).max()))
-        # the fused shifted factor and solve is the two calls, to the bit
+        # the vector column and the row columns are the same solve, to the bit
         shift = float(np.median(d)) + 0.1234
         b = rng.standard_normal((n, 3))
-        inv2, mult2, x = np.empty(n), np.empty(n - 1), b.copy()
-        two_calls = loaded["ldl_factor"](d, np.ascontiguousarray(e), shift, inv2, mult2)
-        loaded["ldl_solve"](inv2, mult2, x)
-        for first, rows, want_out in ((b[:, 0].copy(), b[:, 1:].T.copy(), x), (None, b.T.copy(), x)):
-            out = np.empty_like(want_out)
-            fused = loaded["ldl_factor_solve"](d, np.ascontiguousarray(e), shift, inv, mult, first, rows, out)
-            assert fused == two_calls
-            assert np.array_equal(out, want_out) and np.array_equal(inv, inv2)
+        rows_only = np.empty((n, 3))
+        two = loaded["ldl_factor_solve"](
+            d, np.ascontiguousarray(e), shift, inv, mult, None, b.T.copy(), rows_only
+        )
+        out = np.empty((n, 3))
+        one = loaded["ldl_factor_solve"](
+            d, np.ascontiguousarray(e), shift, inv, mult, b[:, 0].copy(), b[:, 1:].T.copy(), out
+        )
+        assert one == two and np.array_equal(out, rows_only)
     # a zero pivot is refused (the caller takes LAPACK's pivoted path)
     inv, mult = np.empty(2), np.empty(1)
-    _, growth, ok = loaded["ldl_factor"](np.array([0.0, 1.0]), np.array([1.0]), 0.0, inv, mult)
+    _, growth, ok = loaded["ldl_factor_solve"](
+        np.array([0.0, 1.0]), np.array([1.0]), 0.0, inv, mult, None, np.ones((1, 2)), np.empty((2, 1))
+    )
     assert not ok and growth == np.inf
 
 

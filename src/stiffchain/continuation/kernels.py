@@ -11,14 +11,13 @@ than the arithmetic.  These loops do each pass once.
   the same order of the tail sums), the core's reported norm
   (:meth:`~stiffchain.mechanics.loading.Potential.residual_norm` of a rigid chain under a
   total tip force) and the tip (compensated sums).
-* :func:`ldl_factor` is the ``L D L^T`` factorisation of a symmetric tridiagonal matrix
-  minus a shift, without pivoting: its pivots give the inertia (Sylvester: the same
-  numbers as a Sturm count) and its element growth says whether a solve with it is
-  backward stable (else the caller uses the pivoted LAPACK path).
-* :func:`ldl_solve` and :func:`tri_matvec` solve with it and multiply by ``T``;
-  :func:`roller_factor` and :func:`ldl_factor_solve` fuse the Hessian, the factorisation
-  and the solves, :func:`inverse_step` and :func:`rayleigh` the stability test's
-  iteration, :func:`lateral_runs` the shape label, :func:`corrector_update` and
+* :func:`roller_factor` builds the Hessian and its ``L D L^T`` factorisation without
+  pivoting, with the solves of the tip columns and the residual in the same passes; the
+  pivots give the inertia (Sylvester: the same numbers as a Sturm count) and the element
+  growth says whether a solve with it is backward stable (else the caller uses the pivoted
+  LAPACK path).  :func:`ldl_factor_solve` does the same for a shifted Hessian (the stability
+  test), :func:`inverse_step` and :func:`rayleigh` the stability test's iteration,
+  :func:`lateral_runs` the shape label, :func:`corrector_update` and
   :func:`bordered_residual` the corrector's and the tangent's vector work.
 
 The loops live in :mod:`stiffchain.continuation.roller_kernels`, imported (with numba) when first

@@ -146,62 +146,16 @@ def roller_state(theta, lengths, k, q0, fx, fy, y_line, s, c, r):
 
 
 @_njit
-def roller_hessian(s, c, lengths, k, fx, fy, d):
-    """Fill ``d``, the diagonal of the Lagrangian's Hessian (off-diagonal ``-k[1:]``); return
-    ``max(|d|) + 2 max(|e|)`` and ``max(|d|, |e|)``."""
-    n = s.size
-    big_d = 0.0
-    big_e = 0.0
-    for j in range(n):
-        v = k[j] + lengths[j] * (fx * c[j] + fy * s[j])
-        if j + 1 < n:
-            v += k[j + 1]
-            if abs(k[j + 1]) > big_e:
-                big_e = abs(k[j + 1])
-        d[j] = v
-        if abs(v) > big_d:
-            big_d = abs(v)
-    return big_d + 2.0 * big_e, max(big_d, big_e)
-
-
-@_njit
-def ldl_factor(d, e, shift, inv, mult):
-    """``T - shift I = L D L^T``: ``inv = 1 / D``, ``mult = e / D[:-1]`` (the unit lower ``L``).
-
-    Returns ``(negative pivots, growth, ok)``: ``growth`` is
-    ``max_i (|D_i| + e_{i-1}^2 / |D_{i-1}|)``, the size of ``|L| |D| |L^T|`` (unscaled);
-    ``ok`` is False at a zero or non-finite pivot.
-    """
-    n = d.size
-    negative = 0
-    growth = 0.0
-    carry = 0.0  # e_{i-1}^2 / D_{i-1}
-    for i in range(n):
-        p = d[i] - shift - carry
-        if p == 0.0 or p != p or abs(p) == math.inf:
-            return negative, math.inf, False
-        if p < 0.0:
-            negative += 1
-        g = abs(p) + abs(carry)
-        if g > growth:
-            growth = g
-        q = 1.0 / p
-        inv[i] = q
-        if i + 1 < n:
-            m = e[i] * q
-            mult[i] = m
-            carry = m * e[i]
-    return negative, growth, True
-
-
-@_njit
 def ldl_factor_solve(d, e, shift, inv, mult, x, b, out):
-    """:func:`ldl_factor` and :func:`ldl_solve` of the columns ``[x, b^T]`` into ``out`` in two passes.
+    """``T - shift I = L D L^T`` and its solve of the columns ``[x, b^T]`` into ``out``, in two passes.
 
-    ``x`` (n,) or None, ``b`` (m, n) rows; ``out`` (n, 1 + m) or (n, m).  The same
-    arithmetic as the two calls (the forward elimination rides on the factor's pass); the
-    inputs are left as they were (for the pivoted fallback).  Returns what
-    :func:`ldl_factor` returns; ``out`` is unset unless ``ok``.
+    ``x`` (n,) or None, ``b`` (m, n) rows; ``out`` (n, 1 + m) or (n, m); ``inv = 1 / D``,
+    ``mult`` the unit lower factor's subdiagonal ``e / D[:-1]``.  The forward elimination rides
+    on the factor's pass; the inputs are left as they were (for the pivoted fallback).  Returns
+    ``(negative pivots, growth, ok)``: the pivots give the inertia (Sylvester: a Sturm count
+    below ``shift``); ``growth = max_i (|D_i| + e_{i-1}^2 / |D_{i-1}|)``, the size of
+    ``|L| |D| |L^T|``, says whether the solve is backward stable; ``ok`` is False at a zero or
+    non-finite pivot, and ``out`` is then unset.
     """
     m, n = b.shape
     first = 0 if x is None else 1
@@ -244,24 +198,6 @@ def ldl_factor_solve(d, e, shift, inv, mult, x, b, out):
         for j in range(p_cols):
             out[i, j] = out[i, j] * q - mi * out[i + 1, j]
     return negative, growth, True
-
-
-@_njit
-def ldl_solve(inv, mult, b):
-    """Solve ``L D L^T x = b`` in place, ``b`` of shape ``(n, p)`` (C order)."""
-    n, p = b.shape
-    for i in range(1, n):
-        m = mult[i - 1]
-        for j in range(p):
-            b[i, j] -= m * b[i - 1, j]
-    q = inv[n - 1]
-    for j in range(p):
-        b[n - 1, j] *= q
-    for i in range(n - 2, -1, -1):
-        m = mult[i]
-        q = inv[i]
-        for j in range(p):
-            b[i, j] = b[i, j] * q - m * b[i + 1, j]
 
 
 @_njit
@@ -646,30 +582,12 @@ def bordered_residual(d, e, jy, jx, row, corner, f, g, x, z, rf):
     return rf_max, rg0, rg1, x_max, c_max, f_max
 
 
-@_njit
-def tri_matvec(d, e, x, out):
-    """``out = T x`` for ``x`` of shape ``(n, p)``."""
-    n, p = x.shape
-    for i in range(n):
-        for j in range(p):
-            v = d[i] * x[i, j]
-            if i > 0:
-                v += e[i - 1] * x[i - 1, j]
-            if i + 1 < n:
-                v += e[i] * x[i + 1, j]
-            out[i, j] = v
-
-
 KERNELS = {
     "roller_state": roller_state,
     "sincos": sincos,
-    "roller_hessian": roller_hessian,
     "roller_factor": roller_factor,
-    "ldl_factor": ldl_factor,
-    "ldl_solve": ldl_solve,
     "ldl_factor_solve": ldl_factor_solve,
     "ldl_solve_vector": ldl_solve_vector,
-    "tri_matvec": tri_matvec,
     "bordered_residual": bordered_residual,
     "lateral_runs": lateral_runs,
     "corrector_combine": corrector_combine,
