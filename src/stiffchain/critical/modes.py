@@ -31,7 +31,13 @@ from numpy.typing import NDArray
 
 from stiffchain.errors import InputError
 from stiffchain.linalg import compiled
-from stiffchain.linalg.flexibility import FlexibilityOperator, flexibility_operator, operator_of, suffix_sums
+from stiffchain.linalg.flexibility import (
+    FlexibilityOperator,
+    dense_flexibility,
+    flexibility_operator,
+    operator_of,
+    suffix_sums,
+)
 from stiffchain.linalg.lanczos import largest_eigenpairs
 from stiffchain.linalg.threads import blas_threads
 from stiffchain.model.chain import Chain, require_rigid
@@ -338,18 +344,18 @@ def _solve(chain: Chain, modes: int | None, method: str, *, with_modes: bool = T
     check_request(chain.n, int(modes), method)
     # the problem is homogeneous (P scales as k/L, the mode shapes not at all): solve it in
     # units of the stiffest joint and the mean link, so that no method depends on the units
-    k_ref, l_ref = float(chain.joint_stiffness.max()), chain.total_length / chain.n
+    k_ref, l_ref = float(_largest(chain.joint_stiffness)), chain.total_length / chain.n
     if method == "structured":  # the arrays in those units (the operator's own pass), without a new Chain
         forces, angles, residuals, products, solver = _structured_arrays(
             chain.link_lengths, chain.joint_stiffness, chain.tip, int(modes), with_modes, (l_ref, k_ref)
         )
     else:
         forces, angles, residuals, products, solver = solvers(chain.in_units(l_ref, k_ref), int(modes))
-    forces = forces * (k_ref / l_ref)
-    if forces.size == 1:  # no eigen-force is negative or infinite
-        if not 0.0 < float(forces[0]) < math.inf:
-            forces[0] = np.nan
+    if forces.size == 1:  # no eigen-force is negative or infinite (one force: in floats, the same product)
+        force = float(forces[0]) * (k_ref / l_ref)
+        forces = np.array([force if 0.0 < force < math.inf else math.nan])
     else:
+        forces = forces * (k_ref / l_ref)
         with np.errstate(invalid="ignore"):
             forces[~(np.isfinite(forces) & (forces > 0))] = np.nan
     return forces, angles, residuals, products, solver
@@ -399,6 +405,7 @@ def _force_spread(chain: Chain) -> float:
     return float((k.max() / k.min()) * (lengths.max() / lengths.min()))
 
 
+_largest = np.maximum.reduce  # ndarray.max without its Python wrapper (a tenth of a 10-link solve's glue)
 _NO_MODES = np.empty((0, 0))  # critical_force asks for no mode shapes
 
 # what np.linalg.eigvalsh and eigh call (see _eigenvalues); None (the public wrappers) if numpy moves them
@@ -419,13 +426,16 @@ def _structured_arrays(
     with_modes: bool,
     units: tuple[float, float] = (1.0, 1.0),
 ) -> _Solved:
-    op = operator_of(lengths, k, tip, *units)
-    dim = op.dim
-    if not with_modes and _uses_dense_flexibility(dim, modes):
+    n = lengths.size  # the operator's dim is n or n - 1: both dense below DENSE_LIMIT links
+    if not with_modes and _uses_dense_flexibility(
+        n if n <= DENSE_LIMIT or tip == "free" or k.min() else n - 1, modes
+    ):
         # critical_force: the eigenvalues alone, no modes, no residuals (no status to report);
         # LAPACK's driver without vectors does half of eigh's work or less (n = 30 to 200) and
         # rounds differently: buckling's forces to within a few units in the last place
-        values = _eigenvalues(op.dense())  # ascending
+        h = dense_flexibility(lengths, k, tip, *units)
+        dim = h.shape[0]
+        values = _eigenvalues(h)  # ascending
         if modes == 1:  # (np.errstate costs more than a 10-link solve's arithmetic)
             top = float(values[-1])
             forces = np.array([1.0 / top if top else math.inf])
@@ -433,6 +443,8 @@ def _structured_arrays(
             with np.errstate(divide="ignore"):
                 forces = 1.0 / values[::-1][:modes]
         return forces, _NO_MODES, np.array([math.nan] * modes), dim, "dense symmetric flexibility"
+    op = operator_of(lengths, k, tip, *units)
+    dim = op.dim
     if _uses_dense_flexibility(dim, modes):
         h = op.dense()
         values, vectors = _eigenpairs(h)  # ascending

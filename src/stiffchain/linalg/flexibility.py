@@ -36,7 +36,7 @@ from stiffchain.linalg import compiled
 from stiffchain.linalg.lanczos import FusedSteps, inner, norm
 from stiffchain.model.chain import Chain
 
-__all__ = ["FlexibilityOperator", "flexibility_operator", "operator_of", "suffix_sums"]
+__all__ = ["FlexibilityOperator", "dense_flexibility", "flexibility_operator", "operator_of", "suffix_sums"]
 
 FloatArray = NDArray[np.float64]
 
@@ -344,6 +344,62 @@ def operator_of(
     normal = inv_sqrt_k * s0
     normal /= norm(normal)
     return FlexibilityOperator(lengths, inv_sqrt_k, None, None, normal)
+
+
+_INDEX_PAIRS: dict[int, tuple[NDArray[np.intp], NDArray[np.intp]]] = {}  # per size asked (small chains)
+
+
+def _index_pair(n: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """``max(i, j)`` and ``min(i, j)`` as ``(n, n)`` index arrays, made once per size."""
+    pair = _INDEX_PAIRS.get(n)
+    if pair is None:
+        rows = np.arange(n)
+        pair = _INDEX_PAIRS[n] = (np.maximum.outer(rows, rows), np.minimum.outer(rows, rows))
+    return pair
+
+
+def dense_flexibility(
+    lengths: FloatArray, k: FloatArray, tip: str, length_unit: float = 1.0, stiffness_unit: float = 1.0
+) -> FloatArray:
+    """``operator_of(...).dense()`` written entry by entry where that rounds no worse (small chains).
+
+    A free tip's ``H`` is ``s_i s_j S0[max(i, j)]`` (``s = K^{-1/2}``).  With a passive joint
+    ``p`` the joints on either side of it decouple, and each block is a product of a suffix sum
+    and a partial sum of the link lengths (between the later joint and ``p``, or ``p`` and the
+    earlier one), over ``S0[p]``: no difference of near-equal numbers.  A roller without a
+    passive joint goes through :meth:`FlexibilityOperator.dense` (its closed form cancels).
+    ``critical_force`` uses it: at 10 links it takes a fraction of the operator's time.
+    """
+    p = int(k.argmin()) if tip != "free" else -1  # the first passive joint, if any (k >= 0)
+    if p >= 0 and k[p]:
+        return operator_of(lengths, k, tip, length_unit, stiffness_unit).dense()
+    if length_unit != 1.0:
+        lengths = lengths / length_unit
+    if stiffness_unit != 1.0:
+        k = k / stiffness_unit
+    n = lengths.size
+    s0 = suffix_sums(lengths)
+    if p < 0:
+        s = _inverse_sqrt(k)
+        h: FloatArray = s0[_index_pair(n)[0]]
+        h *= s[:, None] * s  # (np.outer's wrapper costs more at 10 links)
+        return h
+    s = _inverse_sqrt(k[1:] if p == 0 else _without(k, p))
+    later, earlier = _index_pair(n - 1 - p)  # joints p + 1 .. n - 1
+    # S0[b] (S0[p] - S0[a]) / S0[p], a <= b, with S0[p] - S0[a] = L[p] + ... + L[a - 1]
+    right = s0[p + 1 :][later]
+    right *= lengths[p:-1].cumsum()[earlier]
+    if p == 0:
+        h = right
+    else:  # joints 0 .. p - 1: S0[a] (L[b] + ... + L[p - 1]) / S0[p], a <= b; none across p
+        later, earlier = _index_pair(p)
+        h = np.zeros((n - 1, n - 1))
+        h[p:, p:] = right
+        left = h[:p, :p]
+        np.multiply(s0[:p][earlier], suffix_sums(lengths[:p])[later], out=left)
+    h *= s[:, None] * s  # s_a s_b, exactly symmetric
+    h /= s0[p]
+    return h
 
 
 def _inverse_sqrt(values: FloatArray) -> FloatArray:

@@ -1,0 +1,76 @@
+"""The flexibility matrix written entry by entry (``critical_force``'s small-chain path).
+
+:func:`~stiffchain.linalg.flexibility.dense_flexibility` must give the operator's own dense
+matrix (:meth:`FlexibilityOperator.dense`, the matvec on the identity) to rounding, on chains
+with wide spreads of ``k`` and ``L`` and the passive joint anywhere; its critical force must
+match the paper's algorithm and the closed form of a uniform pinned-pinned chain.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stiffchain import Chain, critical_force
+from stiffchain.critical.modes import DENSE_LIMIT, _eigenvalues
+from stiffchain.linalg.flexibility import dense_flexibility, operator_of
+
+
+def _random_chain(rng: np.random.Generator, n: int, kind: str) -> tuple[np.ndarray, np.ndarray, str]:
+    lengths = 10.0 ** rng.uniform(-3, 3, n)
+    k = 10.0 ** rng.uniform(-4, 4, n)
+    if kind == "passive":
+        k[int(rng.integers(0, n))] = 0.0
+    elif kind == "base":
+        k[0] = 0.0
+    return lengths, k, "free" if kind == "free" else "roller"
+
+
+@pytest.mark.parametrize("kind", ["free", "base", "passive", "roller"])
+def test_matches_the_operators_dense_matrix(kind: str) -> None:
+    rng = np.random.default_rng(7)
+    worst_entry = worst_force = 0.0
+    for _ in range(60):
+        n = int(rng.integers(2, 40)) if rng.random() < 0.8 else int(rng.integers(40, DENSE_LIMIT + 1))
+        lengths, k, tip = _random_chain(rng, n, kind)
+        units = (float(lengths.mean()), float(k.max()))
+        reference = operator_of(lengths, k, tip, *units).dense()
+        h = dense_flexibility(lengths, k, tip, *units)
+        assert h.shape == reference.shape
+        worst_entry = max(worst_entry, float(np.abs(h - reference).max() / np.abs(reference).max()))
+        top, top_reference = _eigenvalues(h)[-1], _eigenvalues(reference)[-1]
+        worst_force = max(worst_force, abs(top - top_reference) / top_reference)
+    assert worst_entry < 1e-14
+    assert worst_force < 1e-14
+
+
+@pytest.mark.parametrize("n", [2, 3, 7])
+def test_joints_either_side_of_an_inner_passive_joint_decouple(n: int) -> None:
+    rng = np.random.default_rng(n)
+    for p in range(n):
+        lengths, k = rng.uniform(0.5, 2.0, n), rng.uniform(0.5, 2.0, n)
+        k[p] = 0.0
+        h = dense_flexibility(lengths, k, "roller")
+        np.testing.assert_allclose(h, operator_of(lengths, k, "roller").dense(), rtol=0, atol=1e-14 * h.max())
+        assert not h[:p, p:].any() and not h[p:, :p].any()
+        np.testing.assert_array_equal(h, h.T)
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e-3, 1e4])
+def test_uniform_pinned_chain_against_its_closed_form(scale: float) -> None:
+    # P = 2 (k / L) (1 - cos(pi / n)) for n equal links pinned at the base; k -> c k, L -> c L keeps it
+    for n in (2, 3, 10, 57):
+        chain = Chain(np.full(n, 0.5 * scale), np.r_[0.0, np.full(n - 1, 3.0 * scale)])
+        expected = 2.0 * 6.0 * (1.0 - np.cos(np.pi / n))
+        assert critical_force(chain) == pytest.approx(expected, rel=1e-13)
+
+
+def test_critical_force_agrees_with_the_papers_algorithm() -> None:
+    rng = np.random.default_rng(3)
+    for kind in ("free", "base", "passive", "roller"):
+        for n in (2, 5, 12):
+            lengths, k, tip = _random_chain(rng, n, kind)
+            lengths, k = lengths**0.2, k**0.2  # a spread the non-symmetric solve resolves
+            chain = Chain(lengths, k, tip=tip)  # type: ignore[arg-type]
+            dense = critical_force(chain, method="dense")
+            assert critical_force(chain) == pytest.approx(dense, rel=1e-10)
