@@ -346,15 +346,18 @@ def operator_of(
     return FlexibilityOperator(lengths, inv_sqrt_k, None, None, normal)
 
 
-_INDEX_PAIRS: dict[int, tuple[NDArray[np.intp], NDArray[np.intp]]] = {}  # per size asked (small chains)
+_INDEX_PAIRS: dict[int, tuple[NDArray[np.intp], NDArray[np.intp]]] = {}  # per size asked, up to:
+INDEX_CACHE_SIZE = 64  # (longer chains make theirs: the eigenvalues cost far more than the indices)
 
 
 def _index_pair(n: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """``max(i, j)`` and ``min(i, j)`` as ``(n, n)`` index arrays, made once per size."""
+    """``max(i, j)`` and ``min(i, j)`` as ``(n, n)`` index arrays, made once per short size."""
     pair = _INDEX_PAIRS.get(n)
     if pair is None:
         rows = np.arange(n)
-        pair = _INDEX_PAIRS[n] = (np.maximum.outer(rows, rows), np.minimum.outer(rows, rows))
+        pair = (np.maximum.outer(rows, rows), np.minimum.outer(rows, rows))
+        if n <= INDEX_CACHE_SIZE:
+            _INDEX_PAIRS[n] = pair
     return pair
 
 
