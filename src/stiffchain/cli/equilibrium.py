@@ -117,7 +117,8 @@ def describe_case(case: LoadCase) -> str:
         "free": "tip free",
         "roller": f"tip on a roller through {at} at {_g(case.roller_angle)} rad",
         "pinned": f"tip pinned at {at}",
-        "clamped": f"tip clamped at {at}, angle {_g(case.tip_angle)} rad",
+        "clamped": f"tip clamped at {at}, angle "
+        + ("the unloaded one" if case.tip_angle is None else f"{_g(case.tip_angle)} rad"),
     }[case.tip]
     loads = []
     if case.force.any():

@@ -397,28 +397,27 @@ def load_case_from_args(
     roller_angle, _ = pick("roller_angle", spec.roller_angle if spec.tip == tip else None, "tip.roller_angle")
     point, point_name = pick("tip_point", spec.point if spec.tip == tip else None, "tip.point")
     tip_angle, _ = pick("tip_angle", spec.tip_angle if spec.tip == tip else None, "tip.angle")
-    rest = unloaded_tip(chain)
-    held = rest if point is None else np.asarray(point, dtype=float)
-    if not np.all(np.isfinite(held)):
+    if point is not None and not np.all(np.isfinite(point)):
         raise InputError(point_name, _shown(point), "must be finite")
-    angle = float(np.sum(chain.initial_angles)) if tip_angle is None else float(tip_angle)
-    if tip in ("pinned", "clamped") and point is not None:
-        _check_reach(chain, held, rest, point_name, angle if tip == "clamped" else None)
     for name, value in (("--roller-angle", roller_angle), ("--tip-angle", tip_angle)):
         if value is not None and not math.isfinite(value):
             raise InputError(name, value, "must be finite")
-    return LoadCase(
+    case = LoadCase(
         tip,  # type: ignore[arg-type]
         force=(0.0, 0.0) if force is None else tuple(force),
-        point=held if tip != "free" else (0.0, 0.0),
+        point=None if point is None or tip == "free" else tuple(point),
         roller_angle=0.0 if roller_angle is None else float(roller_angle),
         moment=0.0 if moment is None else float(moment),
         gravity=(0.0, 0.0) if gravity is None else tuple(gravity),
         link_mass=_or_zero(masses[link_name]),
         joint_mass=_or_zero(masses[joint_name]),
         tip_mass=float(_or_zero(masses[tip_mass_name])[0]),
-        tip_angle=angle,
-    )
+        tip_angle=None if tip_angle is None else float(tip_angle),
+    ).held_at(chain)  # what is not given is held as at rest (LoadCase's one rule), written out
+    if tip in ("pinned", "clamped") and point is not None:
+        angle = case.held_angle(chain) if tip == "clamped" else None
+        _check_reach(chain, case.held_point(chain), unloaded_tip(chain), point_name, angle)
+    return case
 
 
 def check_has_loads(case: LoadCase) -> None:

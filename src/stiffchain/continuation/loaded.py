@@ -431,7 +431,7 @@ def _start(walk: _Walk) -> tuple[FloatArray, str]:
             held = replace(
                 case,
                 point=(1 - s) * tip0 + s * case.held_point(chain),
-                tip_angle=(1 - s) * angle0 + s * float(case.tip_angle),
+                tip_angle=(1 - s) * angle0 + s * case.held_angle(chain),
             ).scaled(0.0)
             with np.errstate(over="ignore", invalid="ignore"):  # a Newton that runs away just fails
                 out = newton(KKTSystem(Potential(chain, held)), t, z, NewtonOptions(tol=fam.tol))

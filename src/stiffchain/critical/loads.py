@@ -76,9 +76,10 @@ class LoadCase(Protocol):
     @property
     def roller_angle(self) -> float: ...
     @property
-    def tip_angle(self) -> float: ...
+    def tip_angle(self) -> float | None: ...
     def link_loads(self, n: int) -> FloatArray: ...
     def held_point(self, chain: Chain) -> FloatArray: ...
+    def held_angle(self, chain: Chain) -> float: ...
 
 
 RESIDUAL_LIMIT = 1e-8  # relative error bound of a load factor above which it is UNCERTAIN
@@ -327,8 +328,8 @@ def axial_compression(chain: Chain, case: LoadCase) -> FloatArray:
         )
     if tip in ("roller", "pinned", "clamped") and abs(point[1]) > STRAIGHT_TOLERANCE * length:
         raise InputError("point", point.tolist(), "must lie on the chain's axis (y = 0) for a straight chain")
-    if tip == "clamped" and abs(float(case.tip_angle)) > STRAIGHT_TOLERANCE:
-        raise InputError("tip_angle", float(case.tip_angle), "a straight chain is clamped at angle 0")
+    if tip == "clamped" and abs(case.held_angle(chain)) > STRAIGHT_TOLERANCE:
+        raise InputError("tip_angle", case.held_angle(chain), "a straight chain is clamped at angle 0")
     out: FloatArray = -loads[:, 0].copy()
     out.setflags(write=False)
     return out

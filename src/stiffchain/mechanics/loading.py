@@ -137,8 +137,16 @@ class LoadCase:
     roller_angle : float
         Direction of the roller line from the base's x axis (0: the chain's axis, so the
         roller holds ``y``).
-    tip_angle : float
-        Absolute angle of the last link held by a clamp.
+    tip_angle : float or None
+        Absolute angle of the last link held by a clamp.  None (the default): the unloaded
+        chain's (:meth:`held_angle`).
+
+    Notes
+    -----
+    One rule for a held tip, here, in model files and on the command line: what is not
+    given is held as the unloaded chain has it, so the unloaded chain is in equilibrium at
+    load factor 0 whatever its rest shape: ``point`` defaults to the unloaded tip and, for
+    a clamp, ``tip_angle`` to the unloaded last link's angle ``sum(q0)``.
 
     Examples
     --------
@@ -158,7 +166,7 @@ class LoadCase:
     link_mass: FloatArray
     joint_mass: FloatArray
     tip_mass: float
-    tip_angle: float
+    tip_angle: float | None
 
     def __init__(
         self,
@@ -172,13 +180,13 @@ class LoadCase:
         link_mass: ArrayLike = 0.0,
         joint_mass: ArrayLike = 0.0,
         tip_mass: float = 0.0,
-        tip_angle: float = 0.0,
+        tip_angle: float | None = None,
     ) -> None:
         # written out so that callers may pass any array-like; the fields hold read-only arrays
         if tip not in TIP_SUPPORTS:
             raise InputError("tip", tip, f"must be one of {', '.join(TIP_SUPPORTS)}")
         for name, value in (("roller_angle", roller_angle), ("moment", moment), ("tip_angle", tip_angle)):
-            if not math.isfinite(value):
+            if value is not None and not math.isfinite(value):
                 raise InputError(name, value, "must be finite")
         f = _frozen(force, "force", 2)
         weightless = _no_weight(gravity) and all(
@@ -229,7 +237,7 @@ class LoadCase:
             ("link_mass", links),
             ("joint_mass", joints),
             ("tip_mass", float(tip_m[0])),
-            ("tip_angle", float(tip_angle)),
+            ("tip_angle", None if tip_angle is None else float(tip_angle)),
         )
         for field_name, field_value in fields:
             object.__setattr__(self, field_name, field_value)
@@ -237,6 +245,27 @@ class LoadCase:
     def held_point(self, chain: Chain) -> FloatArray:
         """The held point, or the point of the roller line: ``point``, else the unloaded tip."""
         return unloaded_tip(chain) if self.point is None else self.point
+
+    def held_angle(self, chain: Chain) -> float:
+        """The clamped last link's absolute angle: ``tip_angle``, else the unloaded one (``sum(q0)``)."""
+        return float(np.sum(chain.initial_angles)) if self.tip_angle is None else self.tip_angle
+
+    def held_at(self, chain: Chain) -> LoadCase:
+        """This case with the defaults of :meth:`held_point` and :meth:`held_angle` written in.
+
+        The same equilibria; for output that states where the tip is held.  A free tip holds
+        nothing, so its case is returned as it is.
+        """
+        if self.tip == "free":
+            return self
+        out = object.__new__(LoadCase)
+        out.__dict__.update(self.__dict__)
+        point = np.array(self.held_point(chain), dtype=np.float64)
+        point.setflags(write=False)
+        object.__setattr__(out, "point", point)
+        if self.tip == "clamped":
+            object.__setattr__(out, "tip_angle", self.held_angle(chain))
+        return out
 
     def scaled(self, factor: float) -> LoadCase:
         """The same case with force, moment and gravity multiplied by ``factor`` (the load factor)."""
@@ -426,6 +455,11 @@ class Potential:
     def point(self) -> FloatArray:
         """The case's held point (or roller point) for this chain: given, or the unloaded tip."""
         return self.case.held_point(self.chain)
+
+    @cached_property
+    def angle(self) -> float:
+        """The clamped last link's angle for this chain: given, or the unloaded one."""
+        return self.case.held_angle(self.chain)
 
     @property
     def n(self) -> int:
@@ -646,7 +680,7 @@ class Potential:
         else:
             c = np.zeros(0)
         if self.case.tip == "clamped":
-            c = np.append(c, float(theta[-1]) - self.case.tip_angle)
+            c = np.append(c, float(theta[-1]) - self.angle)
         if self.extra is not None:
             c = np.concatenate([c, self.extra.rows @ theta - self.extra.values])
         return np.asarray(c, dtype=np.float64)
