@@ -165,6 +165,55 @@ def test_a_file_with_a_passive_base_refuses_a_free_tip_by_the_flag(tmp_path: Pat
     assert info.value.argument == "--tip"
 
 
+@pytest.mark.parametrize(
+    ("flags", "keys"),
+    [
+        ("--links 3 --stiffness 0 --base-stiffness 1", "links = 3\nstiffness = 0.0\nbase_stiffness = 1.0\n"),
+        ("--lengths 1 1 1 --stiffness 1 0 0", "link_lengths = [1, 1, 1]\njoint_stiffness = [1, 0, 0]\n"),
+    ],
+)
+def test_a_pinned_tip_counts_passive_joints_alike_from_flags_and_a_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], flags: str, keys: str
+) -> None:
+    # two passive joints: a roller holds one, a pinned tip two (model.chain.mechanism_reason)
+    path = tmp_path / "two-passive.toml"
+    path.write_text(keys + "initial_angles = 0.3\ntip = 'pinned'\n", encoding="utf-8")
+    load = ["--force", "0.2", "-0.1", "--json"]
+    outputs = []
+    for argv in ([*flags.split(), "--initial-angles", "0.3", "--tip", "pinned"], [str(path)]):
+        assert main(["equilibrium", *argv, *load]) == 0
+        data = json.loads(capsys.readouterr().out)
+        assert data["status"] == 0 and data["stable"], data["message"]
+        # joints 2 and 3 carry no torque, so the tip force passes through both: with the chain
+        # bent it vanishes, the reaction takes the load and the chain stays at rest
+        assert_allclose(data["joint_angles"], [0.3, 0.3, 0.3], rtol=0, atol=1e-13)
+        assert_allclose(data["tip_force"], [0.0, 0.0], rtol=0, atol=1e-13)
+        outputs.append({k: v for k, v in data.items() if k not in ("model", "chain")})
+    assert outputs[0] == outputs[1]
+
+
+@pytest.mark.parametrize(
+    ("tip", "stiffness", "passive"),
+    [("roller", "1 0 0 1", "2, 3"), ("pinned", "0 0 0 1", "1, 2, 3"), ("clamped", "0", "1, 2, 3, 4")],
+)
+def test_too_many_passive_joints_for_the_tip_give_one_line_naming_the_flag(
+    capsys: pytest.CaptureFixture[str], tip: str, stiffness: str, passive: str
+) -> None:
+    argv = ["equilibrium", "--links", "4", "--stiffness", *stiffness.split(), "--tip", tip, "--moment", "0.1"]
+    assert main(argv) == 2
+    out, err = capsys.readouterr()
+    shown = "0.0" if stiffness == "0" else str([float(v) for v in stiffness.split()])
+    assert out == "" and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert f"--stiffness={shown}: joints {passive} are passive" in err and "mechanism" in err
+    # one joint fewer is accepted: the count is the tip's own
+    k = stiffness.replace("0", "1", 1).split() if stiffness != "0" else ["0", "--base-stiffness", "1"]
+    bent = ["--initial-angles", "0.2"]
+    assert (
+        main(["equilibrium", "--links", "4", "--stiffness", *k, "--tip", tip, "--moment", "0.1", *bent]) == 0
+    )
+    capsys.readouterr()
+
+
 def test_masses_in_the_file_without_gravity_name_the_key(tmp_path: Path) -> None:
     path = tmp_path / "m.toml"
     path.write_text("links = 3\nstiffness = 1\n[load]\nlink_mass = 0.5\n", encoding="utf-8")

@@ -169,9 +169,7 @@ def chain_from_args(args: argparse.Namespace, *, path: bool = False) -> tuple[st
     elif lengths is not None:
         check("--lengths", len(lengths))
     if lengths is None and len(stiffness) == 1 and (angles is None or len(angles) == 1):
-        chain = _uniform(
-            links, length, stiffness[0], args.base_stiffness, angles, _chain_tip(args.tip) or "roller"
-        )
+        chain = _uniform(links, length, stiffness[0], args.base_stiffness, angles, args.tip or "roller")
     else:
         chain = build_chain(
             lengths=lengths,
@@ -521,7 +519,11 @@ def _uniform(
     angles: list[float] | None,
     tip: str,
 ) -> Chain:
-    """A uniform chain from flags in O(n) array operations (no Python list of n values)."""
+    """A uniform chain from flags in O(n) array operations (no Python list of n values).
+
+    ``tip`` is any of :data:`TIP_SUPPORTS`: a held tip's passive joints are counted against
+    what it holds, as :func:`~stiffchain.model.files.build_chain` counts them for a file.
+    """
     flags = {
         **FLAG_NAMES,
         "link_lengths": "--length",
@@ -536,7 +538,8 @@ def _uniform(
             stiffness=stiffness,
             base_stiffness=base_stiffness,
             initial_angles=None if angles is None else angles[0],
-            tip=tip,  # type: ignore[arg-type]
+            tip=_chain_tip(tip) or "roller",
+            support=tip,
         )
     except InputError as exc:  # every value here is one number: shown as typed, without "entry 1 is"
         why = one_value_reason(exc.why)

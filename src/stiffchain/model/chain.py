@@ -297,10 +297,12 @@ class Chain:
         tip: TipCondition = "roller",
         initial_angles: ArrayLike | None = None,
         axial_stiffness: float | None = None,
+        support: str | None = None,
     ) -> Chain:
         """A chain of ``links`` equal links and equal joints; ``base_stiffness`` sets joint 1 apart.
 
-        One number for ``initial_angles`` stands for every joint, as in model files.
+        One number for ``initial_angles`` stands for every joint, as in model files;
+        ``support`` is the held tip a roller chain stands for (see the class).
 
         >>> Chain.uniform(3, initial_angles=0.01).initial_angles.tolist()
         [0.01, 0.01, 0.01]
@@ -324,7 +326,7 @@ class Chain:
         if initial_angles is not None and np.ndim(initial_angles) == 0:
             initial_angles = np.full(size, as_vector("initial_angles", initial_angles, 1)[0])
         try:
-            return cls(lengths, k, initial_angles, tip, axial_stiffness=axial_stiffness)
+            return cls(lengths, k, initial_angles, tip, axial_stiffness=axial_stiffness, support=support)
         except InputError as exc:
             if exc.argument == "joint_stiffness" and base_stiffness is not None and k[0] == 0 and k[1:].all():
                 # only the base joint is passive, and base_stiffness made it so: name that
