@@ -473,6 +473,52 @@ def test_a_loaded_file_is_refused_by_displacement_control(
     assert f"{path}: load" in err and "--control force" in err and not out.exists()
 
 
+HELD = "links = 3\nstiffness = 1.0\ninitial_angles = 0.1\ntip = 'pinned'\n"
+
+
+@pytest.mark.parametrize(
+    ("extra", "expected"),
+    [
+        (["--moment", "1"], "--moment=1.0: goes with --control force (a load-controlled path)"),
+        (["--load-max", "0"], "--load-max=0.0: goes with --control force (a load-controlled path)"),
+        (["--steps", "0"], "--steps=0: goes with --control force (a load-controlled path)"),
+        (["--axial-stiffness", "5"], "--axial-stiffness=[5.0]: goes with --control force"),
+        (
+            ["--tip", "clamped"],
+            "--tip='clamped': a held tip goes with --control force (a load-controlled path)",
+        ),
+        (
+            ["FILE:held"],
+            "held.toml: tip='pinned': a held tip goes with --control force (a load-controlled path); "
+            "or give --tip roller",
+        ),
+        (
+            ["FILE:loaded"],
+            "loaded.toml: load: the [load] table (force, gravity, link_mass, tip_mass) goes "
+            "with --control force (a load-controlled path); stiffchain COMMAND without it takes no loads",
+        ),
+    ],
+)
+def test_displacement_control_refuses_loads_alike_in_curve_plot_and_explore(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], expected: str
+) -> None:
+    (tmp_path / "held.toml").write_text(HELD, encoding="utf-8")
+    (tmp_path / "loaded.toml").write_text(LOADED, encoding="utf-8")
+    chain = ["--links", "3", "--stiffness", "1"]
+    argv = [str(tmp_path / f"{extra[0][5:]}.toml")] if extra[0].startswith("FILE:") else [*chain, *extra]
+    out = tmp_path / "out"
+    for command, target in (
+        ("curve", ["--csv", f"{out}.csv"]),
+        ("plot", ["--out", str(out)]),
+        ("explore", ["--out", f"{out}.html"]),
+    ):
+        assert main([command, *argv, *target]) == 2
+        stdout, err = capsys.readouterr()
+        assert stdout == "" and len(err.strip().splitlines()) == 1, err
+        assert expected.replace("COMMAND", command) in err, err
+        assert list(tmp_path.glob("out*")) == []
+
+
 # --- plot: compliance ellipses ---------------------------------------------------------------
 
 

@@ -25,8 +25,8 @@ from stiffchain.output import branch_rows, check_target, json_text, write_csv
 from stiffchain.results import Branch
 from stiffchain.search.paths import GLOBAL_MAX_LINKS, global_path
 
-from .load_curve import check_displacement_args, register_force_arguments, run_force
-from .options import add_chain_options, add_load_arguments, chain_from_args, check_dx_max
+from .load_curve import register_force_arguments, run_force
+from .options import add_chain_options, add_load_arguments, chain_from_args, check_dx_max, refuse_loads
 
 __all__ = ["register", "run"]
 
@@ -111,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
         check_target(args.csv, "--csv", inputs=inputs)  # refuse a bad target before computing
     if args.control == "force":
         return run_force(args, name, chain, inputs)
-    check_displacement_args(args)
+    refuse_loads(args, "curve")
     if chain.tip != "roller":
         raise InputError("--tip", chain.tip, "curve pushes the tip along its roller: use --tip roller")
     if args.at is not None and args.dx_max is not None:

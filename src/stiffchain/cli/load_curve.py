@@ -22,11 +22,10 @@ from stiffchain.output import json_text, write_csv
 from stiffchain.results import LoadedState, LoadPath
 
 from .equilibrium import case_dict, chain_dict, describe_case
-from .options import check_has_loads, load_case_from_args, load_flags_given, solver_errors
+from .options import check_has_loads, load_case_from_args, solver_errors
 
 __all__ = [
     "DEFAULT_LOAD_STEPS",
-    "check_displacement_args",
     "path_rows",
     "register_force_arguments",
     "run_force",
@@ -35,36 +34,6 @@ __all__ = [
 DEFAULT_LOAD_STEPS = 100  # nominal steps from 0 to --load-max
 #: Flags of displacement control that a load-controlled path has no use for.
 DISPLACEMENT_ONLY = {"dx_max": "--dx-max", "at": "--at", "points": "--points"}
-#: Flags of load control (besides the loads) that displacement control has no use for.
-FORCE_ONLY = {"load_max": "--load-max", "steps": "--steps"}
-
-
-def check_displacement_args(args: argparse.Namespace) -> None:
-    """Refuse what only a load-controlled path uses: load flags, ``--load-max``, a loaded or held file."""
-    given = {
-        **load_flags_given(args),
-        **{f: getattr(args, a) for a, f in FORCE_ONLY.items() if getattr(args, a) is not None},
-    }
-    for flag, value in given.items():
-        raise InputError(flag, value, "goes with --control force (a load-controlled path)")
-    if args.tip not in (None, "roller"):
-        raise InputError("--tip", args.tip, "curve pushes the tip along its roller: use --tip roller")
-    model = getattr(args, "model_file", None)
-    if model is None:
-        return
-    if model.load.tip not in (None, "roller", "free"):  # free: refused below, as a chain.tip
-        raise InputError(
-            f"{model.source}: tip",
-            model.load.tip,
-            "curve pushes the tip along its roller; a held tip goes with --control force",
-        )
-    table = model.load.load_table()
-    if table:
-        raise InputError(
-            f"{model.source}: load",
-            None,
-            f"the [load] table ({', '.join(table)}) goes with --control force (load-controlled path)",
-        )
 
 
 def run_force(args: argparse.Namespace, name: str, chain: Chain, inputs: list[str]) -> int:

@@ -39,6 +39,7 @@ __all__ = [
     "check_has_loads",
     "load_case_from_args",
     "load_flags_given",
+    "refuse_loads",
     "solver_errors",
 ]
 
@@ -54,6 +55,10 @@ LOAD_FLAGS = {
     "tip_point": "--at",
     "tip_angle": "--tip-angle",
 }
+#: Flags of load control (besides the loads) that displacement control has no use for.
+FORCE_FLAGS = {"load_max": "--load-max", "steps": "--steps"}
+#: Why displacement control refuses a load, a held tip or a load-control flag.
+LOAD_CONTROL_ONLY = "goes with --control force (a load-controlled path)"
 REACH_SLACK = 1e-9  # a held point this close (relative to the length) to the edge of the reach is at it
 
 FLAG_NAMES = {
@@ -559,33 +564,32 @@ def check_dx_max(chain: Chain, dx_max: float) -> float:
 
 
 def refuse_loads(args: argparse.Namespace, command: str) -> None:
-    """Displacement control (the default) takes no loads: refuse the flags and a loaded or held file."""
+    """Displacement control (the default) takes no loads: refuse the flags and a loaded or held file.
+
+    The one refusal of ``curve``, ``plot`` and ``explore`` without ``--control force``: a load,
+    tip-detail or axial-spring flag, ``--load-max``/``--steps`` (any value given, 0 too), a
+    held tip (``--tip pinned/clamped``, or a file's when ``--tip`` does not override it) and a
+    file's ``[load]`` table, each an :class:`InputError` naming the flag or key and its value.
+    Whether the command then needs a roller is its own check.
+    """
     given = load_flags_given(args)
-    given.update(
-        {
-            f: getattr(args, a)
-            for a, f in (("load_max", "--load-max"), ("steps", "--steps"))
-            if getattr(args, a)
-        }
-    )
+    given.update({f: getattr(args, a) for a, f in FORCE_FLAGS.items() if getattr(args, a, None) is not None})
     for flag, value in given.items():
-        raise InputError(flag, value, "goes with --control force (a load-controlled path)")
+        raise InputError(flag, value, LOAD_CONTROL_ONLY)
     if args.tip in ("pinned", "clamped"):
-        raise InputError("--tip", args.tip, "a held tip goes with --control force (a load-controlled path)")
+        raise InputError("--tip", args.tip, f"a held tip {LOAD_CONTROL_ONLY}")
     model = getattr(args, "model_file", None)
     if model is None:
         return
     if model.load.tip in ("pinned", "clamped") and args.tip is None:
         raise InputError(
-            f"{model.source}: tip",
-            model.load.tip,
-            "a held tip goes with --control force (or give --tip roller)",
+            f"{model.source}: tip", model.load.tip, f"a held tip {LOAD_CONTROL_ONLY}; or give --tip roller"
         )
-    given = model.load.load_table()
-    if given:
+    table = model.load.load_table()
+    if table:
         raise InputError(
             f"{model.source}: load",
             None,
-            f"the [load] table ({', '.join(given)}) goes with --control force (a load-controlled path); "
-            f"{command} without it takes no loads",
+            f"the [load] table ({', '.join(table)}) {LOAD_CONTROL_ONLY}; stiffchain {command} without it "
+            "takes no loads",
         )
