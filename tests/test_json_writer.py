@@ -1,9 +1,10 @@
 """The one JSON and CSV writer (:mod:`stiffchain.output`) against the plain recursive one it replaced.
 
 The fast writer converts float lists and arrays in one numpy step and lets the C encoder
-write every flat list or object; its text must equal, character for character, that of
-the recursive walk plus ``json.dumps`` (which, with ``indent``, runs the pure-Python
-encoder), on random data and on the output of every command.
+write every flat list or object.  On random data and on the output of every command its
+one-line text must equal, character for character, that of the recursive walk plus
+``json.dumps``; indented, it must read back to the same values and have the layout of
+:func:`reference_layout` (``json.dumps``'s, with a list of numbers on one line).
 """
 
 from __future__ import annotations
@@ -53,6 +54,32 @@ def reference_safe(value: object) -> object:
 def reference_text(value: object, *, indent: int | None = None) -> str:
     separators = (",", ":") if indent is None else (",", ": ")
     return json.dumps(reference_safe(value), indent=indent, separators=separators, allow_nan=False)
+
+
+def reference_layout(value: object, indent: int) -> str:
+    """The indented layout value by value: an item per line, a list of numbers on one line."""
+
+    def text(item: object, level: int) -> str:
+        inner, close = "\n" + " " * indent * (level + 1), "\n" + " " * indent * level
+        if isinstance(item, list) and item and all(type(v) in (int, float, type(None)) for v in item):
+            return "[" + ", ".join(json.dumps(v, allow_nan=False) for v in item) + "]"
+        if isinstance(item, list) and item:
+            return "[" + ",".join(inner + text(v, level + 1) for v in item) + close + "]"
+        if isinstance(item, dict) and item:
+            pairs = (json.dumps({k: 0})[1:-4] + ": " + text(v, level + 1) for k, v in item.items())
+            return "{" + ",".join(inner + p for p in pairs) + close + "}"
+        return json.dumps(item, allow_nan=False)
+
+    return text(reference_safe(value), 0)
+
+
+def same_json(new: str, value: object, indent: int | None) -> None:
+    """``new`` is ``value``'s JSON: the old writer's text on one line; indented, its values and layout."""
+    old = reference_text(value, indent=indent)
+    if indent is None:
+        assert new == old
+    else:
+        assert json.loads(new) == json.loads(old) and new == reference_layout(value, indent)
 
 
 def reference_cell(value: object) -> str:
@@ -133,7 +160,7 @@ def _no_negative_zero_or_numpy(value: object) -> bool:
 @given(data, st.sampled_from([None, 0, 2, 4]))
 def test_the_text_equals_the_recursive_writers(value: object, indent: int | None) -> None:
     text = json_text(value, indent=indent)
-    assert text == reference_text(value, indent=indent)
+    same_json(text, value, indent)
 
     def no_constant(token: str) -> None:
         raise AssertionError(f"{token} written")
@@ -148,7 +175,7 @@ def test_long_float_lists_keep_every_value_exactly() -> None:
     doc = {"q": values.tolist(), "a": values, "k": [[1.0, np.float64(-0.0)], [np.nan, 2.5]]}
     for indent in (None, 2):
         text = json_text(doc, indent=indent)
-        assert text == reference_text(doc, indent=indent)
+        same_json(text, doc, indent)
         loaded = json.loads(text)
         want = [None if not math.isfinite(v) else v for v in values.tolist()]
         assert loaded["q"] == want and loaded["a"] == want and loaded["k"] == [[1.0, 0.0], [None, 2.5]]
@@ -158,8 +185,44 @@ def test_long_float_lists_keep_every_value_exactly() -> None:
 def test_mixed_lists_keep_ints_and_bools_apart_from_floats() -> None:
     value = [1, 2.0, True, np.int64(3), np.float32(0.5), None, "x", -0.0]
     assert json_text(value) == '[1,2.0,true,3,0.5,null,"x",0.0]'
-    assert json_text({1: [1.5], None: {"b": []}, 2.5: {}}, indent=1) == reference_text(
-        {1: [1.5], None: {"b": []}, 2.5: {}}, indent=1
+    same_json(
+        json_text({1: [1.5], None: {"b": []}, 2.5: {}}, indent=1), {1: [1.5], None: {"b": []}, 2.5: {}}, 1
+    )
+
+
+def test_indented_lists_of_numbers_are_one_line_and_objects_stay_indented() -> None:
+    value = {
+        "q": np.array([0.5, np.nan, -0.0, np.inf]),
+        "n": [1, 2.5, None],
+        "k": [[1.0, 2.0], [3.0, 4.0]],
+        "flags": [True, False],
+        "names": ["a"],
+        "empty": [],
+        "points": [{"x": 1.0, "q": [0.25, -1e-300]}],
+    }
+    assert json_text(value, indent=2) == (
+        "{\n"
+        '  "q": [0.5, null, 0.0, null],\n'
+        '  "n": [1, 2.5, null],\n'
+        '  "k": [\n'
+        "    [1.0, 2.0],\n"
+        "    [3.0, 4.0]\n"
+        "  ],\n"
+        '  "flags": [\n'
+        "    true,\n"
+        "    false\n"
+        "  ],\n"
+        '  "names": [\n'
+        '    "a"\n'
+        "  ],\n"
+        '  "empty": [],\n'
+        '  "points": [\n'
+        "    {\n"
+        '      "x": 1.0,\n'
+        '      "q": [0.25, -1e-300]\n'
+        "    }\n"
+        "  ]\n"
+        "}"
     )
 
 
@@ -242,8 +305,7 @@ def test_every_command_writes_the_same_json(
     argv: list[str], capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     for value, indent in _documents(argv, monkeypatch):
-        new, old = json_text(value, indent=indent), reference_text(value, indent=indent)
-        assert new == old and json.loads(new) == json.loads(old)
+        same_json(json_text(value, indent=indent), value, indent)
     assert capsys.readouterr().out
 
 
@@ -253,7 +315,7 @@ def test_sweep_writes_the_same_json(
     spec = tmp_path / "s.toml"
     spec.write_text(SWEEP, encoding="utf-8")
     for value, indent in _documents(["sweep", str(spec)], monkeypatch):
-        assert json_text(value, indent=indent) == reference_text(value, indent=indent)
+        same_json(json_text(value, indent=indent), value, indent)
     assert json.loads(capsys.readouterr().out)["rows"]
 
 

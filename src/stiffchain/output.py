@@ -17,8 +17,9 @@ path, the same in the report and in ``curve --csv``.
 :func:`json_text` is the one JSON spelling (``critical --json``, ``curve --json``):
 :func:`json_safe` turns numpy scalars into plain numbers (numpy arrays into lists),
 negative zeros into zeros and every float that is not finite into ``null`` (JSON has no
-``inf`` or ``nan``).  Both stay fast for a long chain's millions of floats (one numpy step
-per float list, the C encoder for every flat list) and read back exactly.
+``inf`` or ``nan``); indented, a list of numbers is one line.  Both stay fast for a long
+chain's millions of floats (one numpy step per float list, the C encoder for every flat
+list) and read back exactly.
 """
 
 from __future__ import annotations
@@ -146,6 +147,7 @@ def json_safe(value: object) -> object:
 
 _FLOATS = frozenset({float, np.float64, np.float32, np.float16})  # exactly float64 values
 _PLAIN = frozenset({int, str, type(None)})  # the JSON spelling of these needs no change
+_NUMBERS = frozenset({int, float, type(None)})  # items of an array written on one line (not bool)
 
 
 def _safe_floats(values: np.ndarray, plain: Sequence[float] = ()) -> list[float | None]:
@@ -166,10 +168,22 @@ def _safe_floats(values: np.ndarray, plain: Sequence[float] = ()) -> list[float 
 def json_text(value: object, *, indent: int | None = None) -> str:
     """``value`` (see :func:`json_safe`) as JSON: one line with no spaces, or indented by ``indent``.
 
-    The text is that of ``json.dumps(json_safe(value), indent=indent, allow_nan=False)``
-    (separators ``","`` and ``": "`` when indented), but every list or object that holds no
-    list or object is written by the C encoder in one call: ``json.dumps`` with ``indent``
-    runs the pure-Python encoder, one call per value.
+    Indented, objects and lists hold an item per line as in ``json.dumps(json_safe(value),
+    indent=indent, allow_nan=False)`` (separators ``","`` and ``": "``), except that a list
+    of numbers alone (``null`` for the non-finite ones) is one line, ``[1.5, null, 2]``: a
+    long chain's joint angles are a line each, not a line per angle.  Every such list,
+    and every list or object that holds no list or object, is written by the C encoder in
+    one call (``json.dumps`` with ``indent`` runs the pure-Python encoder, one call per value).
+
+    >>> print(json_text({"q": [0.5, float("nan"), -0.0], "k": [[1, 2], [3, 4]], "ok": True}, indent=2))
+    {
+      "q": [0.5, null, 0.0],
+      "k": [
+        [1, 2],
+        [3, 4]
+      ],
+      "ok": true
+    }
     """
     safe = json_safe(value)
     if indent is None:
@@ -192,9 +206,12 @@ def _indented(value: object, unit: str, level: int, out: list[str]) -> None:
     else:  # a scalar, {} or []
         out.append(json.dumps(value, allow_nan=False))
         return
+    kinds = set(map(type, items))
+    if opening == "[" and kinds <= _NUMBERS:  # numbers (nulls for non-finite ones): one line
+        out.append(json.dumps(value, separators=(", ", ": "), allow_nan=False))
+        return
     inner = "\n" + unit * (level + 1)
     close = "\n" + unit * level + closing
-    kinds = set(map(type, items))
     if dict not in kinds and list not in kinds:  # flat: the C encoder, an item per line
         flat = json.dumps(value, separators=("," + inner, ": "), allow_nan=False)
         out.append(opening + inner + flat[1:-1] + close)
