@@ -165,6 +165,55 @@ def test_a_file_with_a_passive_base_refuses_a_free_tip_by_the_flag(tmp_path: Pat
     assert info.value.argument == "--tip"
 
 
+@pytest.mark.parametrize(
+    ("flags", "keys"),
+    [
+        ("--links 3 --stiffness 0 --base-stiffness 1", "links = 3\nstiffness = 0.0\nbase_stiffness = 1.0\n"),
+        ("--lengths 1 1 1 --stiffness 1 0 0", "link_lengths = [1, 1, 1]\njoint_stiffness = [1, 0, 0]\n"),
+    ],
+)
+def test_a_pinned_tip_counts_passive_joints_alike_from_flags_and_a_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], flags: str, keys: str
+) -> None:
+    # two passive joints: a roller holds one, a pinned tip two (model.chain.mechanism_reason)
+    path = tmp_path / "two-passive.toml"
+    path.write_text(keys + "initial_angles = 0.3\ntip = 'pinned'\n", encoding="utf-8")
+    load = ["--force", "0.2", "-0.1", "--json"]
+    outputs = []
+    for argv in ([*flags.split(), "--initial-angles", "0.3", "--tip", "pinned"], [str(path)]):
+        assert main(["equilibrium", *argv, *load]) == 0
+        data = json.loads(capsys.readouterr().out)
+        assert data["status"] == 0 and data["stable"], data["message"]
+        # joints 2 and 3 carry no torque, so the tip force passes through both: with the chain
+        # bent it vanishes, the reaction takes the load and the chain stays at rest
+        assert_allclose(data["joint_angles"], [0.3, 0.3, 0.3], rtol=0, atol=1e-13)
+        assert_allclose(data["tip_force"], [0.0, 0.0], rtol=0, atol=1e-13)
+        outputs.append({k: v for k, v in data.items() if k not in ("model", "chain")})
+    assert outputs[0] == outputs[1]
+
+
+@pytest.mark.parametrize(
+    ("tip", "stiffness", "passive"),
+    [("roller", "1 0 0 1", "2, 3"), ("pinned", "0 0 0 1", "1, 2, 3"), ("clamped", "0", "1, 2, 3, 4")],
+)
+def test_too_many_passive_joints_for_the_tip_give_one_line_naming_the_flag(
+    capsys: pytest.CaptureFixture[str], tip: str, stiffness: str, passive: str
+) -> None:
+    argv = ["equilibrium", "--links", "4", "--stiffness", *stiffness.split(), "--tip", tip, "--moment", "0.1"]
+    assert main(argv) == 2
+    out, err = capsys.readouterr()
+    shown = "0.0" if stiffness == "0" else str([float(v) for v in stiffness.split()])
+    assert out == "" and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert f"--stiffness={shown}: joints {passive} are passive" in err and "mechanism" in err
+    # one joint fewer is accepted: the count is the tip's own
+    k = stiffness.replace("0", "1", 1).split() if stiffness != "0" else ["0", "--base-stiffness", "1"]
+    bent = ["--initial-angles", "0.2"]
+    assert (
+        main(["equilibrium", "--links", "4", "--stiffness", *k, "--tip", tip, "--moment", "0.1", *bent]) == 0
+    )
+    capsys.readouterr()
+
+
 def test_masses_in_the_file_without_gravity_name_the_key(tmp_path: Path) -> None:
     path = tmp_path / "m.toml"
     path.write_text("links = 3\nstiffness = 1\n[load]\nlink_mass = 0.5\n", encoding="utf-8")
@@ -422,6 +471,52 @@ def test_a_loaded_file_is_refused_by_displacement_control(
     assert main(["curve", str(path), "--csv", str(out)]) == 2
     err = capsys.readouterr().err
     assert f"{path}: load" in err and "--control force" in err and not out.exists()
+
+
+HELD = "links = 3\nstiffness = 1.0\ninitial_angles = 0.1\ntip = 'pinned'\n"
+
+
+@pytest.mark.parametrize(
+    ("extra", "expected"),
+    [
+        (["--moment", "1"], "--moment=1.0: goes with --control force (a load-controlled path)"),
+        (["--load-max", "0"], "--load-max=0.0: goes with --control force (a load-controlled path)"),
+        (["--steps", "0"], "--steps=0: goes with --control force (a load-controlled path)"),
+        (["--axial-stiffness", "5"], "--axial-stiffness=[5.0]: goes with --control force"),
+        (
+            ["--tip", "clamped"],
+            "--tip='clamped': a held tip goes with --control force (a load-controlled path)",
+        ),
+        (
+            ["FILE:held"],
+            "held.toml: tip='pinned': a held tip goes with --control force (a load-controlled path); "
+            "or give --tip roller",
+        ),
+        (
+            ["FILE:loaded"],
+            "loaded.toml: load: the [load] table (force, gravity, link_mass, tip_mass) goes "
+            "with --control force (a load-controlled path); stiffchain COMMAND without it takes no loads",
+        ),
+    ],
+)
+def test_displacement_control_refuses_loads_alike_in_curve_plot_and_explore(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], expected: str
+) -> None:
+    (tmp_path / "held.toml").write_text(HELD, encoding="utf-8")
+    (tmp_path / "loaded.toml").write_text(LOADED, encoding="utf-8")
+    chain = ["--links", "3", "--stiffness", "1"]
+    argv = [str(tmp_path / f"{extra[0][5:]}.toml")] if extra[0].startswith("FILE:") else [*chain, *extra]
+    out = tmp_path / "out"
+    for command, target in (
+        ("curve", ["--csv", f"{out}.csv"]),
+        ("plot", ["--out", str(out)]),
+        ("explore", ["--out", f"{out}.html"]),
+    ):
+        assert main([command, *argv, *target]) == 2
+        stdout, err = capsys.readouterr()
+        assert stdout == "" and len(err.strip().splitlines()) == 1, err
+        assert expected.replace("COMMAND", command) in err, err
+        assert list(tmp_path.glob("out*")) == []
 
 
 # --- plot: compliance ellipses ---------------------------------------------------------------

@@ -39,6 +39,7 @@ __all__ = [
     "check_has_loads",
     "load_case_from_args",
     "load_flags_given",
+    "refuse_loads",
     "solver_errors",
 ]
 
@@ -54,6 +55,10 @@ LOAD_FLAGS = {
     "tip_point": "--at",
     "tip_angle": "--tip-angle",
 }
+#: Flags of load control (besides the loads) that displacement control has no use for.
+FORCE_FLAGS = {"load_max": "--load-max", "steps": "--steps"}
+#: Why displacement control refuses a load, a held tip or a load-control flag.
+LOAD_CONTROL_ONLY = "goes with --control force (a load-controlled path)"
 REACH_SLACK = 1e-9  # a held point this close (relative to the length) to the edge of the reach is at it
 
 FLAG_NAMES = {
@@ -169,9 +174,7 @@ def chain_from_args(args: argparse.Namespace, *, path: bool = False) -> tuple[st
     elif lengths is not None:
         check("--lengths", len(lengths))
     if lengths is None and len(stiffness) == 1 and (angles is None or len(angles) == 1):
-        chain = _uniform(
-            links, length, stiffness[0], args.base_stiffness, angles, _chain_tip(args.tip) or "roller"
-        )
+        chain = _uniform(links, length, stiffness[0], args.base_stiffness, angles, args.tip or "roller")
     else:
         chain = build_chain(
             lengths=lengths,
@@ -397,28 +400,27 @@ def load_case_from_args(
     roller_angle, _ = pick("roller_angle", spec.roller_angle if spec.tip == tip else None, "tip.roller_angle")
     point, point_name = pick("tip_point", spec.point if spec.tip == tip else None, "tip.point")
     tip_angle, _ = pick("tip_angle", spec.tip_angle if spec.tip == tip else None, "tip.angle")
-    rest = unloaded_tip(chain)
-    held = rest if point is None else np.asarray(point, dtype=float)
-    if not np.all(np.isfinite(held)):
+    if point is not None and not np.all(np.isfinite(point)):
         raise InputError(point_name, _shown(point), "must be finite")
-    angle = float(np.sum(chain.initial_angles)) if tip_angle is None else float(tip_angle)
-    if tip in ("pinned", "clamped") and point is not None:
-        _check_reach(chain, held, rest, point_name, angle if tip == "clamped" else None)
     for name, value in (("--roller-angle", roller_angle), ("--tip-angle", tip_angle)):
         if value is not None and not math.isfinite(value):
             raise InputError(name, value, "must be finite")
-    return LoadCase(
+    case = LoadCase(
         tip,  # type: ignore[arg-type]
         force=(0.0, 0.0) if force is None else tuple(force),
-        point=held if tip != "free" else (0.0, 0.0),
+        point=None if point is None or tip == "free" else tuple(point),
         roller_angle=0.0 if roller_angle is None else float(roller_angle),
         moment=0.0 if moment is None else float(moment),
         gravity=(0.0, 0.0) if gravity is None else tuple(gravity),
         link_mass=_or_zero(masses[link_name]),
         joint_mass=_or_zero(masses[joint_name]),
         tip_mass=float(_or_zero(masses[tip_mass_name])[0]),
-        tip_angle=angle,
-    )
+        tip_angle=None if tip_angle is None else float(tip_angle),
+    ).held_at(chain)  # what is not given is held as at rest (LoadCase's one rule), written out
+    if tip in ("pinned", "clamped") and point is not None:
+        angle = case.held_angle(chain) if tip == "clamped" else None
+        _check_reach(chain, case.held_point(chain), unloaded_tip(chain), point_name, angle)
+    return case
 
 
 def check_has_loads(case: LoadCase) -> None:
@@ -522,7 +524,11 @@ def _uniform(
     angles: list[float] | None,
     tip: str,
 ) -> Chain:
-    """A uniform chain from flags in O(n) array operations (no Python list of n values)."""
+    """A uniform chain from flags in O(n) array operations (no Python list of n values).
+
+    ``tip`` is any of :data:`TIP_SUPPORTS`: a held tip's passive joints are counted against
+    what it holds, as :func:`~stiffchain.model.files.build_chain` counts them for a file.
+    """
     flags = {
         **FLAG_NAMES,
         "link_lengths": "--length",
@@ -537,7 +543,8 @@ def _uniform(
             stiffness=stiffness,
             base_stiffness=base_stiffness,
             initial_angles=None if angles is None else angles[0],
-            tip=tip,  # type: ignore[arg-type]
+            tip=_chain_tip(tip) or "roller",
+            support=tip,
         )
     except InputError as exc:  # every value here is one number: shown as typed, without "entry 1 is"
         why = one_value_reason(exc.why)
@@ -557,33 +564,32 @@ def check_dx_max(chain: Chain, dx_max: float) -> float:
 
 
 def refuse_loads(args: argparse.Namespace, command: str) -> None:
-    """Displacement control (the default) takes no loads: refuse the flags and a loaded or held file."""
+    """Displacement control (the default) takes no loads: refuse the flags and a loaded or held file.
+
+    The one refusal of ``curve``, ``plot`` and ``explore`` without ``--control force``: a load,
+    tip-detail or axial-spring flag, ``--load-max``/``--steps`` (any value given, 0 too), a
+    held tip (``--tip pinned/clamped``, or a file's when ``--tip`` does not override it) and a
+    file's ``[load]`` table, each an :class:`InputError` naming the flag or key and its value.
+    Whether the command then needs a roller is its own check.
+    """
     given = load_flags_given(args)
-    given.update(
-        {
-            f: getattr(args, a)
-            for a, f in (("load_max", "--load-max"), ("steps", "--steps"))
-            if getattr(args, a)
-        }
-    )
+    given.update({f: getattr(args, a) for a, f in FORCE_FLAGS.items() if getattr(args, a, None) is not None})
     for flag, value in given.items():
-        raise InputError(flag, value, "goes with --control force (a load-controlled path)")
+        raise InputError(flag, value, LOAD_CONTROL_ONLY)
     if args.tip in ("pinned", "clamped"):
-        raise InputError("--tip", args.tip, "a held tip goes with --control force (a load-controlled path)")
+        raise InputError("--tip", args.tip, f"a held tip {LOAD_CONTROL_ONLY}")
     model = getattr(args, "model_file", None)
     if model is None:
         return
     if model.load.tip in ("pinned", "clamped") and args.tip is None:
         raise InputError(
-            f"{model.source}: tip",
-            model.load.tip,
-            "a held tip goes with --control force (or give --tip roller)",
+            f"{model.source}: tip", model.load.tip, f"a held tip {LOAD_CONTROL_ONLY}; or give --tip roller"
         )
-    given = model.load.load_table()
-    if given:
+    table = model.load.load_table()
+    if table:
         raise InputError(
             f"{model.source}: load",
             None,
-            f"the [load] table ({', '.join(given)}) goes with --control force (a load-controlled path); "
-            f"{command} without it takes no loads",
+            f"the [load] table ({', '.join(table)}) {LOAD_CONTROL_ONLY}; stiffchain {command} without it "
+            "takes no loads",
         )
