@@ -475,7 +475,8 @@ class LoadedState(Outcome):
         other tip conditions.
     message : str
         ``"converged"``, or what else holds: the chain snapped to this state (at which load
-        factor), or the tip stiffness is singular here (a critical point: no compliance).
+        factor), or the tip stiffness is singular here (no compliance: a critical point, or passive
+        joints that let the tip move without straining a spring).
     """
 
     chain: Chain
