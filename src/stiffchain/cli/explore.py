@@ -9,7 +9,6 @@ computed first and written atomically, so bad input or a failed solve leaves not
 from __future__ import annotations
 
 import argparse
-import math
 from typing import Any
 
 from stiffchain.continuation.followed_curve import default_dx_max
@@ -17,14 +16,12 @@ from stiffchain.errors import InputError
 from stiffchain.explorer import explore, explorer_page
 from stiffchain.output import check_target, write_file
 
-from .load_curve import DEFAULT_LOAD_STEPS, register_force_arguments
+from .load_curve import force_control, register_force_arguments
 from .options import (
     add_chain_options,
     add_load_arguments,
     chain_from_args,
     check_dx_max,
-    check_has_loads,
-    load_case_from_args,
     refuse_loads,
     solver_errors,
 )
@@ -72,14 +69,7 @@ def run(args: argparse.Namespace) -> int:
     if args.control == "force":
         if args.dx_max is not None:
             raise InputError("--dx-max", args.dx_max, "goes with --control displacement (the default)")
-        case = load_case_from_args(args, chain)
-        check_has_loads(case)
-        load_max = 1.0 if args.load_max is None else float(args.load_max)
-        if not math.isfinite(load_max) or load_max <= 0:
-            raise InputError("--load-max", args.load_max, "must be a positive, finite load factor")
-        steps = DEFAULT_LOAD_STEPS if args.steps is None else args.steps
-        if not 1 <= steps <= 100_000:
-            raise InputError("--steps", steps, "must be a whole number from 1 to 100,000")
+        case, load_max, steps = force_control(args, chain)
         with solver_errors(args):
             data = explore(chain, case, name=name, description=description, load_max=load_max, steps=steps)
     else:

@@ -43,14 +43,7 @@ def run_force(args: argparse.Namespace, name: str, chain: Chain, inputs: list[st
             raise InputError(flag, getattr(args, attr), "goes with --control displacement (the default)")
     if args.path != "followed":
         raise InputError("--path", args.path, "--control force follows the history: give --path followed")
-    case = load_case_from_args(args, chain)
-    check_has_loads(case)
-    load_max = 1.0 if args.load_max is None else float(args.load_max)
-    if not math.isfinite(load_max) or load_max <= 0:
-        raise InputError("--load-max", args.load_max, "must be a positive, finite load factor")
-    steps = DEFAULT_LOAD_STEPS if args.steps is None else args.steps
-    if isinstance(steps, bool) or not 1 <= steps <= MAX_POINTS:
-        raise InputError("--steps", steps, f"must be a whole number from 1 to {MAX_POINTS:,}")
+    case, load_max, steps = force_control(args, chain)
     with solver_errors(args):
         path = load_path(chain, case, load_max=load_max, steps=steps, branches=bool(args.branches))
     if args.csv is not None and path.status == 0:
@@ -169,6 +162,19 @@ def _table(name: str, chain: Chain, case: LoadCase, path: LoadPath, load_max: fl
     if path.status:
         lines.append(f"warning: {path.message}")
     return "\n".join(lines)
+
+
+def force_control(args: argparse.Namespace, chain: Chain) -> tuple[LoadCase, float, int]:
+    """The load case, ``--load-max`` and ``--steps`` of a load-controlled command, checked."""
+    case = load_case_from_args(args, chain)
+    check_has_loads(case)
+    load_max = 1.0 if args.load_max is None else float(args.load_max)
+    if not math.isfinite(load_max) or load_max <= 0:
+        raise InputError("--load-max", args.load_max, "must be a positive, finite load factor")
+    steps = DEFAULT_LOAD_STEPS if args.steps is None else args.steps
+    if isinstance(steps, bool) or not 1 <= steps <= MAX_POINTS:
+        raise InputError("--steps", steps, f"must be a whole number from 1 to {MAX_POINTS:,}")
+    return case, load_max, steps
 
 
 def register_force_arguments(parser: Any) -> None:

@@ -37,14 +37,12 @@ from stiffchain.plotting import (
 from stiffchain.results import Branch
 from stiffchain.search.energy_map import energy_map
 
-from .load_curve import DEFAULT_LOAD_STEPS, register_force_arguments
+from .load_curve import force_control, register_force_arguments
 from .options import (
     add_chain_options,
     add_load_arguments,
     chain_from_args,
     check_dx_max,
-    check_has_loads,
-    load_case_from_args,
     refuse_loads,
     solver_errors,
 )
@@ -243,14 +241,7 @@ def _run_force(args: argparse.Namespace, name: str, chain: Chain) -> int:
         raise InputError("--out", args.out, "exists and is not a folder")
     if not out.absolute().parent.is_dir():
         raise InputError("--out", args.out, f"folder {str(out.absolute().parent)!r} does not exist")
-    case = load_case_from_args(args, chain)
-    check_has_loads(case)
-    load_max = 1.0 if args.load_max is None else float(args.load_max)
-    if not math.isfinite(load_max) or load_max <= 0:
-        raise InputError("--load-max", args.load_max, "must be a positive, finite load factor")
-    steps = DEFAULT_LOAD_STEPS if args.steps is None else args.steps
-    if not 1 <= steps <= 100_000:
-        raise InputError("--steps", steps, "must be a whole number from 1 to 100,000")
+    case, load_max, steps = force_control(args, chain)
     with solver_errors(args):
         path = load_path(chain, case, load_max=load_max, steps=steps)
     if path.status != 0:
