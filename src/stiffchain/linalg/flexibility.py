@@ -25,6 +25,7 @@ costs two cumulative sums, O(n).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -364,30 +365,44 @@ def _index_pair(n: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
 def dense_flexibility(
     lengths: FloatArray, k: FloatArray, tip: str, length_unit: float = 1.0, stiffness_unit: float = 1.0
 ) -> FloatArray:
-    """``operator_of(...).dense()`` written entry by entry where that rounds no worse (small chains).
+    """A matrix with the eigenvalues of ``operator_of(...).dense()``, written entry by entry (small chains).
 
-    A free tip's ``H`` is ``s_i s_j S0[max(i, j)]`` (``s = K^{-1/2}``).  With a passive joint
-    ``p`` the joints on either side of it decouple, and each block is a product of a suffix sum
-    and a partial sum of the link lengths (between the later joint and ``p``, or ``p`` and the
-    earlier one), over ``S0[p]``: no difference of near-equal numbers.  A roller without a
-    passive joint goes through :meth:`FlexibilityOperator.dense` (its closed form cancels).
-    ``critical_force`` uses it: at 10 links it takes a fraction of the operator's time.
+    A free tip's ``H`` is ``s_i s_j S0[max(i, j)]`` (``s = K^{-1/2}``).  Under a roller one joint
+    ``p`` is solved from the constraint (:func:`_solved_for`); with a passive joint that is the
+    operator's own ``H``.  A roller without one takes ``p`` where ``S0_p^2 / k_p`` is largest and
+    is an ``(n - 1)``-square matrix with the operator's non-zero eigenvalues (:func:`_spring_folded_in`):
+    eliminating the constraint through its unit normal instead cancels, by up to ``1e-12``
+    relative in the top eigenvalue when one joint dominates it.  ``critical_force`` uses it:
+    at 10 links it takes a fraction of the operator's time.
     """
-    p = int(k.argmin()) if tip != "free" else -1  # the first passive joint, if any (k >= 0)
-    if p >= 0 and k[p]:
-        return operator_of(lengths, k, tip, length_unit, stiffness_unit).dense()
     if length_unit != 1.0:
         lengths = lengths / length_unit
     if stiffness_unit != 1.0:
         k = k / stiffness_unit
-    n = lengths.size
     s0 = suffix_sums(lengths)
-    if p < 0:
+    if tip == "free":
         s = _inverse_sqrt(k)
-        h: FloatArray = s0[_index_pair(n)[0]]
+        h: FloatArray = s0[_index_pair(lengths.size)[0]]
         h *= s[:, None] * s  # (np.outer's wrapper costs more at 10 links)
         return h
+    # the first passive joint if any, else where S0^2 / k is largest (no underflow: k >= 1e-50, L <= 1e50)
+    weakest = s0 * s0
+    np.divide(k, weakest, out=weakest)
+    p = int(weakest.argmin())
     s = _inverse_sqrt(k[1:] if p == 0 else _without(k, p))
+    h = _solved_for(lengths, s0, s, p)
+    return h if k[p] == 0 else _spring_folded_in(h, s0, s, float(k[p]), p)
+
+
+def _solved_for(lengths: FloatArray, s0: FloatArray, s: FloatArray, p: int) -> FloatArray:
+    """``H`` of a roller chain whose joint ``p`` is solved from the constraint, its spring left out.
+
+    The joints on either side of ``p`` decouple, and each block is a product of a suffix sum and
+    a partial sum of the link lengths (between the later joint and ``p``, or ``p`` and the earlier
+    one), over ``S0[p]``, scaled by ``s`` (``K^{-1/2}`` of the other joints): no difference of
+    near-equal numbers.
+    """
+    n = lengths.size
     later, earlier = _index_pair(n - 1 - p)  # joints p + 1 .. n - 1
     # S0[b] (S0[p] - S0[a]) / S0[p], a <= b, with S0[p] - S0[a] = L[p] + ... + L[a - 1]
     right = s0[p + 1 :][later]
@@ -402,6 +417,31 @@ def dense_flexibility(
         np.multiply(s0[:p][earlier], suffix_sums(lengths[:p])[later], out=left)
     h *= s[:, None] * s  # s_a s_b, exactly symmetric
     h /= s0[p]
+    return h
+
+
+def _spring_folded_in(h: FloatArray, s0: FloatArray, s: FloatArray, spring: float, p: int) -> FloatArray:
+    """``H`` of :func:`_solved_for` (in place) with the spring ``k_p`` of the solved joint put back.
+
+    Solving ``q_p = -w^T q'`` (``w`` the other joints' ``S0 / S0[p]``) makes the stiffness
+    ``K' + k_p w w^T = K'^{1/2} (I + u u^T) K'^{1/2}``, ``u = sqrt(k_p) s w``, so the flexibility
+    is ``Q h Q`` with ``Q = (I + u u^T)^{-1/2} = I - v v^T``, ``v = u / sqrt(r (r + 1))``,
+    ``r = sqrt(1 + u.u)``: a rank-two update.  With ``p`` where ``S0_p^2 / k_p`` is largest every
+    ``u_i`` is at most 1, so ``Q`` shrinks no direction by more than ``1 / sqrt(n)``: the top
+    eigenvalue is at least ``h``'s over ``n`` and ``h``'s rounding (that of products) costs at most
+    that factor against it (in practice nothing: within 2e-15 of a 60-digit reference).
+    """
+    rows = np.empty((3, h.shape[0]))  # v, x, v: one product below gives v x^T + x v^T
+    v, x = rows[0], rows[1]
+    np.multiply(s0[1:] if p == 0 else _without(s0, p), s, out=v)  # u = sqrt(k_p) / S0[p] times this
+    to_u = spring / float(s0[p]) ** 2
+    root = math.sqrt(1.0 + to_u * float(v.dot(v)))
+    v *= math.sqrt(to_u / (root * (root + 1.0)))
+    # Q h Q = h - (v x^T + x v^T), x = h v - (v . h v / 2) v
+    np.dot(h, v, out=x)
+    x -= v * (0.5 * float(v.dot(x)))
+    rows[2] = v
+    h -= np.dot(rows[:2].T, rows[1:])
     return h
 
 
