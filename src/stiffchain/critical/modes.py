@@ -20,6 +20,7 @@ so the linearised equilibrium reads ``K q = P C^T M C q + f_y S_0``.
 from __future__ import annotations
 
 import bisect
+import contextlib
 import itertools
 import math
 from collections.abc import Callable
@@ -113,13 +114,7 @@ class BucklingMode(Outcome):
     message: str = field(init=False)
 
     def __post_init__(self) -> None:
-        if not math.isfinite(self.load):
-            status, message = Status.UNCERTAIN, "unresolved: no positive finite eigen-force"
-        elif not self.residual <= RESIDUAL_LIMIT:
-            status = Status.UNCERTAIN
-            message = f"unresolved: relative error bound {self.residual:.3g} above {RESIDUAL_LIMIT:g}"
-        else:
-            status, message = Status.SUCCESS, "resolved"
+        status, message = _mode_status(self.load, self.residual)
         object.__setattr__(self, "status", status)
         object.__setattr__(self, "message", message)
 
@@ -177,6 +172,27 @@ class BucklingMode(Outcome):
             out["sign_pattern"] = self.sign_pattern
             out["joint_angles"] = self.joint_angles.tolist()
         return out
+
+
+def _mode_status(load: float, residual: float) -> tuple[Status, str]:
+    """A mode's ``status`` and ``message`` from its load and error bound (see :class:`BucklingMode`)."""
+    if not math.isfinite(load):
+        return Status.UNCERTAIN, "unresolved: no positive finite eigen-force"
+    if not residual <= RESIDUAL_LIMIT:
+        return Status.UNCERTAIN, f"unresolved: relative error bound {residual:.3g} above {RESIDUAL_LIMIT:g}"
+    return Status.SUCCESS, "resolved"
+
+
+def _new_mode(**fields: object) -> BucklingMode:
+    """``BucklingMode(**fields)`` (every field but the derived two, in their order) without ``__init__``.
+
+    The frozen ``__init__`` sets each field through ``object.__setattr__``: for the modes of a
+    short chain that costs more than describing them.  The same fields, status and message.
+    """
+    fields["status"], fields["message"] = _mode_status(fields["load"], fields["residual"])  # type: ignore[arg-type]
+    mode: BucklingMode = object.__new__(BucklingMode)
+    mode.__dict__.update(fields)
+    return mode
 
 
 @dataclass(frozen=True, eq=False)
@@ -280,13 +296,13 @@ def buckling(chain: Chain, *, modes: int | None = None, method: Method = "struct
     total = mode_count(chain) if isinstance(chain, Chain) else 0
     forces, angles, residuals, products, solver = _solve(chain, modes, method)
     modes = forces.size
-    resolved = np.isfinite(forces) & (residuals <= RESIDUAL_LIMIT)  # False for a nan residual too
     described = _describe_modes(chain, forces, angles, residuals)
+    # a mode is unresolved when its force is not finite or its bound not at most the limit (nan too)
+    bad = [number for number, mode in enumerate(described, 1) if mode.status]
     status, message = 0, "converged"
-    if not resolved.all():
+    if bad:
         status = 1
-        bad = np.flatnonzero(~resolved) + 1
-        named = f"mode{'s' if bad.size > 1 else ''} {', '.join(map(str, bad))}"
+        named = f"mode{'s' if len(bad) > 1 else ''} {', '.join(map(str, bad))}"
         message = (
             f"{named} of {int(modes)} not resolved: relative error bound above {RESIDUAL_LIMIT:g} "
             f"(largest {np.nanmax(residuals):.3g})"
@@ -297,7 +313,8 @@ def buckling(chain: Chain, *, modes: int | None = None, method: Method = "struct
                 f"; the joint stiffnesses and link lengths span about {spread:.0e} in k/L, "
                 "beyond what double precision resolves for the modes named"
             )
-    return BucklingResult(
+    result: BucklingResult = object.__new__(BucklingResult)  # (see _new_mode)
+    result.__dict__.update(
         chain=chain,
         method=method,
         modes=described,
@@ -307,6 +324,7 @@ def buckling(chain: Chain, *, modes: int | None = None, method: Method = "struct
         operator_products=products,
         solver=solver,
     )
+    return result
 
 
 def critical_force(chain: Chain, *, method: Method = "structured") -> float:
@@ -356,8 +374,8 @@ def _solve(chain: Chain, modes: int | None, method: str, *, with_modes: bool = T
         forces = np.array([force if 0.0 < force < math.inf else math.nan])
     else:
         forces = forces * (k_ref / l_ref)
-        with np.errstate(invalid="ignore"):
-            forces[~(np.isfinite(forces) & (forces > 0))] = np.nan
+        if not all(0.0 < force < math.inf for force in forces.tolist()):  # (a list: no numpy calls)
+            forces[~(np.isfinite(forces) & (forces > 0))] = np.nan  # (comparisons with nan raise no flag)
     return forces, angles, residuals, products, solver
 
 
@@ -406,6 +424,8 @@ def _force_spread(chain: Chain) -> float:
 
 
 _largest = np.maximum.reduce  # ndarray.max without its Python wrapper (a tenth of a 10-link solve's glue)
+_EPS, _TINY = float(np.finfo(float).eps), float(np.finfo(float).tiny)
+_NO_FLAGS_TO_IGNORE = contextlib.nullcontext()
 _NO_MODES = np.empty((0, 0))  # critical_force asks for no mode shapes
 
 # what np.linalg.eigvalsh and eigh call (see _eigenvalues); None (the public wrappers) if numpy moves them
@@ -451,7 +471,8 @@ def _structured_arrays(
         values, vectors = values[::-1][:modes], vectors[:, ::-1][:, :modes]
         # relative to each mode's own eigenvalue: |d lambda| <= ||r||, so this bounds the
         # relative error of its force (high modes of chains with a huge force range show it)
-        scale = np.maximum(np.abs(values), np.finfo(float).tiny)
+        magnitudes = np.abs(values)
+        scale = np.maximum(magnitudes, _TINY)
         misfit = h @ vectors - vectors * values
         residuals = np.sqrt(_column_dots(misfit, misfit)) / scale
         products, solver = dim, "dense symmetric flexibility"
@@ -467,13 +488,14 @@ def _structured_arrays(
                 guess=op.start_guess(),
             )
         values, vectors, residuals = found.values, found.vectors, found.residuals
+        magnitudes = np.abs(values)
         products, solver = found.matvecs, f"{found.method} on the flexibility operator"
         if kernels is not None:
             solver += " (compiled kernels)"
     # the rounding floor of any symmetric eigen-solve, |d mu| ~ eps ||H|| = eps mu_max: the
     # computed residual cannot see it, and it dominates the high modes of huge force ranges
-    with np.errstate(divide="ignore", invalid="ignore"):
-        floor = np.finfo(float).eps * abs(float(values[0])) / np.abs(values)
+    with _flags_ignored(values.tolist()):
+        floor = _EPS * abs(float(values[0])) / magnitudes
         forces = 1.0 / values
     # one mode as a vector: the 1-D operator path is several times faster than broadcasting
     if not with_modes:
@@ -483,6 +505,17 @@ def _structured_arrays(
     else:
         angles = op.to_joint_angles(vectors)
     return forces, angles, np.maximum(residuals, floor), products, solver
+
+
+def _flags_ignored(divisors: list[float]) -> contextlib.AbstractContextManager[object]:
+    """``np.errstate`` ignoring division by zero and invalid results, where ``divisors`` may raise them.
+
+    Entries that are all finite and non-zero raise neither as divisors, nor divided by each other:
+    then a context that does nothing (``np.errstate`` costs more than a short chain's divisions).
+    """
+    if 0.0 in divisors or not all(map(math.isfinite, divisors)):
+        return np.errstate(divide="ignore", invalid="ignore")
+    return _NO_FLAGS_TO_IGNORE
 
 
 def _eigenvalues(h: FloatArray) -> FloatArray:
@@ -581,36 +614,29 @@ def _describe_modes(
         s0 = kernels["suffix_sums"](lengths) if roller else np.empty(0)
         lateral = np.empty((chain.n, 1))
         sums = kernels["mode_sums"](q[:, 0], lengths, k, float(forces[0]), roller, s0, lateral[:, 0])
-        mtheta, kqq, s0_kq, s0_s0, s0_tail, w_theta2, w_theta3 = (np.array([x]) for x in sums)
+        one = [float(x) for x in sums]  # the sums of the one mode, as the lists below
+        s0_s0 = one[3]
+        mtheta, kqq, s0_kq, s0_tail, w_theta2, w_theta3 = ([one[i]] for i in (0, 1, 2, 4, 5, 6))
     else:
         q = _normalised(angles)  # (n, modes)
-        theta = np.cumsum(q, axis=0)
+        theta = q.cumsum(axis=0)
         weighted = lengths[:, None] * theta
-        lateral = np.cumsum(weighted, axis=0)
-        mtheta = _column_dots(weighted, theta)
-        kqq = _column_dots(k[:, None] * q, q)
+        lateral = weighted.cumsum(axis=0)
+        kq = k[:, None] * q
         theta2 = theta * theta
-        w_theta2 = _column_dots(weighted, theta2)
-        w_theta3 = _column_dots(weighted * theta, theta2)
+        mtheta, kqq = _column_dots(weighted, theta).tolist(), _column_dots(kq, q).tolist()
+        w_theta2, w_theta3 = (
+            _column_dots(weighted, theta2).tolist(),
+            _column_dots(weighted * theta, theta2).tolist(),
+        )
         if roller:
             s0 = suffix_sums(lengths)
-            s0_kq, s0_s0 = s0 @ (k[:, None] * q), np.array([s0 @ s0])
+            s0_kq, s0_s0 = (s0 @ kq).tolist(), float(s0 @ s0)
             # sum_i s0_i sum_{j >= i} L_j theta_j = sum_j L_j theta_j sum_{i <= j} s0_i
-            s0_tail = np.cumsum(s0) @ weighted
+            s0_tail = (s0.cumsum() @ weighted).tolist()
     if roller:
-        # least-squares reaction from K q = P C^T M C q + f_y S0
-        tip_reaction = (s0_kq - forces * s0_tail) / s0_s0
         lateral = lateral[:-1]
-    else:
-        tip_reaction = np.zeros_like(forces)
-    # fourth-order coefficient of the energy along the mode (symmetric bifurcation)
-    quartic = tip_reaction * w_theta2 / 6.0 + forces * w_theta3 / 24.0
-    with np.errstate(divide="ignore", invalid="ignore"):  # an unresolved mode gives nan, not a warning
-        energy_factor = np.where(mtheta != 0, kqq / mtheta, np.nan)
-        slope = np.where(mtheta != 0, 8.0 * quartic / mtheta**2, np.nan)
-    listed = forces.tolist()
-    reactions, factors, slopes = tip_reaction.tolist(), energy_factor.tolist(), slope.tolist()
-    quartics, bounds = quartic.tolist(), residuals.tolist()
+    listed, bounds = forces.tolist(), residuals.tolist()
     finite = [math.isfinite(force) for force in listed]
     if kernels is not None:
         runs = [kernels["half_wave_runs"](lateral[:, 0], 1e-9).tolist()]
@@ -620,8 +646,20 @@ def _describe_modes(
         runs = [half_wave_runs(lateral[:, i]) for i in range(len(listed))]
     # forces ascend (nan aside): the modes below one are counted by bisection, not pairwise
     ascending = all(a <= b for a, b in itertools.pairwise(listed))
+    columns = list(q.T)  # q[:, i], the views made in one call
     out = []
     for i, force in enumerate(listed):
+        # floats, one mode at a time: the operations numpy would apply across the modes, in the
+        # same order (the same numbers), without a call per operation
+        # least-squares reaction from K q = P C^T M C q + f_y S0
+        reaction = (s0_kq[i] - force * s0_tail[i]) / s0_s0 if roller else 0.0
+        # fourth-order coefficient of the energy along the mode (symmetric bifurcation)
+        quartic = reaction * w_theta2[i] / 6.0 + force * w_theta3[i] / 24.0
+        if mtheta[i] != 0:
+            squared = mtheta[i] * mtheta[i]
+            factor, slope = kqq[i] / mtheta[i], _quotient(8.0 * quartic, squared)
+        else:  # (an unresolved mode)
+            factor = slope = math.nan
         if finite[i]:
             below = force * (1.0 - 1e-9)
             lower = (
@@ -629,23 +667,32 @@ def _describe_modes(
                 if ascending
                 else sum(1 for f in listed[:i] if f < below)
             )
-            index = lower + (1 if quartics[i] < 0 else 0)
+            index = lower + (1 if quartic < 0 else 0)
         else:
             index = -1
         out.append(
-            BucklingMode(
+            _new_mode(
                 load=force,
-                joint_angles=q[:, i],
-                tip_reaction=reactions[i],
-                energy_factor=factors[i],
+                joint_angles=columns[i],
+                tip_reaction=reaction,
+                energy_factor=factor,
                 shape=label_of_runs(runs[i]) if finite[i] else "unresolved",
                 half_waves=len(runs[i]),
                 index=index,
-                postbuckling_slope=slopes[i],
+                postbuckling_slope=slope,
                 residual=bounds[i],
             )
         )
     return tuple(out)
+
+
+def _quotient(numerator: float, denominator: float) -> float:
+    """``numerator / denominator`` as numpy divides floats: a zero denominator gives +-inf or nan."""
+    if denominator:
+        return numerator / denominator
+    if numerator == 0 or math.isnan(numerator):
+        return math.nan
+    return math.copysign(math.inf, numerator) * math.copysign(1.0, denominator)
 
 
 def _half_wave_runs_of_columns(lateral: FloatArray) -> list[list[int]]:
@@ -656,7 +703,7 @@ def _half_wave_runs_of_columns(lateral: FloatArray) -> list[list[int]]:
     """
     y = lateral.T  # (modes, nodes): a column's nodes are then contiguous
     magnitude = np.abs(y)
-    kept = magnitude > 1e-9 * magnitude.max(axis=1, initial=0.0, keepdims=True)
+    kept = magnitude > 1e-9 * _largest(magnitude, axis=1, initial=0.0, keepdims=True)
     column, _ = kept.nonzero()
     if not column.size:
         return [[] for _ in range(y.shape[0])]
@@ -664,17 +711,23 @@ def _half_wave_runs_of_columns(lateral: FloatArray) -> list[list[int]]:
     change = (positive[1:] != positive[:-1]) | (column[1:] != column[:-1])
     starts = [0, *(change.nonzero()[0] + 1).tolist()]
     ends = [*starts[1:], positive.size]
-    columns = column[starts].tolist()
+    columns = column.tolist()  # (read at the starts in the loop: no array made of the list)
     runs: list[list[int]] = [[] for _ in range(y.shape[0])]
-    for mode, start, end in zip(columns, starts, ends, strict=True):
-        runs[mode].append(end - start)
+    for start, end in zip(starts, ends, strict=True):
+        runs[columns[start]].append(end - start)
     return runs
 
 
 def _column_dots(a: FloatArray, b: FloatArray) -> FloatArray:
     """``sum_i a_ij b_ij`` for every column ``j`` (numpy's own loop: see ``lanczos.inner``)."""
-    out: FloatArray = np.einsum("ij,ij->j", a, b)
+    out: FloatArray = _einsum("ij,ij->j", a, b)
     return out
+
+
+# what np.einsum calls without ``optimize`` (the same loop, without the dispatch), if numpy keeps it
+_einsum: Callable[..., FloatArray] = getattr(
+    getattr(getattr(np, "_core", None), "_multiarray_umath", None), "c_einsum", np.einsum
+)
 
 
 def _normalised(q: FloatArray) -> FloatArray:
@@ -683,8 +736,13 @@ def _normalised(q: FloatArray) -> FloatArray:
     A column without joint angles (a spurious mode of the dense method) comes back zero.
     """
     norms = np.sqrt(_column_dots(q, q))
-    with np.errstate(divide="ignore", invalid="ignore"):
+    every = _flags_ignored(norms.tolist()) is _NO_FLAGS_TO_IGNORE  # every norm finite and non-zero
+    with _NO_FLAGS_TO_IGNORE if every else np.errstate(divide="ignore", invalid="ignore"):
         q = q / norms
-    first = np.argmax(np.abs(q) > 1e-8 * np.max(np.abs(q), axis=0), axis=0)
+    magnitude = np.abs(q)
+    first = (magnitude > 1e-8 * _largest(magnitude, axis=0)).argmax(axis=0)
     sign = np.where(q[first, np.arange(q.shape[1])] > 0, 1.0, -1.0)
+    if every:
+        q *= sign
+        return q
     return np.where(norms > 0, q * sign, 0.0)

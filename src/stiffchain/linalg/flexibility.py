@@ -101,13 +101,13 @@ class FlexibilityOperator:
         if z.ndim == 2:
             s = s[:, None]
         q = np.empty((z.shape[0] + 1, *z.shape[1:]))  # filled by slices: no np.insert, no temporaries
-        np.multiply(z[:p], s[:p], out=q[:p])
+        vector = z.ndim == 1
+        before: float | FloatArray = 0.0  # (a passive base joint, the usual case: no empty slices)
+        if p:
+            np.multiply(z[:p], s[:p], out=q[:p])
+            before = inner(w[:p], q[:p]) if vector else w[:p] @ q[:p]
         np.multiply(z[p:], s[p:], out=q[p + 1 :])
-        q[p] = (
-            -(inner(w[:p], q[:p]) + inner(w[p:], q[p + 1 :]))
-            if z.ndim == 1
-            else -(w[:p] @ q[:p] + w[p:] @ q[p + 1 :])
-        )
+        q[p] = -(before + (inner(w[p:], q[p + 1 :]) if vector else w[p:] @ q[p + 1 :]))
         return q
 
     def from_joint_angles_transposed(self, q: FloatArray) -> FloatArray:
