@@ -337,11 +337,42 @@ def critical_force(chain: Chain, *, method: Method = "structured") -> float:
     >>> round(critical_force(Chain.uniform(3, stiffness=1.0, base_stiffness=0.0)), 12)
     1.0
     """
-    return float(_solve(chain, 1, method, with_modes=False)[0][0])
+    _, k_ref, l_ref = _checked(chain, 1, method)
+    lengths, k, tip = chain.link_lengths, chain.joint_stiffness, chain.tip
+    n = lengths.size  # the operator's dim is n or n - 1: both dense below DENSE_LIMIT links
+    if method != "structured" or not _uses_dense_flexibility(
+        n if n <= DENSE_LIMIT or tip == "free" or k.min() else n - 1, 1
+    ):
+        return float(_solve(chain, 1, method, with_modes=False)[0][0])
+    # the eigenvalues alone, no mode, no residual (no status to report): LAPACK's driver without
+    # vectors does half of eigh's work or less (n = 30 to 200) and rounds differently, buckling's
+    # force to within a few units in the last place; in floats, no array made for one number
+    top = float(_eigenvalues(dense_flexibility(lengths, k, tip, l_ref, k_ref))[-1])
+    force = (1.0 / top if top else math.inf) * (k_ref / l_ref)
+    return force if 0.0 < force < math.inf else math.nan  # (none is negative or infinite)
 
 
 def _solve(chain: Chain, modes: int | None, method: str, *, with_modes: bool = True) -> _Solved:
     """Check the request, solve in the chain's own units; forces in the user's (``nan``: none)."""
+    modes, k_ref, l_ref = _checked(chain, modes, method)
+    if method == "structured":  # the arrays in those units (the operator's own pass), without a new Chain
+        forces, angles, residuals, products, solver = _structured_arrays(
+            chain.link_lengths, chain.joint_stiffness, chain.tip, modes, with_modes, (l_ref, k_ref)
+        )
+    else:
+        forces, angles, residuals, products, solver = _METHODS[method](chain.in_units(l_ref, k_ref), modes)
+    if forces.size == 1:  # no eigen-force is negative or infinite (one force: in floats, the same product)
+        force = float(forces[0]) * (k_ref / l_ref)
+        forces = np.array([force if 0.0 < force < math.inf else math.nan])
+    else:
+        forces = forces * (k_ref / l_ref)
+        if not all(0.0 < force < math.inf for force in forces.tolist()):  # (a list: no numpy calls)
+            forces[~(np.isfinite(forces) & (forces > 0))] = np.nan  # (comparisons with nan raise no flag)
+    return forces, angles, residuals, products, solver
+
+
+def _checked(chain: Chain, modes: int | None, method: str) -> tuple[int, float, float]:
+    """Check the request; the number of modes, and the units ``k_ref``, ``l_ref`` to solve it in."""
     if not isinstance(chain, Chain):
         raise InputError("chain", chain, "must be a stiffchain.Chain")
     require_rigid(chain, "buckling")
@@ -356,27 +387,12 @@ def _solve(chain: Chain, modes: int | None, method: str, *, with_modes: bool = T
         modes = total
     if isinstance(modes, bool) or not isinstance(modes, (int, np.integer)) or not 1 <= modes <= total:
         raise InputError("modes", modes, f"must be a whole number from 1 to {total} for this chain")
-    solvers = _METHODS.get(method)
-    if solvers is None:
+    if method not in _METHODS:
         raise InputError("method", method, f"must be one of {', '.join(_METHODS)}")
     check_request(chain.n, int(modes), method)
     # the problem is homogeneous (P scales as k/L, the mode shapes not at all): solve it in
     # units of the stiffest joint and the mean link, so that no method depends on the units
-    k_ref, l_ref = float(_largest(chain.joint_stiffness)), chain.total_length / chain.n
-    if method == "structured":  # the arrays in those units (the operator's own pass), without a new Chain
-        forces, angles, residuals, products, solver = _structured_arrays(
-            chain.link_lengths, chain.joint_stiffness, chain.tip, int(modes), with_modes, (l_ref, k_ref)
-        )
-    else:
-        forces, angles, residuals, products, solver = solvers(chain.in_units(l_ref, k_ref), int(modes))
-    if forces.size == 1:  # no eigen-force is negative or infinite (one force: in floats, the same product)
-        force = float(forces[0]) * (k_ref / l_ref)
-        forces = np.array([force if 0.0 < force < math.inf else math.nan])
-    else:
-        forces = forces * (k_ref / l_ref)
-        if not all(0.0 < force < math.inf for force in forces.tolist()):  # (a list: no numpy calls)
-            forces[~(np.isfinite(forces) & (forces > 0))] = np.nan  # (comparisons with nan raise no flag)
-    return forces, angles, residuals, products, solver
+    return int(modes), float(_largest(chain.joint_stiffness)), chain.total_length / chain.n
 
 
 # --- the two methods -------------------------------------------------------------------
@@ -446,23 +462,6 @@ def _structured_arrays(
     with_modes: bool,
     units: tuple[float, float] = (1.0, 1.0),
 ) -> _Solved:
-    n = lengths.size  # the operator's dim is n or n - 1: both dense below DENSE_LIMIT links
-    if not with_modes and _uses_dense_flexibility(
-        n if n <= DENSE_LIMIT or tip == "free" or k.min() else n - 1, modes
-    ):
-        # critical_force: the eigenvalues alone, no modes, no residuals (no status to report);
-        # LAPACK's driver without vectors does half of eigh's work or less (n = 30 to 200) and
-        # rounds differently: buckling's forces to within a few units in the last place
-        h = dense_flexibility(lengths, k, tip, *units)
-        dim = h.shape[0]
-        values = _eigenvalues(h)  # ascending
-        if modes == 1:  # (np.errstate costs more than a 10-link solve's arithmetic)
-            top = float(values[-1])
-            forces = np.array([1.0 / top if top else math.inf])
-        else:
-            with np.errstate(divide="ignore"):
-                forces = 1.0 / values[::-1][:modes]
-        return forces, _NO_MODES, np.array([math.nan] * modes), dim, "dense symmetric flexibility"
     op = operator_of(lengths, k, tip, *units)
     dim = op.dim
     if _uses_dense_flexibility(dim, modes):
