@@ -392,7 +392,8 @@ def _checked(chain: Chain, modes: int | None, method: str) -> tuple[int, float, 
     check_request(chain.n, int(modes), method)
     # the problem is homogeneous (P scales as k/L, the mode shapes not at all): solve it in
     # units of the stiffest joint and the mean link, so that no method depends on the units
-    return int(modes), float(_largest(chain.joint_stiffness)), chain.total_length / chain.n
+    lengths = chain.link_lengths  # (its sum as Chain.total_length takes it, without the cache's lookups)
+    return int(modes), float(_largest(chain.joint_stiffness)), float(_sum(lengths)) / lengths.size
 
 
 # --- the two methods -------------------------------------------------------------------
@@ -440,6 +441,7 @@ def _force_spread(chain: Chain) -> float:
 
 
 _largest = np.maximum.reduce  # ndarray.max without its Python wrapper (a tenth of a 10-link solve's glue)
+_sum = np.add.reduce  # ndarray.sum the same way
 _EPS, _TINY = float(np.finfo(float).eps), float(np.finfo(float).tiny)
 _NO_FLAGS_TO_IGNORE = contextlib.nullcontext()
 _NO_MODES = np.empty((0, 0))  # critical_force asks for no mode shapes
@@ -706,10 +708,12 @@ def _half_wave_runs_of_columns(lateral: FloatArray) -> list[list[int]]:
     column, _ = kept.nonzero()
     if not column.size:
         return [[] for _ in range(y.shape[0])]
-    positive = y[kept] > 0
-    change = (positive[1:] != positive[:-1]) | (column[1:] != column[:-1])
+    # a run ends where the sign or the column changes: both in one key, 2 column + (y > 0)
+    key = column * 2
+    key += y[kept] > 0
+    change = key[1:] != key[:-1]
     starts = [0, *(change.nonzero()[0] + 1).tolist()]
-    ends = [*starts[1:], positive.size]
+    ends = [*starts[1:], key.size]
     columns = column.tolist()  # (read at the starts in the loop: no array made of the list)
     runs: list[list[int]] = [[] for _ in range(y.shape[0])]
     for start, end in zip(starts, ends, strict=True):
@@ -740,8 +744,8 @@ def _normalised(q: FloatArray) -> FloatArray:
         q = q / norms
     magnitude = np.abs(q)
     first = (magnitude > 1e-8 * _largest(magnitude, axis=0)).argmax(axis=0)
-    sign = np.where(q[first, np.arange(q.shape[1])] > 0, 1.0, -1.0)
-    if every:
-        q *= sign
+    picked = q[first, np.arange(q.shape[1])]
+    if every:  # then no entry picked is zero (nor nan): its sign is +-1 as np.where would give it
+        q *= np.copysign(1.0, picked)
         return q
-    return np.where(norms > 0, q * sign, 0.0)
+    return np.where(norms > 0, q * np.where(picked > 0, 1.0, -1.0), 0.0)
