@@ -183,15 +183,39 @@ def _mode_status(load: float, residual: float) -> tuple[Status, str]:
     return Status.SUCCESS, "resolved"
 
 
-def _new_mode(**fields: object) -> BucklingMode:
-    """``BucklingMode(**fields)`` (every field but the derived two, in their order) without ``__init__``.
+def _new_mode(
+    load: float,
+    joint_angles: FloatArray,
+    tip_reaction: float,
+    energy_factor: float,
+    shape: str,
+    half_waves: int,
+    index: int,
+    postbuckling_slope: float,
+    residual: float,
+) -> BucklingMode:
+    """``BucklingMode(...)`` of these fields without the dataclass's ``__init__``.
 
     The frozen ``__init__`` sets each field through ``object.__setattr__``: for the modes of a
     short chain that costs more than describing them.  The same fields, status and message.
     """
-    fields["status"], fields["message"] = _mode_status(fields["load"], fields["residual"])  # type: ignore[arg-type]
+    status, message = _mode_status(load, residual)
     mode: BucklingMode = object.__new__(BucklingMode)
-    mode.__dict__.update(fields)
+    mode.__dict__.update(
+        {
+            "load": load,
+            "joint_angles": joint_angles,
+            "tip_reaction": tip_reaction,
+            "energy_factor": energy_factor,
+            "shape": shape,
+            "half_waves": half_waves,
+            "index": index,
+            "postbuckling_slope": postbuckling_slope,
+            "residual": residual,
+            "status": status,
+            "message": message,
+        }
+    )
     return mode
 
 
@@ -647,21 +671,36 @@ def _describe_modes(
         runs = [half_wave_runs(lateral[:, i]) for i in range(len(listed))]
     # forces ascend (nan aside): the modes below one are counted by bisection, not pairwise
     ascending = all(a <= b for a, b in itertools.pairwise(listed))
-    columns = list(q.T)  # q[:, i], the views made in one call
+    # floats, one mode at a time: the operations numpy would apply across the modes, in the same
+    # order (the same numbers), without a call per operation
+    if roller:  # least-squares reaction from K q = P C^T M C q + f_y S0
+        reactions = [(a - force * b) / s0_s0 for a, b, force in zip(s0_kq, s0_tail, listed, strict=True)]
+    else:
+        reactions = [0.0] * len(listed)
     out = []
-    for i, force in enumerate(listed):
-        # floats, one mode at a time: the operations numpy would apply across the modes, in the
-        # same order (the same numbers), without a call per operation
-        # least-squares reaction from K q = P C^T M C q + f_y S0
-        reaction = (s0_kq[i] - force * s0_tail[i]) / s0_s0 if roller else 0.0
+    for i, (
+        force,
+        reaction,
+        cubic,
+        quartic_sum,
+        mass,
+        energy,
+        angles_i,
+        runs_i,
+        bound,
+        resolved,
+    ) in enumerate(
+        zip(listed, reactions, w_theta2, w_theta3, mtheta, kqq, q.T, runs, bounds, finite, strict=True)
+    ):
         # fourth-order coefficient of the energy along the mode (symmetric bifurcation)
-        quartic = reaction * w_theta2[i] / 6.0 + force * w_theta3[i] / 24.0
-        if mtheta[i] != 0:
-            squared = mtheta[i] * mtheta[i]
-            factor, slope = kqq[i] / mtheta[i], _quotient(8.0 * quartic, squared)
+        quartic = reaction * cubic / 6.0 + force * quartic_sum / 24.0
+        if mass != 0:
+            squared = mass * mass
+            factor = energy / mass
+            slope = 8.0 * quartic / squared if squared else _quotient(8.0 * quartic, squared)
         else:  # (an unresolved mode)
             factor = slope = math.nan
-        if finite[i]:
+        if resolved:
             below = force * (1.0 - 1e-9)
             lower = (
                 bisect.bisect_left(listed, below, 0, i)
@@ -673,15 +712,15 @@ def _describe_modes(
             index = -1
         out.append(
             _new_mode(
-                load=force,
-                joint_angles=columns[i],
-                tip_reaction=reaction,
-                energy_factor=factor,
-                shape=label_of_runs(runs[i]) if finite[i] else "unresolved",
-                half_waves=len(runs[i]),
-                index=index,
-                postbuckling_slope=slope,
-                residual=bounds[i],
+                force,
+                angles_i,
+                reaction,
+                factor,
+                label_of_runs(runs_i) if resolved else "unresolved",
+                len(runs_i),
+                index,
+                slope,
+                bound,
             )
         )
     return tuple(out)
