@@ -4,13 +4,11 @@
 matrix (:meth:`FlexibilityOperator.dense`, the matvec on the identity) to rounding, on chains
 with wide spreads of ``k`` and ``L`` and the passive joint anywhere, and for a roller chain
 without a passive joint the operator's non-zero eigenvalues; its critical force must match the
-paper's algorithm, a 60-digit bisection on the inertia of the bordered pencil, and the closed
-form of a uniform pinned-pinned chain.
+paper's algorithm, an exact count of the eigen-forces on either side of it (rational arithmetic),
+and the closed form of a uniform pinned-pinned chain.
 """
 
 from __future__ import annotations
-
-from decimal import Decimal, localcontext
 
 import numpy as np
 import pytest
@@ -18,6 +16,7 @@ import pytest
 from stiffchain import Chain, critical_force
 from stiffchain.critical.modes import DENSE_LIMIT, _eigenvalues
 from stiffchain.linalg.flexibility import dense_flexibility, operator_of
+from test_buckling_trust import exact_count_below
 
 
 def _random_chain(rng: np.random.Generator, n: int, kind: str) -> tuple[np.ndarray, np.ndarray, str]:
@@ -87,60 +86,18 @@ def test_critical_force_agrees_with_the_papers_algorithm() -> None:
             assert critical_force(chain) == pytest.approx(dense, rel=1e-10)
 
 
-def _critical_force_by_inertia(lengths: np.ndarray, k: np.ndarray, estimate: float) -> Decimal:
-    """The smallest eigen-force of a roller chain to 1e-25, independently of the flexibility form.
-
-    ``[[K - P S, S0], [S0^T, 0]]`` (``S`` the matrix of ``S0[max(i, j)]``) has one negative eigenvalue
-    more than there are eigen-forces below ``P`` (Sylvester's law of inertia): the signs of the
-    pivots of its LDL^T factorisation in 60-digit decimals, and bisection from ``estimate``.
-    """
-    with localcontext() as context:
-        context.prec = 60
-        n = lengths.size
-        s0 = [sum((Decimal(float(x)) for x in lengths[i:]), Decimal(0)) for i in range(n)]
-        stiffness = [Decimal(float(x)) for x in k]
-
-        def below(force: Decimal) -> int:
-            a = [
-                [(stiffness[i] if i == j else Decimal(0)) - force * s0[max(i, j)] for j in range(n)] + [s0[i]]
-                for i in range(n)
-            ]
-            a.append([*s0, Decimal(0)])
-            negative = 0
-            for j in range(n + 1):
-                pivot = a[j][j]
-                negative += pivot < 0
-                for i in range(j + 1, n + 1):
-                    factor = a[i][j] / pivot
-                    for m in range(j + 1, n + 1):
-                        a[i][m] -= factor * a[j][m]
-            return negative - 1
-
-        low = high = Decimal(estimate)
-        step = Decimal("1e-12") * low
-        while below(low) >= 1:
-            low, step = low - step, 4 * step
-        step = Decimal("1e-12") * high
-        while below(high) < 1:
-            high, step = high + step, 4 * step
-        while high - low > Decimal("1e-25") * high:
-            middle = (low + high) / 2
-            low, high = (low, middle) if below(middle) >= 1 else (middle, high)
-        return (low + high) / 2
-
-
 @pytest.mark.parametrize("base", ["tiny", "huge", "spread"])
-def test_elastic_roller_chain_against_a_high_precision_reference(base: str) -> None:
+def test_elastic_roller_chain_within_4e15_by_an_exact_count(base: str) -> None:
     # no passive joint: one spring dominating the constraint (a tiny or huge base spring) made the
     # closed form through the constraint's unit normal lose 7e-13; scaled copies give the same force
+    # (exactly: no eigen-force below P (1 - 4e-15), one at least below P (1 + 4e-15))
     rng = np.random.default_rng({"tiny": 1, "huge": 2, "spread": 3}[base])
-    worst = 0.0
     for n in (2, 3, 6, 10, 10, 17):
         lengths, k = 10.0 ** rng.uniform(-3, 3, n), 10.0 ** rng.uniform(-4, 4, n)
         k[0] *= {"tiny": 1e-8, "huge": 1e8, "spread": 1.0}[base]
-        force = critical_force(Chain(lengths, k))
-        exact = _critical_force_by_inertia(lengths, k, force)
-        worst = max(worst, float(abs(Decimal(force) - exact) / exact))
+        chain = Chain(lengths, k)
+        force = critical_force(chain)
+        assert exact_count_below(chain, force * (1.0 - 4e-15)) == 0
+        assert exact_count_below(chain, force * (1.0 + 4e-15)) >= 1
         for scale in (1e-4, 3.0):
             assert critical_force(Chain(scale * lengths, scale * k)) == pytest.approx(force, rel=1e-14)
-    assert worst < 4e-15
