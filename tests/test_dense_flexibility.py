@@ -2,8 +2,10 @@
 
 :func:`~stiffchain.linalg.flexibility.dense_flexibility` must give the operator's own dense
 matrix (:meth:`FlexibilityOperator.dense`, the matvec on the identity) to rounding, on chains
-with wide spreads of ``k`` and ``L`` and the passive joint anywhere; its critical force must
-match the paper's algorithm and the closed form of a uniform pinned-pinned chain.
+with wide spreads of ``k`` and ``L`` and the passive joint anywhere, and for a roller chain
+without a passive joint the operator's non-zero eigenvalues; its critical force must match the
+paper's algorithm, an exact count of the eigen-forces on either side of it (rational arithmetic),
+and the closed form of a uniform pinned-pinned chain.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import pytest
 from stiffchain import Chain, critical_force
 from stiffchain.critical.modes import DENSE_LIMIT, _eigenvalues
 from stiffchain.linalg.flexibility import dense_flexibility, operator_of
+from test_buckling_trust import exact_count_below
 
 
 def _random_chain(rng: np.random.Generator, n: int, kind: str) -> tuple[np.ndarray, np.ndarray, str]:
@@ -36,8 +39,15 @@ def test_matches_the_operators_dense_matrix(kind: str) -> None:
         units = (float(lengths.mean()), float(k.max()))
         reference = operator_of(lengths, k, tip, *units).dense()
         h = dense_flexibility(lengths, k, tip, *units)
-        assert h.shape == reference.shape
-        worst_entry = max(worst_entry, float(np.abs(h - reference).max() / np.abs(reference).max()))
+        if kind == "roller":  # the constraint eliminated: one coordinate fewer, the zero eigenvalue gone
+            assert h.shape == (n - 1, n - 1)
+            values, expected = _eigenvalues(h)[::-1], _eigenvalues(reference)[::-1][: n - 1]
+            assert np.all(values > 0)
+            # every mode's eigenvalue, to the rounding of either matrix (eps times the largest)
+            worst_entry = max(worst_entry, float(np.abs(values - expected).max() / expected[0]))
+        else:
+            assert h.shape == reference.shape
+            worst_entry = max(worst_entry, float(np.abs(h - reference).max() / np.abs(reference).max()))
         top, top_reference = _eigenvalues(h)[-1], _eigenvalues(reference)[-1]
         worst_force = max(worst_force, abs(top - top_reference) / top_reference)
     assert worst_entry < 1e-14
@@ -74,3 +84,20 @@ def test_critical_force_agrees_with_the_papers_algorithm() -> None:
             chain = Chain(lengths, k, tip=tip)  # type: ignore[arg-type]
             dense = critical_force(chain, method="dense")
             assert critical_force(chain) == pytest.approx(dense, rel=1e-10)
+
+
+@pytest.mark.parametrize("base", ["tiny", "huge", "spread"])
+def test_elastic_roller_chain_within_4e15_by_an_exact_count(base: str) -> None:
+    # no passive joint: one spring dominating the constraint (a tiny or huge base spring) made the
+    # closed form through the constraint's unit normal lose 7e-13; scaled copies give the same force
+    # (exactly: no eigen-force below P (1 - 4e-15), one at least below P (1 + 4e-15))
+    rng = np.random.default_rng({"tiny": 1, "huge": 2, "spread": 3}[base])
+    for n in (2, 3, 6, 10, 10, 17):
+        lengths, k = 10.0 ** rng.uniform(-3, 3, n), 10.0 ** rng.uniform(-4, 4, n)
+        k[0] *= {"tiny": 1e-8, "huge": 1e8, "spread": 1.0}[base]
+        chain = Chain(lengths, k)
+        force = critical_force(chain)
+        assert exact_count_below(chain, force * (1.0 - 4e-15)) == 0
+        assert exact_count_below(chain, force * (1.0 + 4e-15)) >= 1
+        for scale in (1e-4, 3.0):
+            assert critical_force(Chain(scale * lengths, scale * k)) == pytest.approx(force, rel=1e-14)
