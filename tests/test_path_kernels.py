@@ -209,12 +209,19 @@ def test_factorisation_inertia_and_solves(compiled: None) -> None:
         f = rng.standard_normal(n)
         want = np.linalg.solve(dense, np.column_stack([lengths * c, lengths * s, f]))
         jy, jx, border, y = np.empty(n), np.empty(n), np.empty((n, 2)), np.empty(n)
+        sizes, products = np.empty(5), np.empty((2, 2))
         for rhs, solved in ((f, y), (None, None)):
             negative, growth, ok, size, _scale = loaded["roller_factor"](
                 *(s, c, lengths, chain.joint_stiffness, force[0], force[1], rhs),
-                *(dd, inv, mult, jy, jx, border, solved),
+                *(dd, inv, mult, jy, jx, border, solved, sizes, products),
             )
             assert ok
+            columns = np.column_stack([lengths * c, lengths * s])
+            gram = columns.T @ columns
+            expected = [*np.abs(columns).max(axis=0), gram[0, 0], gram[1, 1], gram[0, 1]]
+            assert_allclose(sizes, expected, rtol=1e-13)
+            cross = columns.T @ want[:, :2]
+            assert_allclose(products, cross, rtol=1e-7, atol=1e-9 * float(np.abs(cross).max()))
             assert_allclose(dd, d, rtol=1e-14, atol=1e-14)
             assert_allclose(jy, lengths * c, rtol=1e-15)
             assert_allclose(jx, lengths * s, rtol=1e-15)

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from stiffchain.errors import ConvergenceError
 from stiffchain.linalg.bordered import ACCEPT_TOL, REFINE_STEPS, REFINE_TOL, bordered_solve
-from stiffchain.mechanics.loading import active_rows, live_rows
+from stiffchain.mechanics.loading import live_rows
 from stiffchain.mechanics.stability import NEUTRAL, VERIFY_RELATIVE, VERIFY_SCALE, Stability, classify_matrix
 from stiffchain.mechanics.stiffness import (
     COMPLIANCE_RCOND,
@@ -46,6 +46,7 @@ CACHE_SIZE = 6  # accepted or trial points whose factorisation is kept
 SETTLED_FLOOR = float(np.finfo(np.float64).eps)  # residuals this small are rounding: no settling step
 EXTRAPOLATION_REACH = 2.0  # the eigenvector secant is used at most this many spans ahead
 CLOSE_RESIDUAL = 1e-10  # an eigenvector guess this close (residual / scale) is shifted at the margin
+_TINY = float(np.finfo(np.float64).tiny)  # the floor of a matrix's size (linalg.bordered.matrix_scale)
 
 
 @dataclass(eq=False)
@@ -72,6 +73,8 @@ class PointData:
     jy: FloatArray | None = None  # L c, the roller row (d tip_y / d theta)
     jx: FloatArray | None = None  # L s (= -d tip_x / d theta)
     rows: FloatArray | None = None  # the tip rows [-jx; jy], (2, n)
+    sizes: FloatArray | None = None  # (max|jy|, max|jx|, jy.jy, jx.jx, jy.jx), made by the factorisation
+    products: FloatArray | None = None  # [jy; jx] border (2, 2); None where the factor is unsafe
 
 
 @dataclass(eq=False)
@@ -147,16 +150,17 @@ class FastRoller:
         n = p.s.size
         d, inv, mult = np.empty(n), np.empty(n), np.empty(max(n - 1, 0))
         jy, jx, border = np.empty(n), np.empty(n), np.empty((n, 2))
+        sizes, products = np.empty(5), np.empty((2, 2))
         solved = None if f is None else np.empty(n)
         fc = None if f is None else np.ascontiguousarray(f, dtype=np.float64)
         negative, growth, ok, p.hessian_size, p.scale = self.k["roller_factor"](
             *(p.s, p.c, self.lengths, self.joint_k, p.lam, -float(p.u[-1]), fc),
-            *(d, inv, mult, jy, jx, border, solved),
+            *(d, inv, mult, jy, jx, border, solved, sizes, products),
         )
-        p.d, p.jy, p.jx = d, jy, jx
+        p.d, p.jy, p.jx, p.sizes = d, jy, jx, sizes
         if ok and growth <= GROWTH_LIMIT * max(p.scale, 1e-300):
             p.inv, p.mult, p.negative = inv, mult, int(negative)
-            p.border = border
+            p.border, p.products = border, products
             return solved
         return None
 
@@ -441,21 +445,36 @@ class FastRoller:
             p.rows[1] = p.jy
         return p.rows
 
+    def row_sizes(self, p: PointData, tip: bool) -> tuple[list[float], FloatArray]:
+        """The largest absolute entry of each row and the Gram matrix ``rows rows^T`` of the tip
+        rows (``tip``: :meth:`tip_rows`) or of the roller row ``jy``, from the sums the
+        factorisation made (no pass over the links)."""
+        self.factored(p)
+        assert p.sizes is not None
+        big_y, big_x, syy, sxx, syx = (float(v) for v in p.sizes)
+        if tip:  # [-jx; jy]
+            return [big_x, big_y], np.array([[sxx, -syx], [-syx, syy]])
+        return [big_y], np.array([[syy]])
+
     def classify(self, tr: Tracer, p: PointData, guess: FloatArray | None) -> Stability:
         """:func:`~stiffchain.mechanics.stability.classify_matrix` with the kernels."""
         self.factored(p)
         assert p.d is not None
         d, e = p.d, self.e
         m_all = 2 if tr.loading == "position" else 1
-        b = active_rows(self.rows(tr, p), self.longest, m_all)
+        rows = self.rows(tr, p)
+        largest, gram = self.row_sizes(p, tr.loading == "position")
+        keep = live_rows(rows, self.longest, m_all, largest)  # active_rows, from the known sizes
+        b = rows if len(keep) == rows.shape[0] else rows[keep]
         n = d.size
         control = tr.value(p.u, p.lam)
         near = None
         if guess is not None and n > b.shape[0]:
             start = self.extrapolated(guess, control)
-            near = self.eigenpair_near(p, b, start)
+            gram = gram[np.ix_(keep, keep)]
+            near = self.eigenpair_near(p, b, start, gram)
             if near is None and start is not guess:
-                near = self.eigenpair_near(p, b, guess)
+                near = self.eigenpair_near(p, b, guess, gram)
         if near is None:
             self.seeds = []
             return classify_matrix(d, e, b, guess=None)
@@ -524,7 +543,7 @@ class FastRoller:
         return reduced_count(p.d, self.e, b, mu)
 
     def eigenpair_near(
-        self, p: PointData, b: FloatArray, vector: FloatArray
+        self, p: PointData, b: FloatArray, vector: FloatArray, gram: FloatArray | None = None
     ) -> tuple[float, FloatArray] | None:
         """:func:`~stiffchain.linalg.bordered.reduced_eigenpair_near` with the kernels.
 
@@ -536,6 +555,7 @@ class FastRoller:
         pivots and border solves) is the final check itself: no reduced eigenvalue below the
         shift, and the shift within ``eps`` of the final ``mu``, prove that no eigenvalue
         lies below ``mu - eps``.  When that does not hold the check is made as before.
+        ``gram``: ``b b^T`` when known (:meth:`row_sizes`).
         """
         assert p.d is not None
         d, e = p.d, self.e
@@ -544,7 +564,7 @@ class FastRoller:
             return None
         scale = p.scale
         b = np.ascontiguousarray(b)
-        gram_inv = np.linalg.inv(b @ b.T)
+        gram_inv = np.linalg.inv(b @ b.T if gram is None else gram)
         rayleigh, inverse_step = self.k["rayleigh"], self.k["inverse_step"]
 
         def margin(mu: float, rn: float) -> float:
@@ -610,12 +630,16 @@ class FastRoller:
     def stiffness(self, p: PointData) -> FloatArray | None:
         """The 2x2 tip stiffness from the point's factor (None: use the numpy path)."""
         self.factored(p)
-        if p.border is None or p.d is None or p.jx is None or p.jy is None:
+        if p.border is None or p.d is None or p.products is None:
             return None
         rows = self.tip_rows(p)
         corner = np.zeros((2, 2))
-        live = sorted(set(live_rows(rows, self.longest, tip_rows=2)))
-        product = rows @ p.border  # R T^{-1} [jy, jx], and T^{-1} R^T = [-border[:, 1], border[:, 0]]
+        largest, gram = self.row_sizes(p, True)
+        live = live_rows(rows, self.longest, 2, largest)
+        scales = coordinate_scales(p.d, self.e, rows, corner, (np.diag(gram), max(p.scale, _TINY)))
+        # R T^{-1} [jy, jx] from the factorisation's [jy; jx] border, R = [-jx; jy]; and
+        # T^{-1} R^T = [-border[:, 1], border[:, 0]]
+        product = np.array([-p.products[1], p.products[0]])
         compliance = np.zeros((2, 2))
         if live:
             sub = np.ix_(live, live)
@@ -623,12 +647,11 @@ class FastRoller:
             part = 0.5 * (part + part.T)
             if not np.all(np.isfinite(part)):
                 return None
-            live_rows_of = rows if len(live) == rows.shape[0] else rows[live]
-            scaled = scaled_eigenvalues(part, coordinate_scales(p.d, self.e, live_rows_of, corner[sub]))
+            scaled = scaled_eigenvalues(part, scales[live])
             if float(np.max(np.abs(scaled))) * COMPLIANCE_RCOND > 1.0:
                 return None
             compliance[sub] = part
-        matrix, _ = tip_matrices(p.d, self.e, rows, corner, self.longest, compliance)
+        matrix, _ = tip_matrices(p.d, self.e, rows, corner, self.longest, compliance, (live, scales))
         if not np.all(np.isfinite(matrix)) and np.any(np.isnan(matrix)):
             return None
         return np.asarray(matrix, dtype=np.float64)

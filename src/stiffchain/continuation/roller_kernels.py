@@ -212,16 +212,23 @@ def ldl_solve_vector(inv, mult, b):
 
 
 @_njit
-def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, border, y):
+def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, border, y, sizes, products):
     """Hessian, its ``L D L^T`` and the solves of the tip columns (and of ``f``) in two passes.
 
     Fills ``d`` (diagonal; off-diagonal ``-k[1:]``), ``inv``, ``mult``, the tip columns
     ``jy = L c`` and ``jx = L s``, ``border = T^{-1} [jy, jx]`` (n, 2) and, unless ``f`` is
-    None, ``y = T^{-1} f``.  Returns ``(negative pivots, growth, ok, hessian size, scale)``:
-    ``max|d| + 2 max|e|`` and ``max(|d|, |e|)``; ``ok`` is False at a zero or non-finite
-    pivot or a non-finite solve.
+    None, ``y = T^{-1} f``; with them the sizes of the tip columns, ``sizes = (max|jy|,
+    max|jx|, jy.jy, jx.jx, jy.jx)``, and (where ``ok``) ``products = [jy; jx] border`` (2, 2):
+    what the stability test and the loaded stiffness would otherwise read the links again for.
+    Returns ``(negative pivots, growth, ok, hessian size, scale)``: ``max|d| + 2 max|e|`` and
+    ``max(|d|, |e|)``; ``ok`` is False at a zero or non-finite pivot or a non-finite solve.
     """
     n = s.size
+    big_y = 0.0
+    big_x = 0.0
+    syy = 0.0
+    sxx = 0.0
+    syx = 0.0
     big_d = 0.0
     big_e = 0.0
     negative = 0
@@ -247,6 +254,13 @@ def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, border, y):
         a1 = li * si
         jy[i] = a0
         jx[i] = a1
+        if abs(a0) > big_y or a0 != a0:
+            big_y = abs(a0)
+        if abs(a1) > big_x or a1 != a1:
+            big_x = abs(a1)
+        syy += a0 * a0
+        sxx += a1 * a1
+        syx += a0 * a1
         if not ok:
             continue
         p = v - carry
@@ -279,6 +293,11 @@ def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, border, y):
             m = -k[i + 1] * q
             mult[i] = m
             carry = -m * k[i + 1]
+    sizes[0] = big_y
+    sizes[1] = big_x
+    sizes[2] = syy
+    sizes[3] = sxx
+    sizes[4] = syx
     if ok:
         q = inv[n - 1]
         b0 = border[n - 1, 0] * q
@@ -286,6 +305,10 @@ def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, border, y):
         border[n - 1, 0] = b0
         border[n - 1, 1] = b1
         finite = abs(b0) + abs(b1)
+        p00 = jy[n - 1] * b0
+        p01 = jy[n - 1] * b1
+        p10 = jx[n - 1] * b0
+        p11 = jx[n - 1] * b1
         if f is not None:
             b2 = y[n - 1] * q
             y[n - 1] = b2
@@ -298,11 +321,19 @@ def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, border, y):
             border[i, 0] = b0
             border[i, 1] = b1
             finite += abs(b0) + abs(b1)
+            p00 += jy[i] * b0
+            p01 += jy[i] * b1
+            p10 += jx[i] * b0
+            p11 += jx[i] * b1
             if f is not None:
                 b2 = y[i] * q - m * b2
                 y[i] = b2
                 finite += abs(b2)
         ok = finite < math.inf  # False for an inf or a nan anywhere
+        products[0, 0] = p00
+        products[0, 1] = p01
+        products[1, 0] = p10
+        products[1, 1] = p11
     if not ok:
         growth = math.inf
     return negative, growth, ok, big_d + 2.0 * big_e, max(big_d, big_e)

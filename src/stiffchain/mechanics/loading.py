@@ -26,6 +26,7 @@ adds its loads in :meth:`Potential.link_forces` and its tip conditions in
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Literal
@@ -753,19 +754,21 @@ def constraint_rows(chain: Chain, theta: FloatArray, loading: LegacyLoading) -> 
     return Potential(chain, LoadCase(_LEGACY_TIPS[loading])).constraint_rows(theta)
 
 
-def live_rows(b: FloatArray, length: float, tip_rows: int | None = None) -> list[int]:
+def live_rows(
+    b: FloatArray, length: float, tip_rows: int | None = None, largest: Sequence[float] | None = None
+) -> list[int]:
     """Indices of the constraint rows that constrain to first order: the one vanishing-row rule.
 
     The first ``tip_rows`` rows (default all) are tip rows in length units; one whose
     largest entry is at most :data:`NEGLIGIBLE_ROW` times ``length`` (the longest link)
     vanishes: a chain straight along that direction cannot move its tip there to first
     order, so the row neither constrains the stability test nor has a finite stiffness.
-    Rows past ``tip_rows`` (held joints) always count.
+    Rows past ``tip_rows`` (held joints) always count.  ``largest``: each row's largest
+    absolute entry, when the caller has it already (a pass over the links saved).
     """
     count = b.shape[0] if tip_rows is None else tip_rows
-    return [
-        i for i in range(b.shape[0]) if i >= count or float(np.max(np.abs(b[i]))) > NEGLIGIBLE_ROW * length
-    ]
+    sizes = [float(np.max(np.abs(row))) for row in b[:count]] if largest is None else largest
+    return [i for i in range(b.shape[0]) if i >= count or float(sizes[i]) > NEGLIGIBLE_ROW * length]
 
 
 def active_rows(b: FloatArray, length: float, tip_rows: int | None = None) -> FloatArray:

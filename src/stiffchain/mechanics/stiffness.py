@@ -108,15 +108,21 @@ def _live(rows: FloatArray, corner: FloatArray, length: float) -> list[int]:
     return sorted(keep)
 
 
-def coordinate_scales(d: FloatArray, e: FloatArray, rows: FloatArray, corner: FloatArray) -> FloatArray:
+def coordinate_scales(
+    d: FloatArray,
+    e: FloatArray,
+    rows: FloatArray,
+    corner: FloatArray,
+    known: tuple[FloatArray, float] | None = None,
+) -> FloatArray:
     """The compliance scale of each tip coordinate: ``|J_i|^2 / |H| + |C_a[i, i]|``.
 
     Compliances are compared in this scale (and stiffnesses in its reciprocal), so the
     singularity tests depend neither on units nor on how stiff one direction is.
+    ``known``: ``(|J_i|^2, |H|)`` when the caller has them already (no pass over the links).
     """
-    return np.asarray(
-        np.sum(rows**2, axis=1) / matrix_scale(d, e) + np.abs(np.diag(corner)), dtype=np.float64
-    )
+    squares, size = (np.sum(rows**2, axis=1), matrix_scale(d, e)) if known is None else known
+    return np.asarray(squares / size + np.abs(np.diag(corner)), dtype=np.float64)
 
 
 def scaled_eigenvalues(matrix: FloatArray, scale: FloatArray) -> FloatArray:
@@ -159,6 +165,7 @@ def _stiffness(
     corner: FloatArray,
     live: list[int],
     compliance: FloatArray | None,
+    scales: FloatArray | None = None,
 ) -> FloatArray:
     """``K = -[d nu / dp]`` over the coordinates of ``rows``: ``inf`` on vanishing rows.
 
@@ -176,7 +183,7 @@ def _stiffness(
     if not live:
         return out
     sub = np.ix_(live, live)
-    scale = coordinate_scales(d, e, rows[live], corner[sub])
+    scale = coordinate_scales(d, e, rows[live], corner[sub]) if scales is None else scales[live]
     part = np.full((len(live), len(live)), np.nan)
     if compliance is not None:
         block = compliance[sub]
@@ -201,15 +208,18 @@ def tip_matrices(
     corner: FloatArray,
     length: float,
     compliance: FloatArray | None = None,
+    known: tuple[list[int], FloatArray] | None = None,
 ) -> tuple[FloatArray, FloatArray | None]:
     """The stiffness and compliance over the coordinates of ``rows``: the one solve path.
 
-    ``compliance`` may be given when it is already known (the position block of the 3x3).
+    ``compliance`` may be given when it is already known (the position block of the 3x3),
+    and ``known``, the live coordinates and :func:`coordinate_scales` of every row, when the
+    caller has found them (the compiled path: no pass over the links here).
     """
-    live = _live(rows, corner, length)
+    live, scales = (_live(rows, corner, length), None) if known is None else known
     if compliance is None:
         compliance = _compliance(d, e, rows, corner, live)
-    return _stiffness(d, e, rows, corner, live, compliance), compliance
+    return _stiffness(d, e, rows, corner, live, compliance, scales), compliance
 
 
 def _principal(
