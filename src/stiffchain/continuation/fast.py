@@ -77,6 +77,9 @@ class PointData:
     products: FloatArray | None = None  # [jy; jx] border (2, 2); None where the factor is unsafe
 
 
+ExtraRow = tuple[FloatArray, float, float, float]  # the extra row (r, s, nu, lam): theta part s * r
+
+
 @dataclass(eq=False)
 class Seed:
     """One point's smallest reduced eigenvector, the guess it was found from, and the control there."""
@@ -175,11 +178,13 @@ class FastRoller:
         *,
         check: bool,
         solved_f: FloatArray | None = None,
+        row_scale: float = 1.0,
     ) -> tuple[FloatArray, FloatArray] | None:
-        """``[[T, C], [R, corner]] [x; z] = [f; g]`` with ``C = [L c, L s]``, ``R = [L c; row]``.
+        """``[[T, C], [R, corner]] [x; z] = [f; g]`` with ``C = [L c, L s]``, ``R = [L c; s row]``.
 
-        ``f`` None means zero.  None when the factor is unsafe or the refined residual stays
-        above :data:`~stiffchain.linalg.bordered.ACCEPT_TOL` (the caller uses the numpy path).
+        ``s`` is ``row_scale``; ``f`` None means zero.  None when the factor is unsafe or the
+        refined residual stays above :data:`~stiffchain.linalg.bordered.ACCEPT_TOL` (the
+        caller uses the numpy path).
         """
         self.factored(p)
         if p.border is None or p.inv is None or p.mult is None or p.d is None or p.jy is None or p.jx is None:
@@ -191,8 +196,10 @@ class FastRoller:
         if not check:  # a Newton step: the elimination in one compiled pass
             y = np.zeros(n) if solved_f is None else solved_f
             x = np.empty(n)
-            z0, z1, ok = self.k["corrector_combine"](jy, row, xc, y, corner, g, x)
+            z0, z1, ok = self.k["corrector_combine"](jy, row, float(row_scale), xc, y, corner, g, x)
             return (x, np.array([z0, z1])) if ok else None
+        if row_scale != 1.0:
+            row = row_scale * row
 
         def times_rows(v: FloatArray) -> FloatArray:  # R v
             return np.array([jy @ v, row @ v])
@@ -287,18 +294,15 @@ class FastRoller:
         def settled(p: PointData, ex: float) -> bool:
             return max(p.roller_norm, abs(p.y_gap) / self.total) <= SETTLED_FLOOR and abs(ex) <= extra_floor
 
-        def row(p: PointData) -> tuple[FloatArray, float]:
+        def row(p: PointData) -> ExtraRow:
             if kind == "plane":
                 assert plane is not None
-                return plane[0][:-1], float(plane[0][-1])
+                return plane[0][:n], 1.0, float(plane[0][n]), float(plane[0][n + 1])
             if force_control:
-                return np.zeros(n + 1), 1.0 / unit
+                return np.zeros(n), 1.0, 0.0, 1.0 / unit
             self.factored(p)
             assert p.jx is not None
-            out = np.empty(n + 1)
-            np.divide(p.jx, unit, out=out[:n])
-            out[n] = 0.0
-            return out, 0.0
+            return p.jx, 1.0 / unit, 0.0, 0.0  # d dx / d theta = L sin(theta), made by the factor
 
         update = self.k["corrector_update"]
         plane_w, plane_base = (None, None)
@@ -373,22 +377,22 @@ class FastRoller:
         base: PointData,
         p: PointData,
         ex: float,
-        row: Callable[[PointData], tuple[FloatArray, float]],
+        row: Callable[[PointData], ExtraRow],
         check: bool,
     ) -> tuple[FloatArray, FloatArray] | None:
         """The correction of ``p`` (residuals ``p.r``, ``p.y_gap``, ``ex``) with the Jacobian at
         ``base`` (``p`` itself: Newton; the point before: a chord step); None if it fails."""
         f, g = -p.r, -np.array([p.y_gap, ex])
         solved_f = self.factored(base, f)
-        ru, rl = row(base)
-        corner = np.array([[0.0, 0.0], [ru[-1], rl]])
+        ru, factor, r_nu, rl = row(base)
+        corner = np.array([[0.0, 0.0], [r_nu, rl]])
         solved = (
-            self.bordered(base, ru[:-1], corner, f, g, check=check, solved_f=solved_f)
+            self.bordered(base, ru, corner, f, g, check=check, solved_f=solved_f, row_scale=factor)
             if solved_f is not None
             else None
         )
         if solved is None:
-            m = self._matrix(base, ru, rl)
+            m = self._matrix(base, np.append(factor * ru, r_nu), rl)
             try:
                 solved = bordered_solve(m[0], self.e, m[1], m[2], m[3], f, g, check=check)
             except ConvergenceError:

@@ -440,10 +440,10 @@ def inverse_step(sol, b, gram_inv, d, e, x, tx):
 
 
 @_njit
-def corrector_combine(jy, row, xc, y, corner, g, x):
+def corrector_combine(jy, row, row_scale, xc, y, corner, g, x):
     """The block elimination of ``[[T, C], [R, corner]] [x; z] = [f; g]`` for two border rows.
 
-    ``C = [L c, L s]`` with ``xc = T^{-1} C`` (n, 2), ``R = [jy; row]``, ``y = T^{-1} f``:
+    ``C = [L c, L s]`` with ``xc = T^{-1} C`` (n, 2), ``R = [jy; row_scale row]``, ``y = T^{-1} f``:
     ``S = corner - R xc``, ``z = S^{-1} (g - R y)``, ``x = y - xc z`` (into ``x``).
     Returns ``(z0, z1, ok)``; ``ok`` False where ``S`` is singular or ``x`` not finite.
     """
@@ -465,13 +465,13 @@ def corrector_combine(jy, row, xc, y, corner, g, x):
         r1 += row[i] * y[i]
     s00 = corner[0, 0] - a00
     s01 = corner[0, 1] - a01
-    s10 = corner[1, 0] - a10
-    s11 = corner[1, 1] - a11
+    s10 = corner[1, 0] - row_scale * a10
+    s11 = corner[1, 1] - row_scale * a11
     det = s00 * s11 - s01 * s10
     if det == 0.0 or det != det or abs(det) == math.inf:
         return 0.0, 0.0, False
     h0 = g[0] - r0
-    h1 = g[1] - r1
+    h1 = g[1] - row_scale * r1
     z0 = (s11 * h0 - s01 * h1) / det
     z1 = (s00 * h1 - s10 * h0) / det
     if z0 != z0 or z1 != z1:
