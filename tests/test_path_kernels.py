@@ -332,3 +332,26 @@ def test_eigenvector_secant_only_along_consecutive_points(compiled: None) -> Non
     assert fast.extrapolated(second, 0.9) is second  # too far ahead
     fast.seeds = [Seed(None, 0.1, first), Seed(None, 0.2, second)]
     assert fast.extrapolated(second, 0.25) is second  # not grown from the one before
+
+
+def test_metric_products_and_the_control_rate(compiled: None) -> None:
+    """The tracer's weighted dot product and ``dc/ds`` by the kernels equal the numpy sums."""
+    rng = np.random.default_rng(5)
+    chain = Chain.uniform(1003, length=1e-3, stiffness=1e3, base_stiffness=0.0)
+    tr = make_tracer(chain, "dx")
+    assert tr.fast is not None
+    a, b = rng.standard_normal(1005), rng.standard_normal(1005)
+    assert tr.dot(a, b) == pytest.approx(float(np.dot(tr.weights * a, b)), rel=1e-12)
+    u = np.append(rng.uniform(-0.3, 0.3, 1003), 0.2)
+    t = rng.standard_normal(1005)
+    point = tr.fast.point(u, 1.5)
+    tr.fast.factored(point)
+    gu, gl = tr.gradient(u, 1.5)
+    want = float(np.dot(gu, t[:-1]) + gl * t[-1])
+    assert tr.rate(u, 1.5, t) == pytest.approx(want, rel=1e-12)
+    assert tr.rate(u.copy(), 1.5, t) == pytest.approx(want, rel=1e-12)  # not cached: the numpy sum
+    # the same sum as the control's finite difference along t
+    h = 1e-6
+    ahead = tr.value(u + h * t[:-1], 1.5 + h * t[-1])
+    behind = tr.value(u - h * t[:-1], 1.5 - h * t[-1])
+    assert tr.rate(u, 1.5, t) == pytest.approx((ahead - behind) / (2 * h), rel=1e-7)

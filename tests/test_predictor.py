@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from stiffchain import Chain
-from stiffchain.continuation import arclength, trace_path
+from stiffchain.continuation import arclength, kernels, trace_path
 
 
 @pytest.mark.parametrize(("gap", "slope", "turn"), [(0.3, 1.2, 0.4), (-0.3, -1.2, 0.4), (0.05, 2.0, -3.0)])
@@ -24,6 +24,10 @@ def test_aim_keeps_the_linear_step_when_the_bend_term_is_large() -> None:
 def test_second_order_start_lands_on_the_same_targets_in_fewer_iterations(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
+    # on the numpy path: the compiled one's counts of this short chain move by about ten
+    # either way with the rounding of its sums (a residual that lands a hair above or below
+    # the tolerance changes one step, and the step sequence after it), more than is saved here
+    monkeypatch.setenv(kernels.KERNEL_ENV, "numpy")
     q0 = 0.05 * np.sin(np.linspace(0.0, np.pi, 9))
     q0[0] = 0.0
     chain = Chain.uniform(9, length=1.0, stiffness=1.0, initial_angles=q0)

@@ -103,8 +103,7 @@ def advance(
     turn = 0.0  # with it, the rate of change of dc/ds over that step
     for _ in range(max_steps):
         c_now = tr.value(node.u, node.lam)
-        gu, gl = tr.gradient(node.u, node.lam)
-        slope = float(np.dot(gu, node.tangent[:-1]) + gl * node.tangent[-1])  # dc/ds
+        slope = tr.rate(node.u, node.lam, node.tangent)  # dc/ds
         if abs(slope) > MIN_CONTROL_STEP * unit:
             ds = min(ds, CONTROL_STEP_MARGIN * dc_max / abs(slope))
         # relative step control where the force is large (near full extension or lock-up)
@@ -134,8 +133,7 @@ def advance(
                 return nodes, Status.UNCERTAIN, f"step size fell below {ds_min:g} at {tr.control}={c_now:.6g}"
             continue
         assert isinstance(new, Node)
-        gun, gln = tr.gradient(new.u, new.lam)
-        slope_new = float(np.dot(gun, new.tangent[:-1]) + gln * new.tangent[-1])
+        slope_new = tr.rate(new.u, new.lam, new.tangent)
         folded = slope * slope_new < 0
         index_a, index_b = node.point.index, new.point.index
         if folded and index_a == index_b >= 0:

@@ -127,10 +127,8 @@ def _bisect_shape(tr: Tracer, a: Node, b: Node) -> tuple[Equilibrium, bool]:
 def record_events(tr: Tracer, a: Node, b: Node) -> None:
     """Append to ``tr.events`` what happens between the accepted points ``a`` and ``b``."""
     pa, pb = a.point, b.point
-    gua, gla = tr.gradient(a.u, a.lam)
-    gub, glb = tr.gradient(b.u, b.lam)
-    sa = float(np.dot(gua, a.tangent[:-1]) + gla * a.tangent[-1])
-    sb = float(np.dot(gub, b.tangent[:-1]) + glb * b.tangent[-1])
+    sa = tr.rate(a.u, a.lam, a.tangent)
+    sb = tr.rate(b.u, b.lam, b.tangent)
     fold = sa * sb < 0
     where: Equilibrium | None = None
     refined = True
@@ -241,8 +239,7 @@ def _extremum(tr: Tracer, a: Node, m: Node, b: Node, sign: float) -> Equilibrium
         else:
             start = b if abs(c - cb) < abs(c - cm) else m
         w = c - tr.value(start.u, start.lam)
-        gu, gl = tr.gradient(start.u, start.lam)
-        slope = float(np.dot(gu, start.tangent[:-1]) + gl * start.tangent[-1])
+        slope = tr.rate(start.u, start.lam, start.tangent)
         step = w / slope if abs(slope) > FLAT_SLOPE * tr.unit else 0.0
         solved = tr.at_value(start.u + step * start.tangent[:-1], start.lam + step * start.tangent[-1], c)
         if solved is not None:

@@ -167,6 +167,14 @@ class FastRoller:
             return solved
         return None
 
+    def dot(self, a: FloatArray, b: FloatArray) -> float:
+        """``a . b[:a.size]`` in one compiled pass (``b`` may be longer: a tangent's angle part)."""
+        return float(self.k["dot_prefix"](a, b))
+
+    def weighted_dot(self, w: FloatArray, a: FloatArray, b: FloatArray) -> float:
+        """``(w * a) . b`` in one compiled pass, without the product vector."""
+        return float(self.k["weighted_dot"](w, a, b))
+
     # --- bordered solves with a known factor ----------------------------------------------
     def bordered(
         self,

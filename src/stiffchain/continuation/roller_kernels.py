@@ -613,7 +613,41 @@ def bordered_residual(d, e, jy, jx, row, corner, f, g, x, z, rf):
     return rf_max, rg0, rg1, x_max, c_max, f_max
 
 
+@_njit
+def weighted_dot(w, a, b):
+    """``sum(w * a * b)`` (the tracer's metric), in four interleaved partial sums (vectorised)."""
+    n = a.size
+    a0, a1, a2, a3 = 0.0, 0.0, 0.0, 0.0
+    m = n - n % 4
+    for i in range(0, m, 4):
+        a0 += w[i] * a[i] * b[i]
+        a1 += w[i + 1] * a[i + 1] * b[i + 1]
+        a2 += w[i + 2] * a[i + 2] * b[i + 2]
+        a3 += w[i + 3] * a[i + 3] * b[i + 3]
+    for i in range(m, n):
+        a0 += w[i] * a[i] * b[i]
+    return (a0 + a1) + (a2 + a3)
+
+
+@_njit
+def dot_prefix(a, b):
+    """``a . b[:a.size]``, in four interleaved partial sums (vectorised)."""
+    n = a.size
+    a0, a1, a2, a3 = 0.0, 0.0, 0.0, 0.0
+    m = n - n % 4
+    for i in range(0, m, 4):
+        a0 += a[i] * b[i]
+        a1 += a[i + 1] * b[i + 1]
+        a2 += a[i + 2] * b[i + 2]
+        a3 += a[i + 3] * b[i + 3]
+    for i in range(m, n):
+        a0 += a[i] * b[i]
+    return (a0 + a1) + (a2 + a3)
+
+
 KERNELS = {
+    "weighted_dot": weighted_dot,
+    "dot_prefix": dot_prefix,
     "roller_state": roller_state,
     "sincos": sincos,
     "roller_factor": roller_factor,

@@ -253,7 +253,19 @@ class Tracer:
             return self.fast.shape(self.fast.point(u, lam))
         return point.shape
 
+    def rate(self, u: FloatArray, lam: float, direction: FloatArray) -> float:
+        """The rate of the control along ``direction`` (in ``(u, lam)``) at ``(u, lam)``: ``dc/ds``
+        along a tangent (without the gradient vector where the compiled path has its entries)."""
+        if self.control == "dx" and self.fast is not None:
+            known = self.fast.cached(u, lam)
+            if known is not None and known.jx is not None:  # the gradient is [L sin(theta), 0, 0]
+                return self.fast.dot(known.jx, direction)
+        gu, gl = self.gradient(u, lam)
+        return float(np.dot(gu, direction[:-1]) + gl * direction[-1])
+
     def dot(self, a: FloatArray, b: FloatArray) -> float:
+        if self.fast is not None:
+            return self.fast.weighted_dot(self.weights, a, b)
         return float(np.dot(self.weights * a, b))
 
     def tangent(self, u: FloatArray, lam: float, previous: FloatArray) -> FloatArray:
