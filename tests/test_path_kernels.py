@@ -355,3 +355,15 @@ def test_metric_products_and_the_control_rate(compiled: None) -> None:
     ahead = tr.value(u + h * t[:-1], 1.5 + h * t[-1])
     behind = tr.value(u - h * t[:-1], 1.5 - h * t[-1])
     assert tr.rate(u, 1.5, t) == pytest.approx((ahead - behind) / (2 * h), rel=1e-7)
+
+
+def test_metric_distance(compiled: None) -> None:
+    """The tracer's distance of two points by the kernel equals the numpy norm of their difference."""
+    rng = np.random.default_rng(6)
+    chain = Chain.uniform(1002, length=1e-3, stiffness=1e3, base_stiffness=0.0)
+    tr = make_tracer(chain, "dx")
+    assert tr.fast is not None
+    ua, ub = rng.standard_normal(1003), rng.standard_normal(1003)
+    want = float(np.sqrt(np.sum(tr.weights * np.append(ua - ub, 0.7) ** 2)))
+    assert tr.distance(ua, 1.2, ub, 0.5) == pytest.approx(want, rel=1e-12)
+    assert tr.distance(ua, 1.2, ua, 1.2) == 0.0

@@ -222,10 +222,9 @@ def _checked(
         t_new = tr.tangent(u_new, l_new, node.tangent)
     except ConvergenceError:
         return None
-    moved = np.append(u_new - up, l_new - lp)
     if strict and (
         tr.dot(t_new, node.tangent) < np.cos(tr.options.max_turn)
-        or np.sqrt(tr.dot(moved, moved)) > tr.options.max_correction * step
+        or tr.distance(u_new, l_new, up, lp) > tr.options.max_correction * step
     ):
         return "unsure"
     point = tr.equilibrium(u_new, l_new, node.vector)
@@ -245,8 +244,7 @@ def _bend(tr: Tracer, old: Node, new: Node, slope_change: float) -> tuple[FloatA
     path, and :func:`_aim` lands it on a target to second order.  ``(None, 0)`` (the
     first-order predictor) when the chord is empty.
     """
-    chord = np.append(new.u - old.u, new.lam - old.lam)
-    length = float(np.sqrt(tr.dot(chord, chord)))
+    length = tr.distance(new.u, new.lam, old.u, old.lam)
     if not length > 0.0:
         return None, 0.0
     return (new.tangent - old.tangent) / length, slope_change / length

@@ -16,6 +16,7 @@ hands the work to the numpy path, which is the reference (the tests run both).
 
 from __future__ import annotations
 
+import functools
 import inspect
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -212,7 +213,8 @@ class FastRoller:
         def times_rows(v: FloatArray) -> FloatArray:  # R v
             return np.array([jy @ v, row @ v])
 
-        schur = corner - times_rows(xc)
+        known = p.products  # jy . T^{-1} [jy, jx], summed by the factorisation
+        schur = corner - (times_rows(xc) if known is None else np.array([known[0], row @ xc]))
         try:
             inv = np.linalg.inv(schur)
         except np.linalg.LinAlgError:
@@ -628,12 +630,12 @@ class FastRoller:
 
     def shape(self, p: PointData) -> str:
         """:attr:`Equilibrium.shape` of the point from its kernels' link vectors."""
-        from stiffchain.model.shapes import half_wave_runs, label_of_runs
+        from stiffchain.model.shapes import label_of_runs
 
         self.factored(p)
         assert p.jx is not None and p.jy is not None
         n = p.jy.size
-        rel_tol = inspect.signature(half_wave_runs).parameters["rel_tol"].default
+        rel_tol = _shape_tolerance()
         runs = np.empty(max(n, 1), dtype=np.int64)
         count = self.k["lateral_runs"](p.jy, p.jx, float(rel_tol), np.empty(max(n - 1, 1)), runs)
         return label_of_runs([int(r) for r in runs[:count]])
@@ -667,3 +669,11 @@ class FastRoller:
         if not np.all(np.isfinite(matrix)) and np.any(np.isnan(matrix)):
             return None
         return np.asarray(matrix, dtype=np.float64)
+
+
+@functools.cache
+def _shape_tolerance() -> float:
+    """The default ``rel_tol`` of :func:`~stiffchain.model.shapes.half_wave_runs` (read once)."""
+    from stiffchain.model.shapes import half_wave_runs
+
+    return float(inspect.signature(half_wave_runs).parameters["rel_tol"].default)

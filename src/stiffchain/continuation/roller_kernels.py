@@ -630,6 +630,29 @@ def weighted_dot(w, a, b):
 
 
 @_njit
+def weighted_distance(w, ua, lam_a, ub, lam_b):
+    """``sqrt(sum(w * d * d))`` with ``d = [ua - ub, lam_a - lam_b]``: the tracer's metric distance
+    of two points ``(u, lam)`` without the difference vector (four partial sums, vectorised)."""
+    n = ua.size
+    a0, a1, a2, a3 = 0.0, 0.0, 0.0, 0.0
+    m = n - n % 4
+    for i in range(0, m, 4):
+        d0 = ua[i] - ub[i]
+        d1 = ua[i + 1] - ub[i + 1]
+        d2 = ua[i + 2] - ub[i + 2]
+        d3 = ua[i + 3] - ub[i + 3]
+        a0 += w[i] * d0 * d0
+        a1 += w[i + 1] * d1 * d1
+        a2 += w[i + 2] * d2 * d2
+        a3 += w[i + 3] * d3 * d3
+    for i in range(m, n):
+        d0 = ua[i] - ub[i]
+        a0 += w[i] * d0 * d0
+    dl = lam_a - lam_b
+    return ((a0 + a1) + (a2 + a3) + w[n] * dl * dl) ** 0.5
+
+
+@_njit
 def dot_prefix(a, b):
     """``a . b[:a.size]``, in four interleaved partial sums (vectorised)."""
     n = a.size
@@ -648,6 +671,7 @@ def dot_prefix(a, b):
 KERNELS = {
     "weighted_dot": weighted_dot,
     "dot_prefix": dot_prefix,
+    "weighted_distance": weighted_distance,
     "roller_state": roller_state,
     "sincos": sincos,
     "roller_factor": roller_factor,

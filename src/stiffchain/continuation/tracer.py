@@ -263,6 +263,13 @@ class Tracer:
         gu, gl = self.gradient(u, lam)
         return float(np.dot(gu, direction[:-1]) + gl * direction[-1])
 
+    def distance(self, u_a: FloatArray, lam_a: float, u_b: FloatArray, lam_b: float) -> float:
+        """The distance of the points ``(u_a, lam_a)`` and ``(u_b, lam_b)`` in the scaled metric."""
+        if self.fast is not None:
+            return float(self.fast.k["weighted_distance"](self.weights, u_a, float(lam_a), u_b, float(lam_b)))
+        moved = np.append(u_a - u_b, lam_a - lam_b)
+        return float(np.sqrt(self.dot(moved, moved)))
+
     def dot(self, a: FloatArray, b: FloatArray) -> float:
         if self.fast is not None:
             return self.fast.weighted_dot(self.weights, a, b)
