@@ -167,6 +167,8 @@ def advance(
             _bend(tr, node, new, slope_new - slope) if index_a == index_b and not changed else (None, 0.0)
         )
         nodes.append(new)
+        if len(nodes) > 2:  # only the newest node's eigenvector starts anything (the next point's
+            nodes[-2].vector = None  # stability test): a long chain's would take n floats a node
         node = new
         used = tr.newton_iterations - before
         if used <= opts.few_iterations:

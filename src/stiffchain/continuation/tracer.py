@@ -153,7 +153,7 @@ class Node:
     point: Equilibrium
     target: bool = False
     shape: str = ""
-    vector: FloatArray | None = None
+    vector: FloatArray | None = None  # the eigenvector that warm-starts the next point (newest node only)
 
     def __post_init__(self) -> None:
         if not self.shape:  # given when already known (the compiled path computes it cheaply)
