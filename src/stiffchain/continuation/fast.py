@@ -484,10 +484,10 @@ class FastRoller:
         control = tr.value(p.u, p.lam)
         near = None
         if guess is not None and n > b.shape[0]:
-            start = self.extrapolated(guess, control)
+            ahead = self.secant(guess, control)
             gram = gram[np.ix_(keep, keep)]
-            near = self.eigenpair_near(p, b, start, gram)
-            if near is None and start is not guess:
+            near = self.eigenpair_near(p, b, guess, gram, ahead)
+            if near is None and ahead is not None:
                 near = self.eigenpair_near(p, b, guess, gram)
         if near is None:
             self.seeds = []
@@ -504,16 +504,26 @@ class FastRoller:
         when ``guess`` is the last one and that was found from the one before (consecutive
         points of a path), else ``guess`` itself.  A closer start saves the inverse iteration.
         """
-        if len(self.seeds) < 2:
+        ahead = self.secant(guess, control)
+        if ahead is None:
             return guess
+        behind, ratio = ahead
+        return guess + ratio * (guess - behind)
+
+    def secant(self, guess: FloatArray, control: float) -> tuple[FloatArray, float] | None:
+        """:meth:`extrapolated` as ``(the vector before, ratio)``: the guess is then
+        ``guess + ratio (guess - before)`` (formed by the first pass of the Rayleigh quotient);
+        None where the guess itself is the start."""
+        if len(self.seeds) < 2:
+            return None
         before, last = self.seeds
         span = last.control - before.control
         if guess is not last.vector or last.guess is not before.vector or span == 0.0:
-            return guess
+            return None
         ratio = (control - last.control) / span
         if not 0.0 < ratio <= EXTRAPOLATION_REACH:
-            return guess
-        return last.vector + ratio * (last.vector - before.vector)
+            return None
+        return before.vector, ratio
 
     def shifted_solve(
         self, p: PointData, sigma: float, x: FloatArray | None, b: FloatArray
@@ -557,7 +567,12 @@ class FastRoller:
         return reduced_count(p.d, self.e, b, mu)
 
     def eigenpair_near(
-        self, p: PointData, b: FloatArray, vector: FloatArray, gram: FloatArray | None = None
+        self,
+        p: PointData,
+        b: FloatArray,
+        vector: FloatArray,
+        gram: FloatArray | None = None,
+        ahead: tuple[FloatArray, float] | None = None,
     ) -> tuple[float, FloatArray] | None:
         """:func:`~stiffchain.linalg.bordered.reduced_eigenpair_near` with the kernels.
 
@@ -569,7 +584,8 @@ class FastRoller:
         pivots and border solves) is the final check itself: no reduced eigenvalue below the
         shift, and the shift within ``eps`` of the final ``mu``, prove that no eigenvalue
         lies below ``mu - eps``.  When that does not hold the check is made as before.
-        ``gram``: ``b b^T`` when known (:meth:`row_sizes`).
+        ``gram``: ``b b^T`` when known (:meth:`row_sizes`); ``ahead``: start from the secant
+        :meth:`secant` gives instead of ``vector``.
         """
         assert p.d is not None
         d, e = p.d, self.e
@@ -584,9 +600,11 @@ class FastRoller:
         def margin(mu: float, rn: float) -> float:
             return 1e-9 * abs(mu) + 1e-12 * scale + 2.0 * rn
 
-        x = np.array(vector, dtype=np.float64)
-        tx = np.empty(n)
-        mu, rn = rayleigh(d, e, b, gram_inv, x, tx)
+        x, tx = np.empty(n), np.empty(n)
+        behind, ratio = (None, 0.0) if ahead is None else ahead
+        if behind is not None and behind.shape != (n,):
+            return None
+        mu, rn = rayleigh(d, e, b, gram_inv, np.ascontiguousarray(vector), behind, float(ratio), x, tx)
         if not np.isfinite(mu):
             return None
         previous = np.inf

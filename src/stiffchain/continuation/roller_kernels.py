@@ -340,17 +340,18 @@ def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, border, y, 
 
 
 @_njit
-def rayleigh(d, e, b, gram_inv, x, tx):
-    """Project ``x`` on the null space of the rows ``b`` and normalise it (in place), fill
-    ``tx = T x``; return ``(mu, rn)``: the Rayleigh quotient ``x . T x`` and the norm of the
-    projected residual ``P T x - mu x`` (``mu`` nan when the projection vanishes)."""
+def rayleigh(d, e, b, gram_inv, start, behind, ratio, x, tx):
+    """Set ``x = start + ratio (start - behind)`` (``behind`` None: ``start``; the eigenvector
+    secant), project it on the null space of the rows ``b`` and normalise it, fill ``tx = T x``;
+    return ``(mu, rn)``: the Rayleigh quotient ``x . T x`` and the norm of the projected
+    residual ``P T x - mu x`` (``mu`` nan when the projection vanishes)."""
     m, n = b.shape
     coef = np.zeros(m)
-    for k in range(m):
-        acc = 0.0
-        for i in range(n):
-            acc += b[k, i] * x[i]
-        coef[k] = acc
+    for i in range(n):
+        v = start[i] if behind is None else start[i] + ratio * (start[i] - behind[i])
+        x[i] = v
+        for k in range(m):
+            coef[k] += b[k, i] * v
     return _projected_rayleigh(d, e, b, gram_inv, x, tx, coef)
 
 
