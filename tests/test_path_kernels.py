@@ -367,3 +367,23 @@ def test_metric_distance(compiled: None) -> None:
     want = float(np.sqrt(np.sum(tr.weights * np.append(ua - ub, 0.7) ** 2)))
     assert tr.distance(ua, 1.2, ub, 0.5) == pytest.approx(want, rel=1e-12)
     assert tr.distance(ua, 1.2, ua, 1.2) == 0.0
+
+
+def test_tangent_kernel_is_the_numpy_tangent(compiled: None) -> None:
+    """The tangent of the one-kernel solve equals the numpy path's bordered solve (unit, oriented)."""
+    chain = Chain.uniform(400, length=1.0 / 400, stiffness=400.0, base_stiffness=0.0)
+    branch = buckled_branches(chain, modes=1, dx_max=0.2, steps=4, signs=(1,))[0]
+    point = branch.points[-1]
+    tr = make_tracer(chain, "dx")
+    assert tr.fast is not None
+    theta = np.cumsum(point.joint_angles)
+    u, lam = np.append(theta, -point.fy), point.fx
+    previous = np.ones(u.size + 1) / np.sqrt(np.sum(tr.weights))
+    fast = tr.tangent(u, lam, previous)
+    reference = tr.fresh()
+    reference.fast = None
+    want = reference.tangent(u, lam, previous)
+    assert_allclose(fast, want, rtol=0, atol=1e-9 * float(np.abs(want).max()))
+    assert tr.dot(fast, fast) == pytest.approx(1.0, rel=1e-14)
+    assert tr.dot(fast, previous) > 0
+    assert_allclose(tr.tangent(u, lam, -previous), -fast, rtol=0, atol=1e-15)  # oriented along it

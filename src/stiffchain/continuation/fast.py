@@ -423,9 +423,20 @@ class FastRoller:
 
     # --- the tangent ----------------------------------------------------------------------
     def tangent(self, tr: Tracer, u: FloatArray, lam: float, previous: FloatArray) -> FloatArray:
-        wp = tr.weights * previous
         p = self.point(u, lam)
         n = u.size - 1
+        self.factored(p)
+        if p.border is not None and p.products is not None and p.sizes is not None and p.d is not None:
+            assert p.jy is not None and p.jx is not None
+            t = np.empty(n + 2)  # the bordered solve, its check and the normalisation in one kernel
+            c_size = max(float(p.sizes[0]), float(p.sizes[1]))
+            err = self.k["tangent_solve"](
+                *(p.d, self.e, p.jy, p.jx, p.border, tr.weights, previous, p.products[0]),
+                *(p.scale, c_size, REFINE_TOL, t),
+            )
+            if err <= REFINE_TOL:
+                return t
+        wp = tr.weights * previous  # refined (or the numpy path)
         corner = np.array([[0.0, 0.0], [wp[n], wp[n + 1]]])
         g = np.array([0.0, 1.0])
         solved = self.bordered(p, wp[:n], corner, None, g, check=True)

@@ -615,6 +615,85 @@ def bordered_residual(d, e, jy, jx, row, corner, f, g, x, z, rf):
 
 
 @_njit
+def tangent_solve(d, e, jy, jx, border, w, previous, jy_border, scale, c_size, tol, t):
+    """The unit tangent ``t`` (n + 2) of a roller point from its factor, in three passes.
+
+    The bordered system ``[[T, C], [jy, 0, 0], [w p]] t = [0, 0, 1]`` (``C = [jy, jx]``, the
+    last row the metric product with the previous tangent ``p``) by block elimination with
+    ``border = T^{-1} C`` and ``jy_border = jy . border`` (2,), its residual relative to the
+    sizes as :meth:`FastRoller.bordered` measures it (``scale = |T|``, ``c_size = |C|``), then
+    ``t`` scaled to unit length in the metric ``w`` and oriented along ``p``.  Returns that
+    relative residual; ``t`` is set only where it is at most ``tol`` (else the caller refines).
+    """
+    n = d.size
+    a10 = 0.0
+    a11 = 0.0
+    for i in range(n):
+        ri = w[i] * previous[i]
+        a10 += ri * border[i, 0]
+        a11 += ri * border[i, 1]
+    w_nu = w[n] * previous[n]
+    w_lam = w[n + 1] * previous[n + 1]
+    s00 = -jy_border[0]
+    s01 = -jy_border[1]
+    s10 = w_nu - a10
+    s11 = w_lam - a11
+    det = s00 * s11 - s01 * s10
+    if det == 0.0 or det != det or abs(det) == math.inf:
+        return math.inf
+    z0 = -s01 / det  # the second column of the Schur complement's inverse
+    z1 = s00 / det
+    if abs(z0) + abs(z1) == math.inf or z0 != z0 or z1 != z1:
+        return math.inf
+    x_prev = 0.0
+    x_now = -(border[0, 0] * z0 + border[0, 1] * z1)
+    rf_max = 0.0
+    x_max = 0.0
+    r0 = 0.0
+    r1 = 0.0
+    norm2 = 0.0
+    along = 0.0
+    for i in range(n):
+        x_next = -(border[i + 1, 0] * z0 + border[i + 1, 1] * z1) if i + 1 < n else 0.0
+        t[i] = x_now
+        v = d[i] * x_now
+        if i > 0:
+            v += e[i - 1] * x_prev
+        if i + 1 < n:
+            v += e[i] * x_next
+        res = -v - (jy[i] * z0 + jx[i] * z1)
+        m = abs(res)
+        if m > rf_max or m != m:
+            rf_max = m
+        m = abs(x_now)
+        if m > x_max or m != m:
+            x_max = m
+        wp = w[i] * previous[i]
+        r0 += jy[i] * x_now
+        r1 += wp * x_now
+        norm2 += w[i] * x_now * x_now
+        along += wp * x_now
+        x_prev = x_now
+        x_now = x_next
+    rg0 = -r0
+    rg1 = 1.0 - r1 - (w_nu * z0 + w_lam * z1)
+    worst = max(rf_max, abs(rg0), abs(rg1))
+    err = worst / (scale * x_max + c_size * (x_max + max(abs(z0), abs(z1))) + 1.0 + 1e-300)
+    if not err <= tol:
+        return err if err == err else math.inf
+    t[n] = z0
+    t[n + 1] = z1
+    norm2 += w[n] * z0 * z0 + w[n + 1] * z1 * z1
+    along += w_nu * z0 + w_lam * z1
+    factor = 1.0 / norm2**0.5
+    if along < 0.0:
+        factor = -factor
+    for i in range(n + 2):
+        t[i] *= factor
+    return err
+
+
+@_njit
 def weighted_dot(w, a, b):
     """``sum(w * a * b)`` (the tracer's metric), in four interleaved partial sums (vectorised)."""
     n = a.size
@@ -673,6 +752,7 @@ KERNELS = {
     "weighted_dot": weighted_dot,
     "dot_prefix": dot_prefix,
     "weighted_distance": weighted_distance,
+    "tangent_solve": tangent_solve,
     "roller_state": roller_state,
     "sincos": sincos,
     "roller_factor": roller_factor,
