@@ -209,13 +209,14 @@ def test_factorisation_inertia_and_solves(compiled: None) -> None:
         f = rng.standard_normal(n)
         want = np.linalg.solve(dense, np.column_stack([lengths * c, lengths * s, f]))
         jy, jx, border, y = np.empty(n), np.empty(n), np.empty((n, 2)), np.empty(n)
-        sizes, products = np.empty(5), np.empty((2, 2))
+        jx_neg, sizes, products = np.empty(n), np.empty(5), np.empty((2, 2))
         for rhs, solved in ((f, y), (None, None)):
             negative, growth, ok, size, _scale = loaded["roller_factor"](
                 *(s, c, lengths, chain.joint_stiffness, force[0], force[1], rhs),
-                *(dd, inv, mult, jy, jx, border, solved, sizes, products),
+                *(dd, inv, mult, jy, jx, jx_neg, border, solved, sizes, products),
             )
             assert ok
+            assert np.array_equal(jx_neg, -jx)
             columns = np.column_stack([lengths * c, lengths * s])
             gram = columns.T @ columns
             expected = [*np.abs(columns).max(axis=0), gram[0, 0], gram[1, 1], gram[0, 1]]

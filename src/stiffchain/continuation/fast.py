@@ -73,7 +73,7 @@ class PointData:
     border: FloatArray | None = None  # T^{-1} [L c, L s], (n, 2); None where the factor is unsafe
     jy: FloatArray | None = None  # L c, the roller row (d tip_y / d theta)
     jx: FloatArray | None = None  # L s (= -d tip_x / d theta)
-    rows: FloatArray | None = None  # the tip rows [-jx; jy], (2, n)
+    rows: FloatArray | None = None  # the tip rows [-jx; jy], (2, n); jy is its second row
     sizes: FloatArray | None = None  # (max|jy|, max|jx|, jy.jy, jx.jx, jy.jx), made by the factorisation
     products: FloatArray | None = None  # [jy; jx] border (2, 2); None where the factor is unsafe
 
@@ -153,15 +153,16 @@ class FastRoller:
             return y
         n = p.s.size
         d, inv, mult = np.empty(n), np.empty(n), np.empty(max(n - 1, 0))
-        jy, jx, border = np.empty(n), np.empty(n), np.empty((n, 2))
+        rows, jx, border = np.empty((2, n)), np.empty(n), np.empty((n, 2))
+        jy = rows[1]  # the tip rows [-jx; jy], made in the same pass
         sizes, products = np.empty(5), np.empty((2, 2))
         solved = None if f is None else np.empty(n)
         fc = None if f is None else np.ascontiguousarray(f, dtype=np.float64)
         negative, growth, ok, p.hessian_size, p.scale = self.k["roller_factor"](
             *(p.s, p.c, self.lengths, self.joint_k, p.lam, -float(p.u[-1]), fc),
-            *(d, inv, mult, jy, jx, border, solved, sizes, products),
+            *(d, inv, mult, jy, jx, rows[0], border, solved, sizes, products),
         )
-        p.d, p.jy, p.jx, p.sizes = d, jy, jx, sizes
+        p.d, p.jy, p.jx, p.sizes, p.rows = d, jy, jx, sizes, rows
         if ok and growth <= GROWTH_LIMIT * max(p.scale, 1e-300):
             p.inv, p.mult, p.negative = inv, mult, int(negative)
             p.border, p.products = border, products
@@ -461,13 +462,9 @@ class FastRoller:
         return p.jy.reshape(1, -1)
 
     def tip_rows(self, p: PointData) -> FloatArray:
-        """``J``, the rows ``[-L s; L c]`` of the tip's ``(x, y)`` (made once per point)."""
-        if p.rows is None:
-            self.factored(p)
-            assert p.jx is not None and p.jy is not None
-            p.rows = np.empty((2, p.jx.size))
-            np.negative(p.jx, out=p.rows[0])
-            p.rows[1] = p.jy
+        """``J``, the rows ``[-L s; L c]`` of the tip's ``(x, y)`` (made by the factorisation)."""
+        self.factored(p)
+        assert p.rows is not None
         return p.rows
 
     def row_sizes(self, p: PointData, tip: bool) -> tuple[list[float], FloatArray]:

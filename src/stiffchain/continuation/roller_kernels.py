@@ -212,12 +212,13 @@ def ldl_solve_vector(inv, mult, b):
 
 
 @_njit
-def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, border, y, sizes, products):
+def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, jx_neg, border, y, sizes, products):
     """Hessian, its ``L D L^T`` and the solves of the tip columns (and of ``f``) in two passes.
 
     Fills ``d`` (diagonal; off-diagonal ``-k[1:]``), ``inv``, ``mult``, the tip columns
     ``jy = L c`` and ``jx = L s``, ``border = T^{-1} [jy, jx]`` (n, 2) and, unless ``f`` is
-    None, ``y = T^{-1} f``; with them the sizes of the tip columns, ``sizes = (max|jy|,
+    None, ``y = T^{-1} f``, and ``jx_neg = -jx`` (the first tip row); with them the sizes of
+    the tip columns, ``sizes = (max|jy|,
     max|jx|, jy.jy, jx.jx, jy.jx)``, and (where ``ok``) ``products = [jy; jx] border`` (2, 2):
     what the stability test and the loaded stiffness would otherwise read the links again for.
     Returns ``(negative pivots, growth, ok, hessian size, scale)``: ``max|d| + 2 max|e|`` and
@@ -254,6 +255,7 @@ def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, border, y, 
         a1 = li * si
         jy[i] = a0
         jx[i] = a1
+        jx_neg[i] = -a1
         if abs(a0) > big_y or a0 != a0:
             big_y = abs(a0)
         if abs(a1) > big_x or a1 != a1:
