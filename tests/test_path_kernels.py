@@ -209,12 +209,20 @@ def test_factorisation_inertia_and_solves(compiled: None) -> None:
         f = rng.standard_normal(n)
         want = np.linalg.solve(dense, np.column_stack([lengths * c, lengths * s, f]))
         jy, jx, border, y = np.empty(n), np.empty(n), np.empty((n, 2)), np.empty(n)
+        jx_neg, sizes, products = np.empty(n), np.empty(5), np.empty((2, 2))
         for rhs, solved in ((f, y), (None, None)):
             negative, growth, ok, size, _scale = loaded["roller_factor"](
                 *(s, c, lengths, chain.joint_stiffness, force[0], force[1], rhs),
-                *(dd, inv, mult, jy, jx, border, solved),
+                *(dd, inv, mult, jy, jx, jx_neg, border, solved, sizes, products),
             )
             assert ok
+            assert np.array_equal(jx_neg, -jx)
+            columns = np.column_stack([lengths * c, lengths * s])
+            gram = columns.T @ columns
+            expected = [*np.abs(columns).max(axis=0), gram[0, 0], gram[1, 1], gram[0, 1]]
+            assert_allclose(sizes, expected, rtol=1e-13)
+            cross = columns.T @ want[:, :2]
+            assert_allclose(products, cross, rtol=1e-7, atol=1e-9 * float(np.abs(cross).max()))
             assert_allclose(dd, d, rtol=1e-14, atol=1e-14)
             assert_allclose(jy, lengths * c, rtol=1e-15)
             assert_allclose(jx, lengths * s, rtol=1e-15)
@@ -325,3 +333,58 @@ def test_eigenvector_secant_only_along_consecutive_points(compiled: None) -> Non
     assert fast.extrapolated(second, 0.9) is second  # too far ahead
     fast.seeds = [Seed(None, 0.1, first), Seed(None, 0.2, second)]
     assert fast.extrapolated(second, 0.25) is second  # not grown from the one before
+
+
+def test_metric_products_and_the_control_rate(compiled: None) -> None:
+    """The tracer's weighted dot product and ``dc/ds`` by the kernels equal the numpy sums."""
+    rng = np.random.default_rng(5)
+    chain = Chain.uniform(1003, length=1e-3, stiffness=1e3, base_stiffness=0.0)
+    tr = make_tracer(chain, "dx")
+    assert tr.fast is not None
+    a, b = rng.standard_normal(1005), rng.standard_normal(1005)
+    assert tr.dot(a, b) == pytest.approx(float(np.dot(tr.weights * a, b)), rel=1e-12)
+    u = np.append(rng.uniform(-0.3, 0.3, 1003), 0.2)
+    t = rng.standard_normal(1005)
+    point = tr.fast.point(u, 1.5)
+    tr.fast.factored(point)
+    gu, gl = tr.gradient(u, 1.5)
+    want = float(np.dot(gu, t[:-1]) + gl * t[-1])
+    assert tr.rate(u, 1.5, t) == pytest.approx(want, rel=1e-12)
+    assert tr.rate(u.copy(), 1.5, t) == pytest.approx(want, rel=1e-12)  # not cached: the numpy sum
+    # the same sum as the control's finite difference along t
+    h = 1e-6
+    ahead = tr.value(u + h * t[:-1], 1.5 + h * t[-1])
+    behind = tr.value(u - h * t[:-1], 1.5 - h * t[-1])
+    assert tr.rate(u, 1.5, t) == pytest.approx((ahead - behind) / (2 * h), rel=1e-7)
+
+
+def test_metric_distance(compiled: None) -> None:
+    """The tracer's distance of two points by the kernel equals the numpy norm of their difference."""
+    rng = np.random.default_rng(6)
+    chain = Chain.uniform(1002, length=1e-3, stiffness=1e3, base_stiffness=0.0)
+    tr = make_tracer(chain, "dx")
+    assert tr.fast is not None
+    ua, ub = rng.standard_normal(1003), rng.standard_normal(1003)
+    want = float(np.sqrt(np.sum(tr.weights * np.append(ua - ub, 0.7) ** 2)))
+    assert tr.distance(ua, 1.2, ub, 0.5) == pytest.approx(want, rel=1e-12)
+    assert tr.distance(ua, 1.2, ua, 1.2) == 0.0
+
+
+def test_tangent_kernel_is_the_numpy_tangent(compiled: None) -> None:
+    """The tangent of the one-kernel solve equals the numpy path's bordered solve (unit, oriented)."""
+    chain = Chain.uniform(400, length=1.0 / 400, stiffness=400.0, base_stiffness=0.0)
+    branch = buckled_branches(chain, modes=1, dx_max=0.2, steps=4, signs=(1,))[0]
+    point = branch.points[-1]
+    tr = make_tracer(chain, "dx")
+    assert tr.fast is not None
+    theta = np.cumsum(point.joint_angles)
+    u, lam = np.append(theta, -point.fy), point.fx
+    previous = np.ones(u.size + 1) / np.sqrt(np.sum(tr.weights))
+    fast = tr.tangent(u, lam, previous)
+    reference = tr.fresh()
+    reference.fast = None
+    want = reference.tangent(u, lam, previous)
+    assert_allclose(fast, want, rtol=0, atol=1e-9 * float(np.abs(want).max()))
+    assert tr.dot(fast, fast) == pytest.approx(1.0, rel=1e-14)
+    assert tr.dot(fast, previous) > 0
+    assert_allclose(tr.tangent(u, lam, -previous), -fast, rtol=0, atol=1e-15)  # oriented along it

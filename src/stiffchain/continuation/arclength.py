@@ -103,8 +103,7 @@ def advance(
     turn = 0.0  # with it, the rate of change of dc/ds over that step
     for _ in range(max_steps):
         c_now = tr.value(node.u, node.lam)
-        gu, gl = tr.gradient(node.u, node.lam)
-        slope = float(np.dot(gu, node.tangent[:-1]) + gl * node.tangent[-1])  # dc/ds
+        slope = tr.rate(node.u, node.lam, node.tangent)  # dc/ds
         if abs(slope) > MIN_CONTROL_STEP * unit:
             ds = min(ds, CONTROL_STEP_MARGIN * dc_max / abs(slope))
         # relative step control where the force is large (near full extension or lock-up)
@@ -134,8 +133,7 @@ def advance(
                 return nodes, Status.UNCERTAIN, f"step size fell below {ds_min:g} at {tr.control}={c_now:.6g}"
             continue
         assert isinstance(new, Node)
-        gun, gln = tr.gradient(new.u, new.lam)
-        slope_new = float(np.dot(gun, new.tangent[:-1]) + gln * new.tangent[-1])
+        slope_new = tr.rate(new.u, new.lam, new.tangent)
         folded = slope * slope_new < 0
         index_a, index_b = node.point.index, new.point.index
         if folded and index_a == index_b >= 0:
@@ -169,6 +167,8 @@ def advance(
             _bend(tr, node, new, slope_new - slope) if index_a == index_b and not changed else (None, 0.0)
         )
         nodes.append(new)
+        if len(nodes) > 2:  # only the newest node's eigenvector starts anything (the next point's
+            nodes[-2].vector = None  # stability test): a long chain's would take n floats a node
         node = new
         used = tr.newton_iterations - before
         if used <= opts.few_iterations:
@@ -224,10 +224,9 @@ def _checked(
         t_new = tr.tangent(u_new, l_new, node.tangent)
     except ConvergenceError:
         return None
-    moved = np.append(u_new - up, l_new - lp)
     if strict and (
         tr.dot(t_new, node.tangent) < np.cos(tr.options.max_turn)
-        or np.sqrt(tr.dot(moved, moved)) > tr.options.max_correction * step
+        or tr.distance(u_new, l_new, up, lp) > tr.options.max_correction * step
     ):
         return "unsure"
     point = tr.equilibrium(u_new, l_new, node.vector)
@@ -247,8 +246,7 @@ def _bend(tr: Tracer, old: Node, new: Node, slope_change: float) -> tuple[FloatA
     path, and :func:`_aim` lands it on a target to second order.  ``(None, 0)`` (the
     first-order predictor) when the chord is empty.
     """
-    chord = np.append(new.u - old.u, new.lam - old.lam)
-    length = float(np.sqrt(tr.dot(chord, chord)))
+    length = tr.distance(new.u, new.lam, old.u, old.lam)
     if not length > 0.0:
         return None, 0.0
     return (new.tangent - old.tangent) / length, slope_change / length

@@ -16,6 +16,7 @@ hands the work to the numpy path, which is the reference (the tests run both).
 
 from __future__ import annotations
 
+import functools
 import inspect
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -26,7 +27,7 @@ from numpy.typing import NDArray
 
 from stiffchain.errors import ConvergenceError
 from stiffchain.linalg.bordered import ACCEPT_TOL, REFINE_STEPS, REFINE_TOL, bordered_solve
-from stiffchain.mechanics.loading import active_rows, live_rows
+from stiffchain.mechanics.loading import live_rows
 from stiffchain.mechanics.stability import NEUTRAL, VERIFY_RELATIVE, VERIFY_SCALE, Stability, classify_matrix
 from stiffchain.mechanics.stiffness import (
     COMPLIANCE_RCOND,
@@ -46,6 +47,7 @@ CACHE_SIZE = 6  # accepted or trial points whose factorisation is kept
 SETTLED_FLOOR = float(np.finfo(np.float64).eps)  # residuals this small are rounding: no settling step
 EXTRAPOLATION_REACH = 2.0  # the eigenvector secant is used at most this many spans ahead
 CLOSE_RESIDUAL = 1e-10  # an eigenvector guess this close (residual / scale) is shifted at the margin
+_TINY = float(np.finfo(np.float64).tiny)  # the floor of a matrix's size (linalg.bordered.matrix_scale)
 
 
 @dataclass(eq=False)
@@ -71,7 +73,12 @@ class PointData:
     border: FloatArray | None = None  # T^{-1} [L c, L s], (n, 2); None where the factor is unsafe
     jy: FloatArray | None = None  # L c, the roller row (d tip_y / d theta)
     jx: FloatArray | None = None  # L s (= -d tip_x / d theta)
-    rows: FloatArray | None = None  # the tip rows [-jx; jy], (2, n)
+    rows: FloatArray | None = None  # the tip rows [-jx; jy], (2, n); jy is its second row
+    sizes: FloatArray | None = None  # (max|jy|, max|jx|, jy.jy, jx.jx, jy.jx), made by the factorisation
+    products: FloatArray | None = None  # [jy; jx] border (2, 2); None where the factor is unsafe
+
+
+ExtraRow = tuple[FloatArray, float, float, float]  # the extra row (r, s, nu, lam): theta part s * r
 
 
 @dataclass(eq=False)
@@ -146,19 +153,29 @@ class FastRoller:
             return y
         n = p.s.size
         d, inv, mult = np.empty(n), np.empty(n), np.empty(max(n - 1, 0))
-        jy, jx, border = np.empty(n), np.empty(n), np.empty((n, 2))
+        rows, jx, border = np.empty((2, n)), np.empty(n), np.empty((n, 2))
+        jy = rows[1]  # the tip rows [-jx; jy], made in the same pass
+        sizes, products = np.empty(5), np.empty((2, 2))
         solved = None if f is None else np.empty(n)
         fc = None if f is None else np.ascontiguousarray(f, dtype=np.float64)
         negative, growth, ok, p.hessian_size, p.scale = self.k["roller_factor"](
             *(p.s, p.c, self.lengths, self.joint_k, p.lam, -float(p.u[-1]), fc),
-            *(d, inv, mult, jy, jx, border, solved),
+            *(d, inv, mult, jy, jx, rows[0], border, solved, sizes, products),
         )
-        p.d, p.jy, p.jx = d, jy, jx
+        p.d, p.jy, p.jx, p.sizes, p.rows = d, jy, jx, sizes, rows
         if ok and growth <= GROWTH_LIMIT * max(p.scale, 1e-300):
             p.inv, p.mult, p.negative = inv, mult, int(negative)
-            p.border = border
+            p.border, p.products = border, products
             return solved
         return None
+
+    def dot(self, a: FloatArray, b: FloatArray) -> float:
+        """``a . b[:a.size]`` in one compiled pass (``b`` may be longer: a tangent's angle part)."""
+        return float(self.k["dot_prefix"](a, b))
+
+    def weighted_dot(self, w: FloatArray, a: FloatArray, b: FloatArray) -> float:
+        """``(w * a) . b`` in one compiled pass, without the product vector."""
+        return float(self.k["weighted_dot"](w, a, b))
 
     # --- bordered solves with a known factor ----------------------------------------------
     def bordered(
@@ -171,11 +188,13 @@ class FastRoller:
         *,
         check: bool,
         solved_f: FloatArray | None = None,
+        row_scale: float = 1.0,
     ) -> tuple[FloatArray, FloatArray] | None:
-        """``[[T, C], [R, corner]] [x; z] = [f; g]`` with ``C = [L c, L s]``, ``R = [L c; row]``.
+        """``[[T, C], [R, corner]] [x; z] = [f; g]`` with ``C = [L c, L s]``, ``R = [L c; s row]``.
 
-        ``f`` None means zero.  None when the factor is unsafe or the refined residual stays
-        above :data:`~stiffchain.linalg.bordered.ACCEPT_TOL` (the caller uses the numpy path).
+        ``s`` is ``row_scale``; ``f`` None means zero.  None when the factor is unsafe or the
+        refined residual stays above :data:`~stiffchain.linalg.bordered.ACCEPT_TOL` (the
+        caller uses the numpy path).
         """
         self.factored(p)
         if p.border is None or p.inv is None or p.mult is None or p.d is None or p.jy is None or p.jx is None:
@@ -187,13 +206,16 @@ class FastRoller:
         if not check:  # a Newton step: the elimination in one compiled pass
             y = np.zeros(n) if solved_f is None else solved_f
             x = np.empty(n)
-            z0, z1, ok = self.k["corrector_combine"](jy, row, xc, y, corner, g, x)
+            z0, z1, ok = self.k["corrector_combine"](jy, row, float(row_scale), xc, y, corner, g, x)
             return (x, np.array([z0, z1])) if ok else None
+        if row_scale != 1.0:
+            row = row_scale * row
 
         def times_rows(v: FloatArray) -> FloatArray:  # R v
             return np.array([jy @ v, row @ v])
 
-        schur = corner - times_rows(xc)
+        known = p.products  # jy . T^{-1} [jy, jx], summed by the factorisation
+        schur = corner - (times_rows(xc) if known is None else np.array([known[0], row @ xc]))
         try:
             inv = np.linalg.inv(schur)
         except np.linalg.LinAlgError:
@@ -283,18 +305,15 @@ class FastRoller:
         def settled(p: PointData, ex: float) -> bool:
             return max(p.roller_norm, abs(p.y_gap) / self.total) <= SETTLED_FLOOR and abs(ex) <= extra_floor
 
-        def row(p: PointData) -> tuple[FloatArray, float]:
+        def row(p: PointData) -> ExtraRow:
             if kind == "plane":
                 assert plane is not None
-                return plane[0][:-1], float(plane[0][-1])
+                return plane[0][:n], 1.0, float(plane[0][n]), float(plane[0][n + 1])
             if force_control:
-                return np.zeros(n + 1), 1.0 / unit
+                return np.zeros(n), 1.0, 0.0, 1.0 / unit
             self.factored(p)
             assert p.jx is not None
-            out = np.empty(n + 1)
-            np.divide(p.jx, unit, out=out[:n])
-            out[n] = 0.0
-            return out, 0.0
+            return p.jx, 1.0 / unit, 0.0, 0.0  # d dx / d theta = L sin(theta), made by the factor
 
         update = self.k["corrector_update"]
         plane_w, plane_base = (None, None)
@@ -369,22 +388,22 @@ class FastRoller:
         base: PointData,
         p: PointData,
         ex: float,
-        row: Callable[[PointData], tuple[FloatArray, float]],
+        row: Callable[[PointData], ExtraRow],
         check: bool,
     ) -> tuple[FloatArray, FloatArray] | None:
         """The correction of ``p`` (residuals ``p.r``, ``p.y_gap``, ``ex``) with the Jacobian at
         ``base`` (``p`` itself: Newton; the point before: a chord step); None if it fails."""
         f, g = -p.r, -np.array([p.y_gap, ex])
         solved_f = self.factored(base, f)
-        ru, rl = row(base)
-        corner = np.array([[0.0, 0.0], [ru[-1], rl]])
+        ru, factor, r_nu, rl = row(base)
+        corner = np.array([[0.0, 0.0], [r_nu, rl]])
         solved = (
-            self.bordered(base, ru[:-1], corner, f, g, check=check, solved_f=solved_f)
+            self.bordered(base, ru, corner, f, g, check=check, solved_f=solved_f, row_scale=factor)
             if solved_f is not None
             else None
         )
         if solved is None:
-            m = self._matrix(base, ru, rl)
+            m = self._matrix(base, np.append(factor * ru, r_nu), rl)
             try:
                 solved = bordered_solve(m[0], self.e, m[1], m[2], m[3], f, g, check=check)
             except ConvergenceError:
@@ -405,9 +424,20 @@ class FastRoller:
 
     # --- the tangent ----------------------------------------------------------------------
     def tangent(self, tr: Tracer, u: FloatArray, lam: float, previous: FloatArray) -> FloatArray:
-        wp = tr.weights * previous
         p = self.point(u, lam)
         n = u.size - 1
+        self.factored(p)
+        if p.border is not None and p.products is not None and p.sizes is not None and p.d is not None:
+            assert p.jy is not None and p.jx is not None
+            t = np.empty(n + 2)  # the bordered solve, its check and the normalisation in one kernel
+            c_size = max(float(p.sizes[0]), float(p.sizes[1]))
+            err = self.k["tangent_solve"](
+                *(p.d, self.e, p.jy, p.jx, p.border, tr.weights, previous, p.products[0]),
+                *(p.scale, c_size, REFINE_TOL, t),
+            )
+            if err <= REFINE_TOL:
+                return t
+        wp = tr.weights * previous  # refined (or the numpy path)
         corner = np.array([[0.0, 0.0], [wp[n], wp[n + 1]]])
         g = np.array([0.0, 1.0])
         solved = self.bordered(p, wp[:n], corner, None, g, check=True)
@@ -432,14 +462,21 @@ class FastRoller:
         return p.jy.reshape(1, -1)
 
     def tip_rows(self, p: PointData) -> FloatArray:
-        """``J``, the rows ``[-L s; L c]`` of the tip's ``(x, y)`` (made once per point)."""
-        if p.rows is None:
-            self.factored(p)
-            assert p.jx is not None and p.jy is not None
-            p.rows = np.empty((2, p.jx.size))
-            np.negative(p.jx, out=p.rows[0])
-            p.rows[1] = p.jy
+        """``J``, the rows ``[-L s; L c]`` of the tip's ``(x, y)`` (made by the factorisation)."""
+        self.factored(p)
+        assert p.rows is not None
         return p.rows
+
+    def row_sizes(self, p: PointData, tip: bool) -> tuple[list[float], FloatArray]:
+        """The largest absolute entry of each row and the Gram matrix ``rows rows^T`` of the tip
+        rows (``tip``: :meth:`tip_rows`) or of the roller row ``jy``, from the sums the
+        factorisation made (no pass over the links)."""
+        self.factored(p)
+        assert p.sizes is not None
+        big_y, big_x, syy, sxx, syx = (float(v) for v in p.sizes)
+        if tip:  # [-jx; jy]
+            return [big_x, big_y], np.array([[sxx, -syx], [-syx, syy]])
+        return [big_y], np.array([[syy]])
 
     def classify(self, tr: Tracer, p: PointData, guess: FloatArray | None) -> Stability:
         """:func:`~stiffchain.mechanics.stability.classify_matrix` with the kernels."""
@@ -447,15 +484,19 @@ class FastRoller:
         assert p.d is not None
         d, e = p.d, self.e
         m_all = 2 if tr.loading == "position" else 1
-        b = active_rows(self.rows(tr, p), self.longest, m_all)
+        rows = self.rows(tr, p)
+        largest, gram = self.row_sizes(p, tr.loading == "position")
+        keep = live_rows(rows, self.longest, m_all, largest)  # active_rows, from the known sizes
+        b = rows if len(keep) == rows.shape[0] else rows[keep]
         n = d.size
         control = tr.value(p.u, p.lam)
         near = None
         if guess is not None and n > b.shape[0]:
-            start = self.extrapolated(guess, control)
-            near = self.eigenpair_near(p, b, start)
-            if near is None and start is not guess:
-                near = self.eigenpair_near(p, b, guess)
+            ahead = self.secant(guess, control)
+            gram = gram[np.ix_(keep, keep)]
+            near = self.eigenpair_near(p, b, guess, gram, ahead)
+            if near is None and ahead is not None:
+                near = self.eigenpair_near(p, b, guess, gram)
         if near is None:
             self.seeds = []
             return classify_matrix(d, e, b, guess=None)
@@ -471,16 +512,26 @@ class FastRoller:
         when ``guess`` is the last one and that was found from the one before (consecutive
         points of a path), else ``guess`` itself.  A closer start saves the inverse iteration.
         """
-        if len(self.seeds) < 2:
+        ahead = self.secant(guess, control)
+        if ahead is None:
             return guess
+        behind, ratio = ahead
+        return guess + ratio * (guess - behind)
+
+    def secant(self, guess: FloatArray, control: float) -> tuple[FloatArray, float] | None:
+        """:meth:`extrapolated` as ``(the vector before, ratio)``: the guess is then
+        ``guess + ratio (guess - before)`` (formed by the first pass of the Rayleigh quotient);
+        None where the guess itself is the start."""
+        if len(self.seeds) < 2:
+            return None
         before, last = self.seeds
         span = last.control - before.control
         if guess is not last.vector or last.guess is not before.vector or span == 0.0:
-            return guess
+            return None
         ratio = (control - last.control) / span
         if not 0.0 < ratio <= EXTRAPOLATION_REACH:
-            return guess
-        return last.vector + ratio * (last.vector - before.vector)
+            return None
+        return before.vector, ratio
 
     def shifted_solve(
         self, p: PointData, sigma: float, x: FloatArray | None, b: FloatArray
@@ -524,7 +575,12 @@ class FastRoller:
         return reduced_count(p.d, self.e, b, mu)
 
     def eigenpair_near(
-        self, p: PointData, b: FloatArray, vector: FloatArray
+        self,
+        p: PointData,
+        b: FloatArray,
+        vector: FloatArray,
+        gram: FloatArray | None = None,
+        ahead: tuple[FloatArray, float] | None = None,
     ) -> tuple[float, FloatArray] | None:
         """:func:`~stiffchain.linalg.bordered.reduced_eigenpair_near` with the kernels.
 
@@ -536,6 +592,8 @@ class FastRoller:
         pivots and border solves) is the final check itself: no reduced eigenvalue below the
         shift, and the shift within ``eps`` of the final ``mu``, prove that no eigenvalue
         lies below ``mu - eps``.  When that does not hold the check is made as before.
+        ``gram``: ``b b^T`` when known (:meth:`row_sizes`); ``ahead``: start from the secant
+        :meth:`secant` gives instead of ``vector``.
         """
         assert p.d is not None
         d, e = p.d, self.e
@@ -544,15 +602,17 @@ class FastRoller:
             return None
         scale = p.scale
         b = np.ascontiguousarray(b)
-        gram_inv = np.linalg.inv(b @ b.T)
+        gram_inv = np.linalg.inv(b @ b.T if gram is None else gram)
         rayleigh, inverse_step = self.k["rayleigh"], self.k["inverse_step"]
 
         def margin(mu: float, rn: float) -> float:
             return 1e-9 * abs(mu) + 1e-12 * scale + 2.0 * rn
 
-        x = np.array(vector, dtype=np.float64)
-        tx = np.empty(n)
-        mu, rn = rayleigh(d, e, b, gram_inv, x, tx)
+        x, tx = np.empty(n), np.empty(n)
+        behind, ratio = (None, 0.0) if ahead is None else ahead
+        if behind is not None and behind.shape != (n,):
+            return None
+        mu, rn = rayleigh(d, e, b, gram_inv, np.ascontiguousarray(vector), behind, float(ratio), x, tx)
         if not np.isfinite(mu):
             return None
         previous = np.inf
@@ -596,12 +656,12 @@ class FastRoller:
 
     def shape(self, p: PointData) -> str:
         """:attr:`Equilibrium.shape` of the point from its kernels' link vectors."""
-        from stiffchain.model.shapes import half_wave_runs, label_of_runs
+        from stiffchain.model.shapes import label_of_runs
 
         self.factored(p)
         assert p.jx is not None and p.jy is not None
         n = p.jy.size
-        rel_tol = inspect.signature(half_wave_runs).parameters["rel_tol"].default
+        rel_tol = _shape_tolerance()
         runs = np.empty(max(n, 1), dtype=np.int64)
         count = self.k["lateral_runs"](p.jy, p.jx, float(rel_tol), np.empty(max(n - 1, 1)), runs)
         return label_of_runs([int(r) for r in runs[:count]])
@@ -610,12 +670,16 @@ class FastRoller:
     def stiffness(self, p: PointData) -> FloatArray | None:
         """The 2x2 tip stiffness from the point's factor (None: use the numpy path)."""
         self.factored(p)
-        if p.border is None or p.d is None or p.jx is None or p.jy is None:
+        if p.border is None or p.d is None or p.products is None:
             return None
         rows = self.tip_rows(p)
         corner = np.zeros((2, 2))
-        live = sorted(set(live_rows(rows, self.longest, tip_rows=2)))
-        product = rows @ p.border  # R T^{-1} [jy, jx], and T^{-1} R^T = [-border[:, 1], border[:, 0]]
+        largest, gram = self.row_sizes(p, True)
+        live = live_rows(rows, self.longest, 2, largest)
+        scales = coordinate_scales(p.d, self.e, rows, corner, (np.diag(gram), max(p.scale, _TINY)))
+        # R T^{-1} [jy, jx] from the factorisation's [jy; jx] border, R = [-jx; jy]; and
+        # T^{-1} R^T = [-border[:, 1], border[:, 0]]
+        product = np.array([-p.products[1], p.products[0]])
         compliance = np.zeros((2, 2))
         if live:
             sub = np.ix_(live, live)
@@ -623,12 +687,19 @@ class FastRoller:
             part = 0.5 * (part + part.T)
             if not np.all(np.isfinite(part)):
                 return None
-            live_rows_of = rows if len(live) == rows.shape[0] else rows[live]
-            scaled = scaled_eigenvalues(part, coordinate_scales(p.d, self.e, live_rows_of, corner[sub]))
+            scaled = scaled_eigenvalues(part, scales[live])
             if float(np.max(np.abs(scaled))) * COMPLIANCE_RCOND > 1.0:
                 return None
             compliance[sub] = part
-        matrix, _ = tip_matrices(p.d, self.e, rows, corner, self.longest, compliance)
+        matrix, _ = tip_matrices(p.d, self.e, rows, corner, self.longest, compliance, (live, scales))
         if not np.all(np.isfinite(matrix)) and np.any(np.isnan(matrix)):
             return None
         return np.asarray(matrix, dtype=np.float64)
+
+
+@functools.cache
+def _shape_tolerance() -> float:
+    """The default ``rel_tol`` of :func:`~stiffchain.model.shapes.half_wave_runs` (read once)."""
+    from stiffchain.model.shapes import half_wave_runs
+
+    return float(inspect.signature(half_wave_runs).parameters["rel_tol"].default)

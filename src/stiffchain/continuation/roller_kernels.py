@@ -212,16 +212,24 @@ def ldl_solve_vector(inv, mult, b):
 
 
 @_njit
-def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, border, y):
+def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, jx_neg, border, y, sizes, products):
     """Hessian, its ``L D L^T`` and the solves of the tip columns (and of ``f``) in two passes.
 
     Fills ``d`` (diagonal; off-diagonal ``-k[1:]``), ``inv``, ``mult``, the tip columns
     ``jy = L c`` and ``jx = L s``, ``border = T^{-1} [jy, jx]`` (n, 2) and, unless ``f`` is
-    None, ``y = T^{-1} f``.  Returns ``(negative pivots, growth, ok, hessian size, scale)``:
-    ``max|d| + 2 max|e|`` and ``max(|d|, |e|)``; ``ok`` is False at a zero or non-finite
-    pivot or a non-finite solve.
+    None, ``y = T^{-1} f``, and ``jx_neg = -jx`` (the first tip row); with them the sizes of
+    the tip columns, ``sizes = (max|jy|,
+    max|jx|, jy.jy, jx.jx, jy.jx)``, and (where ``ok``) ``products = [jy; jx] border`` (2, 2):
+    what the stability test and the loaded stiffness would otherwise read the links again for.
+    Returns ``(negative pivots, growth, ok, hessian size, scale)``: ``max|d| + 2 max|e|`` and
+    ``max(|d|, |e|)``; ``ok`` is False at a zero or non-finite pivot or a non-finite solve.
     """
     n = s.size
+    big_y = 0.0
+    big_x = 0.0
+    syy = 0.0
+    sxx = 0.0
+    syx = 0.0
     big_d = 0.0
     big_e = 0.0
     negative = 0
@@ -247,6 +255,14 @@ def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, border, y):
         a1 = li * si
         jy[i] = a0
         jx[i] = a1
+        jx_neg[i] = -a1
+        if abs(a0) > big_y or a0 != a0:
+            big_y = abs(a0)
+        if abs(a1) > big_x or a1 != a1:
+            big_x = abs(a1)
+        syy += a0 * a0
+        sxx += a1 * a1
+        syx += a0 * a1
         if not ok:
             continue
         p = v - carry
@@ -279,6 +295,11 @@ def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, border, y):
             m = -k[i + 1] * q
             mult[i] = m
             carry = -m * k[i + 1]
+    sizes[0] = big_y
+    sizes[1] = big_x
+    sizes[2] = syy
+    sizes[3] = sxx
+    sizes[4] = syx
     if ok:
         q = inv[n - 1]
         b0 = border[n - 1, 0] * q
@@ -286,6 +307,10 @@ def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, border, y):
         border[n - 1, 0] = b0
         border[n - 1, 1] = b1
         finite = abs(b0) + abs(b1)
+        p00 = jy[n - 1] * b0
+        p01 = jy[n - 1] * b1
+        p10 = jx[n - 1] * b0
+        p11 = jx[n - 1] * b1
         if f is not None:
             b2 = y[n - 1] * q
             y[n - 1] = b2
@@ -298,28 +323,37 @@ def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, border, y):
             border[i, 0] = b0
             border[i, 1] = b1
             finite += abs(b0) + abs(b1)
+            p00 += jy[i] * b0
+            p01 += jy[i] * b1
+            p10 += jx[i] * b0
+            p11 += jx[i] * b1
             if f is not None:
                 b2 = y[i] * q - m * b2
                 y[i] = b2
                 finite += abs(b2)
         ok = finite < math.inf  # False for an inf or a nan anywhere
+        products[0, 0] = p00
+        products[0, 1] = p01
+        products[1, 0] = p10
+        products[1, 1] = p11
     if not ok:
         growth = math.inf
     return negative, growth, ok, big_d + 2.0 * big_e, max(big_d, big_e)
 
 
 @_njit
-def rayleigh(d, e, b, gram_inv, x, tx):
-    """Project ``x`` on the null space of the rows ``b`` and normalise it (in place), fill
-    ``tx = T x``; return ``(mu, rn)``: the Rayleigh quotient ``x . T x`` and the norm of the
-    projected residual ``P T x - mu x`` (``mu`` nan when the projection vanishes)."""
+def rayleigh(d, e, b, gram_inv, start, behind, ratio, x, tx):
+    """Set ``x = start + ratio (start - behind)`` (``behind`` None: ``start``; the eigenvector
+    secant), project it on the null space of the rows ``b`` and normalise it, fill ``tx = T x``;
+    return ``(mu, rn)``: the Rayleigh quotient ``x . T x`` and the norm of the projected
+    residual ``P T x - mu x`` (``mu`` nan when the projection vanishes)."""
     m, n = b.shape
     coef = np.zeros(m)
-    for k in range(m):
-        acc = 0.0
-        for i in range(n):
-            acc += b[k, i] * x[i]
-        coef[k] = acc
+    for i in range(n):
+        v = start[i] if behind is None else start[i] + ratio * (start[i] - behind[i])
+        x[i] = v
+        for k in range(m):
+            coef[k] += b[k, i] * v
     return _projected_rayleigh(d, e, b, gram_inv, x, tx, coef)
 
 
@@ -409,10 +443,10 @@ def inverse_step(sol, b, gram_inv, d, e, x, tx):
 
 
 @_njit
-def corrector_combine(jy, row, xc, y, corner, g, x):
+def corrector_combine(jy, row, row_scale, xc, y, corner, g, x):
     """The block elimination of ``[[T, C], [R, corner]] [x; z] = [f; g]`` for two border rows.
 
-    ``C = [L c, L s]`` with ``xc = T^{-1} C`` (n, 2), ``R = [jy; row]``, ``y = T^{-1} f``:
+    ``C = [L c, L s]`` with ``xc = T^{-1} C`` (n, 2), ``R = [jy; row_scale row]``, ``y = T^{-1} f``:
     ``S = corner - R xc``, ``z = S^{-1} (g - R y)``, ``x = y - xc z`` (into ``x``).
     Returns ``(z0, z1, ok)``; ``ok`` False where ``S`` is singular or ``x`` not finite.
     """
@@ -434,13 +468,13 @@ def corrector_combine(jy, row, xc, y, corner, g, x):
         r1 += row[i] * y[i]
     s00 = corner[0, 0] - a00
     s01 = corner[0, 1] - a01
-    s10 = corner[1, 0] - a10
-    s11 = corner[1, 1] - a11
+    s10 = corner[1, 0] - row_scale * a10
+    s11 = corner[1, 1] - row_scale * a11
     det = s00 * s11 - s01 * s10
     if det == 0.0 or det != det or abs(det) == math.inf:
         return 0.0, 0.0, False
     h0 = g[0] - r0
-    h1 = g[1] - r1
+    h1 = g[1] - row_scale * r1
     z0 = (s11 * h0 - s01 * h1) / det
     z1 = (s00 * h1 - s10 * h0) / det
     if z0 != z0 or z1 != z1:
@@ -582,7 +616,145 @@ def bordered_residual(d, e, jy, jx, row, corner, f, g, x, z, rf):
     return rf_max, rg0, rg1, x_max, c_max, f_max
 
 
+@_njit
+def tangent_solve(d, e, jy, jx, border, w, previous, jy_border, scale, c_size, tol, t):
+    """The unit tangent ``t`` (n + 2) of a roller point from its factor, in three passes.
+
+    The bordered system ``[[T, C], [jy, 0, 0], [w p]] t = [0, 0, 1]`` (``C = [jy, jx]``, the
+    last row the metric product with the previous tangent ``p``) by block elimination with
+    ``border = T^{-1} C`` and ``jy_border = jy . border`` (2,), its residual relative to the
+    sizes as :meth:`FastRoller.bordered` measures it (``scale = |T|``, ``c_size = |C|``), then
+    ``t`` scaled to unit length in the metric ``w`` and oriented along ``p``.  Returns that
+    relative residual; ``t`` is set only where it is at most ``tol`` (else the caller refines).
+    """
+    n = d.size
+    a10 = 0.0
+    a11 = 0.0
+    for i in range(n):
+        ri = w[i] * previous[i]
+        a10 += ri * border[i, 0]
+        a11 += ri * border[i, 1]
+    w_nu = w[n] * previous[n]
+    w_lam = w[n + 1] * previous[n + 1]
+    s00 = -jy_border[0]
+    s01 = -jy_border[1]
+    s10 = w_nu - a10
+    s11 = w_lam - a11
+    det = s00 * s11 - s01 * s10
+    if det == 0.0 or det != det or abs(det) == math.inf:
+        return math.inf
+    z0 = -s01 / det  # the second column of the Schur complement's inverse
+    z1 = s00 / det
+    if abs(z0) + abs(z1) == math.inf or z0 != z0 or z1 != z1:
+        return math.inf
+    x_prev = 0.0
+    x_now = -(border[0, 0] * z0 + border[0, 1] * z1)
+    rf_max = 0.0
+    x_max = 0.0
+    r0 = 0.0
+    r1 = 0.0
+    norm2 = 0.0
+    along = 0.0
+    for i in range(n):
+        x_next = -(border[i + 1, 0] * z0 + border[i + 1, 1] * z1) if i + 1 < n else 0.0
+        t[i] = x_now
+        v = d[i] * x_now
+        if i > 0:
+            v += e[i - 1] * x_prev
+        if i + 1 < n:
+            v += e[i] * x_next
+        res = -v - (jy[i] * z0 + jx[i] * z1)
+        m = abs(res)
+        if m > rf_max or m != m:
+            rf_max = m
+        m = abs(x_now)
+        if m > x_max or m != m:
+            x_max = m
+        wp = w[i] * previous[i]
+        r0 += jy[i] * x_now
+        r1 += wp * x_now
+        norm2 += w[i] * x_now * x_now
+        along += wp * x_now
+        x_prev = x_now
+        x_now = x_next
+    rg0 = -r0
+    rg1 = 1.0 - r1 - (w_nu * z0 + w_lam * z1)
+    worst = max(rf_max, abs(rg0), abs(rg1))
+    err = worst / (scale * x_max + c_size * (x_max + max(abs(z0), abs(z1))) + 1.0 + 1e-300)
+    if not err <= tol:
+        return err if err == err else math.inf
+    t[n] = z0
+    t[n + 1] = z1
+    norm2 += w[n] * z0 * z0 + w[n + 1] * z1 * z1
+    along += w_nu * z0 + w_lam * z1
+    factor = 1.0 / norm2**0.5
+    if along < 0.0:
+        factor = -factor
+    for i in range(n + 2):
+        t[i] *= factor
+    return err
+
+
+@_njit
+def weighted_dot(w, a, b):
+    """``sum(w * a * b)`` (the tracer's metric), in four interleaved partial sums (vectorised)."""
+    n = a.size
+    a0, a1, a2, a3 = 0.0, 0.0, 0.0, 0.0
+    m = n - n % 4
+    for i in range(0, m, 4):
+        a0 += w[i] * a[i] * b[i]
+        a1 += w[i + 1] * a[i + 1] * b[i + 1]
+        a2 += w[i + 2] * a[i + 2] * b[i + 2]
+        a3 += w[i + 3] * a[i + 3] * b[i + 3]
+    for i in range(m, n):
+        a0 += w[i] * a[i] * b[i]
+    return (a0 + a1) + (a2 + a3)
+
+
+@_njit
+def weighted_distance(w, ua, lam_a, ub, lam_b):
+    """``sqrt(sum(w * d * d))`` with ``d = [ua - ub, lam_a - lam_b]``: the tracer's metric distance
+    of two points ``(u, lam)`` without the difference vector (four partial sums, vectorised)."""
+    n = ua.size
+    a0, a1, a2, a3 = 0.0, 0.0, 0.0, 0.0
+    m = n - n % 4
+    for i in range(0, m, 4):
+        d0 = ua[i] - ub[i]
+        d1 = ua[i + 1] - ub[i + 1]
+        d2 = ua[i + 2] - ub[i + 2]
+        d3 = ua[i + 3] - ub[i + 3]
+        a0 += w[i] * d0 * d0
+        a1 += w[i + 1] * d1 * d1
+        a2 += w[i + 2] * d2 * d2
+        a3 += w[i + 3] * d3 * d3
+    for i in range(m, n):
+        d0 = ua[i] - ub[i]
+        a0 += w[i] * d0 * d0
+    dl = lam_a - lam_b
+    return ((a0 + a1) + (a2 + a3) + w[n] * dl * dl) ** 0.5
+
+
+@_njit
+def dot_prefix(a, b):
+    """``a . b[:a.size]``, in four interleaved partial sums (vectorised)."""
+    n = a.size
+    a0, a1, a2, a3 = 0.0, 0.0, 0.0, 0.0
+    m = n - n % 4
+    for i in range(0, m, 4):
+        a0 += a[i] * b[i]
+        a1 += a[i + 1] * b[i + 1]
+        a2 += a[i + 2] * b[i + 2]
+        a3 += a[i + 3] * b[i + 3]
+    for i in range(m, n):
+        a0 += a[i] * b[i]
+    return (a0 + a1) + (a2 + a3)
+
+
 KERNELS = {
+    "weighted_dot": weighted_dot,
+    "dot_prefix": dot_prefix,
+    "weighted_distance": weighted_distance,
+    "tangent_solve": tangent_solve,
     "roller_state": roller_state,
     "sincos": sincos,
     "roller_factor": roller_factor,

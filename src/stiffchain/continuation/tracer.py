@@ -153,7 +153,7 @@ class Node:
     point: Equilibrium
     target: bool = False
     shape: str = ""
-    vector: FloatArray | None = None
+    vector: FloatArray | None = None  # the eigenvector that warm-starts the next point (newest node only)
 
     def __post_init__(self) -> None:
         if not self.shape:  # given when already known (the compiled path computes it cheaply)
@@ -253,7 +253,26 @@ class Tracer:
             return self.fast.shape(self.fast.point(u, lam))
         return point.shape
 
+    def rate(self, u: FloatArray, lam: float, direction: FloatArray) -> float:
+        """The rate of the control along ``direction`` (in ``(u, lam)``) at ``(u, lam)``: ``dc/ds``
+        along a tangent (without the gradient vector where the compiled path has its entries)."""
+        if self.control == "dx" and self.fast is not None:
+            known = self.fast.cached(u, lam)
+            if known is not None and known.jx is not None:  # the gradient is [L sin(theta), 0, 0]
+                return self.fast.dot(known.jx, direction)
+        gu, gl = self.gradient(u, lam)
+        return float(np.dot(gu, direction[:-1]) + gl * direction[-1])
+
+    def distance(self, u_a: FloatArray, lam_a: float, u_b: FloatArray, lam_b: float) -> float:
+        """The distance of the points ``(u_a, lam_a)`` and ``(u_b, lam_b)`` in the scaled metric."""
+        if self.fast is not None:
+            return float(self.fast.k["weighted_distance"](self.weights, u_a, float(lam_a), u_b, float(lam_b)))
+        moved = np.append(u_a - u_b, lam_a - lam_b)
+        return float(np.sqrt(self.dot(moved, moved)))
+
     def dot(self, a: FloatArray, b: FloatArray) -> float:
+        if self.fast is not None:
+            return self.fast.weighted_dot(self.weights, a, b)
         return float(np.dot(self.weights * a, b))
 
     def tangent(self, u: FloatArray, lam: float, previous: FloatArray) -> FloatArray:
