@@ -12,6 +12,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from numpy.typing import NDArray
 
 from stiffchain.continuation import buckled_branches, curve, kernels, trace_path
 from stiffchain.continuation.tracer import make_tracer
@@ -316,23 +317,64 @@ def test_lateral_runs_are_the_shape_labels_runs(compiled: None) -> None:
         assert runs[:count].tolist() == want
 
 
-def test_eigenvector_secant_only_along_consecutive_points(compiled: None) -> None:
-    """The eigenvector guess is the secant through the last two points' vectors only when the
-    guess is the last vector and that one grew from the one before; else the guess itself."""
+def test_eigenvector_extrapolation_only_along_one_chain(compiled: None) -> None:
+    """The eigenvector guess is extrapolated from the inverse-stepped vectors of its chain (the
+    secant through two, the parabola through three) only when the guess is the vector the last
+    stability test returned; else the guess itself."""
     from stiffchain.continuation.fast import Seed
 
     chain = Chain.uniform(30, length=1.0 / 30, stiffness=30.0, base_stiffness=0.0)
     fast = make_tracer(chain, "dx").fast
     assert fast is not None
-    first, second = np.linspace(0.0, 1.0, 30), np.linspace(0.5, 2.0, 30)
-    fast.seeds = [Seed(None, 0.1, first), Seed(first, 0.2, second)]
-    assert_allclose(fast.extrapolated(second, 0.25), second + 0.5 * (second - first), rtol=1e-15)
-    other = second.copy()
-    assert fast.extrapolated(other, 0.25) is other  # not the last point's vector
-    assert fast.extrapolated(second, 0.2) is second  # no step ahead
-    assert fast.extrapolated(second, 0.9) is second  # too far ahead
-    fast.seeds = [Seed(None, 0.1, first), Seed(None, 0.2, second)]
-    assert fast.extrapolated(second, 0.25) is second  # not grown from the one before
+    grid = np.linspace(0.0, 1.0, 30)
+
+    def along(c: float) -> NDArray[np.float64]:  # a vector quadratic in the control
+        return np.asarray(1.0 + c * grid + (c * c) * np.cos(3.0 * grid))
+
+    first, second, third, accepted = along(0.1), along(0.2), along(0.35), along(0.4)
+    fast.seeds = [Seed(0.2, second), Seed(0.35, third)]
+    fast.newest = third
+    assert_allclose(fast.extrapolated(third, 0.5), third + 1.0 * (third - second), rtol=1e-15)
+    fast.seeds = [Seed(0.1, first), *fast.seeds]
+    assert_allclose(fast.extrapolated(third, 0.5), along(0.5), rtol=1e-13)  # exact for a parabola
+    fast.newest = accepted  # the last vector accepted as it started: not extrapolated from
+    assert_allclose(fast.extrapolated(accepted, 0.5), along(0.5), rtol=1e-13)
+    other = accepted.copy()
+    assert fast.extrapolated(other, 0.5) is other  # not the last test's vector
+    assert fast.extrapolated(accepted, 0.35) is accepted  # no step ahead
+    assert fast.extrapolated(accepted, 0.35 + 9.0 * 0.15) is accepted  # too far ahead
+    fast.seeds = [Seed(0.1, first), Seed(0.3, along(0.3)), Seed(0.35, third)]  # spans 0.2 then 0.05
+    assert_allclose(fast.extrapolated(accepted, 0.45), along(0.45), rtol=1e-13)
+    fast.seeds = fast.seeds[-1:]
+    assert fast.extrapolated(accepted, 0.45) is accepted  # one seed: nothing to extrapolate
+
+
+def test_rayleigh_forms_the_extrapolated_start(compiled: None) -> None:
+    """The Rayleigh-quotient kernel's start ``last + a (last - before) + q (before - older)``,
+    projected and normalised, and its quotient, against numpy."""
+    loaded = kernels.load()
+    assert loaded is not None
+    rng = np.random.default_rng(11)
+    n = 50
+    d, e = rng.uniform(2.0, 3.0, n), rng.uniform(-1.0, -0.5, n - 1)
+    b = rng.standard_normal((1, n))
+    gram_inv = np.linalg.inv(b @ b.T)
+    last, before, older = rng.standard_normal((3, n))
+    for behind, a, old, q in ((None, 0.0, None, 0.0), (before, 0.7, None, 0.0), (before, 1.3, older, -0.4)):
+        want = last.copy()
+        if behind is not None:
+            want = want + a * (last - behind) + (0.0 if old is None else q * (behind - old))
+        want = want - b.T @ (gram_inv @ (b @ want))
+        want /= np.linalg.norm(want)
+        x, tx = np.empty(n), np.empty(n)
+        mu, rn = loaded["rayleigh"](d, e, b, gram_inv, last, behind, a, old, q, x, tx)
+        dense = np.diag(d) + np.diag(e, 1) + np.diag(e, -1)
+        assert_allclose(x, want, rtol=1e-12, atol=1e-14)
+        assert mu == pytest.approx(float(want @ dense @ want), rel=1e-12)
+        residual = dense @ want - mu * want
+        assert rn == pytest.approx(
+            float(np.linalg.norm(residual - b.T @ (gram_inv @ (b @ residual)))), rel=1e-9
+        )
 
 
 def test_metric_products_and_the_control_rate(compiled: None) -> None:

@@ -45,7 +45,7 @@ FloatArray = NDArray[np.float64]
 GROWTH_LIMIT = 1e6  # element growth of L D L^T (relative to |T|) above which the pivoted path is used
 CACHE_SIZE = 6  # accepted or trial points whose factorisation is kept
 SETTLED_FLOOR = float(np.finfo(np.float64).eps)  # residuals this small are rounding: no settling step
-EXTRAPOLATION_REACH = 2.0  # the eigenvector secant is used at most this many spans ahead
+EXTRAPOLATION_REACH = 8.0  # the eigenvector extrapolation is used at most this many spans ahead
 CLOSE_RESIDUAL = 1e-10  # an eigenvector guess this close (residual / scale) is shifted at the margin
 _TINY = float(np.finfo(np.float64).tiny)  # the floor of a matrix's size (linalg.bordered.matrix_scale)
 
@@ -79,13 +79,15 @@ class PointData:
 
 
 ExtraRow = tuple[FloatArray, float, float, float]  # the extra row (r, s, nu, lam): theta part s * r
+# the eigenvector start (last, before, a, older, q): last + a (last - before) + q (before - older),
+# older None: the secant without the last term
+Ahead = tuple[FloatArray, FloatArray, float, FloatArray | None, float]
 
 
 @dataclass(eq=False)
 class Seed:
-    """One point's smallest reduced eigenvector, the guess it was found from, and the control there."""
+    """One point's smallest reduced eigenvector, found by an inverse step, and the control there."""
 
-    guess: FloatArray | None
     control: float
     vector: FloatArray
 
@@ -104,7 +106,10 @@ class FastRoller:
         self.longest = float(np.max(self.lengths))
         self.y_line = float(tracer.problem.y_line)
         self.cache: list[PointData] = []
-        self.seeds: list[Seed] = []  # the last two classified points (eigenvector extrapolation)
+        # the eigenvector extrapolation: the vector the last stability test returned, and the
+        # last three of its chain (each test started from the one before) found by an inverse step
+        self.newest: FloatArray | None = None
+        self.seeds: list[Seed] = []
 
     # --- one point ----------------------------------------------------------------------
     def evaluate(self, theta: FloatArray, nu: float, lam: float, u: FloatArray | None = None) -> PointData:
@@ -498,40 +503,62 @@ class FastRoller:
             if near is None and ahead is not None:
                 near = self.eigenpair_near(p, b, guess, gram)
         if near is None:
-            self.seeds = []
+            self.seeds, self.newest = [], None
             return classify_matrix(d, e, b, guess=None)
-        mu, vector = near
-        self.seeds = [*self.seeds[-1:], Seed(guess, control, vector)]
+        mu, vector, stepped = near
+        if guess is not self.newest:  # a new chain
+            self.seeds = []
+        if stepped:
+            self.seeds = [*self.seeds[-2:], Seed(control, vector)]
+        self.newest = vector
         neutral = NEUTRAL * p.scale
         margin = VERIFY_RELATIVE * abs(mu) + VERIFY_SCALE * p.scale
         index = 0 if mu - margin > -neutral else self.reduced_count(p, b, -neutral)
         return Stability(index, mu, vector, neutral)
 
     def extrapolated(self, guess: FloatArray, control: float) -> FloatArray:
-        """The eigenvector guess at ``control``: the secant through the last two points' vectors
-        when ``guess`` is the last one and that was found from the one before (consecutive
-        points of a path), else ``guess`` itself.  A closer start saves the inverse iteration.
+        """The eigenvector guess at ``control``: the parabola through the last three vectors of
+        ``guess``'s chain that an inverse step found (the secant through two where there are
+        two) when ``guess`` is the vector the last stability test returned, else ``guess``
+        itself.  A closer start saves the inverse iteration.
         """
         ahead = self.secant(guess, control)
         if ahead is None:
             return guess
-        behind, ratio = ahead
-        return guess + ratio * (guess - behind)
+        start, behind, a, older, q = ahead
+        if older is None:
+            return start + a * (start - behind)
+        return start + a * (start - behind) + q * (behind - older)
 
-    def secant(self, guess: FloatArray, control: float) -> tuple[FloatArray, float] | None:
-        """:meth:`extrapolated` as ``(the vector before, ratio)``: the guess is then
-        ``guess + ratio (guess - before)`` (formed by the first pass of the Rayleigh quotient);
-        None where the guess itself is the start."""
-        if len(self.seeds) < 2:
+    def secant(self, guess: FloatArray, control: float) -> Ahead | None:
+        """:meth:`extrapolated` as ``(last, before, a, older, q)``, the newest seeds' vectors
+        first: the start is then ``last + a (last - before) + q (before - older)`` (formed by
+        the first pass of the Rayleigh quotient); None where the guess itself is the start.
+
+        Only vectors an inverse step made are extrapolated: one accepted as it started keeps
+        its start's error, which the next extrapolation would double (the secant's) or treble
+        (the parabola's), so that every second start failed the residual test.  The parabola's
+        Newton form: the secant's ratio ``r = (c - c2) / (c2 - c1)`` plus
+        ``w = r (r + 1) (c2 - c1) / (c2 - c0)`` times the change of slope, so ``a = r + w`` and
+        ``q = -w (c2 - c1) / (c1 - c0)``.
+        """
+        if guess is not self.newest or len(self.seeds) < 2:
             return None
-        before, last = self.seeds
+        before, last = self.seeds[-2:]
         span = last.control - before.control
-        if guess is not last.vector or last.guess is not before.vector or span == 0.0:
+        if span == 0.0:
             return None
         ratio = (control - last.control) / span
         if not 0.0 < ratio <= EXTRAPOLATION_REACH:
             return None
-        return before.vector, ratio
+        if len(self.seeds) == 3:
+            first = self.seeds[0]
+            span_before = before.control - first.control
+            if span_before != 0.0 and 0.0 < span / span_before <= EXTRAPOLATION_REACH:
+                bend = ratio * (ratio + 1.0) * span / (last.control - first.control)
+                q = -bend * span / span_before
+                return last.vector, before.vector, ratio + bend, first.vector, q
+        return last.vector, before.vector, ratio, None, 0.0
 
     def shifted_solve(
         self, p: PointData, sigma: float, x: FloatArray | None, b: FloatArray
@@ -580,8 +607,8 @@ class FastRoller:
         b: FloatArray,
         vector: FloatArray,
         gram: FloatArray | None = None,
-        ahead: tuple[FloatArray, float] | None = None,
-    ) -> tuple[float, FloatArray] | None:
+        ahead: Ahead | None = None,
+    ) -> tuple[float, FloatArray, bool] | None:
         """:func:`~stiffchain.linalg.bordered.reduced_eigenpair_near` with the kernels.
 
         The same iteration, the same acceptance, with one change that saves a factorisation:
@@ -592,8 +619,9 @@ class FastRoller:
         pivots and border solves) is the final check itself: no reduced eigenvalue below the
         shift, and the shift within ``eps`` of the final ``mu``, prove that no eigenvalue
         lies below ``mu - eps``.  When that does not hold the check is made as before.
-        ``gram``: ``b b^T`` when known (:meth:`row_sizes`); ``ahead``: start from the secant
-        :meth:`secant` gives instead of ``vector``.
+        ``gram``: ``b b^T`` when known (:meth:`row_sizes`); ``ahead``: start from the
+        extrapolation :meth:`secant` gives instead of ``vector``.  Returns ``(mu, vector, stepped)``,
+        ``stepped`` True where an inverse step made the vector (else it is the start).
         """
         assert p.d is not None
         d, e = p.d, self.e
@@ -609,14 +637,16 @@ class FastRoller:
             return 1e-9 * abs(mu) + 1e-12 * scale + 2.0 * rn
 
         x, tx = np.empty(n), np.empty(n)
-        behind, ratio = (None, 0.0) if ahead is None else ahead
-        if behind is not None and behind.shape != (n,):
+        start, behind, ratio, older, bend = (vector, None, 0.0, None, 0.0) if ahead is None else ahead
+        if any(v is not None and v.shape != (n,) for v in (start, behind, older)):
             return None
-        mu, rn = rayleigh(d, e, b, gram_inv, np.ascontiguousarray(vector), behind, float(ratio), x, tx)
+        start = np.ascontiguousarray(start)
+        mu, rn = rayleigh(d, e, b, gram_inv, start, behind, float(ratio), older, float(bend), x, tx)
         if not np.isfinite(mu):
             return None
         previous = np.inf
         below: tuple[float, int | None] | None = None  # (shift, reduced count below it) of the last step
+        steps = 0
         for _ in range(10):
             if rn <= 1e-13 * scale or (rn > 0.5 * previous and rn <= 1e-10 * scale):
                 break
@@ -641,6 +671,7 @@ class FastRoller:
                 else None
             )
             below = (sigma, count)
+            steps += 1
             if not np.isfinite(mu):
                 return None
         else:
@@ -649,10 +680,10 @@ class FastRoller:
             return None
         eps = margin(mu, rn)
         if below is not None and below[1] == 0 and below[0] >= mu - eps:
-            return mu, x  # nothing below the last shift, which is above mu - eps
+            return mu, x, steps > 0  # nothing below the last shift, which is above mu - eps
         if self.reduced_count(p, b, mu - eps) != 0:
             return None
-        return mu, x
+        return mu, x, steps > 0
 
     def shape(self, p: PointData) -> str:
         """:attr:`Equilibrium.shape` of the point from its kernels' link vectors."""

@@ -342,15 +342,21 @@ def roller_factor(s, c, lengths, k, fx, fy, f, d, inv, mult, jy, jx, jx_neg, bor
 
 
 @_njit
-def rayleigh(d, e, b, gram_inv, start, behind, ratio, x, tx):
-    """Set ``x = start + ratio (start - behind)`` (``behind`` None: ``start``; the eigenvector
-    secant), project it on the null space of the rows ``b`` and normalise it, fill ``tx = T x``;
-    return ``(mu, rn)``: the Rayleigh quotient ``x . T x`` and the norm of the projected
-    residual ``P T x - mu x`` (``mu`` nan when the projection vanishes)."""
+def rayleigh(d, e, b, gram_inv, start, behind, ratio, older, bend, x, tx):
+    """Set ``x = start + ratio (start - behind) + bend (behind - older)`` (``behind`` None:
+    ``start``; ``older`` None: without the last term; the eigenvector's extrapolation), project
+    it on the null space of the rows ``b`` and normalise it, fill ``tx = T x``; return
+    ``(mu, rn)``: the Rayleigh quotient ``x . T x`` and the norm of the projected residual
+    ``P T x - mu x`` (``mu`` nan when the projection vanishes)."""
     m, n = b.shape
     coef = np.zeros(m)
     for i in range(n):
-        v = start[i] if behind is None else start[i] + ratio * (start[i] - behind[i])
+        if behind is None:
+            v = start[i]
+        elif older is None:
+            v = start[i] + ratio * (start[i] - behind[i])
+        else:
+            v = start[i] + ratio * (start[i] - behind[i]) + bend * (behind[i] - older[i])
         x[i] = v
         for k in range(m):
             coef[k] += b[k, i] * v
