@@ -11,6 +11,7 @@ from scipy.special import ellipe, ellipk
 from stiffchain import Chain, InputError, buckling, load_model
 from stiffchain.continuation import (
     TraceOptions,
+    arclength,
     bifurcation_branches,
     buckled_branches,
     curve,
@@ -18,6 +19,7 @@ from stiffchain.continuation import (
 )
 from stiffchain.continuation import events as event_module
 from stiffchain.continuation.solve import solve_equilibrium
+from stiffchain.continuation.tracer import Node, Tracer
 from stiffchain.mechanics.equilibrium import energy
 from stiffchain.model.kinematics import unloaded_tip
 from stiffchain.results import Branch, Event, Status
@@ -128,6 +130,36 @@ def test_hencky_chain_tends_to_the_elastica() -> None:
 
 
 # ---------------------------------------------------------------- the paper's four-link chains
+
+
+CHORD_TURN = 1e-5  # 1 - cos of the angle between tangent and centred chord (seen: 1e-7 at most)
+
+
+def test_older_nodes_keep_no_tangent_and_the_events_solve_it_again(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A trace keeps the tangents of its newest two nodes only; the one solved again at an older
+    node (as the quasi-buckling refinement does) is the path's direction there: the centred
+    chord through its neighbours, to second order in the step."""
+    seen: list[tuple[Tracer, list[Node]]] = []
+    real = event_module.quasi_buckling_events
+
+    def spy(tr: Tracer, nodes: list[Node]) -> list[Event]:
+        seen.append((tr, list(nodes)))
+        return real(tr, nodes)
+
+    monkeypatch.setattr(arclength, "quasi_buckling_events", spy)
+    trace_path(load_model("paper-four-link-z").chain, dx_max=1.0, steps=100)
+    tr, nodes = seen[0]
+    assert all(nd.direction is None for nd in nodes[:-2])
+    assert all(nd.direction is not None for nd in nodes[-2:])
+    with pytest.raises(RuntimeError):
+        _ = nodes[0].tangent
+    for i in (5, len(nodes) // 2, len(nodes) - 4):
+        a, m, b = nodes[i - 1 : i + 2]
+        chord = np.append(b.u - a.u, b.lam - a.lam)
+        chord /= np.sqrt(tr.dot(chord, chord))
+        t = tr.tangent(m.u, m.lam, chord)
+        assert tr.dot(t, t) == pytest.approx(1.0, rel=1e-12)
+        assert 1.0 - tr.dot(t, chord) < CHORD_TURN
 
 
 def test_four_link_u_smooth_no_quasi_buckling() -> None:

@@ -169,6 +169,7 @@ def advance(
         nodes.append(new)
         if len(nodes) > 2:  # only the newest node's eigenvector starts anything (the next point's
             nodes[-2].vector = None  # stability test): a long chain's would take n floats a node
+            nodes[-3].direction = None  # and only the newest two nodes' tangents
         node = new
         used = tr.newton_iterations - before
         if used <= opts.few_iterations:

@@ -232,6 +232,15 @@ def _extremum(tr: Tracer, a: Node, m: Node, b: Node, sign: float) -> Equilibrium
     if not (min(ca, cb) + tol < cm < max(ca, cb) - tol):
         return None
     cache: dict[float, tuple[FloatArray, float]] = {}
+    tangents: dict[int, FloatArray] = {}
+
+    def tangent_of(nd: Node) -> FloatArray:  # kept, or solved again (an older node keeps none)
+        if nd.direction is not None:
+            return nd.direction
+        if id(nd) not in tangents:
+            chord = np.append(b.u - a.u, b.lam - a.lam)  # along travel
+            tangents[id(nd)] = tr.tangent(nd.u, nd.lam, chord / np.sqrt(tr.dot(chord, chord)))
+        return tangents[id(nd)]
 
     def solve_at(c: float) -> tuple[FloatArray, float] | None:
         if (c - cm) * (ca - cm) > 0:
@@ -239,9 +248,10 @@ def _extremum(tr: Tracer, a: Node, m: Node, b: Node, sign: float) -> Equilibrium
         else:
             start = b if abs(c - cb) < abs(c - cm) else m
         w = c - tr.value(start.u, start.lam)
-        slope = tr.rate(start.u, start.lam, start.tangent)
+        t = tangent_of(start)
+        slope = tr.rate(start.u, start.lam, t)
         step = w / slope if abs(slope) > FLAT_SLOPE * tr.unit else 0.0
-        solved = tr.at_value(start.u + step * start.tangent[:-1], start.lam + step * start.tangent[-1], c)
+        solved = tr.at_value(start.u + step * t[:-1], start.lam + step * t[-1], c)
         if solved is not None:
             cache[c] = solved
         return solved

@@ -149,7 +149,9 @@ class Node:
 
     u: FloatArray
     lam: float
-    tangent: FloatArray  # (size + 1,), unit in the scaled metric, oriented along travel
+    # the tangent (size + 1,), unit in the scaled metric, oriented along travel; None once two
+    # newer nodes exist (the trace steps from the newest two; the events recompute what they need)
+    direction: FloatArray | None
     point: Equilibrium
     target: bool = False
     shape: str = ""
@@ -158,6 +160,13 @@ class Node:
     def __post_init__(self) -> None:
         if not self.shape:  # given when already known (the compiled path computes it cheaply)
             self.shape = self.point.shape
+
+    @property
+    def tangent(self) -> FloatArray:
+        """The kept tangent (a node two behind the newest has none: see ``direction``)."""
+        if self.direction is None:
+            raise RuntimeError("the tangent of an older node is not kept")
+        return self.direction
 
 
 @dataclass(eq=False)
