@@ -103,3 +103,30 @@ def test_a_given_point_keeps_the_unloaded_angle_and_a_given_angle_is_held() -> N
     assert load_path(chain, tilted, load_max=1.0, steps=10).points[-1].tip_angle == pytest.approx(
         0.25, abs=1e-12
     )
+
+
+HELD_EVERY_FREEDOM = [
+    ("pinned", (0.0, 0.0)),
+    ("pinned", (0.0, 1.0)),
+    ("pinned", (1.0, 1.0)),
+    ("clamped", (0.0, 0.0, 0.0)),
+    ("clamped", (1.0, 0.0, 0.0)),
+    ("clamped", (1.0, 1.0, 1.0)),
+]
+
+
+@pytest.mark.parametrize(("tip", "stiffness"), HELD_EVERY_FREEDOM)
+def test_a_chain_held_in_every_freedom_stays_at_rest(tip: str, stiffness: tuple[float, ...]) -> None:
+    """Two links pinned or three clamped, passive or not: no freedom left, any load keeps the rest shape."""
+    rng = np.random.default_rng(len(stiffness) + int(sum(stiffness)))
+    n = len(stiffness)
+    for _ in range(3):
+        chain = Chain(rng.uniform(0.5, 1.5, n), stiffness, rng.uniform(-0.5, 0.5, n), support=tip)
+        case = LoadCase(tip, force=rng.uniform(-1.0, 1.0, 2), moment=float(rng.uniform(-1.0, 1.0)))  # type: ignore[arg-type]
+        path = load_path(chain, case, load_max=1.0, steps=10)
+        assert int(path.status) == 0, path.message
+        assert abs(path.points[-1].load_factor - 1.0) < 1e-12
+        rest, tip_point = np.cumsum(chain.initial_angles), unloaded_tip(chain)
+        for point in path.points:  # (the corrector's tolerance; the angles that over the elbow's sine)
+            np.testing.assert_allclose(point.tip, tip_point, rtol=0, atol=1e-11 * chain.total_length)
+            np.testing.assert_allclose(point.theta, rest, rtol=0, atol=1e-9)

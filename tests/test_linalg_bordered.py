@@ -93,6 +93,25 @@ def test_bordered_solve_refuses_a_singular_matrix() -> None:
         bordered_solve(d, e, b.T, b, np.zeros((1, 1)), np.ones(3), np.ones(1))
 
 
+@pytest.mark.parametrize(("n", "scale"), [(n, scale) for n in (2, 3) for scale in (1e-6, 1.0, 1e6)])
+def test_a_zero_block_held_by_a_square_border(n: int, scale: float) -> None:
+    """Every joint passive, no load (T = 0) and as many held freedoms as links (a pinned 2-link or
+    clamped 3-link chain): the KKT matrix is regular, there is no reduced space, nothing below mu."""
+    rng = np.random.default_rng(n)
+    d, e = np.zeros(n), np.zeros(n - 1)
+    for _ in range(5):
+        b = scale * rng.normal(size=(n, n))
+        f, g = rng.normal(size=n), rng.normal(size=n)
+        x, z = bordered_solve(d, e, b.T, b, np.zeros((n, n)), f, g)
+        exact = np.linalg.solve(
+            np.block([[np.zeros((n, n)), b.T], [b, np.zeros((n, n))]]), np.concatenate([f, g])
+        )
+        assert_allclose(np.concatenate([x, z]), exact, rtol=1e-9, atol=1e-12 * np.max(np.abs(exact)))
+        for mu in (-1.0, 0.0, 2.0):
+            assert reduced_count(d, e, b, mu) == 0
+            assert reduced_count(rng.normal(size=n), rng.normal(size=n - 1), b, mu) == 0
+
+
 def test_tri_matvec_matches_dense() -> None:
     rng = np.random.default_rng(4)
     d, e = rng.normal(size=6), rng.normal(size=5)

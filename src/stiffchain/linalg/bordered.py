@@ -177,6 +177,8 @@ def bordered_solve(
     """
     m = c.shape[1]
     scale = matrix_scale(d, e)
+    if scale == _TINY and m:  # T = 0: every joint passive and no load, so at most 3 links
+        return _solve_on_border(c, r, corner, f, g)
     for shift in (0.0, SHIFT * scale, -SHIFT * scale * 3.0):
         fac = factor_tridiagonal(d, e, shift)
         if fac is None:
@@ -195,6 +197,18 @@ def bordered_solve(
         if solved is not None:
             return solved
     raise ConvergenceError(f"the bordered (KKT) matrix of size {d.size + m} is singular to working precision")
+
+
+def _solve_on_border(
+    c: FloatArray, r: FloatArray, corner: FloatArray, f: FloatArray, g: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """``[[0, C], [R, corner]] [x; z] = [f; g]``, the border alone (a few unknowns): dense, rank checked."""
+    n, m = r.shape[1], r.shape[0]
+    full = np.block([[np.zeros((n, n)), c], [r, corner]])
+    if np.linalg.matrix_rank(full) < n + m:
+        raise ConvergenceError(f"the bordered (KKT) matrix of size {n + m} is singular to working precision")
+    solved = np.linalg.solve(full, np.concatenate([f, g]))
+    return solved[:n], solved[n:]
 
 
 def _solve_with(
@@ -337,6 +351,8 @@ def reduced_count(
     m = b.shape[0]
     if m == 0:
         return count_below(d, e, mu)
+    if m >= d.size:  # the rows (full rank) hold every coordinate: no reduced space, nothing below mu
+        return 0
     scale = matrix_scale(d, e)
     for nudge in (0.0, 1e-13, -1e-13, 1e-11):
         shifted = mu + nudge * scale
