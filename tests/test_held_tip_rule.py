@@ -15,6 +15,7 @@ import pytest
 from stiffchain.cli import build_parser
 from stiffchain.cli.options import chain_from_args, load_case_from_args
 from stiffchain.continuation.loaded import load_path
+from stiffchain.errors import InputError
 from stiffchain.mechanics.loading import LoadCase
 from stiffchain.model.chain import Chain
 from stiffchain.model.kinematics import joint_positions, unloaded_tip
@@ -130,3 +131,37 @@ def test_a_chain_held_in_every_freedom_stays_at_rest(tip: str, stiffness: tuple[
         for point in path.points:  # (the corrector's tolerance; the angles that over the elbow's sine)
             np.testing.assert_allclose(point.tip, tip_point, rtol=0, atol=1e-11 * chain.total_length)
             np.testing.assert_allclose(point.theta, rest, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("lengths", ["1 1 1", "1 2 2", "1 1 1 1", "0.3 0.2 0.3 0.25 0.3"])
+def test_a_tip_pinned_at_the_base_is_reached_when_no_link_is_half_the_chain(lengths: str) -> None:
+    """The base is inside the reach then (a bent polygon, not the folded edge): held, in equilibrium."""
+    argv = f"equilibrium --lengths {lengths} --stiffness 2 --tip pinned --at 0 0 --force 0.1 -0.2".split()
+    args = build_parser().parse_args(argv)
+    _name, chain = chain_from_args(args)
+    case = load_case_from_args(args, chain)
+    path = load_path(chain, case, load_max=1.0, steps=10)
+    assert int(path.status) == 0, path.message
+    for point in path.points:
+        np.testing.assert_allclose(point.tip, [0.0, 0.0], rtol=0, atol=1e-12 * chain.total_length)
+        assert np.max(torque_imbalance(chain, point.theta, point.tip_force, 0.0)) < 1e-10
+
+
+@pytest.mark.parametrize("lengths", ["1 1", "1 1 2", "1 3 1", "0.5 0.2 0.3"])
+def test_a_tip_pinned_at_the_folded_edge_is_refused(lengths: str) -> None:
+    """With one link at least half the chain the base is at or outside the inner edge of the reach."""
+    argv = f"equilibrium --lengths {lengths} --stiffness 2 --tip pinned --at 0 0 --force 0.1 -0.2".split()
+    args = build_parser().parse_args(argv)
+    _name, chain = chain_from_args(args)
+    with pytest.raises(InputError) as info:
+        load_case_from_args(args, chain)
+    assert info.value.argument == "--at" and "longest link" in info.value.why
+
+
+@pytest.mark.parametrize("angle", [0.5, -0.7, 3.0])
+def test_an_unreachable_tip_angle_alone_is_named(angle: float) -> None:
+    """The unloaded tip held at an angle the straight chain cannot take there: the refusal names the angle."""
+    chain = Chain([1.0, 1.0, 1.0], [1.0, 1.0, 1.0], tip="free")
+    with pytest.raises(InputError) as info:
+        load_path(chain, LoadCase("clamped", force=(0.0, -0.1), tip_angle=angle), load_max=1.0, steps=10)
+    assert info.value.argument == "case.tip_angle" and info.value.value == angle

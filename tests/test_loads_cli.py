@@ -123,6 +123,8 @@ def test_a_held_tip_in_the_file_is_kept_unless_the_flag_changes_it(tmp_path: Pat
         ("--tip pinned --at 5 0", "--at", "beyond the reach 3"),
         ("--tip pinned --at 0 3", "--at", "edge of the reach"),
         ("--tip clamped --at 2.9 0.0 --tip-angle 1.5", "--at", "last link's start"),
+        ("--tip clamped --tip-angle 0.5", "--tip-angle", "last link's start at distance 2.17"),
+        ("--tip clamped --tip-angle -2", "--tip-angle", "beyond the reach 2"),
         ("--link-mass 1", "--link-mass", "without gravity"),
         ("--tip-mass 1 --gravity 0 0", "--tip-mass", "without gravity"),
         ("--gravity 0 -1", "--gravity", "without masses"),

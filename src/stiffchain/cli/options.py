@@ -399,7 +399,7 @@ def load_case_from_args(
         )
     roller_angle, _ = pick("roller_angle", spec.roller_angle if spec.tip == tip else None, "tip.roller_angle")
     point, point_name = pick("tip_point", spec.point if spec.tip == tip else None, "tip.point")
-    tip_angle, _ = pick("tip_angle", spec.tip_angle if spec.tip == tip else None, "tip.angle")
+    tip_angle, angle_name = pick("tip_angle", spec.tip_angle if spec.tip == tip else None, "tip.angle")
     if point is not None and not np.all(np.isfinite(point)):
         raise InputError(point_name, _shown(point), "must be finite")
     for name, value in (("--roller-angle", roller_angle), ("--tip-angle", tip_angle)):
@@ -420,6 +420,10 @@ def load_case_from_args(
     if tip in ("pinned", "clamped") and point is not None:
         angle = case.held_angle(chain) if tip == "clamped" else None
         _check_reach(chain, case.held_point(chain), unloaded_tip(chain), point_name, angle)
+    elif tip == "clamped" and tip_angle is not None:  # the unloaded tip held at a given angle
+        _check_reach(
+            chain, case.held_point(chain), unloaded_tip(chain), angle_name, case.held_angle(chain), tip_angle
+        )
     return case
 
 
@@ -442,6 +446,7 @@ def solver_errors(args: argparse.Namespace) -> Iterator[None]:
     except InputError as exc:
         names = {
             "case.point": getattr(args, "point_flag", "--at"),
+            "case.tip_angle": "--tip-angle",
             "case": "loads",
             "load_max": "--load-max",
             "steps": "--steps",
@@ -476,11 +481,14 @@ def _shown(value: Any) -> Any:
     return list(value) if isinstance(value, tuple) else value
 
 
-def _check_reach(chain: Chain, point: np.ndarray, rest: np.ndarray, name: str, angle: float | None) -> None:
+def _check_reach(
+    chain: Chain, point: np.ndarray, rest: np.ndarray, name: str, angle: float | None, shown: Any = None
+) -> None:
     """Refuse a held point the rigid links cannot reach (with ``angle``: the last link held at it).
 
     The unloaded tip is always reachable; elsewhere a point at the edge of the reach (the
     chain fully stretched or folded) is refused too: the tip rows are dependent there.
+    The refusal names ``name`` with the value ``shown`` (default the point).
     """
     tol = REACH_SLACK * chain.total_length
     lengths = chain.link_lengths
@@ -498,20 +506,21 @@ def _check_reach(chain: Chain, point: np.ndarray, rest: np.ndarray, name: str, a
     far, longest = float(np.sum(lengths)), float(np.max(lengths))
     near = max(0.0, 2 * longest - far)
     r = float(np.hypot(*target))
-    what = "its last link's start, " if angle is not None else ""
+    what = "the last link's start" if angle is not None else "the tip"
+    value = _shown(point) if shown is None else shown
     if r > far - tol:
         raise InputError(
             name,
-            _shown(point),
-            f"puts {what}the tip at distance {r:.6g} from the base, "
+            value,
+            f"puts {what} at distance {r:.6g} from the base, "
             + ("beyond" if r > far + tol else "at the edge of")
             + f" the reach {far:g} of the rigid links",
         )
-    if r < near + tol:
+    if r < near + tol and 2 * longest > far - tol:  # (else the inner edge r = 0 is no edge: reached bent)
         raise InputError(
             name,
-            _shown(point),
-            f"puts {what}the tip at distance {r:.6g} from the base, within the "
+            value,
+            f"puts {what} at distance {r:.6g} from the base, within the "
             f"{near:g} that the longest link keeps it away from the base",
         )
 

@@ -442,6 +442,10 @@ def _start(walk: _Walk) -> tuple[FloatArray, str]:
             t, z = out.theta, out.z
         if ok:
             return np.concatenate([t, z, [0.0]]), f"tip brought to the held point in {parts} step(s)"
+    if case.point is None and case.tip_angle is not None:  # the unloaded tip, at another angle
+        raise InputError(
+            "case.tip_angle", case.tip_angle, "the unloaded chain cannot reach the held tip at it"
+        )
     raise InputError(
         "case.point", case.held_point(chain).tolist(), "the unloaded chain cannot reach the held tip"
     )
