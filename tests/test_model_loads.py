@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -184,6 +185,22 @@ def test_the_passive_joint_count_is_the_rank_of_the_held_rows(seed: int) -> None
         restricted = rows[support][:, passive]
         mechanism = passive.size > 0 and np.linalg.matrix_rank(restricted) < passive.size
         assert (mechanism_reason(stiffness, support) is not None) == mechanism
+
+
+@pytest.mark.parametrize("support", ["clampd", "Pinned", "", True, 2, ["pinned"], 2.0])
+@pytest.mark.parametrize("tip", ["roller", "free"])
+def test_a_support_that_names_no_tip_is_refused(support: Any, tip: Any) -> None:
+    """A misspelt support is not silently the tip itself (which counts the passive joints differently)."""
+    with pytest.raises(InputError) as info:
+        Chain([1.0, 1.0, 1.0], [0.0, 0.0, 1.0], tip=tip, support=support)
+    assert info.value.argument == "support"
+    with pytest.raises(InputError) as info:
+        Chain.uniform(3, tip=tip, support=support)
+    assert info.value.argument == "support"
+    for named in (None, *HELD_FREEDOMS):
+        assert Chain.uniform(3, tip=tip, support=named).support == (
+            named if tip == "roller" and named in ("pinned", "clamped") else tip
+        )
 
 
 def test_toml_refuses_a_tip_string_and_a_tip_table_together(tmp_path: Path) -> None:

@@ -215,8 +215,8 @@ class Chain:
     support : {"pinned", "clamped"}, optional
         The held tip a ``tip="roller"`` chain stands for (the tip condition itself is a
         :class:`~stiffchain.mechanics.loading.LoadCase`'s): its passive joints are counted
-        against what that support holds (:func:`mechanism_reason`).  Any other value, or any
-        other tip, is the tip itself.
+        against what that support holds (:func:`mechanism_reason`).  ``"free"``, ``"roller"``
+        or None, or any other tip, is the tip itself; any other value is refused.
 
     Examples
     --------
@@ -263,6 +263,8 @@ class Chain:
             raise InputError("tip", tip, f"must be one of {', '.join(TIP_CONDITIONS)}")
         if axial_stiffness is None:
             fields["axially_rigid"] = True
+        if support is not None and not (isinstance(support, str) and support in HELD_FREEDOMS):
+            raise InputError("support", support, f"must be one of {', '.join(HELD_FREEDOMS)}, or None")
         held = tip == "roller" and support in ("pinned", "clamped")
         fields.update(
             link_lengths=lengths,
