@@ -141,6 +141,18 @@ def test_random_extreme_chains_keep_the_promise() -> None:
     assert totals["dense"][0] > totals["dense"][1]
 
 
+@pytest.mark.parametrize("decades", [24, 30, 36])
+def test_roller_chains_with_an_elastic_base_over_many_decades_keep_the_promise(decades: int) -> None:
+    """No passive joint, k and L each over ``decades``: the modes' constraint solved, not projected
+    (the projection's modes were off by up to 100 % with a bound of 2e-16, status 0)."""
+    rng = np.random.default_rng(decades)
+    for _ in range(40):
+        n = int(rng.integers(2, 7))
+        half = decades / 2
+        chain = Chain(10.0 ** rng.uniform(-half, half, n), 10.0 ** rng.uniform(-half, half, n))
+        assert_kept_promise(chain, "structured")
+
+
 @pytest.mark.slow
 def test_random_extreme_chains_keep_the_promise_long() -> None:
     campaign(5000, seed=11)

@@ -36,6 +36,7 @@ from stiffchain.linalg.flexibility import (
     FlexibilityOperator,
     dense_flexibility,
     flexibility_operator,
+    folded_roller_flexibility,
     operator_of,
     suffix_sums,
 )
@@ -467,6 +468,7 @@ def _force_spread(chain: Chain) -> float:
 _largest = np.maximum.reduce  # ndarray.max without its Python wrapper (a tenth of a 10-link solve's glue)
 _sum = np.add.reduce  # ndarray.sum the same way
 _EPS, _TINY = float(np.finfo(float).eps), float(np.finfo(float).tiny)
+_SQUARE_SAFE = 1e150  # below this a vector of up to 1e6 entries has a finite sum of squares
 _NO_FLAGS_TO_IGNORE = contextlib.nullcontext()
 _NO_MODES = np.empty((0, 0))  # critical_force asks for no mode shapes
 
@@ -490,8 +492,12 @@ def _structured_arrays(
 ) -> _Solved:
     op = operator_of(lengths, k, tip, *units)
     dim = op.dim
+    to_joint_angles: Callable[[FloatArray], FloatArray] = op.to_joint_angles
     if _uses_dense_flexibility(dim, modes):
-        h = op.dense()
+        if op.normal is None:
+            h = op.dense()
+        else:  # a roller without a passive joint: the constraint solved, not projected (see there)
+            h, to_joint_angles = folded_roller_flexibility(lengths, k, *units)
         values, vectors = _eigenpairs(h)  # ascending
         values, vectors = values[::-1][:modes], vectors[:, ::-1][:, :modes]
         # relative to each mode's own eigenvalue: |d lambda| <= ||r||, so this bounds the
@@ -499,7 +505,12 @@ def _structured_arrays(
         magnitudes = np.abs(values)
         scale = np.maximum(magnitudes, _TINY)
         misfit = h @ vectors - vectors * values
-        residuals = np.sqrt(_column_dots(misfit, misfit)) / scale
+        largest = float(_largest(np.abs(misfit), axis=None))
+        if largest < _SQUARE_SAFE:
+            residuals = np.sqrt(_column_dots(misfit, misfit)) / scale
+        else:  # entries whose squares overflow (k and L over tens of decades): the norms scaled
+            misfit /= largest
+            residuals = np.sqrt(_column_dots(misfit, misfit)) * largest / scale
         products, solver = dim, "dense symmetric flexibility"
     else:
         kernels = compiled.load(dim)
@@ -526,9 +537,9 @@ def _structured_arrays(
     if not with_modes:
         angles = _NO_MODES
     elif modes == 1:
-        angles = op.to_joint_angles(vectors[:, 0])[:, None]
+        angles = to_joint_angles(vectors[:, 0])[:, None]
     else:
-        angles = op.to_joint_angles(vectors)
+        angles = to_joint_angles(vectors)
     return forces, angles, np.maximum(residuals, floor), products, solver
 
 

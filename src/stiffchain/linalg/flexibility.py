@@ -37,7 +37,14 @@ from stiffchain.linalg import compiled
 from stiffchain.linalg.lanczos import FusedSteps, inner, norm
 from stiffchain.model.chain import Chain
 
-__all__ = ["FlexibilityOperator", "dense_flexibility", "flexibility_operator", "operator_of", "suffix_sums"]
+__all__ = [
+    "FlexibilityOperator",
+    "dense_flexibility",
+    "flexibility_operator",
+    "folded_roller_flexibility",
+    "operator_of",
+    "suffix_sums",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -420,6 +427,52 @@ def _solved_for(lengths: FloatArray, s0: FloatArray, s: FloatArray, p: int) -> F
     return h
 
 
+def folded_roller_flexibility(
+    lengths: FloatArray, k: FloatArray, length_unit: float = 1.0, stiffness_unit: float = 1.0
+) -> tuple[FloatArray, Callable[[FloatArray], FloatArray]]:
+    """:func:`dense_flexibility` of a roller chain without a passive joint, and the map ``q = R y``
+    from its coordinates to joint angles (columns of ``y`` to columns of ``q``).
+
+    The operator's own ``R`` projects on the constraint through its unit normal in ``K^{1/2} q``;
+    when the joints' ``S0^2 / k`` span many orders its modes (and the residual computed with the
+    same rounding) can be far off.  Here ``q'`` (the joints but ``p``) is ``K'^{-1/2} Q y`` and
+    ``q_p = -w^T q'`` (see :func:`_spring_folded_in`): the constraint holds by construction.
+    """
+    if length_unit != 1.0:
+        lengths = lengths / length_unit
+    if stiffness_unit != 1.0:
+        k = k / stiffness_unit
+    s0 = suffix_sums(lengths)
+    weakest = s0 * s0
+    np.divide(k, weakest, out=weakest)
+    p = int(weakest.argmin())  # the joint dense_flexibility solves for (the same operations)
+    if k[p] == 0:
+        raise ValueError("folded_roller_flexibility serves chains without a passive joint")
+    s = _inverse_sqrt(k[1:] if p == 0 else _without(k, p))
+    h = _spring_folded_in(_solved_for(lengths, s0, s, p), s0, s, float(k[p]), p)
+    v = _fold_vector(s0, s, float(k[p]), p)
+    weights = (s0[1:] if p == 0 else _without(s0, p)) / s0[p]
+
+    def to_joint_angles(y: FloatArray) -> FloatArray:
+        scaled = s if y.ndim == 1 else s[:, None]
+        others = (y - (v * (v @ y) if y.ndim == 1 else np.outer(v, v @ y))) * scaled
+        q = np.empty((y.shape[0] + 1, *y.shape[1:]))
+        q[:p], q[p + 1 :] = others[:p], others[p:]
+        q[p] = -(weights @ others)
+        return q
+
+    return h, to_joint_angles
+
+
+def _fold_vector(s0: FloatArray, s: FloatArray, spring: float, p: int) -> FloatArray:
+    """``v`` of :func:`_spring_folded_in` (``Q = I - v v^T``)."""
+    v: FloatArray = (s0[1:] if p == 0 else _without(s0, p)) * s  # u = sqrt(k_p) / S0[p] times this
+    to_u = spring / float(s0[p]) ** 2
+    root = math.sqrt(1.0 + to_u * float(v.dot(v)))
+    v *= math.sqrt(to_u / (root * (root + 1.0)))
+    return v
+
+
 def _spring_folded_in(h: FloatArray, s0: FloatArray, s: FloatArray, spring: float, p: int) -> FloatArray:
     """``H`` of :func:`_solved_for` (in place) with the spring ``k_p`` of the solved joint put back.
 
@@ -433,10 +486,7 @@ def _spring_folded_in(h: FloatArray, s0: FloatArray, s: FloatArray, spring: floa
     """
     rows = np.empty((3, h.shape[0]))  # v, x, v: one product below gives v x^T + x v^T
     v, x = rows[0], rows[1]
-    np.multiply(s0[1:] if p == 0 else _without(s0, p), s, out=v)  # u = sqrt(k_p) / S0[p] times this
-    to_u = spring / float(s0[p]) ** 2
-    root = math.sqrt(1.0 + to_u * float(v.dot(v)))
-    v *= math.sqrt(to_u / (root * (root + 1.0)))
+    v[:] = _fold_vector(s0, s, spring, p)
     # Q h Q = h - (v x^T + x v^T), x = h v - (v . h v / 2) v
     np.dot(h, v, out=x)
     x -= v * (0.5 * float(v.dot(x)))
