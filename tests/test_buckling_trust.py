@@ -9,13 +9,15 @@ below ``P_i (1 - delta)`` and at least ``i`` below ``P_i (1 + delta)``.
 
 from __future__ import annotations
 
+import warnings
+from decimal import Decimal, localcontext
 from fractions import Fraction
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from stiffchain import Chain, buckling
+from stiffchain import Chain, buckling, critical_force
 from stiffchain.critical.modes import RESIDUAL_LIMIT
 from stiffchain.model.chain import TipCondition
 
@@ -196,3 +198,123 @@ def test_dense_cli_reports_unresolved_modes_without_a_traceback(capsys: pytest.C
     data = json.loads(capsys.readouterr().out)
     assert data["status"] == 1 and "not resolved" in data["message"]
     assert data["modes"][3]["force"] is None  # the -inf of old is no force at all
+
+
+def bordered_count_below(chain: Chain, force: float, digits: int = 160) -> int:
+    """Eigen-forces of a roller ``chain`` below ``force`` in O(n), to ``digits`` decimal digits.
+
+    In link angles ``theta = C q`` the problem is ``(D^T K D - P M) theta`` (tridiagonal, ``D =
+    C^{-1}``) on the tip constraint ``L . theta = 0``; bordered by that row its inertia has one
+    negative pivot more than the constrained problem's (Sylvester), and eliminating the
+    tridiagonal part first leaves the border's fill in its own row.
+    """
+    with localcontext() as context:
+        context.prec = digits
+        lengths = [Decimal(v) for v in chain.link_lengths.tolist()]
+        k = [Decimal(v) for v in chain.joint_stiffness.tolist()] + [Decimal(0)]
+        p = Decimal(force)
+        border = list(lengths)
+        corner, negative = Decimal(0), 0
+        pivot = k[0] + k[1] - p * lengths[0]
+        for i in range(len(lengths)):
+            assert pivot != 0, "the probe hit an eigen-force"
+            negative += pivot < 0
+            corner -= border[i] * border[i] / pivot
+            if i + 1 < len(lengths):  # the off-diagonal entry is -k[i + 1]
+                border[i + 1] += k[i + 1] * border[i] / pivot
+                pivot = k[i + 1] + k[i + 2] - p * lengths[i + 1] - k[i + 1] * k[i + 1] / pivot
+        assert corner != 0, "the probe hit an eigen-force"
+        return negative + (corner < 0) - 1
+
+
+def test_bordered_count_agrees_with_the_exact_count() -> None:
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        n = int(rng.integers(2, 6))
+        chain = Chain(10.0 ** rng.uniform(-6, 6, n), 10.0 ** rng.uniform(-8, 8, n))
+        for force in buckling(chain, method="dense").forces[:3]:
+            for probe in (force * (1 - 1e-6), force * (1 + 1e-6)):
+                assert bordered_count_below(chain, probe) == exact_count_below(chain, probe)
+
+
+TIGHT = 4e-15  # a resolved force is within its own bound or this, whichever is larger
+
+
+def long_roller_chain(rng: np.random.Generator, links: int, decades: float, outlier: int) -> Chain:
+    """k and L log-uniform over ``decades`` each; ``outlier`` 1: a joint 20 decades softer near the
+    base, 2: the base joint so, 3: a link 20 decades longer (the joints beyond it stiffer)."""
+    half = decades / 2
+    lengths, k = 10.0 ** rng.uniform(-half, half, links), 10.0 ** rng.uniform(-half, half, links)
+    j = int(rng.integers(links // 4))
+    if outlier == 1:
+        k[j] = 10.0 ** (-half - 20)
+    elif outlier == 2:
+        k[0] = 10.0 ** (-half - 20)
+    elif outlier == 3:
+        lengths[j] = 10.0 ** (half + 20)
+        k[j + 1 :] *= 1e3
+    return Chain(lengths, k)
+
+
+def assert_long_chain_kept_promise(chain: Chain) -> int:
+    """buckling(modes=3) and critical_force checked by the O(n) count; the modes resolved."""
+    result = buckling(chain, modes=3)
+    resolved = 0
+    for i, mode in enumerate(result.modes):
+        if not mode.residual <= RESIDUAL_LIMIT:
+            assert result.status != 0
+            continue
+        bound = max(mode.residual, TIGHT)
+        below = bordered_count_below(chain, mode.load * (1 - bound))
+        above = bordered_count_below(chain, mode.load * (1 + bound))
+        assert below <= i < above, (chain.n, i, mode.load, mode.residual, below, above)
+        resolved += 1
+    force = critical_force(chain)
+    assert force == pytest.approx(result.forces[0], rel=max(result.modes[0].residual, TIGHT))
+    return resolved
+
+
+def assert_scales(chain: Chain) -> None:
+    """k -> c k and L -> c L scale the forces as k / L, within both results' bounds."""
+    result = buckling(chain, modes=3)
+    for c_length, c_stiffness in ((1e-3, 2e11), (7.0, 1.0), (1.0, 1e-7)):
+        scaled = buckling(Chain(chain.link_lengths * c_length, chain.joint_stiffness * c_stiffness), modes=3)
+        for mode, other in zip(result.modes, scaled.modes, strict=True):
+            bound = mode.residual + other.residual + 2 * TIGHT
+            assert other.load == pytest.approx(mode.load * (c_stiffness / c_length), rel=bound)
+
+
+@pytest.mark.parametrize("outlier", [0, 1, 2, 3])
+def test_long_roller_chains_with_an_elastic_base_over_many_decades_keep_the_promise(outlier: int) -> None:
+    """No passive joint, 200 to 600 links, k and L over 30 to 40 decades: the constraint solved in
+    the Lanczos products too (the projection's forces were off by 1e-10, or flagged, with an outlier)."""
+    rng = np.random.default_rng(10 + outlier)
+    for decades in (30, 40):
+        chain = long_roller_chain(rng, int(rng.integers(201, 600)), decades, outlier)
+        assert assert_long_chain_kept_promise(chain) == 3
+        assert_scales(chain)
+
+
+@pytest.mark.slow
+def test_long_roller_chains_keep_the_promise_long() -> None:
+    rng = np.random.default_rng(17)
+    resolved = 0
+    for decades in (30, 36, 45):
+        for outlier in range(4):
+            chain = long_roller_chain(rng, int(rng.integers(200, 5000)), decades, outlier)
+            resolved += assert_long_chain_kept_promise(chain)
+    assert resolved >= 30
+
+
+def test_tiny_eigenvalues_raise_no_warning() -> None:
+    """Over 40 decades some eigenvalues are tiny: their modes are flagged, without a numpy warning."""
+    rng = np.random.default_rng(0)
+    flagged = 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for i in range(200):
+            n = int(rng.integers(2, 12))
+            lengths, k = 10.0 ** rng.uniform(-20, 20, n), 10.0 ** rng.uniform(-20, 20, n)
+            chain = Chain(lengths, k, tip=("roller", "free")[i % 2])
+            flagged += buckling(chain).status != 0
+    assert flagged

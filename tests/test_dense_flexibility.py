@@ -15,7 +15,13 @@ import pytest
 
 from stiffchain import Chain, critical_force
 from stiffchain.critical.modes import DENSE_LIMIT, _eigenvalues
-from stiffchain.linalg.flexibility import dense_flexibility, operator_of
+from stiffchain.linalg.flexibility import (
+    dense_flexibility,
+    folded_roller_flexibility,
+    folded_roller_operator,
+    operator_of,
+    suffix_sums,
+)
 from test_buckling_trust import exact_count_below
 
 
@@ -101,3 +107,24 @@ def test_elastic_roller_chain_within_4e15_by_an_exact_count(base: str) -> None:
         assert exact_count_below(chain, force * (1.0 + 4e-15)) >= 1
         for scale in (1e-4, 3.0):
             assert critical_force(Chain(scale * lengths, scale * k)) == pytest.approx(force, rel=1e-14)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_folded_operator_is_the_folded_matrix_and_meets_the_constraint(seed: int) -> None:
+    """The O(n) folded operator's products are the dense fold's columns (to rounding), blocks and
+    vectors alike, and its joint angles meet the tip constraint to rounding of their terms."""
+    rng = np.random.default_rng(seed)
+    n = 12
+    lengths, k = 10.0 ** rng.uniform(-15, 15, n), 10.0 ** rng.uniform(-15, 15, n)
+    h, to_joint_angles = folded_roller_flexibility(lengths, k, 3.0, 1e-5)
+    op = folded_roller_operator(lengths, k, 3.0, 1e-5)
+    identity = np.eye(op.dim)
+    block = op.matvec(identity)
+    scale = np.abs(h).max()
+    assert np.abs(block - h).max() <= 1e-14 * scale
+    assert np.abs(op.matvec(identity[:, 3]) - h[:, 3]).max() <= 1e-14 * scale
+    y = rng.standard_normal(op.dim)
+    q = op.to_joint_angles(y)
+    assert np.abs(q - to_joint_angles(y)).max() <= 1e-14 * np.abs(q).max()
+    terms = suffix_sums(lengths) * q
+    assert abs(terms.sum()) <= 1e-14 * np.abs(terms).max()

@@ -56,6 +56,8 @@ def test_flags_are_ignored_only_where_a_divisor_can_raise_one() -> None:
     assert isinstance(_flags_ignored([1.0, math.nan]), np.errstate)
     assert isinstance(_flags_ignored([-math.inf, 2.0]), np.errstate)
     assert not isinstance(_flags_ignored([1.0, -2.0, 1e-300]), np.errstate)
+    assert isinstance(_flags_ignored([1.0, 1e-310]), np.errstate)  # 1 / 1e-310 overflows
+    assert isinstance(_flags_ignored([1e40, 1e-290]), np.errstate)  # eps 1e40 / 1e-290 too
 
 
 def _normalised_in_general(q: np.ndarray) -> np.ndarray:

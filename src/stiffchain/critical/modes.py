@@ -37,6 +37,7 @@ from stiffchain.linalg.flexibility import (
     dense_flexibility,
     flexibility_operator,
     folded_roller_flexibility,
+    folded_roller_operator,
     operator_of,
     suffix_sums,
 )
@@ -61,6 +62,9 @@ FloatArray = NDArray[np.float64]
 Method = Literal["structured", "dense"]
 RESIDUAL_LIMIT = 1e-8  # relative error bound above which a mode counts as unresolved (UNCERTAIN)
 DENSE_LIMIT = 200  # below this many reduced coordinates "structured" forms H densely
+# above this spread of k and of L a long roller chain without a passive joint has its constraint
+# solved (the folded operator), not projected through its unit normal, which then loses digits
+FOLD_SPREAD = 1e6
 
 
 @dataclass(frozen=True, eq=False)
@@ -458,6 +462,11 @@ def check_request(links: int, modes: int, method: str) -> None:
         )
 
 
+def _spread(lengths: FloatArray, k: FloatArray) -> float:
+    """``(k_max / k_min) (L_max / L_min)`` of a chain without a passive joint (units cancel)."""
+    return float((_largest(k) / np.minimum.reduce(k)) * (_largest(lengths) / np.minimum.reduce(lengths)))
+
+
 def _force_spread(chain: Chain) -> float:
     """Ratio of the largest to the smallest ``k/L`` scale in the chain (1 for a uniform chain)."""
     k = chain.joint_stiffness[chain.joint_stiffness > 0]
@@ -470,6 +479,8 @@ _sum = np.add.reduce  # ndarray.sum the same way
 _EPS, _TINY = float(np.finfo(float).eps), float(np.finfo(float).tiny)
 _SQUARE_SAFE = 1e150  # below this a vector of up to 1e6 entries has a finite sum of squares
 _NO_FLAGS_TO_IGNORE = contextlib.nullcontext()
+_RECIPROCAL_SAFE = 1e307  # a quotient below this is finite (the largest float is 1.8e308)
+_QUOTIENT_SAFE = 1e304  # the same for a quotient that may grow by sqrt(n) <= 1e3 (a norm of n entries)
 _NO_MODES = np.empty((0, 0))  # critical_force asks for no mode shapes
 
 # what np.linalg.eigvalsh and eigh call (see _eigenvalues); None (the public wrappers) if numpy moves them
@@ -506,12 +517,23 @@ def _structured_arrays(
         scale = np.maximum(magnitudes, _TINY)
         misfit = h @ vectors - vectors * values
         largest = float(_largest(np.abs(misfit), axis=None))
-        if largest < _SQUARE_SAFE:
-            residuals = np.sqrt(_column_dots(misfit, misfit)) / scale
-        else:  # entries whose squares overflow (k and L over tens of decades): the norms scaled
-            misfit /= largest
-            residuals = np.sqrt(_column_dots(misfit, misfit)) * largest / scale
+        # a tiny eigenvalue's quotient may overflow: its mode is flagged (an infinite bound), silently
+        with _overflow_ignored(float(np.minimum.reduce(scale)), largest):
+            if largest < _SQUARE_SAFE:
+                residuals = np.sqrt(_column_dots(misfit, misfit)) / scale
+            else:  # entries whose squares overflow (k and L over tens of decades): the norms scaled
+                misfit /= largest
+                residuals = np.sqrt(_column_dots(misfit, misfit)) * largest / scale
         products, solver = dim, "dense symmetric flexibility"
+    elif op.normal is not None and _spread(lengths, k) > FOLD_SPREAD:
+        # the constraint solved, not projected, as above, in O(n) products (numpy's, both kernel settings)
+        folded = folded_roller_operator(lengths, k, *units)
+        to_joint_angles = folded.to_joint_angles
+        with blas_threads(1, dim):
+            found = largest_eigenpairs(folded.matvec, folded.dim, modes, guess=folded.start_guess())
+        values, vectors, residuals = found.values, found.vectors, found.residuals
+        magnitudes = np.abs(values)
+        products, solver = found.matvecs, f"{found.method} on the folded flexibility operator"
     else:
         kernels = compiled.load(dim)
         with blas_threads(1, dim):  # the O(n) passes and small products: one thread is faster
@@ -544,13 +566,26 @@ def _structured_arrays(
 
 
 def _flags_ignored(divisors: list[float]) -> contextlib.AbstractContextManager[object]:
-    """``np.errstate`` ignoring division by zero and invalid results, where ``divisors`` may raise them.
+    """``np.errstate`` ignoring division by zero, overflow and invalid results, where ``divisors`` may
+    raise them (the modes with such eigenvalues are flagged: their residual bound is above the limit).
 
-    Entries that are all finite and non-zero raise neither as divisors, nor divided by each other:
-    then a context that does nothing (``np.errstate`` costs more than a short chain's divisions).
+    Finite, non-zero entries raise none as divisors of one, nor of eps times the largest, unless
+    one is that far below it (``_RECIPROCAL_SAFE``): then a context that does nothing
+    (``np.errstate`` costs more than a short chain's divisions).
     """
     if 0.0 in divisors or not all(map(math.isfinite, divisors)):
-        return np.errstate(divide="ignore", invalid="ignore")
+        return np.errstate(divide="ignore", over="ignore", invalid="ignore")
+    sizes = list(map(abs, divisors))
+    if min(sizes) * _RECIPROCAL_SAFE < max(max(sizes) * _EPS, 1.0):
+        return np.errstate(divide="ignore", over="ignore", invalid="ignore")
+    return _NO_FLAGS_TO_IGNORE
+
+
+def _overflow_ignored(divisor: float, dividend: float) -> contextlib.AbstractContextManager[object]:
+    """``np.errstate`` ignoring overflow where quotients of up to ``dividend`` (times ``sqrt(n)``) by
+    ``divisor`` or more may overflow; else a context that does nothing (see :func:`_flags_ignored`)."""
+    if divisor * _QUOTIENT_SAFE < max(dividend, 1.0):
+        return np.errstate(over="ignore")
     return _NO_FLAGS_TO_IGNORE
 
 

@@ -39,9 +39,11 @@ from stiffchain.model.chain import Chain
 
 __all__ = [
     "FlexibilityOperator",
+    "FoldedRollerOperator",
     "dense_flexibility",
     "flexibility_operator",
     "folded_roller_flexibility",
+    "folded_roller_operator",
     "operator_of",
     "suffix_sums",
 ]
@@ -438,19 +440,9 @@ def folded_roller_flexibility(
     same rounding) can be far off.  Here ``q'`` (the joints but ``p``) is ``K'^{-1/2} Q y`` and
     ``q_p = -w^T q'`` (see :func:`_spring_folded_in`): the constraint holds by construction.
     """
-    if length_unit != 1.0:
-        lengths = lengths / length_unit
-    if stiffness_unit != 1.0:
-        k = k / stiffness_unit
-    s0 = suffix_sums(lengths)
-    weakest = s0 * s0
-    np.divide(k, weakest, out=weakest)
-    p = int(weakest.argmin())  # the joint dense_flexibility solves for (the same operations)
-    if k[p] == 0:
-        raise ValueError("folded_roller_flexibility serves chains without a passive joint")
-    s = _inverse_sqrt(k[1:] if p == 0 else _without(k, p))
-    h = _spring_folded_in(_solved_for(lengths, s0, s, p), s0, s, float(k[p]), p)
-    v = _fold_vector(s0, s, float(k[p]), p)
+    lengths, s0, s, p, spring = _roller_fold(lengths, k, length_unit, stiffness_unit)
+    h = _spring_folded_in(_solved_for(lengths, s0, s, p), s0, s, spring, p)
+    v = _fold_vector(s0, s, spring, p)
     weights = (s0[1:] if p == 0 else _without(s0, p)) / s0[p]
 
     def to_joint_angles(y: FloatArray) -> FloatArray:
@@ -462,6 +454,72 @@ def folded_roller_flexibility(
         return q
 
     return h, to_joint_angles
+
+
+@dataclass(frozen=True, eq=False)
+class FoldedRollerOperator:
+    """:func:`folded_roller_flexibility` as an O(n) operator: ``Q H_p Q`` (``Q = I - v v^T``).
+
+    ``H_p`` is the operator with joint ``p`` solved from the constraint and its spring left
+    out (``q_p = -w^T q'``), ``Q`` puts that spring back (see :func:`_spring_folded_in`): the
+    constraint holds in every product, where the unit-normal projection loses it when the
+    joints' ``S0^2 / k`` span many orders.  Vectors ``(dim,)`` or blocks ``(dim, m)``.
+    """
+
+    solved: FlexibilityOperator  # H_p: joint p solved from the constraint, its spring left out
+    fold: FloatArray  # v
+
+    @property
+    def dim(self) -> int:
+        """Number of reduced coordinates (``n - 1``)."""
+        return self.solved.dim
+
+    def _folded(self, y: FloatArray) -> FloatArray:
+        v = self.fold
+        return y - v * inner(v, y) if y.ndim == 1 else y - np.outer(v, v @ y)
+
+    def matvec(self, y: FloatArray) -> FloatArray:
+        """``Q H_p Q y`` in O(n)."""
+        return self._folded(self.solved.matvec(self._folded(y)))
+
+    def to_joint_angles(self, y: FloatArray) -> FloatArray:
+        """``q = R_p Q y``: the constraint met by construction."""
+        return self.solved.to_joint_angles(self._folded(y))
+
+    def start_guess(self) -> FloatArray:
+        """``H_p``'s start folded (a start, near the top eigenvector, need not be exact)."""
+        return self._folded(self.solved.start_guess())
+
+
+def folded_roller_operator(
+    lengths: FloatArray, k: FloatArray, length_unit: float = 1.0, stiffness_unit: float = 1.0
+) -> FoldedRollerOperator:
+    """The operator of :func:`folded_roller_flexibility` (the same joint ``p``, ``w`` and ``v``)."""
+    lengths, s0, s, p, spring = _roller_fold(lengths, k, length_unit, stiffness_unit)
+    weights = (s0[1:] if p == 0 else _without(s0, p)) / s0[p]
+    solved = FlexibilityOperator(lengths, s, p, weights, None)
+    return FoldedRollerOperator(solved, _fold_vector(s0, s, spring, p))
+
+
+def _roller_fold(
+    lengths: FloatArray, k: FloatArray, length_unit: float, stiffness_unit: float
+) -> tuple[FloatArray, FloatArray, FloatArray, int, float]:
+    """Lengths and suffix sums in the units given, ``K'^{-1/2}`` of the joints but ``p``, ``p`` and ``k_p``.
+
+    ``p`` is where ``S0^2 / k`` is largest (the operations of :func:`dense_flexibility`).
+    """
+    if length_unit != 1.0:
+        lengths = lengths / length_unit
+    if stiffness_unit != 1.0:
+        k = k / stiffness_unit
+    s0 = suffix_sums(lengths)
+    weakest = s0 * s0
+    np.divide(k, weakest, out=weakest)
+    p = int(weakest.argmin())
+    if k[p] == 0:
+        raise ValueError("the fold serves roller chains without a passive joint")
+    s = _inverse_sqrt(k[1:] if p == 0 else _without(k, p))
+    return lengths, s0, s, p, float(k[p])
 
 
 def _fold_vector(s0: FloatArray, s: FloatArray, spring: float, p: int) -> FloatArray:
