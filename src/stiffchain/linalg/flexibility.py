@@ -384,23 +384,16 @@ def dense_flexibility(
     relative in the top eigenvalue when one joint dominates it.  ``critical_force`` uses it:
     at 10 links it takes a fraction of the operator's time.
     """
-    if length_unit != 1.0:
-        lengths = lengths / length_unit
-    if stiffness_unit != 1.0:
-        k = k / stiffness_unit
-    s0 = suffix_sums(lengths)
     if tip == "free":
+        lengths, k = _in_units(lengths, k, length_unit, stiffness_unit)
+        s0 = suffix_sums(lengths)
         s = _inverse_sqrt(k)
         h: FloatArray = s0[_index_pair(lengths.size)[0]]
         h *= s[:, None] * s  # (np.outer's wrapper costs more at 10 links)
         return h
-    # the first passive joint if any, else where S0^2 / k is largest (no underflow: k >= 1e-50, L <= 1e50)
-    weakest = s0 * s0
-    np.divide(k, weakest, out=weakest)
-    p = int(weakest.argmin())
-    s = _inverse_sqrt(k[1:] if p == 0 else _without(k, p))
+    lengths, s0, s, p, spring = _roller_fold(lengths, k, length_unit, stiffness_unit)
     h = _solved_for(lengths, s0, s, p)
-    return h if k[p] == 0 else _spring_folded_in(h, s0, s, float(k[p]), p)
+    return h if spring == 0 else _spring_folded_in(h, s0, s, spring, p)
 
 
 def _solved_for(lengths: FloatArray, s0: FloatArray, s: FloatArray, p: int) -> FloatArray:
@@ -441,6 +434,7 @@ def folded_roller_flexibility(
     ``q_p = -w^T q'`` (see :func:`_spring_folded_in`): the constraint holds by construction.
     """
     lengths, s0, s, p, spring = _roller_fold(lengths, k, length_unit, stiffness_unit)
+    _without_passive_joint(spring)
     h = _spring_folded_in(_solved_for(lengths, s0, s, p), s0, s, spring, p)
     v = _fold_vector(s0, s, spring, p)
     weights = (s0[1:] if p == 0 else _without(s0, p)) / s0[p]
@@ -496,6 +490,7 @@ def folded_roller_operator(
 ) -> FoldedRollerOperator:
     """The operator of :func:`folded_roller_flexibility` (the same joint ``p``, ``w`` and ``v``)."""
     lengths, s0, s, p, spring = _roller_fold(lengths, k, length_unit, stiffness_unit)
+    _without_passive_joint(spring)
     weights = (s0[1:] if p == 0 else _without(s0, p)) / s0[p]
     solved = FlexibilityOperator(lengths, s, p, weights, None)
     return FoldedRollerOperator(solved, _fold_vector(s0, s, spring, p))
@@ -506,20 +501,33 @@ def _roller_fold(
 ) -> tuple[FloatArray, FloatArray, FloatArray, int, float]:
     """Lengths and suffix sums in the units given, ``K'^{-1/2}`` of the joints but ``p``, ``p`` and ``k_p``.
 
-    ``p`` is where ``S0^2 / k`` is largest (the operations of :func:`dense_flexibility`).
+    ``p`` is the first passive joint if any (``k_p = 0``), else where ``S0^2 / k`` is largest
+    (no underflow: ``k >= 1e-50``, ``L <= 1e50``).
     """
-    if length_unit != 1.0:
-        lengths = lengths / length_unit
-    if stiffness_unit != 1.0:
-        k = k / stiffness_unit
+    lengths, k = _in_units(lengths, k, length_unit, stiffness_unit)
     s0 = suffix_sums(lengths)
     weakest = s0 * s0
     np.divide(k, weakest, out=weakest)
     p = int(weakest.argmin())
-    if k[p] == 0:
-        raise ValueError("the fold serves roller chains without a passive joint")
     s = _inverse_sqrt(k[1:] if p == 0 else _without(k, p))
     return lengths, s0, s, p, float(k[p])
+
+
+def _in_units(
+    lengths: FloatArray, k: FloatArray, length_unit: float, stiffness_unit: float
+) -> tuple[FloatArray, FloatArray]:
+    """``lengths`` and ``k`` in the units given (the arrays themselves where a unit is 1)."""
+    if length_unit != 1.0:
+        lengths = lengths / length_unit
+    if stiffness_unit != 1.0:
+        k = k / stiffness_unit
+    return lengths, k
+
+
+def _without_passive_joint(spring: float) -> None:
+    """Refuse the fold of a chain with a passive joint (its operator is already exact)."""
+    if spring == 0:
+        raise ValueError("the fold serves roller chains without a passive joint")
 
 
 def _fold_vector(s0: FloatArray, s: FloatArray, spring: float, p: int) -> FloatArray:
